@@ -1,0 +1,35 @@
+"""contactpetsc: non-Hertzian elastic contact on PETSc.
+
+Units: lengths in mm, forces in N, stresses in MPa (N/mm^2).
+
+    >>> import contactpetsc
+    >>> scene = contactpetsc.load_scene("configs/hertz.toml")
+    >>> result = contactpetsc.solve(scene)
+    >>> result.summary["max_pressure"]
+
+PETSc is imported on first use, so that the command line can initialise it
+with its options first.
+"""
+from ._version import __version__
+from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
+                     EnvironmentCheckError, SceneError)
+from .scene import load_scene, scene_from_text
+
+
+def solve(scene, comm=None, monitor=None):
+    """Solve ``scene`` (see :func:`contactpetsc.solver.solve`). Collective."""
+    from .solver import solve as _solve
+
+    return _solve(scene, comm=comm, monitor=monitor)
+
+
+def write_result(result, settings=None):
+    """Write the outputs of ``result`` (see :func:`contactpetsc.io.write_result`). Collective."""
+    from .io import write_result as _write
+
+    return _write(result, settings)
+
+
+__all__ = ["__version__", "load_scene", "scene_from_text", "solve", "write_result",
+           "ContactPetscError", "SceneError", "ConvergenceError", "BlanketTooSmallError",
+           "EnvironmentCheckError"]

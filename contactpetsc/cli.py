@@ -1,0 +1,176 @@
+"""Command line: ``contactpetsc run SCENE`` and ``contactpetsc info``.
+
+Arguments that the command line does not know and that start with ``-`` are
+PETSc options (``-cs_ksp_monitor``, ``-cs_ksp_type fgmres``, ...); PETSc is
+initialised with them before anything else imports it.  Errors become one
+message and an exit code; progress and the summary are printed on rank 0.
+"""
+import argparse
+import json
+import sys
+import time
+import traceback
+
+EXIT_INTERRUPTED = 130
+# how long ranks wait for each other in the error handler before aborting
+ERROR_AGREEMENT_SECONDS = 15.0
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog="contactpetsc", allow_abbrev=False,
+        description="Non-Hertzian elastic contact (units: mm, N, MPa).",
+        epilog="Unrecognised options starting with '-' are passed to PETSc, "
+               "e.g. -cs_ksp_monitor or -cs_ksp_type fgmres.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="solve a scene and write its outputs", allow_abbrev=False)
+    run.add_argument("scene", help="scene file (TOML)")
+    run.add_argument("--output", help="output folder (overrides output.directory)")
+    noise = run.add_mutually_exclusive_group()
+    noise.add_argument("--quiet", action="store_true", help="print errors only")
+    noise.add_argument("--verbose", action="store_true", help="print KSP details per step")
+    info = commands.add_parser("info", help="report versions and check the MPI set-up")
+    info.add_argument("--json", action="store_true", help="print the report as JSON")
+    return parser
+
+
+def _split_petsc_options(argv):
+    """Split ``argv`` into the command line's own arguments and PETSc's.
+
+    PETSc options and their values go after the scene file.
+    """
+    return _parser().parse_known_args(argv)
+
+
+class _Printer:
+    """Rank-0 output with the chosen verbosity."""
+
+    def __init__(self, comm, quiet=False, verbose=False):
+        self.enabled = comm.Get_rank() == 0 and not quiet
+        self.verbose = verbose
+
+    def __call__(self, text=""):
+        if self.enabled:
+            print(text, flush=True)
+
+    def step(self, record):
+        if not self.enabled:
+            return
+        line = (f"  step {record.step:3d}  active {record.active_patches:9d}  "
+                f"removed {record.removed:7d}  added {record.added:6d}  "
+                f"ksp {record.ksp_iterations:5d}  approach {record.approach:.9g} mm  "
+                f"{record.wall_time:7.2f} s")
+        if self.verbose:
+            line += f"  residual {record.ksp_residual:.3e} ({record.ksp_reason})"
+        print(line, flush=True)
+
+
+def _summary_table(summary):
+    rows = [
+        ("max pressure", f"{summary['max_pressure']:.6g} MPa at "
+                         f"({summary['max_pressure_location'][0]:.4g}, {summary['max_pressure_location'][1]:.4g}) mm"),
+        ("approach", f"{summary['approach']:.6g} mm"),
+        ("total load", f"{summary['total_load']:.6g} N (relative error {summary['load_error']:.1e})"),
+        ("contact area", f"{summary['contact_area']:.6g} mm^2 ({summary['contact_patches']} patches)"),
+        ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm"),
+        ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
+                            f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
+        ("iterations", f"{summary['active_set_iterations']} active-set steps, "
+                       f"{summary['ksp_iterations']} KSP iterations, {summary['matvecs']} matvecs"),
+        ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
+                      f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
+    ]
+    reference = summary.get("reference")
+    if reference:
+        rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
+                                 f"delta {reference['approach']:.6g} mm (error {reference['error_approach']:.2e}), "
+                                 f"area error {reference['error_contact_area']:.2e}, "
+                                 f"L2 pressure error {reference['error_pressure_l2']:.2e}"))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+
+
+def _run(args, comm):
+    from . import load_scene, solve, write_result
+
+    say = _Printer(comm, args.quiet, args.verbose)
+    scene = load_scene(args.scene, comm=comm, output_directory=args.output)
+    grid = scene.grid
+    say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
+        f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator "
+        f"{scene.solver.resolved_operator(grid)}, {comm.Get_size()} rank(s)")
+    result = solve(scene, comm=comm, monitor=say.step)
+    paths = write_result(result)
+    say(_summary_table(result.summary))
+    for warning in result.summary.get("warnings", []):
+        say(f"  warning: {warning}")
+    for path in paths:
+        say(f"  wrote {path}")
+    return 0
+
+
+def _info(args, comm):
+    from .envcheck import check_environment, environment_report
+
+    try:
+        report = check_environment()
+        ok = True
+    except Exception as error:  # report what we can, then fail
+        report = environment_report()
+        report["error"] = str(error)
+        ok = False
+    if comm.Get_rank() == 0:
+        if args.json:
+            print(json.dumps(report, indent=2))
+        else:
+            for key, value in report.items():
+                print(f"{key:22s} {value}")
+            print("environment check: " + ("ok (one MPI library)" if ok else "FAILED"))
+    return 0 if ok else 5
+
+
+def _agree_and_exit(comm, code, message, trace=None):
+    """Exit cleanly if every rank failed, abort the job otherwise (never hang)."""
+    request = comm.Ibarrier()
+    deadline = time.monotonic() + ERROR_AGREEMENT_SECONDS
+    while not request.Test():
+        if time.monotonic() > deadline:
+            sys.stderr.write(f"contactpetsc: error on rank {comm.Get_rank()}: {message}\n")
+            if trace:
+                sys.stderr.write(trace)
+            sys.stderr.flush()
+            comm.Abort(code)
+        time.sleep(0.01)
+    if comm.Get_rank() == 0:
+        if trace:
+            sys.stderr.write(trace)
+        sys.stderr.write(f"contactpetsc: error: {message}\n")
+        sys.stderr.flush()
+    return code
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args, petsc_args = _split_petsc_options(argv)
+    import petsc4py
+
+    petsc4py.init([sys.argv[0]] + petsc_args)
+    from mpi4py import MPI
+
+    from .errors import ContactPetscError
+
+    comm = MPI.COMM_WORLD
+    try:
+        if args.command == "run":
+            return _run(args, comm)
+        return _info(args, comm)
+    except ContactPetscError as error:
+        return _agree_and_exit(comm, error.exit_code, str(error))
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except Exception as error:  # a bug: show where, and never leave ranks hanging
+        return _agree_and_exit(comm, 70, f"internal error: {error!r}", traceback.format_exc())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

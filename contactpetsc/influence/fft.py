@@ -1,0 +1,146 @@
+"""The matrix-free influence operator: a zero-padded FFT convolution.
+
+``u_i = sum_j T(i - j) p_j`` is a discrete linear (not periodic) convolution
+of the pressure with the offset table ``T`` of the kernel.  Padding both
+axes to twice the blanket turns it into a circular convolution, applied by
+FFT with the kernel's spectrum computed once.
+
+The transforms are pruned: the padded rows of zeros are never transformed.
+Per matvec (``nx * ny`` blanket, spectra of shape ``(2 nx, ny + 1)``):
+
+1. real FFT along y of the ``nx`` data rows, padded to ``2 ny``;
+2. global transpose (mpi4py-fft ``Pencil`` transfer) to x-aligned columns;
+3. complex FFT along x padded to ``2 nx``, product with the kernel
+   spectrum, inverse FFT, keep the first ``nx`` rows;
+4. transpose back and inverse real FFT along y, keep the first ``ny``.
+
+The serial 1-D transforms are scipy.fft's; mpi4py-fft supplies the
+distributed transpose (an ``Alltoallw`` with subarray types).  On one rank
+the transposes are skipped.
+"""
+import numpy as np
+import scipy.fft
+
+from .operator import InfluenceOperator
+
+
+def _padded_offsets(count, spacing):
+    """Offsets of the circular (wrap-around) layout of a padded axis.
+
+    Index ``m`` of ``2 count`` holds offset ``m`` for ``m < count`` and
+    ``m - 2 count`` for ``m > count``; index ``count`` is never reached by a
+    linear convolution of ``count`` points and holds offset ``count`` (any
+    value would do; this one keeps the table even).
+    """
+    m = np.arange(2 * count)
+    return np.where(m <= count, m, m - 2 * count) * spacing
+
+
+class _Transpose:
+    """Row-slab <-> column-slab redistribution of an ``(nrows, ncols)`` complex array.
+
+    Collective.  Wraps mpi4py-fft's ``Pencil.transfer``; the identity on one
+    rank.
+    """
+
+    def __init__(self, comm, shape):
+        self.shape = tuple(shape)
+        if comm.Get_size() == 1:
+            self._transfer = None
+            self.row_start, self.row_count = 0, shape[0]
+            self.col_start, self.col_count = 0, shape[1]
+            return
+        from mpi4py_fft.pencil import Pencil, Subcomm
+
+        rows = Pencil(Subcomm(comm, [0, 1]), self.shape, axis=1)
+        cols = rows.pencil(0)
+        self._transfer = rows.transfer(cols, np.complex128)
+        self.row_start, self.row_count = rows.substart[0], rows.subshape[0]
+        self.col_start, self.col_count = cols.substart[1], cols.subshape[1]
+
+    def rows_to_columns(self, row_slab, col_slab):
+        if self._transfer is None:
+            col_slab[...] = row_slab
+        else:
+            self._transfer.forward(row_slab, col_slab)
+        return col_slab
+
+    def columns_to_rows(self, col_slab, row_slab):
+        if self._transfer is None:
+            row_slab[...] = col_slab
+        else:
+            self._transfer.backward(col_slab, row_slab)
+        return row_slab
+
+
+class FFTInfluence(InfluenceOperator):
+    """``K1 * F`` applied by zero-padded FFT convolution (see module doc).
+
+    Collective on ``comm`` at construction and in :meth:`apply`.  Memory per
+    rank: the kernel spectrum ``2 nx * (ny + 1) / P`` values (real when the
+    kernel is even in x and y, as the Boussinesq kernel is) and two work
+    arrays of the same size.
+    """
+
+    name = "fft"
+
+    def __init__(self, grid, comm, elastic_constant, **kwargs):
+        super().__init__(grid, comm, elastic_constant, **kwargs)
+        nx, ny = grid.shape
+        self._n_freq_y = ny + 1
+        self._data = _Transpose(comm, (nx, self._n_freq_y))
+        layout = self.layout
+        if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
+            raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
+        self.spectrum = self._kernel_spectrum()
+        cols = self._data.col_count
+        self._rows_hat = np.empty((layout.row_count, self._n_freq_y), dtype=complex)
+        self._cols_hat = np.empty((nx, cols), dtype=complex)
+
+    def _kernel_spectrum(self):
+        """2-D spectrum of the padded kernel, x-aligned columns of this rank.
+
+        Each rank builds its slab of rows of the ``2nx * 2ny`` padded kernel,
+        transforms along y, transposes and transforms along x.  Collective.
+        """
+        grid = self.grid
+        nx, ny = grid.shape
+        padded = _Transpose(self.comm, (2 * nx, self._n_freq_y))
+        if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
+            raise RuntimeError("kernel and data spectra are distributed differently")
+        offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
+        offsets_y = _padded_offsets(ny, grid.patch_size_y)
+        kernel = self.elastic_constant * self.kernel(offsets_x[:, None], offsets_y[None, :],
+                                                     grid.half_x, grid.half_y)
+        rows_hat = np.ascontiguousarray(scipy.fft.rfft(kernel, axis=1))
+        cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
+        padded.rows_to_columns(rows_hat, cols_hat)
+        spectrum = scipy.fft.fft(cols_hat, axis=0, overwrite_x=True)
+        # an even kernel has a real spectrum: keep it real (half the memory
+        # and a cheaper product); keep it complex otherwise
+        scale = self.comm.allreduce(float(np.max(np.abs(spectrum.real), initial=0.0)), op=_mpi_max())
+        imag = self.comm.allreduce(float(np.max(np.abs(spectrum.imag), initial=0.0)), op=_mpi_max())
+        if imag <= 1e-13 * scale:
+            return np.ascontiguousarray(spectrum.real)
+        return spectrum
+
+    def _apply(self, pressure, out):
+        nx, ny = self.grid.shape
+        self._rows_hat[...] = scipy.fft.rfft(pressure, n=2 * ny, axis=1)
+        self._data.rows_to_columns(self._rows_hat, self._cols_hat)
+        full = scipy.fft.fft(self._cols_hat, n=2 * nx, axis=0)
+        full *= self.spectrum
+        self._cols_hat[...] = scipy.fft.ifft(full, axis=0, overwrite_x=True)[:nx]
+        self._data.columns_to_rows(self._cols_hat, self._rows_hat)
+        out[...] = scipy.fft.irfft(self._rows_hat, n=2 * ny, axis=1)[:, :ny]
+
+    def petsc_mat(self):
+        from .petsc import operator_mat
+
+        return operator_mat(self)
+
+
+def _mpi_max():
+    from mpi4py import MPI
+
+    return MPI.MAX

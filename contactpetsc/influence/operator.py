@@ -1,0 +1,70 @@
+"""The interface shared by the dense and FFT influence operators."""
+import numpy as np
+
+from ..grid import RowLayout
+from .kernels import boussinesq_patch
+
+
+class InfluenceOperator:
+    """Surface displacement ``u = K1 * F p`` of a pressure field on a blanket.
+
+    ``F`` is the matrix of patch coefficients of eq. (13), ``K1`` the elastic
+    constant of eq. (9).  Pressures and displacements are the rows of the
+    blanket that this rank owns (:class:`~contactpetsc.grid.RowLayout`),
+    shape ``(row_count, ny)`` or flat.
+
+    Subclasses implement ``_apply`` (no checks) and ``petsc_mat``; the public
+    :meth:`apply` checks its input, as scipy's ``LinearOperator.matvec`` does.
+
+    Parameters
+    ----------
+    grid : Grid
+    comm : mpi4py.MPI.Comm
+    elastic_constant : float
+        ``K1``, 1/MPa.
+    kernel : callable
+        ``kernel(offset_x, offset_y, half_x, half_y)``, the patch coefficient
+        (default :func:`~contactpetsc.influence.kernels.boussinesq_patch`).
+    """
+
+    name = "abstract"
+
+    def __init__(self, grid, comm, elastic_constant, kernel=boussinesq_patch):
+        self.grid = grid
+        self.comm = comm
+        self.layout = RowLayout.for_comm(grid, comm)
+        self.elastic_constant = float(elastic_constant)
+        self.kernel = kernel
+        self.matvec_count = 0
+
+    @property
+    def self_influence(self):
+        """Displacement at a patch centre per unit pressure on that patch, mm/MPa."""
+        return self.elastic_constant * float(self.kernel(0.0, 0.0, self.grid.half_x, self.grid.half_y))
+
+    def apply(self, pressure, out=None):
+        """Displacement (mm) of the local rows for a pressure (MPa). Collective.
+
+        Parameters
+        ----------
+        pressure : array_like
+            Local rows, shape ``(row_count, ny)`` or ``(row_count * ny,)``.
+        out : numpy.ndarray, optional
+            Where to write the result, shape ``(row_count, ny)``.
+        """
+        pressure = np.asarray(pressure, dtype=float)
+        if pressure.size != self.layout.local_size:
+            raise ValueError(f"pressure has {pressure.size} values on this rank, "
+                             f"the layout owns {self.layout.local_size}")
+        if out is None:
+            out = np.empty(self.layout.local_shape)
+        self.matvec_count += 1
+        self._apply(pressure.reshape(self.layout.local_shape), out)
+        return out
+
+    def _apply(self, pressure, out):
+        raise NotImplementedError
+
+    def petsc_mat(self):
+        """The operator as a PETSc matrix of size ``nx*ny`` (collective)."""
+        raise NotImplementedError

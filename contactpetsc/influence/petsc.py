@@ -1,0 +1,124 @@
+"""PETSc glue: influence operators and the bordered contact system as Mats.
+
+The contact system of one active-set step is eqs. (16) and (15) on the
+active patches ``A``::
+
+    [ M_AA   -s 1 ] [ p_A ]   [ -f_A      ]
+    [ s 1^T    0  ] [  t  ] = [ s P_N / S ]        delta = s t
+
+with ``M = K1 F`` and ``s`` the self-influence of a patch (mm/MPa), which
+puts the border on the scale of ``M``'s diagonal.  Inactive patches keep
+their place in the vector (the layout is fixed across active-set steps) and
+get the rows ``s p_i = 0``: the operator masks them, so one KSP and its work
+vectors serve every step.
+"""
+import numpy as np
+from mpi4py import MPI
+from petsc4py import PETSc
+
+
+class _OperatorContext:
+    """MatPython context applying an :class:`InfluenceOperator`."""
+
+    def __init__(self, operator):
+        self.operator = operator
+
+    def mult(self, mat, x, y):
+        y.array[:] = self.operator.apply(x.array_r).ravel()
+
+
+def operator_mat(operator):
+    """A shell PETSc matrix applying ``operator``. Collective."""
+    n_local, n = operator.layout.local_size, operator.grid.size
+    mat = PETSc.Mat().createPython(((n_local, n), (n_local, n)), _OperatorContext(operator),
+                                   comm=operator.comm)
+    mat.setUp()
+    return mat
+
+
+def system_sizes(operator):
+    """Local and global sizes of the bordered system (``t`` on the last rank)."""
+    comm = operator.comm
+    last = comm.Get_rank() == comm.Get_size() - 1
+    n_local = operator.layout.local_size + (1 if last else 0)
+    return n_local, operator.grid.size + 1
+
+
+class ContactSystem:
+    """The bordered contact system as a MatPython context (see module doc).
+
+    Parameters
+    ----------
+    operator : InfluenceOperator
+    scale : float
+        ``s``, mm/MPa.
+    """
+
+    def __init__(self, operator, scale):
+        self.operator = operator
+        self.scale = float(scale)
+        self.comm = operator.comm
+        self.n_local = operator.layout.local_size
+        self.owns_approach = self.comm.Get_rank() == self.comm.Get_size() - 1
+        self.active = np.ones(self.n_local, dtype=bool)
+        self._sums = np.zeros(2)
+        self._reduced = np.zeros(2)
+
+    def set_active(self, active):
+        """Set the local active mask (flat boolean array). Not collective."""
+        self.active = np.asarray(active, dtype=bool).ravel().copy()
+
+    def split(self, x_array):
+        """``(p_local, t)`` from the local part of a system vector. Collective."""
+        pressure = np.where(self.active, x_array[:self.n_local], 0.0)
+        self._sums[0] = x_array[self.n_local] if self.owns_approach else 0.0
+        self._sums[1] = 0.0
+        self.comm.Allreduce(self._sums, self._reduced, op=MPI.SUM)
+        return pressure, float(self._reduced[0])
+
+    def mult(self, mat, x, y):
+        xa, ya = x.array_r, y.array
+        pressure = np.where(self.active, xa[:self.n_local], 0.0)
+        self._sums[0] = xa[self.n_local] if self.owns_approach else 0.0
+        self._sums[1] = pressure.sum()
+        self.comm.Allreduce(self._sums, self._reduced, op=MPI.SUM)
+        t, load_sum = self._reduced
+        displacement = self.operator.apply(pressure).ravel()
+        ya[:self.n_local] = np.where(self.active, displacement - self.scale * t,
+                                     self.scale * xa[:self.n_local])
+        if self.owns_approach:
+            ya[self.n_local] = self.scale * load_sum
+
+    def mat(self):
+        """The PETSc shell matrix. Collective."""
+        sizes = system_sizes(self.operator)
+        mat = PETSc.Mat().createPython((sizes, sizes), self, comm=self.comm)
+        mat.setUp()
+        return mat
+
+
+def assemble_system(dense_operator, active, scale):
+    """The bordered system of one step assembled as a PETSc dense matrix.
+
+    For the direct (LU) solve with the dense operator.  Inactive rows and
+    columns become ``s`` on the diagonal.  Collective.
+    """
+    comm = dense_operator.comm
+    n_local, n = system_sizes(dense_operator)
+    rows = dense_operator.layout.local_size
+    active = np.asarray(active, dtype=bool).ravel()
+    active_global = np.concatenate(comm.allgather(active))
+    mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=comm)
+    mat.setUp()
+    block = mat.getDenseArray()
+    block[:rows, :-1] = dense_operator.local_rows() * active_global[None, :]
+    block[:rows, -1] = -scale
+    block[:rows][~active] = 0.0
+    start = dense_operator.layout.row_start * dense_operator.grid.ny
+    inactive = np.flatnonzero(~active)
+    block[inactive, start + inactive] = scale
+    if n_local > rows:
+        block[rows, :-1] = scale * active_global
+        block[rows, -1] = 0.0
+    mat.assemble()
+    return mat

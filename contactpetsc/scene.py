@@ -1,0 +1,396 @@
+"""Read and validate a scene file (TOML) into frozen dataclasses.
+
+A scene describes one contact problem: the gap between the bodies, the two
+materials, the load, the blanket, the solver and the outputs.  Units are mm,
+N and MPa throughout (see README, "Units").  Every field is checked; a bad one
+raises :class:`~contactpetsc.errors.SceneError` naming the field and what is
+allowed.  Under MPI rank 0 reads the files and broadcasts their bytes, so all
+ranks validate the same input and fail together.
+"""
+import io
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SceneError
+from .geometry import HeightMapGap, QuadraticGap
+from .grid import Grid
+from .materials import Material
+
+OPERATORS = ("auto", "dense", "fft")
+LINEAR_SOLVERS = ("gmres", "direct")
+METHODS = ("active-set",)
+EDGE_POLICIES = ("error", "warn")
+FORMATS = ("xdmf", "vtk", "summary")
+FIELDS = ("pressure", "displacement", "gap", "initial_gap", "contact")
+HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
+# the dense operator is chosen by "auto" up to this many patches
+AUTO_DENSE_LIMIT = 4096
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How to solve (see README, "Solver")."""
+
+    method: str = "active-set"
+    operator: str = "auto"
+    linear_solver: str = "gmres"
+    rtol: float = 1e-12
+    max_linear_iterations: int = 5000
+    gmres_restart: int = 200
+    max_active_set_iterations: int = 100
+    gap_tolerance: float = 1e-9
+    on_edge_contact: str = "error"
+    petsc_options: dict = field(default_factory=dict)
+
+    def resolved_operator(self, grid):
+        if self.operator != "auto":
+            return self.operator
+        return "dense" if grid.size <= AUTO_DENSE_LIMIT else "fft"
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """What to write and where."""
+
+    directory: str = "output"
+    formats: tuple = FORMATS
+    fields: tuple = FIELDS
+    basename: str = "contact"
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One validated contact problem."""
+
+    title: str
+    geometry: object
+    body1: Material
+    body2: Material
+    normal_force: float
+    grid: Grid
+    solver: SolverSettings
+    output: OutputSettings
+    source: str = "<string>"
+
+
+class _Table:
+    """A TOML table being validated; remembers which keys were read."""
+
+    def __init__(self, data, path):
+        if not isinstance(data, dict):
+            raise SceneError(path or "<top>", f"must be a table, got {_type_name(data)}")
+        self.data = data
+        self.path = path
+        self.seen = set()
+
+    def key(self, name):
+        return f"{self.path}.{name}" if self.path else name
+
+    def has(self, name):
+        return name in self.data
+
+    def raw(self, name, default=None, required=False):
+        self.seen.add(name)
+        if name not in self.data:
+            if required:
+                raise SceneError(self.key(name), "is required but missing")
+            return default
+        return self.data[name]
+
+    def table(self, name, required=True):
+        value = self.raw(name, default=None, required=required)
+        return None if value is None else _Table(value, self.key(name))
+
+    def number(self, name, default=None, required=False, positive=False,
+               minimum=None, maximum=None, below=None, allow_inf=False):
+        value = self.raw(name, default=default, required=required)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(self.key(name), f"must be a number, got {_type_name(value)} {value!r}")
+        value = float(value)
+        if math.isnan(value):
+            raise SceneError(self.key(name), "must be a number, got NaN")
+        if math.isinf(value) and not allow_inf:
+            raise SceneError(self.key(name), "must be finite, got inf")
+        if positive and not value > 0:
+            raise SceneError(self.key(name), f"must be > 0, got {value:g}")
+        if minimum is not None and value < minimum:
+            raise SceneError(self.key(name), f"must be >= {minimum:g}, got {value:g}")
+        if maximum is not None and value > maximum:
+            raise SceneError(self.key(name), f"must be <= {maximum:g}, got {value:g}")
+        if below is not None and not value < below:
+            raise SceneError(self.key(name), f"must be < {below:g}, got {value:g}")
+        return value
+
+    def integer(self, name, default=None, required=False, minimum=None):
+        value = self.raw(name, default=default, required=required)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(self.key(name), f"must be an integer, got {_type_name(value)} {value!r}")
+        if minimum is not None and value < minimum:
+            raise SceneError(self.key(name), f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    def string(self, name, default=None, required=False, choices=None):
+        value = self.raw(name, default=default, required=required)
+        if value is None:
+            return None
+        if not isinstance(value, str):
+            raise SceneError(self.key(name), f"must be a string, got {_type_name(value)} {value!r}")
+        if choices is not None and value not in choices:
+            raise SceneError(self.key(name), f"must be one of {', '.join(map(repr, choices))}; got {value!r}")
+        return value
+
+    def boolean(self, name, default=None):
+        value = self.raw(name, default=default)
+        if value is not None and not isinstance(value, bool):
+            raise SceneError(self.key(name), f"must be true or false, got {_type_name(value)} {value!r}")
+        return value
+
+    def string_list(self, name, default, choices):
+        value = self.raw(name, default=None)
+        if value is None:
+            return tuple(default)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise SceneError(self.key(name), f"must be a list of strings, got {value!r}")
+        for item in value:
+            if item not in choices:
+                raise SceneError(self.key(name), f"has {item!r}; allowed: {', '.join(map(repr, choices))}")
+        if len(set(value)) != len(value):
+            raise SceneError(self.key(name), f"lists an entry twice: {value!r}")
+        return tuple(value)
+
+    def finish(self):
+        unknown = sorted(set(self.data) - self.seen)
+        if unknown:
+            allowed = ", ".join(sorted(self.seen))
+            raise SceneError(self.key(unknown[0]), f"is not a known field (known here: {allowed})")
+
+
+def _type_name(value):
+    return {bool: "boolean", int: "integer", float: "number", str: "string",
+            list: "list", dict: "table"}.get(type(value), type(value).__name__)
+
+
+def _read_material(table):
+    rigid = table.boolean("rigid", default=False)
+    if rigid:
+        for name in ("young_modulus", "poisson_ratio"):
+            if table.has(name):
+                raise SceneError(table.key(name), "must not be given for a rigid body (rigid = true)")
+        table.finish()
+        return Material.rigid()
+    young = table.number("young_modulus", required=True, positive=True)
+    nu = table.number("poisson_ratio", required=True, minimum=-1.0, below=0.5)
+    if nu <= -1.0:
+        raise SceneError(table.key("poisson_ratio"), f"must be > -1, got {nu:g}")
+    table.finish()
+    return Material(young, nu)
+
+
+def _read_grid(table):
+    size_x = table.number("size_x", required=True, positive=True)
+    size_y = table.number("size_y", required=True, positive=True)
+    counts = []
+    for axis, size in (("x", size_x), ("y", size_y)):
+        count_key, patch_key = f"patches_{axis}", f"patch_size_{axis}"
+        if table.has(count_key) and table.has(patch_key):
+            raise SceneError(table.key(patch_key), f"give either {count_key} or {patch_key}, not both")
+        if table.has(patch_key):
+            patch = table.number(patch_key, positive=True)
+            count = round(size / patch)
+            if count < 1 or abs(count * patch - size) > 1e-9 * size:
+                raise SceneError(table.key(patch_key),
+                                 f"must divide size_{axis} = {size:g} into a whole number of patches, got {patch:g}")
+        else:
+            count = table.integer(count_key, required=True, minimum=1)
+        counts.append(count)
+    centre_x = table.number("centre_x", default=0.0)
+    centre_y = table.number("centre_y", default=0.0)
+    table.finish()
+    return Grid(counts[0], counts[1], size_x, size_y, centre_x, centre_y)
+
+
+def _read_geometry(table, grid, base_dir, comm):
+    kind = table.string("type", required=True, choices=("quadratic", "height_map"))
+    if kind == "quadratic":
+        radius_x = table.number("radius_x", required=True, positive=True, allow_inf=True)
+        radius_y = table.number("radius_y", required=True, positive=True, allow_inf=True)
+        origin_x = table.number("origin_x", default=0.0)
+        origin_y = table.number("origin_y", default=0.0)
+        table.finish()
+        return QuadraticGap(radius_x, radius_y, origin_x, origin_y)
+    name = table.string("file", required=True)
+    scale = table.number("scale", default=1.0, positive=True)
+    table.finish()
+    values = _read_height_map(table.key("file"), os.path.join(base_dir, name), comm)
+    if values.shape != grid.shape:
+        raise SceneError(table.key("file"),
+                         f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}")
+    if not np.all(np.isfinite(values)):
+        raise SceneError(table.key("file"), "contains NaN or infinite values")
+    return HeightMapGap(scale * values)
+
+
+def _read_height_map(key, path, comm):
+    """Rank 0 reads the array and broadcasts it (or the reason it could not)."""
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in HEIGHT_MAP_SUFFIXES:
+        raise SceneError(key, f"must end in one of {', '.join(HEIGHT_MAP_SUFFIXES)}, got {path!r}")
+    payload = None
+    if comm is None or comm.Get_rank() == 0:
+        try:
+            if suffix == ".npy":
+                values = np.load(path, allow_pickle=False)
+            else:
+                values = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, ndmin=2)
+            payload = ("ok", np.asarray(values, dtype=float))
+        except (OSError, ValueError) as error:
+            payload = ("error", f"cannot read {path!r}: {error}")
+    if comm is not None:
+        payload = comm.bcast(payload, root=0)
+    status, content = payload
+    if status == "error":
+        raise SceneError(key, content)
+    if content.ndim != 2:
+        raise SceneError(key, f"must hold a 2-D array, got {content.ndim} dimension(s)")
+    return content
+
+
+def _read_solver(table):
+    if table is None:
+        return SolverSettings()
+    defaults = SolverSettings()
+    settings = SolverSettings(
+        method=table.string("method", default=defaults.method, choices=METHODS),
+        operator=table.string("operator", default=defaults.operator, choices=OPERATORS),
+        linear_solver=table.string("linear_solver", default=defaults.linear_solver, choices=LINEAR_SOLVERS),
+        rtol=table.number("rtol", default=defaults.rtol, positive=True, below=1.0),
+        max_linear_iterations=table.integer("max_linear_iterations", default=defaults.max_linear_iterations, minimum=1),
+        gmres_restart=table.integer("gmres_restart", default=defaults.gmres_restart, minimum=1),
+        max_active_set_iterations=table.integer("max_active_set_iterations",
+                                                default=defaults.max_active_set_iterations, minimum=1),
+        gap_tolerance=table.number("gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0),
+        on_edge_contact=table.string("on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES),
+        petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),
+    )
+    table.finish()
+    if settings.linear_solver == "direct" and settings.operator == "fft":
+        raise SceneError(table.key("linear_solver"),
+                         "'direct' needs the assembled operator: set solver.operator = 'dense' or 'auto'")
+    return settings
+
+
+def _read_petsc_options(table):
+    """PETSc options for the contact KSP, pushed under the prefix ``cs_``.
+
+    Keys are option names without the prefix and leading dash (``ksp_type``,
+    ``ksp_monitor``); values are strings, numbers or booleans (``true`` for a
+    flag).  Only KSP and PC options apply to the contact solve.
+    """
+    if table is None:
+        return {}
+    options = {}
+    for name, value in table.data.items():
+        key = table.key(name)
+        if not (name.startswith("ksp_") or name.startswith("pc_")):
+            raise SceneError(key, "unknown solver option: PETSc options of the contact solve start with 'ksp_' or 'pc_'")
+        if isinstance(value, bool):
+            text = "" if value else None
+        elif isinstance(value, (int, float, str)):
+            if isinstance(value, float) and not math.isfinite(value):
+                raise SceneError(key, f"must be finite, got {value!r}")
+            text = str(value)
+        else:
+            raise SceneError(key, f"must be a string, number or boolean, got {_type_name(value)}")
+        if text is not None:
+            options[name] = text
+        table.seen.add(name)
+    return options
+
+
+def _read_output(table, override_directory):
+    defaults = OutputSettings()
+    if table is None:
+        return OutputSettings(directory=override_directory or defaults.directory)
+    directory = table.string("directory", default=defaults.directory)
+    settings = OutputSettings(
+        directory=override_directory or directory,
+        formats=table.string_list("formats", defaults.formats, FORMATS),
+        fields=table.string_list("fields", defaults.fields, FIELDS),
+        basename=table.string("basename", default=defaults.basename),
+    )
+    if not settings.basename or os.sep in settings.basename:
+        raise SceneError(table.key("basename"), f"must be a plain file name, got {settings.basename!r}")
+    table.finish()
+    return settings
+
+
+def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_directory=None):
+    """Build a :class:`Scene` from TOML text.
+
+    Collective on ``comm`` when the scene has a height map (rank 0 reads it);
+    ``comm=None`` reads it on the calling process.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError("<file>", f"is not valid TOML: {error}") from None
+    top = _Table(data, "")
+    title = top.string("title", default=os.path.basename(source))
+    top.string("description", default="")
+    grid = _read_grid(top.table("blanket"))
+    materials = top.table("materials")
+    body1 = _read_material(materials.table("body1"))
+    body2 = _read_material(materials.table("body2"))
+    materials.finish()
+    if body1.is_rigid and body2.is_rigid:
+        raise SceneError("materials", "at most one body can be rigid")
+    load = top.table("load")
+    normal_force = load.number("normal_force", required=True, positive=True)
+    load.finish()
+    geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
+    solver = _read_solver(top.table("solver", required=False))
+    output = _read_output(top.table("output", required=False), output_directory)
+    top.finish()
+    if solver.linear_solver == "direct" and solver.resolved_operator(grid) != "dense":
+        raise SceneError("solver.linear_solver",
+                         f"'direct' needs the dense operator, but 'auto' picks 'fft' for {grid.size} patches")
+    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source)
+
+
+def load_scene(path, comm=None, output_directory=None):
+    """Read and validate a scene file.
+
+    Collective on ``comm`` (an mpi4py communicator, or None for one process):
+    rank 0 reads the file and broadcasts its text, then every rank validates
+    it, so an error is raised on all ranks alike.
+
+    Parameters
+    ----------
+    path : str
+        The TOML scene file.
+    output_directory : str, optional
+        Overrides ``output.directory`` (the command line's ``--output``).
+    """
+    payload = None
+    if comm is None or comm.Get_rank() == 0:
+        try:
+            with open(path, "rb") as stream:
+                payload = ("ok", stream.read().decode("utf-8"))
+        except (OSError, UnicodeDecodeError) as error:
+            payload = ("error", f"cannot read scene file {path!r}: {error}")
+    if comm is not None:
+        payload = comm.bcast(payload, root=0)
+    status, content = payload
+    if status == "error":
+        raise SceneError("<file>", content)
+    base_dir = os.path.dirname(os.path.abspath(path))
+    return scene_from_text(content, base_dir=base_dir, source=path, comm=comm,
+                           output_directory=output_directory)

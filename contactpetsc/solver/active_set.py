@@ -1,0 +1,235 @@
+"""The paper's iterative scheme with a PETSc KSP per step (eqs. (15)-(16)).
+
+Start from the whole blanket, solve the bordered system for the pressures
+and the approach, drop the patches whose pressure is negative, and repeat
+until the set no longer changes.  Unlike the paper's scheme a dropped patch
+comes back when its gap turns negative (penetration), so the final state
+satisfies ``p >= 0``, ``gap >= 0`` and ``p * gap = 0`` on the whole blanket:
+this is the primal-dual active-set rule (Hintermueller, Ito & Kunisch, SIAM
+J. Optim. 13 (2003) 865), which reduces to the paper's on the first steps.
+If an active set repeats (a cycle) the solver falls back to the paper's
+rule, which only removes patches and so terminates.
+"""
+import hashlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from ..errors import ConvergenceError, SceneError
+from ..influence.petsc import ContactSystem, assemble_system
+from .petsc_options import PREFIX, ScopedOptions, unused_options
+
+
+@dataclass
+class StepRecord:
+    """One active-set step."""
+
+    step: int
+    active_patches: int
+    ksp_iterations: int
+    ksp_residual: float
+    ksp_reason: str
+    removed: int
+    added: int
+    approach: float
+    wall_time: float
+
+
+@dataclass
+class ActiveSetOutcome:
+    """What the active-set iteration returns (local arrays are flat)."""
+
+    pressure: np.ndarray
+    displacement: np.ndarray
+    active: np.ndarray
+    approach: float
+    steps: list = field(default_factory=list)
+    converged: bool = False
+    fallback_used: bool = False
+
+
+def _reason_name(reason):
+    for name, value in vars(PETSc.KSP.ConvergedReason).items():
+        if not name.startswith("_") and value == reason:
+            return name
+    return str(reason)
+
+
+class ActiveSetSolver:
+    """Solve frictionless normal contact on a blanket (collective throughout).
+
+    Parameters
+    ----------
+    operator : InfluenceOperator
+    gap : numpy.ndarray
+        Initial gap ``f`` on the local rows, mm.
+    normal_force : float
+        Total load ``P_N``, N.
+    settings : SolverSettings
+    monitor : callable, optional
+        Called on every rank with each :class:`StepRecord`.
+    """
+
+    def __init__(self, operator, gap, normal_force, settings, monitor=None):
+        self.operator = operator
+        self.comm = operator.comm
+        self.gap = np.asarray(gap, dtype=float).ravel()
+        self.normal_force = float(normal_force)
+        self.settings = settings
+        self.monitor = monitor
+        self.scale = operator.self_influence
+        self.system = ContactSystem(operator, self.scale)
+        self.direct = settings.linear_solver == "direct"
+        self.ksp = None
+        self.x, self.b = self._create_vectors()
+
+    # -- set-up ---------------------------------------------------------
+    def _create_ksp(self):
+        ksp = PETSc.KSP().create(comm=self.comm)
+        ksp.setOptionsPrefix(PREFIX)
+        settings = self.settings
+        if self.direct:
+            ksp.setType(PETSc.KSP.Type.PREONLY)
+            pc = ksp.getPC()
+            if self.comm.Get_size() == 1:
+                pc.setType(PETSc.PC.Type.LU)
+            else:
+                pc.setType(PETSc.PC.Type.REDUNDANT)
+        else:
+            self.shell = self.system.mat()
+            ksp.setOperators(self.shell)
+            ksp.setType(PETSc.KSP.Type.GMRES)
+            ksp.setGMRESRestart(settings.gmres_restart)
+            ksp.getPC().setType(PETSc.PC.Type.NONE)
+            ksp.setInitialGuessNonzero(True)
+        ksp.setTolerances(rtol=settings.rtol, atol=0.0, max_it=settings.max_linear_iterations)
+        ksp.setConvergenceHistory()
+        ksp.setFromOptions()
+        return ksp
+
+    def _check_options_used(self):
+        """Raise if PETSc ignored a scene option (after the first solve, when
+        the KSP has read all of them, ``-ksp_view`` included)."""
+        if not self.settings.petsc_options:
+            return
+        left = unused_options() or []
+        names = sorted(name[len(PREFIX):] for name in left
+                       if name[len(PREFIX):] in self.settings.petsc_options)
+        # every rank read the same options, but agree anyway before raising
+        names = self.comm.bcast(names, root=0)
+        if names:
+            raise SceneError(f"solver.petsc_options.{names[0]}",
+                             "unknown solver option: PETSc did not use it for the contact KSP "
+                             "(check the name against the KSP/PC manual pages)")
+
+    def _create_vectors(self):
+        from ..influence.petsc import system_sizes
+
+        sizes = system_sizes(self.operator)
+        x = PETSc.Vec().createMPI(sizes, comm=self.comm)
+        return x, x.duplicate()
+
+    # -- one step -------------------------------------------------------
+    def _assemble_rhs(self, active):
+        b = self.b.array
+        n = self.system.n_local
+        b[:n] = np.where(active, -self.gap, 0.0)
+        if self.system.owns_approach:
+            b[n] = self.scale * self.normal_force / self.operator.grid.patch_area
+
+    def _solve_linear(self, active):
+        self.system.set_active(active)
+        x = self.x.array
+        x[:self.system.n_local][~active] = 0.0
+        if self.direct:
+            mat = assemble_system(self.operator, active, self.scale)
+            self.ksp.setOperators(mat)
+        self.ksp.solve(self.b, self.x)
+        reason = self.ksp.getConvergedReason()
+        if reason < 0:
+            history = list(self.ksp.getConvergenceHistory())
+            raise ConvergenceError(
+                f"the linear solve of the contact system diverged: {_reason_name(reason)} after "
+                f"{self.ksp.getIterationNumber()} iterations, residual {self.ksp.getResidualNorm():.3e} "
+                f"(raise solver.max_linear_iterations or loosen solver.rtol; "
+                f"-{PREFIX}ksp_monitor shows the history)", history)
+        pressure, t = self.system.split(self.x.array_r)
+        return pressure, self.scale * t, reason
+
+    def _gap_tolerance(self, approach, displacement):
+        scale = max(abs(approach), self._global_max(np.abs(displacement)))
+        return self.settings.gap_tolerance * scale
+
+    def _global_max(self, values):
+        return self.comm.allreduce(float(np.max(values, initial=0.0)), op=MPI.MAX)
+
+    def _global_sum(self, values):
+        return self.comm.allreduce(values, op=MPI.SUM)
+
+    def _fingerprint(self, active):
+        digest = hashlib.sha1(np.packbits(active).tobytes()).hexdigest()
+        return tuple(self.comm.allgather(digest))
+
+    # -- the iteration --------------------------------------------------
+    def solve(self, active=None):
+        """Run the active-set iteration. Collective.
+
+        Parameters
+        ----------
+        active : numpy.ndarray, optional
+            Initial local active mask; the whole blanket by default.
+        """
+        active = np.ones(self.system.n_local, dtype=bool) if active is None else active.ravel().copy()
+        with ScopedOptions(self.settings.petsc_options):
+            if self.ksp is None:
+                self.ksp = self._create_ksp()
+            return self._iterate(active)
+
+    def _iterate(self, active):
+        self.x.set(0.0)
+        seen = {self._fingerprint(active)}
+        outcome = ActiveSetOutcome(None, None, active, 0.0)
+        drop_only = False
+        for step in range(1, self.settings.max_active_set_iterations + 1):
+            started = time.perf_counter()
+            self._assemble_rhs(active)
+            pressure, approach, reason = self._solve_linear(active)
+            if step == 1:
+                self._check_options_used()
+            displacement = self.operator.apply(pressure).ravel()
+            gap = self.gap + displacement - approach
+            tolerance = self._gap_tolerance(approach, displacement)
+            keep = active & (pressure > 0.0)
+            enter = np.zeros_like(active) if drop_only else (~active) & (gap < -tolerance)
+            new_active = keep | enter
+            removed, added, count = self._global_sum(
+                np.array([np.count_nonzero(active & ~keep), np.count_nonzero(enter),
+                          np.count_nonzero(active)]))
+            record = StepRecord(step, int(count), self.ksp.getIterationNumber(),
+                                self.ksp.getResidualNorm(), _reason_name(reason),
+                                int(removed), int(added), approach, time.perf_counter() - started)
+            outcome.steps.append(record)
+            if self.monitor is not None:
+                self.monitor(record)
+            outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
+            outcome.active = active
+            if removed == 0 and added == 0:
+                outcome.converged = True
+                break
+            fingerprint = self._fingerprint(new_active)
+            if fingerprint in seen and not drop_only:
+                drop_only = True
+                outcome.fallback_used = True
+                new_active = keep
+            seen.add(fingerprint)
+            active = new_active
+        if not outcome.converged:
+            raise ConvergenceError(
+                f"the active set did not settle in {self.settings.max_active_set_iterations} steps "
+                f"(last step removed {removed} and added {added} patches; "
+                f"raise solver.max_active_set_iterations)",
+                outcome.steps)
+        return outcome

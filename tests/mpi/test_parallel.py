@@ -1,0 +1,69 @@
+"""Assertions that hold on any number of ranks.
+
+The suite runs this file serially and under ``mpiexec -n 2`` and ``-n 4``
+(tests/test_mpi.py).  Distributed answers are compared with the same
+computation on ``COMM_SELF`` in the same process.
+"""
+import numpy as np
+import pytest
+from mpi4py import MPI
+from numpy.testing import assert_allclose
+
+from contactpetsc.grid import Grid, RowLayout
+from contactpetsc.influence import make_operator
+from contactpetsc.solver import solve
+from tests.helpers import global_norm, hertz_scene
+
+WORLD = MPI.COMM_WORLD
+K1 = 2.76e-6
+
+
+def random_pressure(grid, seed=3):
+    return np.random.default_rng(seed).uniform(0.0, 1000.0, grid.shape)
+
+
+@pytest.mark.parametrize("shape, size", [((37, 53), (7.4, 3.18)), ((16, 5), (1.0, 4.0))])
+def test_dense_and_fft_operators_agree(shape, size):
+    grid = Grid(*shape, *size, centre_x=0.3, centre_y=-1.1)
+    assert grid.half_x != grid.half_y
+    layout = RowLayout.for_comm(grid, WORLD)
+    pressure = random_pressure(grid)[layout.rows]
+    dense = make_operator("dense", grid, WORLD, K1).apply(pressure)
+    fft = make_operator("fft", grid, WORLD, K1).apply(pressure)
+    error = global_norm(WORLD, fft - dense) / global_norm(WORLD, dense)
+    assert error < 1e-12, f"dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+
+
+def test_operator_matches_direct_summation_and_is_symmetric():
+    grid = Grid(9, 14, 2.0, 5.0)
+    layout = RowLayout.for_comm(grid, WORLD)
+    operator = make_operator("fft", grid, WORLD, K1)
+    from contactpetsc.influence.kernels import boussinesq_patch
+
+    p_global = random_pressure(grid, seed=5)
+    q_global = random_pressure(grid, seed=6)
+    x, y = np.meshgrid(grid.x, grid.y, indexing="ij")
+    xs, ys = x.ravel(), y.ravel()
+    matrix = K1 * boussinesq_patch(xs[None, :] - xs[:, None], ys[None, :] - ys[:, None], grid.half_x, grid.half_y)
+    expected = (matrix @ p_global.ravel()).reshape(grid.shape)[layout.rows]
+    applied = operator.apply(p_global[layout.rows])
+    assert_allclose(applied, expected, rtol=1e-12, atol=1e-15 * np.abs(expected).max())
+    # dot test: <M p, q> = <p, M q>
+    left = WORLD.allreduce(float(np.sum(applied * q_global[layout.rows])))
+    right = WORLD.allreduce(float(np.sum(p_global[layout.rows] * operator.apply(q_global[layout.rows]))))
+    assert abs(left - right) <= 1e-13 * abs(left)
+
+
+@pytest.mark.parametrize("operator, linear_solver, n", [("fft", "gmres", 24), ("dense", "gmres", 16),
+                                                        ("dense", "direct", 16)])
+def test_distributed_solve_matches_one_rank(operator, linear_solver, n):
+    scene = hertz_scene(n=n, operator=operator, linear_solver=linear_solver, rtol=1e-13)
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    pressure = distributed.allgather("pressure")
+    reference = alone.pressure
+    error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
+    assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: relative pressure difference {error:.2e}"
+    assert distributed.summary["active_set_iterations"] == alone.summary["active_set_iterations"]
+    assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
+    np.testing.assert_array_equal(distributed.allgather("contact"), alone.fields["contact"])

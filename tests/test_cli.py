@@ -1,0 +1,81 @@
+"""The command line end to end: run a scene, read its summary; info."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tests.helpers import small_scene_dict, to_toml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run(args, ranks=None, timeout=300):
+    command = [sys.executable, "-m", "contactpetsc", *args]
+    if ranks:
+        command = ["mpiexec", "-n", str(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+def test_info_reports_one_mpi_library():
+    completed = run(["info", "--json"])
+    assert completed.returncode == 0, completed.stderr
+    report = json.loads(completed.stdout)
+    assert len(report["mpi_libraries_loaded"]) == 1, report["mpi_libraries_loaded"]
+    assert report["petsc"].startswith("3.")
+
+
+@pytest.mark.parametrize("ranks", [None, 2])
+def test_run_paper_hertz_scene(tmp_path, ranks):
+    completed = run(["run", os.path.join(ROOT, "configs", "hertz.toml"), "--output", str(tmp_path)], ranks=ranks)
+    assert completed.returncode == 0, completed.stderr
+    with open(tmp_path / "summary.json") as stream:
+        summary = json.load(stream)
+    assert summary["mpi_ranks"] == (ranks or 1)
+    assert summary["reference"]["error_max_pressure"] < 5e-3
+    assert "step   1" in completed.stdout and "max pressure" in completed.stdout
+    # progress is printed once, by rank 0
+    assert completed.stdout.count("max pressure") == 1
+    for name in ("contact.xdmf", "contact.h5", "contact.vtu"):
+        assert (tmp_path / name).exists()
+
+
+def test_petsc_options_reach_the_contact_ksp(tmp_path):
+    scene = small_scene_dict(output=str(tmp_path))
+    # ksp_converged_reason is read only when the KSP solves: still a known option
+    scene["solver"]["petsc_options"] = {"ksp_type": "fgmres", "ksp_converged_reason": True}
+    path = tmp_path / "scene.toml"
+    path.write_text(to_toml(scene))
+    completed = run(["run", str(path), "--quiet", "-cs_ksp_monitor", "-cs_ksp_view"])
+    assert completed.returncode == 0, completed.stderr
+    assert "Residual norm" in completed.stdout
+    assert "type: fgmres" in completed.stdout
+    assert "Linear cs_ solve converged" in completed.stdout
+    # the command line wins over the scene
+    completed = run(["run", str(path), "--quiet", "-cs_ksp_type", "bcgs", "-cs_ksp_view"])
+    assert completed.returncode == 0, completed.stderr
+    assert "type: bcgs" in completed.stdout
+
+
+def test_quiet_prints_nothing_on_success(tmp_path):
+    scene = small_scene_dict(output=str(tmp_path))
+    path = tmp_path / "scene.toml"
+    path.write_text(to_toml(scene))
+    completed = run(["run", str(path), "--quiet"])
+    assert completed.returncode == 0 and completed.stdout == ""
+
+
+def test_edge_contact_is_reported(tmp_path):
+    scene = small_scene_dict(output=str(tmp_path))
+    scene["blanket"].update(size_x=4.0, size_y=4.0)  # smaller than the contact ellipse
+    path = tmp_path / "scene.toml"
+    path.write_text(to_toml(scene))
+    completed = run(["run", str(path)])
+    assert completed.returncode == 4
+    assert "reaches the edge of the blanket" in completed.stderr
+    scene["solver"]["on_edge_contact"] = "warn"
+    path.write_text(to_toml(scene))
+    completed = run(["run", str(path)])
+    assert completed.returncode == 0
+    assert "warning: the contact region reaches the edge" in completed.stdout

@@ -1,0 +1,113 @@
+"""Write-then-read round trips of the XDMF/HDF5, VTK and JSON outputs."""
+import json
+import os
+
+import meshio
+import numpy as np
+import pytest
+from mpi4py import MPI
+from numpy.testing import assert_allclose, assert_array_equal
+
+from contactpetsc.io import write_result
+from contactpetsc.solver import solve
+from tests.helpers import hertz_scene
+
+REQUIRED_SUMMARY_KEYS = ["max_pressure", "approach", "total_load", "contact_area", "semi_axis_x",
+                         "semi_axis_y", "active_set_iterations", "ksp_iterations", "wall_time",
+                         "contactpetsc_version", "petsc_version"]
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("out")
+    scene = hertz_scene(n=12, ny=9, size=10.16, size_y=12.0, output=str(directory))
+    result = solve(scene, comm=MPI.COMM_SELF)
+    paths = write_result(result)
+    return result, directory, paths
+
+
+def cell_field(mesh, name):
+    return np.concatenate([np.asarray(block) for block in mesh.cell_data[name]]).ravel()
+
+
+def expected_fields(result):
+    return {name: np.asarray(values, dtype=float).ravel() for name, values in result.fields.items()}
+
+
+def test_files_written(written):
+    result, directory, paths = written
+    names = sorted(os.path.basename(p) for p in paths)
+    assert names == ["contact.h5", "contact.vtu", "contact.xdmf", "summary.json"]
+
+
+@pytest.mark.parametrize("filename", ["contact.xdmf", "contact.vtu"])
+def test_meshio_reads_fields_back(written, filename):
+    result, directory, _ = written
+    mesh = meshio.read(os.path.join(directory, filename))
+    grid = result.grid
+    assert len(mesh.points) == (grid.nx + 1) * (grid.ny + 1)
+    assert sum(len(block.data) for block in mesh.cells) == grid.nx * grid.ny
+    for name, values in expected_fields(result).items():
+        assert_allclose(cell_field(mesh, name), values, rtol=0, atol=0, err_msg=name)
+    # the first cell is patch (0, 0): its corners are the blanket's lower-left patch
+    corners = mesh.points[mesh.cells[0].data[0]]
+    assert_allclose(corners[:, 0].min(), grid.x_edges[0])
+    assert_allclose(corners[:, 1].max(), grid.y_edges[1])
+
+
+def _vtk_cell_arrays(output):
+    cell_data = output.GetCellData()
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    return {cell_data.GetArrayName(i): vtk_to_numpy(cell_data.GetArray(i)).ravel()
+            for i in range(cell_data.GetNumberOfArrays())}
+
+
+def test_vtk_xdmf_reader_reads_fields_back(written):
+    vtk = pytest.importorskip("vtk")
+    result, directory, _ = written
+    reader = vtk.vtkXdmf3Reader() if hasattr(vtk, "vtkXdmf3Reader") else vtk.vtkXdmfReader()
+    reader.SetFileName(os.path.join(directory, "contact.xdmf"))
+    reader.Update()
+    output = reader.GetOutputDataObject(0)
+    if output.IsA("vtkMultiBlockDataSet"):
+        output = output.GetBlock(0)
+    assert output.GetNumberOfCells() == result.grid.size
+    arrays = _vtk_cell_arrays(output)
+    for name, values in expected_fields(result).items():
+        assert_allclose(arrays[name], values, rtol=0, atol=0, err_msg=name)
+
+
+def test_vtk_xml_reader_reads_fields_back(written):
+    vtk = pytest.importorskip("vtk")
+    result, directory, _ = written
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(os.path.join(directory, "contact.vtu"))
+    reader.Update()
+    arrays = _vtk_cell_arrays(reader.GetOutput())
+    for name, values in expected_fields(result).items():
+        assert_allclose(arrays[name], values, rtol=0, atol=0, err_msg=name)
+
+
+def test_summary_json_has_the_documented_keys(written):
+    result, directory, _ = written
+    with open(os.path.join(directory, "summary.json")) as stream:
+        summary = json.load(stream)
+    for key in REQUIRED_SUMMARY_KEYS:
+        assert key in summary, key
+    assert summary["max_pressure"] == result.summary["max_pressure"]
+    assert summary["active_set_iterations"] == len(summary["history"])
+    assert summary["ksp_iterations"] == sum(step["ksp_iterations"] for step in summary["history"])
+
+
+def test_only_requested_outputs_are_written(tmp_path):
+    from dataclasses import replace
+
+    scene = hertz_scene(n=8, output=str(tmp_path))
+    result = solve(scene, comm=MPI.COMM_SELF)
+    settings = replace(scene.output, formats=("vtk",), fields=("pressure",))
+    paths = write_result(result, settings)
+    assert [os.path.basename(p) for p in paths] == ["contact.vtu"]
+    mesh = meshio.read(paths[0])
+    assert list(mesh.cell_data) == ["pressure"]
+    assert_array_equal(sorted(os.listdir(tmp_path)), ["contact.vtu"])

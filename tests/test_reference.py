@@ -1,0 +1,74 @@
+"""The exact Hertz solution, checked by independent numerical integration."""
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.integrate import quad
+
+from contactpetsc.reference import hertz_elliptic
+
+E_STAR = 115329.67  # MPa, K1 = 2.76e-6 /MPa
+PAPER_CURVATURES = (1 / (2 * 50.8), 1 / (2 * 101.6))
+
+
+def displacement_of_hertz_pressure(solution, x0, y0, k1):
+    """K1 * int p / R over the ellipse, in polar coordinates about (x0, y0)."""
+    a, b = solution.semi_axis_x, solution.semi_axis_y
+
+    def radial_extent(theta):
+        c, s = math.cos(theta), math.sin(theta)
+        qa, qb = (c / a) ** 2 + (s / b) ** 2, x0 * c / a ** 2 + y0 * s / b ** 2
+        qc = (x0 / a) ** 2 + (y0 / b) ** 2 - 1.0
+        return (-qb + math.sqrt(qb * qb - qa * qc)) / qa
+
+    def ray(theta):
+        extent = radial_extent(theta)
+        value, _ = quad(lambda r: solution.pressure(x0 + r * math.cos(theta), y0 + r * math.sin(theta)),
+                        0.0, extent, epsabs=0.0, epsrel=1e-12, limit=200)
+        return value
+
+    total, _ = quad(ray, 0.0, 2 * math.pi, epsabs=0.0, epsrel=1e-11, limit=200)
+    return k1 * total
+
+
+@pytest.mark.parametrize("curvatures", [PAPER_CURVATURES, (0.01, 0.01), (0.002, 0.05)])
+def test_hertz_solution_satisfies_the_contact_equations(curvatures):
+    solution = hertz_elliptic(*curvatures, 88960.0, E_STAR)
+    k1 = 1.0 / (math.pi * E_STAR)
+    # equilibrium: int p = 2/3 pi a b p0 = P
+    assert_allclose(2 / 3 * math.pi * solution.semi_axis_x * solution.semi_axis_y * solution.max_pressure,
+                    88960.0, rtol=1e-13)
+    # displacement = delta - f inside the contact (eq. 11), at the centre and off it
+    for fx, fy in [(0.0, 0.0), (0.5, 0.3), (-0.2, 0.8)]:
+        x0, y0 = fx * solution.semi_axis_x, fy * solution.semi_axis_y
+        gap = curvatures[0] * x0 ** 2 + curvatures[1] * y0 ** 2
+        assert_allclose(displacement_of_hertz_pressure(solution, x0, y0, k1), solution.approach - gap,
+                        rtol=1e-9, err_msg=f"u at ({x0}, {y0})")
+
+
+def test_hertz_circle_matches_closed_form():
+    radius, force = 25.0, 1000.0
+    solution = hertz_elliptic(0.5 / radius, 0.5 / radius, force, E_STAR)
+    a = (3 * force * radius / (4 * E_STAR)) ** (1 / 3)
+    assert_allclose([solution.semi_axis_x, solution.semi_axis_y], [a, a], rtol=1e-13)
+    assert_allclose(solution.approach, a * a / radius, rtol=1e-13)
+    assert_allclose(solution.max_pressure, 2 * a * E_STAR / (math.pi * radius), rtol=1e-13)
+
+
+def test_hertz_paper_case_orientation_and_values():
+    solution = hertz_elliptic(*PAPER_CURVATURES, 88960.0, E_STAR)
+    # the major axis lies along y (larger radius); the paper's table: 4.318, 2.743, 3592, 0.166
+    assert solution.semi_axis_y > solution.semi_axis_x
+    assert_allclose(solution.semi_axis_y, 4.318, rtol=0.01)
+    assert_allclose(solution.semi_axis_x, 2.743, rtol=0.01)
+    assert_allclose(solution.max_pressure, 3592.3, rtol=0.005)
+    assert_allclose(solution.approach, 0.166, rtol=0.005)
+    # swapping the axes swaps the semi-axes only
+    swapped = hertz_elliptic(*PAPER_CURVATURES[::-1], 88960.0, E_STAR)
+    assert_allclose([swapped.semi_axis_x, swapped.semi_axis_y],
+                    [solution.semi_axis_y, solution.semi_axis_x], rtol=1e-14)
+    # nearly circular bodies approach the circle continuously
+    near = hertz_elliptic(0.01, 0.01 * (1 - 1e-9), 88960.0, E_STAR)
+    circle = hertz_elliptic(0.01, 0.01, 88960.0, E_STAR)
+    assert_allclose(near.max_pressure, circle.max_pressure, rtol=1e-8)

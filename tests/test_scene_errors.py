@@ -1,0 +1,148 @@
+"""Bad scene fields: one clear message, a non-zero exit, no traceback, no hang."""
+import copy
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from contactpetsc.errors import SceneError
+from contactpetsc.scene import load_scene
+from contactpetsc.solver import solve
+from tests.helpers import small_scene_dict, to_toml
+
+TIMEOUT = 120
+
+
+def _set(path, value):
+    def change(scene):
+        *parents, leaf = path.split(".")
+        table = scene
+        for name in parents:
+            table = table.setdefault(name, {})
+        table[leaf] = value
+    return change
+
+
+def _delete(path):
+    def change(scene):
+        *parents, leaf = path.split(".")
+        table = scene
+        for name in parents:
+            table = table[name]
+        del table[leaf]
+    return change
+
+
+def _height_map(shape, name="surface.npy", poison=False):
+    def change(scene, directory):
+        values = np.zeros(shape)
+        if poison:
+            values[1, 1] = np.nan
+        np.save(os.path.join(directory, name), values)
+        scene["geometry"] = {"type": "height_map", "file": name}
+    return change
+
+
+# (case, change, the field the message must name)
+BAD_FIELDS = [
+    ("negative load", _set("load.normal_force", -100.0), "load.normal_force"),
+    ("zero load", _set("load.normal_force", 0), "load.normal_force"),
+    ("nu = 0.5", _set("materials.body1.poisson_ratio", 0.5), "materials.body1.poisson_ratio"),
+    ("nu > 0.5", _set("materials.body2.poisson_ratio", 0.7), "materials.body2.poisson_ratio"),
+    ("negative modulus", _set("materials.body2.young_modulus", -2e5), "materials.body2.young_modulus"),
+    ("zero patches", _set("blanket.patches_x", 0), "blanket.patches_x"),
+    ("missing key", _delete("load.normal_force"), "load.normal_force"),
+    ("missing table", _delete("blanket"), "blanket"),
+    ("unknown key", _set("blanket.sise_x", 3.0), "blanket.sise_x"),
+    ("unknown top-level table", _set("frction.mu", 0.3), "frction"),
+    ("NaN radius", _set("geometry.radius_x", float("nan")), "geometry.radius_x"),
+    ("infinite blanket", _set("blanket.size_x", float("inf")), "blanket.size_x"),
+    ("string for integer", _set("blanket.patches_y", "20"), "blanket.patches_y"),
+    ("float for integer", _set("blanket.patches_y", 20.5), "blanket.patches_y"),
+    ("boolean for number", _set("load.normal_force", True), "load.normal_force"),
+    ("patch size does not divide", _set("blanket.patch_size_x", 0.3), "blanket.patch_size_x"),
+    ("unknown geometry", _set("geometry.type", "torus"), "geometry.type"),
+    ("unknown operator", _set("solver.operator", "sparse"), "solver.operator"),
+    ("unknown solver field", _set("solver.tolerance", 1e-8), "solver.tolerance"),
+    ("unknown PETSc option", _set("solver.petsc_options.ksp_tyep", "cg"), "solver.petsc_options.ksp_tyep"),
+    ("non-KSP PETSc option", _set("solver.petsc_options.snes_type", "newtonls"), "solver.petsc_options.snes_type"),
+    ("direct with FFT", lambda s: s["solver"].update(operator="fft", linear_solver="direct"),
+     "solver.linear_solver"),
+    ("two rigid bodies", lambda s: s["materials"].update(body1={"rigid": True}, body2={"rigid": True}),
+     "materials"),
+    ("unknown output format", _set("output.formats", ["xdmf", "png"]), "output.formats"),
+    ("rtol out of range", _set("solver.rtol", 2.0), "solver.rtol"),
+    ("height map of the wrong shape", _height_map((8, 9)), "geometry.file"),
+    ("height map with NaN", _height_map((8, 8), poison=True), "geometry.file"),
+    ("height map missing", lambda s: s.update(geometry={"type": "height_map", "file": "none.npy"}),
+     "geometry.file"),
+]
+
+
+def write_bad_scene(directory, change):
+    scene = small_scene_dict(output=os.path.join(directory, "out"))
+    scene = copy.deepcopy(scene)
+    if change.__code__.co_argcount == 2:
+        change(scene, directory)
+    else:
+        change(scene)
+    path = os.path.join(directory, "scene.toml")
+    with open(path, "w") as stream:
+        stream.write(to_toml(scene))
+    return path
+
+
+def run_cli(args, ranks=None, cwd=None):
+    command = [sys.executable, "-m", "contactpetsc", *args]
+    if ranks:
+        command = ["mpiexec", "-n", str(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd)
+
+
+def test_at_least_fifteen_bad_fields_are_covered():
+    assert len(BAD_FIELDS) >= 15
+
+
+@pytest.mark.parametrize("case, change, key", BAD_FIELDS, ids=[c[0] for c in BAD_FIELDS])
+def test_bad_field_is_named_by_the_library(tmp_path, case, change, key):
+    path = write_bad_scene(str(tmp_path), change)
+    with pytest.raises(SceneError) as error:
+        scene = load_scene(path)
+        # an option PETSc does not know is found when the KSP has read its options
+        solve(scene, comm=MPI.COMM_SELF)
+    assert error.value.key == key, str(error.value)
+
+
+@pytest.mark.parametrize("ranks", [None, 2], ids=["serial", "mpiexec-n2"])
+def test_bad_fields_through_the_command_line(tmp_path, ranks):
+    failures = []
+    for case, change, key in BAD_FIELDS:
+        directory = tmp_path / case.replace(" ", "_")
+        directory.mkdir()
+        path = write_bad_scene(str(directory), change)
+        completed = run_cli(["run", path], ranks=ranks)
+        problems = []
+        if completed.returncode == 0:
+            problems.append("exit code 0")
+        if f"'{key}'" not in completed.stderr:
+            problems.append(f"message does not name '{key}'")
+        if "Traceback" in completed.stderr + completed.stdout:
+            problems.append("traceback printed")
+        if ranks and completed.stderr.count("contactpetsc: error") != 1:
+            problems.append("message not printed exactly once")
+        if problems:
+            failures.append(f"{case}: {', '.join(problems)}\n{completed.stderr}")
+    assert not failures, "\n".join(failures)
+
+
+def test_missing_scene_file_and_bad_toml(tmp_path):
+    completed = run_cli(["run", str(tmp_path / "nothing.toml")])
+    assert completed.returncode == 2 and "cannot read scene file" in completed.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[load\nnormal_force = 1\n")
+    completed = run_cli(["run", str(bad)])
+    assert completed.returncode == 2 and "not valid TOML" in completed.stderr
+    assert "Traceback" not in completed.stderr

@@ -40,6 +40,50 @@ class QuadraticGap:
 
 
 @dataclass(frozen=True)
+class FiniteCylinderGap:
+    """A rigid roller of length ``2l`` along y with flat (sharp) ends at ``y = +-l``.
+
+    ``f = (x - x0)^2 / (2 R(y)) + y^2 / (2 Rc) + slope * y`` on ``|y| <= l``:
+
+    * ``R(y)`` is ``radius``, or for a conical roller varies linearly from
+      ``radius`` at ``y = -l`` to ``end_radius`` at ``y = +l`` (Fig. 12; the
+      curvature across the contact line of the cone is taken as ``1/R(y)``,
+      the small-angle form);
+    * ``crown_radius`` ``Rc`` crowns the roller along its axis (Fig. 6b-c;
+      negative is a hollow crown, ``inf`` none);
+    * ``slope`` tilts the axis against the half-space (Figs. 10-11): the end
+      at ``y = -l`` is the deeper one for ``slope > 0``.
+
+    The blanket must cover exactly the footprint ``|y| <= l`` (no patch where
+    the gap is undefined), so its y-edges are the roller's physical edges.
+    """
+
+    radius: float
+    length: float
+    crown_radius: float = math.inf
+    slope: float = 0.0
+    end_radius: float = None
+    origin_x: float = 0.0
+    physical_edges_y = True
+
+    @property
+    def half_length(self):
+        return 0.5 * self.length
+
+    def radius_at(self, y):
+        if self.end_radius is None:
+            return np.full(np.shape(y), self.radius, dtype=float)
+        fraction = (np.asarray(y, dtype=float) + self.half_length) / self.length
+        return self.radius + (self.end_radius - self.radius) * fraction
+
+    def gap(self, x, y):
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        crown = 0.0 if math.isinf(self.crown_radius) else 0.5 / self.crown_radius
+        return (x - self.origin_x) ** 2 / (2.0 * self.radius_at(y)) + crown * y ** 2 + self.slope * y
+
+
+@dataclass(frozen=True)
 class HeightMapGap:
     """A gap given as values at the patch centres of the blanket.
 

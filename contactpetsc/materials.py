@@ -52,3 +52,31 @@ def elastic_constant_k1(body1, body2):
 def contact_modulus(body1, body2):
     """The contact modulus ``E* = 1 / (pi K1)``, MPa."""
     return 1.0 / (math.pi * elastic_constant_k1(body1, body2))
+
+
+def cerruti_compliance(material):
+    """``(1 - 2 nu) / (4 pi G)``: one body's term of eq. (19) without ``mu``, 1/MPa."""
+    if material.is_rigid:
+        return 0.0
+    return (1.0 - 2.0 * material.poisson_ratio) / (4.0 * math.pi * material.shear_modulus)
+
+
+def elastic_constant_k2(body1, body2, friction_coefficient):
+    """The elastic constant ``K2`` of eq. (19), 1/MPa.
+
+    ``K2 = mu (1 - 2 nu1) / (4 pi G1) - mu (1 - 2 nu2) / (4 pi G2)``: zero for
+    identical materials, ``-mu (1 - 2 nu2)/(4 pi G2)`` when body 1 is rigid.
+    ``K2 / K1 = -mu beta`` with Dundurs' second parameter ``beta`` (see
+    :func:`dundurs_beta`).
+    """
+    return friction_coefficient * (cerruti_compliance(body1) - cerruti_compliance(body2))
+
+
+def dundurs_beta(body1, body2):
+    """Dundurs' ``beta = [(1-2nu2)/G2 - (1-2nu1)/G1] / [2 ((1-nu1)/G1 + (1-nu2)/G2)]``.
+
+    For a rigid body 1 on an elastic body 2, ``beta = (1 - 2 nu) / (2 (1 - nu))``.
+    The sign is chosen so that friction on body 2 in +x shifts the pressure to
+    -x when ``beta > 0`` (see :func:`contactpetsc.reference.sliding_cylinder_plane`).
+    """
+    return (cerruti_compliance(body2) - cerruti_compliance(body1)) / elastic_constant_k1(body1, body2)

@@ -88,3 +88,71 @@ def hertz_elliptic(curvature_x, curvature_y, normal_force, contact_modulus):
     else:
         semi_x, semi_y = minor, major
     return HertzSolution(semi_x, semi_y, max_pressure, approach, normal_force)
+
+
+@dataclass(frozen=True)
+class SlidingCylinderSolution:
+    """Plane-strain contact of a cylinder sliding with Coulomb friction.
+
+    ``p(x) = amplitude (x - x_left)^(1/2 - gamma) (x_right - x)^(1/2 + gamma)``
+    on ``[x_left, x_right]``, zero outside; ``gamma = 0`` is the 2-D Hertz
+    (ellipse) solution.
+    """
+
+    x_left: float
+    x_right: float
+    gamma: float
+    amplitude: float
+    line_load: float
+
+    def pressure(self, x):
+        x = np.asarray(x, dtype=float)
+        inside = (x > self.x_left) & (x < self.x_right)
+        left = np.where(inside, x - self.x_left, 0.0)
+        right = np.where(inside, self.x_right - x, 0.0)
+        return np.where(inside, self.amplitude * left ** (0.5 - self.gamma) * right ** (0.5 + self.gamma), 0.0)
+
+    @property
+    def peak_location(self):
+        """Where ``p`` is largest (``x_left + (1/2 - gamma) * width``)."""
+        return self.x_left + (0.5 - self.gamma) * (self.x_right - self.x_left)
+
+
+def sliding_cylinder_plane(line_load, radius, contact_modulus, kappa):
+    """Closed-form plane solution for a sliding cylinder (full sliding).
+
+    The gap ``f = x^2 / (2R)``; the friction traction ``mu p`` acts on body 2
+    in +x.  The surface conditions give the singular integral equation
+    (Johnson, *Contact Mechanics*, 1985, eqs. 2.25 and 7.1-7.3)::
+
+        (1/pi) PV int p(s) / (s - x) ds + kappa p(x) = -E* x / (2R),
+        kappa = mu * beta  (Dundurs' beta, materials.dundurs_beta)
+
+    whose solution bounded at both ends is (Muskhelishvili's method; e.g.
+    Hills, Nowell & Sackfield, *Mechanics of Elastic Contacts*, 1993, ch. 8)::
+
+        p = (E*/(2R)) cos(pi gamma) (x - x1)^(1/2 - gamma) (x2 - x)^(1/2 + gamma),
+        tan(pi gamma) = kappa,
+        (1/2 - gamma) x1 + (1/2 + gamma) x2 = 0,
+        P' = (pi E* / (4R)) (x2 - x1)^2 (1/4 - gamma^2).
+
+    For ``kappa > 0`` the contact and the pressure peak shift to -x, against
+    the friction force on body 2.
+
+    Parameters
+    ----------
+    line_load : float
+        Load per unit length ``P'``, N/mm.
+    radius : float
+        Relative radius ``R``, mm.
+    contact_modulus : float
+        ``E*``, MPa.
+    kappa : float
+        ``mu * beta``.
+    """
+    gamma = math.atan(kappa) / math.pi
+    width = math.sqrt(4.0 * radius * line_load / (math.pi * contact_modulus * (0.25 - gamma ** 2)))
+    x_left = -(0.5 + gamma) * width
+    x_right = (0.5 - gamma) * width
+    amplitude = contact_modulus / (2.0 * radius) * math.cos(math.pi * gamma)
+    return SlidingCylinderSolution(x_left, x_right, gamma, amplitude, line_load)

@@ -11,7 +11,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .geometry import QuadraticGap
-from .materials import contact_modulus
+from .materials import contact_modulus, elastic_constant_k2
 from .reference import hertz_elliptic
 
 FIELD_UNITS = {
@@ -20,6 +20,7 @@ FIELD_UNITS = {
     "gap": "mm",
     "initial_gap": "mm",
     "contact": "1",
+    "traction": "MPa",
 }
 
 
@@ -63,20 +64,25 @@ class Result:
     def contact(self):
         return self.fields["contact"].astype(bool)
 
+    def _components(self, name):
+        return int(np.prod(self.fields[name].shape[2:], dtype=int))
+
     def gather(self, name, root=0):
-        """The global field ``name`` (shape ``(nx, ny)``) on ``root``, None elsewhere. Collective."""
+        """The global field ``name`` (shape ``(nx, ny, ...)``) on ``root``, None elsewhere. Collective."""
         local = np.ascontiguousarray(self.fields[name], dtype=float).ravel()
-        counts = self.layout.counts()
-        whole = np.empty(self.grid.size) if self.comm.Get_rank() == root else None
+        components = self._components(name)
+        counts = [count * components for count in self.layout.counts()]
+        whole = np.empty(sum(counts)) if self.comm.Get_rank() == root else None
         self.comm.Gatherv(local, (whole, counts) if whole is not None else None, root=root)
-        return None if whole is None else whole.reshape(self.grid.shape)
+        return None if whole is None else whole.reshape(self.grid.shape + self.fields[name].shape[2:])
 
     def allgather(self, name):
         """The global field ``name`` on every rank. Collective."""
         local = np.ascontiguousarray(self.fields[name], dtype=float).ravel()
-        whole = np.empty(self.grid.size)
-        self.comm.Allgatherv(local, (whole, self.layout.counts()))
-        return whole.reshape(self.grid.shape)
+        counts = [count * self._components(name) for count in self.layout.counts()]
+        whole = np.empty(sum(counts))
+        self.comm.Allgatherv(local, (whole, counts))
+        return whole.reshape(self.grid.shape + self.fields[name].shape[2:])
 
 
 def _extreme_location(comm, values, x, y):
@@ -108,9 +114,12 @@ def summarize(result, gap_scale):
     pressure, gap, contact = result.fields["pressure"], result.fields["gap"], result.contact
     x, y = layout.local_x(), grid.y
     max_pressure, max_x, max_y = _extreme_location(comm, pressure, x, y)
-    sums = comm.allreduce(np.array([pressure.sum(), np.count_nonzero(contact)], dtype=float), op=MPI.SUM)
+    sums = comm.allreduce(np.array([pressure.sum(), np.count_nonzero(contact),
+                                    np.sum(pressure * x[:, None]), np.sum(pressure * y[None, :])]),
+                          op=MPI.SUM)
     total_load = sums[0] * grid.patch_area
     n_contact = int(round(sums[1]))
+    pressure_centre = [sums[2] / sums[0], sums[3] / sums[0]] if sums[0] > 0 else [math.nan] * 2
     xs = np.broadcast_to(x[:, None], pressure.shape)[contact]
     ys = np.broadcast_to(y[None, :], pressure.shape)[contact]
     x_low, x_high = _extent(comm, xs)
@@ -133,6 +142,7 @@ def summarize(result, gap_scale):
         "semi_axis_x": 0.5 * (x_high - x_low) + grid.half_x if n_contact else 0.0,
         "semi_axis_y": 0.5 * (y_high - y_low) + grid.half_y if n_contact else 0.0,
         "contact_centre": [0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
+        "pressure_centre": pressure_centre,
         "min_pressure": min_pressure,
         "max_penetration": penetration,
         "relative_penetration": penetration / gap_scale if gap_scale > 0 else 0.0,
@@ -160,6 +170,8 @@ def reference_errors(result, summary):
     geometry = scene.geometry
     if not (isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0):
         return None
+    if elastic_constant_k2(scene.body1, scene.body2, scene.friction.coefficient) != 0.0:
+        return None  # friction couples into the normal problem: Hertz is no longer exact
     exact = hertz_elliptic(geometry.curvature_x, geometry.curvature_y, scene.normal_force,
                            contact_modulus(scene.body1, scene.body2))
     x = result.layout.local_x()[:, None] - geometry.origin_x
@@ -185,3 +197,46 @@ def reference_errors(result, summary):
         "error_semi_axis_y": relative(summary["semi_axis_y"], exact.semi_axis_y),
         "error_pressure_l2": math.sqrt(squares[0] / squares[1]),
     }
+
+
+def add_friction(result, kernel, frictionless=None):
+    """Add the sliding traction and its summary to ``result``. Collective.
+
+    The traction on body 2 is ``mu p`` along the sliding direction (the
+    opposite acts on body 1); it is stored as a 3-vector per patch so that
+    ParaView can draw glyphs.
+
+    Parameters
+    ----------
+    kernel : ContactKernel
+        The kernel that was solved with (for ``K2``).
+    frictionless : Result, optional
+        The same scene solved without friction: the shifts of the pressure
+        centre and of the maximum pressure are reported against it.
+    """
+    friction = result.scene.friction
+    cos_t, sin_t = friction.direction_vector
+    traction = friction.coefficient * result.pressure
+    result.fields["traction"] = np.stack([traction * cos_t, traction * sin_t, np.zeros_like(traction)], axis=-1)
+    summary = result.summary
+    total = friction.coefficient * summary["total_load"]
+    summary["friction"] = {
+        "coefficient": friction.coefficient,
+        "sliding_direction": friction.sliding_direction,
+        "k2": kernel.k2,
+        "k2_over_k1": kernel.k2 / kernel.k1,
+        "tangential_force": [total * cos_t, total * sin_t],
+        "tangential_force_magnitude": total,
+    }
+    if frictionless is not None:
+        reference = frictionless.summary
+        summary["friction"].update({
+            "frictionless_max_pressure": reference["max_pressure"],
+            "frictionless_max_pressure_location": reference["max_pressure_location"],
+            "frictionless_pressure_centre": reference["pressure_centre"],
+            "frictionless_approach": reference["approach"],
+            "max_pressure_shift": [a - b for a, b in zip(summary["max_pressure_location"],
+                                                          reference["max_pressure_location"])],
+            "pressure_centre_shift": [a - b for a, b in zip(summary["pressure_centre"],
+                                                             reference["pressure_centre"])],
+        })

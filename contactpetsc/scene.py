@@ -7,7 +7,6 @@ raises :class:`~contactpetsc.errors.SceneError` naming the field and what is
 allowed.  Under MPI rank 0 reads the files and broadcasts their bytes, so all
 ranks validate the same input and fail together.
 """
-import io
 import math
 import os
 import tomllib
@@ -16,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SceneError
-from .geometry import HeightMapGap, QuadraticGap
+from .geometry import FiniteCylinderGap, HeightMapGap, QuadraticGap
 from .grid import Grid
 from .materials import Material
 
@@ -25,7 +24,7 @@ LINEAR_SOLVERS = ("gmres", "direct")
 METHODS = ("active-set",)
 EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary")
-FIELDS = ("pressure", "displacement", "gap", "initial_gap", "contact")
+FIELDS = ("pressure", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 # the dense operator is chosen by "auto" up to this many patches
 AUTO_DENSE_LIMIT = 4096
@@ -53,6 +52,28 @@ class SolverSettings:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """Coulomb friction of full sliding (paper, eqs. (17)-(24)).
+
+    A shear traction ``coefficient * p`` acts on body 2 in the direction
+    ``sliding_direction`` (degrees from +x in the contact plane: the
+    direction in which body 1 slides over body 2), and the opposite one on
+    body 1.
+    """
+
+    coefficient: float = 0.0
+    sliding_direction: float = 0.0
+    compare_frictionless: bool = True
+
+    @property
+    def direction_vector(self):
+        angle = math.radians(self.sliding_direction)
+        cos_t, sin_t = math.cos(angle), math.sin(angle)
+        # exact zeros on the axes, so that 0/90/180/270 degrees use one Cerruti term
+        return (0.0 if abs(cos_t) < 1e-15 else cos_t, 0.0 if abs(sin_t) < 1e-15 else sin_t)
+
+
+@dataclass(frozen=True)
 class OutputSettings:
     """What to write and where."""
 
@@ -75,6 +96,7 @@ class Scene:
     solver: SolverSettings
     output: OutputSettings
     source: str = "<string>"
+    friction: Friction = Friction()
 
 
 class _Table:
@@ -218,7 +240,9 @@ def _read_grid(table):
 
 
 def _read_geometry(table, grid, base_dir, comm):
-    kind = table.string("type", required=True, choices=("quadratic", "height_map"))
+    kind = table.string("type", required=True, choices=("quadratic", "cylinder", "height_map"))
+    if kind == "cylinder":
+        return _read_cylinder(table, grid)
     if kind == "quadratic":
         radius_x = table.number("radius_x", required=True, positive=True, allow_inf=True)
         radius_y = table.number("radius_y", required=True, positive=True, allow_inf=True)
@@ -236,6 +260,26 @@ def _read_geometry(table, grid, base_dir, comm):
     if not np.all(np.isfinite(values)):
         raise SceneError(table.key("file"), "contains NaN or infinite values")
     return HeightMapGap(scale * values)
+
+
+def _read_cylinder(table, grid):
+    cylinder = FiniteCylinderGap(
+        radius=table.number("radius", required=True, positive=True),
+        length=table.number("length", required=True, positive=True),
+        crown_radius=table.number("crown_radius", default=math.inf, allow_inf=True),
+        slope=table.number("slope", default=0.0),
+        end_radius=table.number("end_radius", default=None, positive=True),
+        origin_x=table.number("origin_x", default=0.0),
+    )
+    table.finish()
+    if cylinder.crown_radius == 0.0:
+        raise SceneError(table.key("crown_radius"), "must be non-zero (inf for no crown)")
+    if abs(grid.size_y - cylinder.length) > 1e-9 * cylinder.length or abs(grid.centre_y) > 1e-9 * cylinder.length:
+        raise SceneError("blanket.size_y",
+                         f"must equal geometry.length = {cylinder.length:g} with blanket.centre_y = 0: the "
+                         f"blanket covers the roller's footprint only; got size_y = {grid.size_y:g}, "
+                         f"centre_y = {grid.centre_y:g}")
+    return cylinder
 
 
 def _read_height_map(key, path, comm):
@@ -315,6 +359,18 @@ def _read_petsc_options(table):
     return options
 
 
+def _read_friction(table):
+    if table is None:
+        return Friction()
+    friction = Friction(
+        coefficient=table.number("coefficient", required=True, minimum=0.0),
+        sliding_direction=table.number("sliding_direction", default=0.0),
+        compare_frictionless=table.boolean("compare_frictionless", default=True),
+    )
+    table.finish()
+    return friction
+
+
 def _read_output(table, override_directory):
     defaults = OutputSettings()
     if table is None:
@@ -356,13 +412,14 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     normal_force = load.number("normal_force", required=True, positive=True)
     load.finish()
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
+    friction = _read_friction(top.table("friction", required=False))
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
     top.finish()
     if solver.linear_solver == "direct" and solver.resolved_operator(grid) != "dense":
         raise SceneError("solver.linear_solver",
                          f"'direct' needs the dense operator, but 'auto' picks 'fft' for {grid.size} patches")
-    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source)
+    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction)
 
 
 def load_scene(path, comm=None, output_directory=None):

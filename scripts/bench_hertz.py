@@ -42,65 +42,97 @@ patches_y = {n}
 operator = "{operator}"
 linear_solver = "{linear_solver}"
 rtol = {rtol}
+{friction}
 """
 
+# friction variants: none; mu = 0.5 between identical bodies (K2 = 0: the
+# Cerruti operator is skipped, the cost must equal the frictionless run);
+# mu = 0.5 with a rigid body 2 (K2 != 0, the paper's Fig. 4e set-up)
+FRICTION = {
+    "none": "",
+    "mu0.5-K2=0": "[friction]\ncoefficient = 0.5\ncompare_frictionless = false",
+    "mu0.5-rigid2": "[friction]\ncoefficient = 0.5\ncompare_frictionless = false",
+}
 
-def run_case(n, operator, linear_solver, rtol, comm):
-    scene = scene_from_text(SCENE.format(n=n, operator=operator, linear_solver=linear_solver, rtol=rtol))
+
+def run_case(n, operator, linear_solver, rtol, comm, friction="none"):
+    text = SCENE.format(n=n, operator=operator, linear_solver=linear_solver, rtol=rtol,
+                        friction=FRICTION[friction])
+    if friction == "mu0.5-rigid2":
+        text = text.replace("[materials.body2]\nyoung_modulus = 2.099e5\npoisson_ratio = 0.3",
+                            "[materials.body2]\nrigid = true")
+    scene = scene_from_text(text)
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)
     elapsed = time.perf_counter() - started
-    summary, reference = result.summary, result.summary["reference"]
+    summary = result.summary
+    reference = summary["reference"] or {}
     return {
-        "n": n, "operator": operator, "linear_solver": linear_solver, "ranks": comm.Get_size(),
+        "n": n, "operator": operator, "linear_solver": linear_solver, "friction": friction,
+        "ranks": comm.Get_size(),
         "wall_time": elapsed, "setup_time": summary["setup_time"], "solve_time": summary["solve_time"],
         "active_set_iterations": summary["active_set_iterations"],
         "ksp_iterations": summary["ksp_iterations"],
         "ksp_iterations_per_step": summary["ksp_iterations_per_step"],
         "matvecs": summary["matvecs"],
-        "error_max_pressure": reference["error_max_pressure"],
-        "error_approach": reference["error_approach"],
-        "error_contact_area": reference["error_contact_area"],
-        "error_pressure_l2": reference["error_pressure_l2"],
+        "error_max_pressure": reference.get("error_max_pressure", float("nan")),
+        "error_approach": reference.get("error_approach", float("nan")),
+        "error_contact_area": reference.get("error_contact_area", float("nan")),
+        "error_pressure_l2": reference.get("error_pressure_l2", float("nan")),
         "load_error": summary["load_error"],
     }
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256, 512, 1024])
-    parser.add_argument("--dense-max", type=int, default=64, help="largest n for the dense operator")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256, 512, 1024, 2048])
+    parser.add_argument("--dense-max", type=int, default=128,
+                        help="largest n for the dense operator with GMRES (n=128: a 2.1 GB matrix)")
+    parser.add_argument("--direct-max", type=int, default=64,
+                        help="largest n for the dense operator with LU (cost grows as n^6)")
     parser.add_argument("--rtol", type=float, default=1e-10)
     parser.add_argument("--time-limit", type=float, default=60.0,
-                        help="skip larger FFT grids once one took longer than this (s)")
+                        help="run a larger FFT grid only if its predicted time is below this (s)")
+    parser.add_argument("--friction-max", type=int, default=256,
+                        help="largest n for the friction rows (FFT operator)")
     parser.add_argument("--json", help="write the rows to this JSON file")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
     rows = []
-    header = (f"{'n':>5} {'operator':>8} {'solver':>6} {'time s':>8} {'setup':>7} {'AS':>3} {'KSP':>6} "
+    header = (f"{'n':>5} {'operator':>8} {'solver':>6} {'friction':>12} {'time s':>8} {'setup':>7} {'AS':>3} {'KSP':>6} "
               f"{'matvec':>6} {'err p0':>9} {'err delta':>9} {'err area':>9} {'err L2':>9}")
     if comm.Get_rank() == 0:
         print(f"# Hertz benchmark on {comm.Get_size()} rank(s), {platform.processor() or platform.machine()}")
         print(header)
     cases = []
-    for n in args.sizes:
+    for n in sorted(args.sizes):
+        if n <= args.direct_max:
+            cases.append((n, "dense", "direct", "none"))
         if n <= args.dense_max:
-            cases += [(n, "dense", "direct"), (n, "dense", "gmres")]
-        cases.append((n, "fft", "gmres"))
-    fft_too_slow = False
-    for n, operator, linear_solver in cases:
-        if operator == "fft" and fft_too_slow:
-            continue
-        row = run_case(n, operator, linear_solver, args.rtol, comm)
+            cases.append((n, "dense", "gmres", "none"))
+        if n <= args.friction_max:
+            cases += [(n, "fft", "gmres", "mu0.5-K2=0"), (n, "fft", "gmres", "mu0.5-rigid2")]
+        cases.append((n, "fft", "gmres", "none"))
+    fft_times = []
+    for n, operator, linear_solver, friction in cases:
+        if operator == "fft" and friction == "none" and len(fft_times) >= 2:
+            # extrapolate with the growth of the last doubling
+            predicted = fft_times[-1] * fft_times[-1] / max(fft_times[-2], 1e-3)
+            if predicted > args.time_limit:
+                if comm.Get_rank() == 0:
+                    print(f"# n = {n} skipped: predicted {predicted:.0f} s > --time-limit {args.time_limit:.0f} s")
+                break
+        row = run_case(n, operator, linear_solver, args.rtol, comm, friction)
         rows.append(row)
-        if operator == "fft" and row["wall_time"] > args.time_limit:
-            fft_too_slow = True
+        if operator == "fft" and friction == "none":
+            fft_times.append(row["wall_time"])
         if comm.Get_rank() == 0:
-            print(f"{n:5d} {operator:>8} {linear_solver:>6} {row['wall_time']:8.2f} {row['setup_time']:7.2f} "
+            print(f"{n:5d} {operator:>8} {linear_solver:>6} {friction:>12} {row['wall_time']:8.2f} {row['setup_time']:7.2f} "
                   f"{row['active_set_iterations']:3d} {row['ksp_iterations']:6d} {row['matvecs']:6d} "
                   f"{row['error_max_pressure']:9.2e} {row['error_approach']:9.2e} "
-                  f"{row['error_contact_area']:9.2e} {row['error_pressure_l2']:9.2e}", flush=True)
+                  f"{row['error_contact_area']:9.2e} {row['error_pressure_l2']:9.2e}  "
+                  f"KSP/step {row['ksp_iterations_per_step']}", flush=True)
     if comm.Get_rank() == 0 and args.json:
         with open(args.json, "w") as stream:
             json.dump({"machine": platform.uname()._asdict(), "rtol": args.rtol, "rows": rows}, stream, indent=2)

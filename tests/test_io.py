@@ -111,3 +111,24 @@ def test_only_requested_outputs_are_written(tmp_path):
     mesh = meshio.read(paths[0])
     assert list(mesh.cell_data) == ["pressure"]
     assert_array_equal(sorted(os.listdir(tmp_path)), ["contact.vtu"])
+
+
+def test_traction_vectors_round_trip(tmp_path):
+    from tests.helpers import small_scene_dict, to_toml
+    from contactpetsc.scene import scene_from_text
+
+    scene = small_scene_dict(output=str(tmp_path))
+    scene["materials"]["body1"] = {"rigid": True}
+    scene["friction"] = {"coefficient": 0.5, "sliding_direction": 30.0, "compare_frictionless": False}
+    result = solve(scene_from_text(to_toml(scene)), comm=MPI.COMM_SELF)
+    paths = write_result(result)
+    expected = result.fields["traction"].reshape(-1, 3)
+    assert_allclose(expected[:, 1], np.tan(np.radians(30.0)) * expected[:, 0], rtol=1e-12, atol=1e-12)
+    for name in ("contact.xdmf", "contact.vtu"):
+        mesh = meshio.read(os.path.join(tmp_path, name))
+        traction = np.concatenate(mesh.cell_data["traction"])
+        assert traction.shape == (result.grid.size, 3), name
+        assert_allclose(traction, expected, rtol=0, atol=0, err_msg=name)
+    with open(os.path.join(tmp_path, "summary.json")) as stream:
+        friction = json.load(stream)["friction"]
+    assert_allclose(friction["tangential_force_magnitude"], 0.5 * 88960.0, rtol=1e-8)

@@ -11,28 +11,29 @@ from .operator import InfluenceOperator
 
 
 class DenseInfluence(InfluenceOperator):
-    """``K1 * F`` assembled as a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
+    """The kernel's matrix assembled as a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
 
     Collective on ``comm`` at construction.  Entry ``(i, j)`` is
-    ``K1 * F(x_j - x_i, y_j - y_i)``, gathered from the same offset table
+    ``kernel(x_j - x_i, y_j - y_i)``, gathered from the same offset table
     that the FFT operator transforms, so the two apply identical
     coefficients.
     """
 
     name = "dense"
 
-    def __init__(self, grid, comm, elastic_constant, **kwargs):
-        super().__init__(grid, comm, elastic_constant, **kwargs)
+    def __init__(self, grid, comm, kernel):
+        super().__init__(grid, comm, kernel)
         self._mat = self._assemble()
         self._x, self._y = self._mat.createVecs()
 
     def local_rows(self):
-        """The locally owned rows of ``K1 * F``, shape ``(row_count*ny, nx*ny)``."""
+        """The locally owned rows of the matrix, shape ``(row_count*ny, nx*ny)``."""
         grid, layout = self.grid, self.layout
-        table = self.elastic_constant * offset_table(self.kernel, grid)
+        table = offset_table(self.kernel, grid)
+        # entry (i, j) takes the offset x_j - x_i: table index j - i + n - 1
         rows_x = np.arange(layout.row_start, layout.row_start + layout.row_count)
-        di = rows_x[:, None] - np.arange(grid.nx)[None, :] + grid.nx - 1
-        dj = np.arange(grid.ny)[:, None] - np.arange(grid.ny)[None, :] + grid.ny - 1
+        di = np.arange(grid.nx)[None, :] - rows_x[:, None] + grid.nx - 1
+        dj = np.arange(grid.ny)[None, :] - np.arange(grid.ny)[:, None] + grid.ny - 1
         block = table[di[:, None, :, None], dj[None, :, None, :]]
         return block.reshape(layout.local_size, grid.size)
 

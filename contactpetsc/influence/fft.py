@@ -74,18 +74,18 @@ class _Transpose:
 
 
 class FFTInfluence(InfluenceOperator):
-    """``K1 * F`` applied by zero-padded FFT convolution (see module doc).
+    """The kernel applied by zero-padded FFT convolution (see module doc).
 
     Collective on ``comm`` at construction and in :meth:`apply`.  Memory per
     rank: the kernel spectrum ``2 nx * (ny + 1) / P`` values (real when the
-    kernel is even in x and y, as the Boussinesq kernel is) and two work
-    arrays of the same size.
+    kernel is even in x and y, as the frictionless one is; complex with
+    friction, which adds no transform) and two work arrays of that size.
     """
 
     name = "fft"
 
-    def __init__(self, grid, comm, elastic_constant, **kwargs):
-        super().__init__(grid, comm, elastic_constant, **kwargs)
+    def __init__(self, grid, comm, kernel):
+        super().__init__(grid, comm, kernel)
         nx, ny = grid.shape
         self._n_freq_y = ny + 1
         self._data = _Transpose(comm, (nx, self._n_freq_y))
@@ -110,19 +110,16 @@ class FFTInfluence(InfluenceOperator):
             raise RuntimeError("kernel and data spectra are distributed differently")
         offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
         offsets_y = _padded_offsets(ny, grid.patch_size_y)
-        kernel = self.elastic_constant * self.kernel(offsets_x[:, None], offsets_y[None, :],
-                                                     grid.half_x, grid.half_y)
+        # the field point is at padded index 0 and the source at m: the
+        # circular convolution u_i = sum_j k[i - j] p_j takes offset -(m)
+        kernel = self.kernel(-offsets_x[:, None], -offsets_y[None, :], grid.half_x, grid.half_y)
         rows_hat = np.ascontiguousarray(scipy.fft.rfft(kernel, axis=1))
         cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
         padded.rows_to_columns(rows_hat, cols_hat)
         spectrum = scipy.fft.fft(cols_hat, axis=0, overwrite_x=True)
         # an even kernel has a real spectrum: keep it real (half the memory
-        # and a cheaper product); keep it complex otherwise
-        scale = self.comm.allreduce(float(np.max(np.abs(spectrum.real), initial=0.0)), op=_mpi_max())
-        imag = self.comm.allreduce(float(np.max(np.abs(spectrum.imag), initial=0.0)), op=_mpi_max())
-        if imag <= 1e-13 * scale:
-            return np.ascontiguousarray(spectrum.real)
-        return spectrum
+        # and a cheaper product)
+        return np.ascontiguousarray(spectrum.real) if self.kernel.is_even else spectrum
 
     def _apply(self, pressure, out):
         nx, ny = self.grid.shape
@@ -138,9 +135,3 @@ class FFTInfluence(InfluenceOperator):
         from .petsc import operator_mat
 
         return operator_mat(self)
-
-
-def _mpi_max():
-    from mpi4py import MPI
-
-    return MPI.MAX

@@ -65,10 +65,87 @@ def offset_table(kernel, grid):
 
     Returns an array ``T`` of shape ``(2 nx - 1, 2 ny - 1)`` with
     ``T[di + nx - 1, dj + ny - 1] = kernel(di * 2A, dj * 2B, A, B)``, the
-    influence of a patch ``(di, dj)`` patches away.  The dense operator
+    influence of a patch ``(di, dj)`` patches away (source minus field).  The dense operator
     gathers its entries from it, so dense and FFT operators use identical
     coefficients.
     """
     di = np.arange(-(grid.nx - 1), grid.nx) * grid.patch_size_x
     dj = np.arange(-(grid.ny - 1), grid.ny) * grid.patch_size_y
     return kernel(di[:, None], dj[None, :], grid.half_x, grid.half_y)
+
+
+def cerruti_antiderivative(x, y):
+    """Mixed antiderivative of ``x / (x^2 + y^2)``: the paper's ``f_2`` of eq. (22).
+
+    ``f_2 = y log R + x atan(y/x)``; ``x atan(y/x)`` is continuous (zero) on
+    ``x = 0`` and ``y log R`` is zero on ``y = 0``.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    r_squared = x * x + y * y
+    log_r = 0.5 * np.log(r_squared, out=np.zeros(np.broadcast(x, y).shape), where=r_squared > 0)
+    abs_x = np.abs(x)
+    angle = np.arctan2(y, abs_x)  # atan(y/|x|): x atan(y/x) = |x| atan(y/|x|)
+    return y * log_r + abs_x * angle
+
+
+def cerruti_patch(offset_x, offset_y, half_x, half_y):
+    """Influence coefficient ``F'_ij`` of eqs. (21)-(22).
+
+    The integral of ``x / (x^2 + y^2)`` over a patch ``2 half_x * 2 half_y``
+    whose centre lies at ``(offset_x, offset_y)`` from the field point, with
+    ``x`` measured from the field point to the loaded point (eq. 21 as printed,
+    ``x-bar = x_j - x_i``).  It is odd in ``offset_x`` and even in
+    ``offset_y``; ``cerruti_patch(oy, ox, B, A)`` is the same integral of
+    ``y / (x^2 + y^2)`` (shear along y).
+
+    With the paper's ``K2`` of eq. (19), ``K2 * F' * p`` is the change of the
+    gap at the field point when a traction ``mu p`` in +x acts on body 2
+    (and ``-mu p`` on body 1): see :class:`ContactKernel`.
+    """
+    ox = np.asarray(offset_x, dtype=float)
+    oy = np.asarray(offset_y, dtype=float)
+    g = cerruti_antiderivative
+    return (g(ox + half_x, oy + half_y) + g(ox - half_x, oy - half_y)
+            - g(ox - half_x, oy + half_y) - g(ox + half_x, oy - half_y))
+
+
+class ContactKernel:
+    """Gap change at a patch centre per unit pressure on a patch, mm/MPa.
+
+    ``K1 F + K2 (cos(theta) F'_x + sin(theta) F'_y)`` (eqs. (23)-(24), the
+    shear term rotated to the sliding direction ``theta``), where ``F'_x`` is
+    :func:`cerruti_patch` and ``F'_y`` its transpose.  With ``k2 = 0`` it is
+    the frictionless ``K1 F``, even in x and y, and no Cerruti term is
+    evaluated.
+
+    Parameters
+    ----------
+    k1 : float
+        ``K1`` of eq. (9), 1/MPa.
+    k2 : float
+        ``K2`` of eq. (19) (includes ``mu``), 1/MPa.
+    direction : tuple of float
+        Unit vector ``(cos theta, sin theta)`` of the friction traction on
+        body 2.
+    """
+
+    def __init__(self, k1, k2=0.0, direction=(1.0, 0.0)):
+        self.k1 = float(k1)
+        self.k2 = float(k2)
+        self.direction = (float(direction[0]), float(direction[1]))
+
+    @property
+    def is_even(self):
+        """True when the kernel is even in x and y (no friction term)."""
+        return self.k2 == 0.0
+
+    def __call__(self, offset_x, offset_y, half_x, half_y):
+        value = self.k1 * boussinesq_patch(offset_x, offset_y, half_x, half_y)
+        if self.k2 != 0.0:
+            cos_t, sin_t = self.direction
+            if cos_t != 0.0:
+                value = value + self.k2 * cos_t * cerruti_patch(offset_x, offset_y, half_x, half_y)
+            if sin_t != 0.0:
+                value = value + self.k2 * sin_t * cerruti_patch(offset_y, offset_x, half_y, half_x)
+        return value

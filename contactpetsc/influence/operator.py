@@ -2,16 +2,17 @@
 import numpy as np
 
 from ..grid import RowLayout
-from .kernels import boussinesq_patch
 
 
 class InfluenceOperator:
-    """Surface displacement ``u = K1 * F p`` of a pressure field on a blanket.
+    """Surface displacement ``u = K p`` of a pressure field on a blanket.
 
-    ``F`` is the matrix of patch coefficients of eq. (13), ``K1`` the elastic
-    constant of eq. (9).  Pressures and displacements are the rows of the
-    blanket that this rank owns (:class:`~contactpetsc.grid.RowLayout`),
-    shape ``(row_count, ny)`` or flat.
+    ``K`` is the matrix of a :class:`~contactpetsc.influence.kernels.ContactKernel`
+    at the centre-to-centre offsets: ``K1 F`` (eqs. (9), (13)) without
+    friction, ``K1 F + K2 F'`` (eqs. (23)-(24)) with it.  Pressures and
+    displacements are the rows of the blanket that this rank owns
+    (:class:`~contactpetsc.grid.RowLayout`), shape ``(row_count, ny)`` or
+    flat; ``u`` is the change of the gap (mm).
 
     Subclasses implement ``_apply`` (no checks) and ``petsc_mat``; the public
     :meth:`apply` checks its input, as scipy's ``LinearOperator.matvec`` does.
@@ -20,27 +21,24 @@ class InfluenceOperator:
     ----------
     grid : Grid
     comm : mpi4py.MPI.Comm
-    elastic_constant : float
-        ``K1``, 1/MPa.
-    kernel : callable
-        ``kernel(offset_x, offset_y, half_x, half_y)``, the patch coefficient
-        (default :func:`~contactpetsc.influence.kernels.boussinesq_patch`).
+    kernel : ContactKernel
+        ``kernel(offset_x, offset_y, half_x, half_y)`` in mm/MPa, with an
+        ``is_even`` attribute.
     """
 
     name = "abstract"
 
-    def __init__(self, grid, comm, elastic_constant, kernel=boussinesq_patch):
+    def __init__(self, grid, comm, kernel):
         self.grid = grid
         self.comm = comm
         self.layout = RowLayout.for_comm(grid, comm)
-        self.elastic_constant = float(elastic_constant)
         self.kernel = kernel
         self.matvec_count = 0
 
     @property
     def self_influence(self):
         """Displacement at a patch centre per unit pressure on that patch, mm/MPa."""
-        return self.elastic_constant * float(self.kernel(0.0, 0.0, self.grid.half_x, self.grid.half_y))
+        return float(self.kernel(0.0, 0.0, self.grid.half_x, self.grid.half_y))
 
     def apply(self, pressure, out=None):
         """Displacement (mm) of the local rows for a pressure (MPa). Collective.

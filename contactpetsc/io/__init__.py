@@ -52,8 +52,10 @@ def write_result(result, settings=None):
     field_formats = [name for name in settings.formats if name in FIELD_WRITERS]
     fields = {}
     if field_formats:
+        # "traction" exists only with friction; the others always
         for name in settings.fields:
-            fields[name] = result.gather(name)
+            if name in result.fields:
+                fields[name] = result.gather(name)
     status = None
     if comm.Get_rank() == 0:
         started = time.perf_counter()

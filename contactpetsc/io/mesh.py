@@ -20,3 +20,9 @@ def blanket_quads(grid):
     i, j = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
     corner = (i * stride + j).ravel()
     return np.column_stack([corner, corner + stride, corner + stride + 1, corner + 1]).astype(np.int64)
+
+
+def cell_array(grid, values):
+    """One row per cell: shape ``(nx ny,)`` for scalars, ``(nx ny, k)`` for vectors."""
+    data = np.ascontiguousarray(values, dtype=np.float64)
+    return data.reshape(grid.size) if data.ndim == 2 else data.reshape(grid.size, -1)

@@ -2,9 +2,8 @@
 import os
 
 import meshio
-import numpy as np
 
-from .mesh import blanket_points, blanket_quads
+from .mesh import blanket_points, blanket_quads, cell_array
 
 
 def write_vtk(directory, basename, grid, fields, title="contact"):
@@ -13,8 +12,7 @@ def write_vtk(directory, basename, grid, fields, title="contact"):
     Binary, zlib-compressed appended data.  Not collective.
     """
     path = os.path.join(directory, f"{basename}.vtu")
-    cell_data = {name: [np.ascontiguousarray(values, dtype=np.float64).ravel()]
-                 for name, values in fields.items()}
+    cell_data = {name: [cell_array(grid, values)] for name, values in fields.items()}
     mesh = meshio.Mesh(blanket_points(grid), [("quad", blanket_quads(grid))], cell_data=cell_data)
     meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
     return [path]

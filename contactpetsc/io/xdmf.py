@@ -8,7 +8,7 @@ import os
 import h5py
 import numpy as np
 
-from .mesh import blanket_points, blanket_quads
+from .mesh import blanket_points, blanket_quads, cell_array
 
 _NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8)}
 
@@ -57,11 +57,12 @@ def write_xdmf(directory, basename, grid, fields, title="contact"):
         h5.create_dataset("mesh/quads", data=quads)
         attributes = []
         for name, values in fields.items():
-            data = np.ascontiguousarray(values, dtype=np.float64).ravel()
+            data = cell_array(grid, values)
             path = f"fields/{name}"
             h5.create_dataset(path, data=data)
+            kind = "Scalar" if data.ndim == 1 else "Vector"
             attributes.append(
-                f'      <Attribute Name="{_xml_escape(name)}" AttributeType="Scalar" Center="Cell">\n'
+                f'      <Attribute Name="{_xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
                 f"{_data_item(h5_name, '/' + path, data)}\n      </Attribute>")
     text = _TEMPLATE.format(title=_xml_escape(title), cells=len(quads),
                             topology=_data_item(h5_name, "/mesh/quads", quads),

@@ -8,26 +8,32 @@ from mpi4py import MPI
 from ..errors import BlanketTooSmallError, ConvergenceError
 from ..geometry import gap_on_layout
 from ..grid import RowLayout
-from ..influence import make_operator
-from ..materials import elastic_constant_k1
-from ..results import Result, summarize
+from ..influence import ContactKernel, make_operator
+from ..materials import elastic_constant_k1, elastic_constant_k2
+from ..results import Result, add_friction, summarize
 from .active_set import ActiveSetSolver, StepRecord
 
 __all__ = ["solve", "StepRecord"]
 
 
-def _edge_patches(layout):
-    """Local mask of the patches on the blanket's boundary."""
+def _edge_patches(layout, physical_edges_y=False):
+    """Local mask of the patches on the blanket's boundary.
+
+    With ``physical_edges_y`` the y-edges are the body's own ends (a finite
+    roller), where contact is expected, and only the x-edges count.
+    """
     grid = layout.grid
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     mask = np.zeros(layout.local_shape, dtype=bool)
     mask[(rows == 0) | (rows == grid.nx - 1), :] = True
-    mask[:, [0, grid.ny - 1]] = True
+    if not physical_edges_y:
+        mask[:, [0, grid.ny - 1]] = True
     return mask
 
 
 def _check_edge(result, policy):
-    edge = _edge_patches(result.layout) & result.contact
+    physical_y = getattr(result.scene.geometry, "physical_edges_y", False)
+    edge = _edge_patches(result.layout, physical_y) & result.contact
     touching = result.comm.allreduce(int(np.count_nonzero(edge)), op=MPI.SUM)
     if touching == 0:
         return
@@ -49,8 +55,58 @@ def _check_complementarity(result, tolerance):
             f"(relative {summary['relative_penetration']:.2e} > {tolerance:.1e})", result.steps)
 
 
+def contact_kernel(scene):
+    """The influence kernel of ``scene``: ``K1 F``, plus ``K2 F'`` with friction.
+
+    The Cerruti term is built only when it changes the gap (``mu > 0`` and
+    ``K2 != 0``); identical materials give ``K2 = 0`` exactly.
+    """
+    k1 = elastic_constant_k1(scene.body1, scene.body2)
+    friction = scene.friction
+    if friction.coefficient == 0.0:
+        return ContactKernel(k1)
+    k2 = elastic_constant_k2(scene.body1, scene.body2, friction.coefficient)
+    return ContactKernel(k1, k2, friction.direction_vector)
+
+
+def _solve_normal(scene, comm, kernel, monitor):
+    """One normal-contact solve with ``kernel``; returns a Result. Collective."""
+    started = time.perf_counter()
+    grid = scene.grid
+    layout = RowLayout.for_comm(grid, comm)
+    operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel)
+    initial_gap = gap_on_layout(scene.geometry, layout)
+    solver = ActiveSetSolver(operator, initial_gap, scene.normal_force, scene.solver, monitor)
+    set_up = time.perf_counter()
+    outcome = solver.solve()
+    solved = time.perf_counter()
+    shape = layout.local_shape
+    pressure = outcome.pressure.reshape(shape)
+    displacement = outcome.displacement.reshape(shape)
+    fields = {"pressure": pressure, "displacement": displacement,
+              "gap": initial_gap + displacement - outcome.approach,
+              "initial_gap": initial_gap, "contact": outcome.active.reshape(shape).astype(np.int8)}
+    timings = {"setup": set_up - started, "solve": solved - set_up,
+               "total": solved - started, "matvecs": operator.matvec_count}
+    result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
+                    operator.name, outcome.fallback_used)
+    gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
+                                                         op=MPI.MAX))
+    result.summary = summarize(result, gap_scale)
+    _check_complementarity(result, 10 * scene.solver.gap_tolerance)
+    _check_edge(result, scene.solver.on_edge_contact)
+    return result
+
+
 def solve(scene, comm=None, monitor=None):
-    """Solve the frictionless contact problem of ``scene``. Collective.
+    """Solve the contact problem of ``scene``. Collective.
+
+    Without friction: the frictionless normal problem (eqs. (15)-(16)).
+    With ``friction.coefficient > 0``: the normal problem coupled with the
+    Cerruti displacements of the sliding traction (eqs. (23)-(24)); the
+    traction field and tangential force are added to the result and, when
+    ``friction.compare_frictionless`` and ``K2 != 0``, the frictionless
+    problem is solved too for the shifts of the pressure centre and maximum.
 
     Parameters
     ----------
@@ -66,30 +122,11 @@ def solve(scene, comm=None, monitor=None):
     Result
     """
     comm = MPI.COMM_WORLD if comm is None else comm
-    started = time.perf_counter()
-    grid = scene.grid
-    layout = RowLayout.for_comm(grid, comm)
-    kind = scene.solver.resolved_operator(grid)
-    operator = make_operator(kind, grid, comm, elastic_constant_k1(scene.body1, scene.body2))
-    initial_gap = gap_on_layout(scene.geometry, layout)
-    solver = ActiveSetSolver(operator, initial_gap, scene.normal_force, scene.solver, monitor)
-    set_up = time.perf_counter()
-    outcome = solver.solve()
-    solved = time.perf_counter()
-    shape = layout.local_shape
-    pressure = outcome.pressure.reshape(shape)
-    displacement = outcome.displacement.reshape(shape)
-    gap = initial_gap + displacement - outcome.approach
-    contact = outcome.active.reshape(shape)
-    fields = {"pressure": pressure, "displacement": displacement, "gap": gap,
-              "initial_gap": initial_gap, "contact": contact.astype(np.int8)}
-    timings = {"setup": set_up - started, "solve": solved - set_up,
-               "total": solved - started, "matvecs": operator.matvec_count}
-    result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
-                    operator.name, outcome.fallback_used)
-    gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
-                                                         op=MPI.MAX))
-    result.summary = summarize(result, gap_scale)
-    _check_complementarity(result, 10 * scene.solver.gap_tolerance)
-    _check_edge(result, scene.solver.on_edge_contact)
+    kernel = contact_kernel(scene)
+    result = _solve_normal(scene, comm, kernel, monitor)
+    if scene.friction.coefficient > 0.0:
+        frictionless = None
+        if scene.friction.compare_frictionless and not kernel.is_even:
+            frictionless = _solve_normal(scene, comm, ContactKernel(kernel.k1), None)
+        add_friction(result, kernel, frictionless)
     return result

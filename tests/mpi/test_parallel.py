@@ -67,3 +67,40 @@ def test_distributed_solve_matches_one_rank(operator, linear_solver, n):
     assert distributed.summary["active_set_iterations"] == alone.summary["active_set_iterations"]
     assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
     np.testing.assert_array_equal(distributed.allgather("contact"), alone.fields["contact"])
+
+
+@pytest.mark.parametrize("direction", [0.0, 90.0, 180.0, 37.0])
+def test_dense_and_fft_coupled_operators_agree(direction):
+    from contactpetsc.influence import ContactKernel
+
+    angle = np.radians(direction)
+    kernel = ContactKernel(K1, -0.4 * K1, (np.cos(angle), np.sin(angle)))
+    grid = Grid(37, 53, 7.4, 3.18)
+    layout = RowLayout.for_comm(grid, WORLD)
+    pressure = random_pressure(grid, seed=11)[layout.rows]
+    dense = make_operator("dense", grid, WORLD, kernel).apply(pressure)
+    fft = make_operator("fft", grid, WORLD, kernel).apply(pressure)
+    error = global_norm(WORLD, fft - dense) / global_norm(WORLD, dense)
+    assert error < 1e-12, f"coupled dense vs FFT at {direction} deg: {error:.2e} on {WORLD.Get_size()} ranks"
+    # the Cerruti part really is there: it changes the result
+    frictionless = make_operator("dense", grid, WORLD, K1).apply(pressure)
+    assert global_norm(WORLD, dense - frictionless) > 1e-3 * global_norm(WORLD, dense)
+
+
+def test_distributed_sliding_solve_matches_one_rank():
+    from tests.helpers import small_scene_dict, to_toml
+    from contactpetsc.scene import scene_from_text
+
+    scene = small_scene_dict()
+    scene["blanket"].update(patches_x=20, patches_y=18)
+    scene["materials"]["body1"] = {"rigid": True}
+    scene["solver"] = {"operator": "fft", "rtol": 1e-13}
+    scene["friction"] = {"coefficient": 0.6, "sliding_direction": 120.0}
+    scene = scene_from_text(to_toml(scene))
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    error = np.linalg.norm(distributed.allgather("pressure") - alone.pressure) / np.linalg.norm(alone.pressure)
+    assert error < 1e-10, f"sliding: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
+    assert_allclose(distributed.allgather("traction"), alone.fields["traction"], rtol=1e-9, atol=1e-9)
+    assert_allclose(distributed.summary["friction"]["pressure_centre_shift"],
+                    alone.summary["friction"]["pressure_centre_shift"], rtol=1e-8)

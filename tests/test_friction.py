@@ -93,6 +93,19 @@ def test_identical_materials_give_exactly_the_frictionless_answer():
     assert_allclose(traction[..., 0].sum() * sliding.grid.patch_area, 0.5 * 88960.0, rtol=1e-8)
 
 
+def test_friction_machinery_is_skipped_when_k2_is_zero():
+    from contactpetsc.grid import Grid
+    from contactpetsc.influence import make_operator
+    from contactpetsc.solver import contact_kernel
+
+    kernel = contact_kernel(friction_scene(0.5))
+    assert kernel.is_even and kernel.k2 == 0.0
+    assert make_operator("fft", Grid(8, 8, 1.0, 1.0), SELF, kernel).spectrum.dtype == np.float64
+    sliding = contact_kernel(friction_scene(0.5, body1=RIGID, body2=STEEL))
+    assert not sliding.is_even
+    assert make_operator("fft", Grid(8, 8, 1.0, 1.0), SELF, sliding).spectrum.dtype == np.complex128
+
+
 def test_reversing_the_sliding_direction_mirrors_the_pressure():
     forward = solve(friction_scene(0.5, 0.0, body1=RIGID, body2=STEEL), comm=SELF)
     backward = solve(friction_scene(0.5, 180.0, body1=RIGID, body2=STEEL), comm=SELF)

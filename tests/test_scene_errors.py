@@ -77,6 +77,11 @@ BAD_FIELDS = [
     ("rtol out of range", _set("solver.rtol", 2.0), "solver.rtol"),
     ("height map of the wrong shape", _height_map((8, 9)), "geometry.file"),
     ("height map with NaN", _height_map((8, 8), poison=True), "geometry.file"),
+    ("negative friction coefficient", _set("friction.coefficient", -0.1), "friction.coefficient"),
+    ("NaN sliding direction", lambda s: s.update(friction={"coefficient": 0.3, "sliding_direction": float("nan")}),
+     "friction.sliding_direction"),
+    ("cylinder longer than the blanket",
+     lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 12.7}), "blanket.size_y"),
     ("height map missing", lambda s: s.update(geometry={"type": "height_map", "file": "none.npy"}),
      "geometry.file"),
 ]

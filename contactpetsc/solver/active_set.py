@@ -19,7 +19,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..errors import ConvergenceError, SceneError
-from ..influence.petsc import ContactSystem, assemble_system
+from ..influence.petsc import ContactSystem, assemble_system, system_sizes
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 
 
@@ -126,8 +126,6 @@ class ActiveSetSolver:
                              "(check the name against the KSP/PC manual pages)")
 
     def _create_vectors(self):
-        from ..influence.petsc import system_sizes
-
         sizes = system_sizes(self.operator)
         x = PETSc.Vec().createMPI(sizes, comm=self.comm)
         return x, x.duplicate()

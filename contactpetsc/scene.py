@@ -21,6 +21,7 @@ from .materials import Material
 
 OPERATORS = ("auto", "dense", "fft")
 LINEAR_SOLVERS = ("gmres", "direct")
+PRECONDITIONERS = ("fourier", "none")
 METHODS = ("active-set",)
 EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary")
@@ -37,6 +38,7 @@ class SolverSettings:
     method: str = "active-set"
     operator: str = "auto"
     linear_solver: str = "gmres"
+    preconditioner: str = "fourier"
     rtol: float = 1e-12
     max_linear_iterations: int = 5000
     gmres_restart: int = 200
@@ -315,6 +317,7 @@ def _read_solver(table):
         method=table.string("method", default=defaults.method, choices=METHODS),
         operator=table.string("operator", default=defaults.operator, choices=OPERATORS),
         linear_solver=table.string("linear_solver", default=defaults.linear_solver, choices=LINEAR_SOLVERS),
+        preconditioner=table.string("preconditioner", default=defaults.preconditioner, choices=PRECONDITIONERS),
         rtol=table.number("rtol", default=defaults.rtol, positive=True, below=1.0),
         max_linear_iterations=table.integer("max_linear_iterations", default=defaults.max_linear_iterations, minimum=1),
         gmres_restart=table.integer("gmres_restart", default=defaults.gmres_restart, minimum=1),

@@ -41,6 +41,7 @@ patches_y = {n}
 [solver]
 operator = "{operator}"
 linear_solver = "{linear_solver}"
+preconditioner = "{preconditioner}"
 rtol = {rtol}
 {friction}
 """
@@ -55,9 +56,9 @@ FRICTION = {
 }
 
 
-def run_case(n, operator, linear_solver, rtol, comm, friction="none"):
+def run_case(n, operator, linear_solver, rtol, comm, friction="none", preconditioner="fourier"):
     text = SCENE.format(n=n, operator=operator, linear_solver=linear_solver, rtol=rtol,
-                        friction=FRICTION[friction])
+                        friction=FRICTION[friction], preconditioner=preconditioner)
     if friction == "mu0.5-rigid2":
         text = text.replace("[materials.body2]\nyoung_modulus = 2.099e5\npoisson_ratio = 0.3",
                             "[materials.body2]\nrigid = true")
@@ -96,6 +97,8 @@ def main():
                         help="run a larger FFT grid only if its predicted time is below this (s)")
     parser.add_argument("--friction-max", type=int, default=256,
                         help="largest n for the friction rows (FFT operator)")
+    parser.add_argument("--preconditioner", choices=["fourier", "none"], default="fourier",
+                        help="GMRES preconditioner (solver.preconditioner)")
     parser.add_argument("--json", help="write the rows to this JSON file")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
@@ -103,7 +106,8 @@ def main():
     header = (f"{'n':>5} {'operator':>8} {'solver':>6} {'friction':>12} {'time s':>8} {'setup':>7} {'AS':>3} {'KSP':>6} "
               f"{'matvec':>6} {'err p0':>9} {'err delta':>9} {'err area':>9} {'err L2':>9}")
     if comm.Get_rank() == 0:
-        print(f"# Hertz benchmark on {comm.Get_size()} rank(s), {platform.processor() or platform.machine()}")
+        print(f"# Hertz benchmark on {comm.Get_size()} rank(s), {platform.processor() or platform.machine()}, "
+              f"preconditioner {args.preconditioner}, rtol {args.rtol:g}")
         print(header)
     cases = []
     for n in sorted(args.sizes):
@@ -123,7 +127,7 @@ def main():
                 if comm.Get_rank() == 0:
                     print(f"# n = {n} skipped: predicted {predicted:.0f} s > --time-limit {args.time_limit:.0f} s")
                 break
-        row = run_case(n, operator, linear_solver, args.rtol, comm, friction)
+        row = run_case(n, operator, linear_solver, args.rtol, comm, friction, args.preconditioner)
         rows.append(row)
         if operator == "fft" and friction == "none":
             fft_times.append(row["wall_time"])

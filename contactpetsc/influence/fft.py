@@ -122,14 +122,35 @@ class FFTInfluence(InfluenceOperator):
         return np.ascontiguousarray(spectrum.real) if self.kernel.is_even else spectrum
 
     def _apply(self, pressure, out):
+        self._convolve(pressure, out, self.spectrum)
+
+    def _convolve(self, field, out, spectrum):
+        """``out = restrict(IFFT(spectrum * FFT(pad(field))))``. Collective."""
         nx, ny = self.grid.shape
-        self._rows_hat[...] = scipy.fft.rfft(pressure, n=2 * ny, axis=1)
+        self._rows_hat[...] = scipy.fft.rfft(field, n=2 * ny, axis=1)
         self._data.rows_to_columns(self._rows_hat, self._cols_hat)
         full = scipy.fft.fft(self._cols_hat, n=2 * nx, axis=0)
-        full *= self.spectrum
+        full *= spectrum
         self._cols_hat[...] = scipy.fft.ifft(full, axis=0, overwrite_x=True)[:nx]
         self._data.columns_to_rows(self._cols_hat, self._rows_hat)
         out[...] = scipy.fft.irfft(self._rows_hat, n=2 * ny, axis=1)[:, :ny]
+
+    def apply_inverse(self, displacement, out=None):
+        """Approximate inverse: the padded circulant's inverse, restricted. Collective.
+
+        The kernel's padded circulant matrix ``C`` contains the operator as
+        its leading block; ``restrict(C^-1 pad(u))`` is a spectrally close
+        approximation of the operator's inverse (the Boussinesq operator
+        behaves like ``2 / (E* |k|)``), used as a preconditioner.  The
+        inverse spectrum is computed on first use.
+        """
+        if out is None:
+            out = np.empty(self.layout.local_shape)
+        if not hasattr(self, "_inverse_spectrum"):
+            self._inverse_spectrum = 1.0 / self.spectrum
+        self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,
+                       self._inverse_spectrum)
+        return out
 
     def petsc_mat(self):
         from .petsc import operator_mat

@@ -97,6 +97,39 @@ class ContactSystem:
         return mat
 
 
+class FourierPreconditioner:
+    """Right preconditioner of the contact system (a MatPython PC context).
+
+    On the active patches it applies the inverse circulant of the padded
+    kernel (:meth:`FFTInfluence.apply_inverse`) to the masked residual; the
+    inactive rows and the approach row (entries of size ``s``) are scaled by
+    ``1/s``.  The kernel's symbol makes the iteration count nearly
+    independent of the grid (issue 5; Polonsky & Keer, Wear 231 (1999) 206
+    use the same lever in their conjugate gradients).
+
+    Parameters
+    ----------
+    system : ContactSystem
+    fft_operator : FFTInfluence
+        The same kernel on the same grid (the solver's operator when it is
+        the FFT one).
+    """
+
+    def __init__(self, system, fft_operator):
+        self.system = system
+        self.fft_operator = fft_operator
+
+    def apply(self, pc, r, z):
+        system = self.system
+        n = system.n_local
+        ra, za = r.array_r, z.array
+        masked = np.where(system.active, ra[:n], 0.0)
+        approximation = self.fft_operator.apply_inverse(masked).ravel()
+        za[:n] = np.where(system.active, approximation, ra[:n] / system.scale)
+        if system.owns_approach:
+            za[n] = ra[n] / system.scale
+
+
 def assemble_system(dense_operator, active, scale):
     """The bordered system of one step assembled as a PETSc dense matrix.
 

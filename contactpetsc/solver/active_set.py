@@ -19,7 +19,8 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..errors import ConvergenceError, SceneError
-from ..influence.petsc import ContactSystem, assemble_system, system_sizes
+from ..influence.fft import FFTInfluence
+from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 
 
@@ -103,12 +104,26 @@ class ActiveSetSolver:
             ksp.setOperators(self.shell)
             ksp.setType(PETSc.KSP.Type.GMRES)
             ksp.setGMRESRestart(settings.gmres_restart)
-            ksp.getPC().setType(PETSc.PC.Type.NONE)
+            self._set_preconditioner(ksp)
             ksp.setInitialGuessNonzero(True)
         ksp.setTolerances(rtol=settings.rtol, atol=0.0, max_it=settings.max_linear_iterations)
         ksp.setConvergenceHistory()
         ksp.setFromOptions()
         return ksp
+
+    def _set_preconditioner(self, ksp):
+        pc = ksp.getPC()
+        if self.settings.preconditioner == "none":
+            pc.setType(PETSc.PC.Type.NONE)
+            return
+        fft = self.operator
+        if not isinstance(fft, FFTInfluence):
+            # the dense operator on a uniform grid: the same kernel by FFT
+            fft = FFTInfluence(self.operator.grid, self.comm, self.operator.kernel)
+        pc.setType(PETSc.PC.Type.PYTHON)
+        pc.setPythonContext(FourierPreconditioner(self.system, fft))
+        # right preconditioning: GMRES monitors the true residual
+        ksp.setPCSide(PETSc.PC.Side.RIGHT)
 
     def _check_options_used(self):
         """Raise if PETSc ignored a scene option (after the first solve, when

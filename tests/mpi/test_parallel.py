@@ -104,3 +104,25 @@ def test_distributed_sliding_solve_matches_one_rank():
     assert_allclose(distributed.allgather("traction"), alone.fields["traction"], rtol=1e-9, atol=1e-9)
     assert_allclose(distributed.summary["friction"]["pressure_centre_shift"],
                     alone.summary["friction"]["pressure_centre_shift"], rtol=1e-8)
+
+
+@pytest.mark.parametrize("friction", [False, True])
+def test_fourier_preconditioner_gives_the_same_answer_in_fewer_iterations(friction):
+    extra = 'preconditioner = "{}"'
+    results = {}
+    for preconditioner in ("fourier", "none"):
+        scene = hertz_scene(n=48, operator="fft", rtol=1e-12, extra_solver=extra.format(preconditioner))
+        if friction:
+            from dataclasses import replace
+
+            from contactpetsc.materials import Material
+            from contactpetsc.scene import Friction
+
+            scene = replace(scene, body1=Material.rigid(), friction=Friction(0.7, 45.0, False))
+        results[preconditioner] = solve(scene, comm=WORLD)
+    fast, slow = results["fourier"], results["none"]
+    pressure, reference = fast.allgather("pressure"), slow.allgather("pressure")
+    error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
+    assert error < 1e-9, f"preconditioned vs plain GMRES: {error:.2e}"
+    assert fast.summary["ksp_iterations"] * 2 < slow.summary["ksp_iterations"], \
+        (fast.summary["ksp_iterations_per_step"], slow.summary["ksp_iterations_per_step"])

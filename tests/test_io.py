@@ -96,6 +96,7 @@ def test_summary_json_has_the_documented_keys(written):
     for key in REQUIRED_SUMMARY_KEYS:
         assert key in summary, key
     assert summary["max_pressure"] == result.summary["max_pressure"]
+    assert summary["units"]["fields"]["pressure"] == "MPa" and summary["units"]["length"] == "mm"
     assert summary["active_set_iterations"] == len(summary["history"])
     assert summary["ksp_iterations"] == sum(step["ksp_iterations"] for step in summary["history"])
 

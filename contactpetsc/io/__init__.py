@@ -8,6 +8,7 @@ import os
 import time
 
 from ..errors import ContactPetscError
+from ..results import FIELD_UNITS
 from .summary import write_summary
 from .vtk import write_vtk
 from .xdmf import write_xdmf
@@ -38,6 +39,7 @@ def summary_document(result):
     document["contactpetsc_version"] = document["versions"]["contactpetsc"]
     document["petsc_version"] = document["versions"]["petsc"]
     document["scene"] = os.path.abspath(result.scene.source) if result.scene.source != "<string>" else None
+    document["units"] = {"length": "mm", "force": "N", "stress": "MPa", "fields": FIELD_UNITS}
     document["history"] = [vars(step) for step in result.steps]
     return document
 

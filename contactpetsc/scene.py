@@ -328,9 +328,6 @@ def _read_solver(table):
         petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),
     )
     table.finish()
-    if settings.linear_solver == "direct" and settings.operator == "fft":
-        raise SceneError(table.key("linear_solver"),
-                         "'direct' needs the assembled operator: set solver.operator = 'dense' or 'auto'")
     return settings
 
 
@@ -421,7 +418,8 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     top.finish()
     if solver.linear_solver == "direct" and solver.resolved_operator(grid) != "dense":
         raise SceneError("solver.linear_solver",
-                         f"'direct' needs the dense operator, but 'auto' picks 'fft' for {grid.size} patches")
+                         f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "
+                         f"resolves to 'fft' for {grid.size} patches: set solver.operator = 'dense'")
     return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction)
 
 

@@ -144,7 +144,8 @@ def assemble_system(dense_operator, active, scale):
     mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=comm)
     mat.setUp()
     block = mat.getDenseArray()
-    block[:rows, :-1] = dense_operator.local_rows() * active_global[None, :]
+    # the rows already assembled in the operator, not recomputed from the kernel
+    block[:rows, :-1] = dense_operator.petsc_mat().getDenseArray() * active_global[None, :]
     block[:rows, -1] = -scale
     block[:rows][~active] = 0.0
     start = dense_operator.layout.row_start * dense_operator.grid.ny

@@ -84,6 +84,28 @@ class FiniteCylinderGap:
 
 
 @dataclass(frozen=True)
+class FlatPunchGap:
+    """A rigid flat rectangular punch whose face is the whole blanket: ``f = 0``.
+
+    Its four sides are sharp edges (the blanket's edges are the body's), and
+    along y it has the flat ends ``y = +-l`` of a roller, so the singular
+    edge elements apply: the plane-strain limit of a long punch is the
+    closed-form flat-punch pressure ``P' / (pi sqrt(l^2 - y^2))``.
+    """
+
+    length: float
+    physical_edges_x = True
+    physical_edges_y = True
+
+    @property
+    def half_length(self):
+        return 0.5 * self.length
+
+    def gap(self, x, y):
+        return np.zeros(np.broadcast(np.asarray(x, dtype=float), np.asarray(y, dtype=float)).shape)
+
+
+@dataclass(frozen=True)
 class HeightMapGap:
     """A gap given as values at the patch centres of the blanket.
 

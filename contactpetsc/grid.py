@@ -1,7 +1,9 @@
 """The blanket of patches and its distribution over MPI ranks.
 
 The blanket is the rectangle ``size_x * size_y`` (the paper's ``2NA * 2LB``)
-divided into ``nx * ny`` patches of ``2A * 2B``.  Fields on it are numpy
+divided into ``nx * ny`` patches of ``2A * 2B``, or, graded, into a tensor
+product of patch sides that shrink towards the edges (the paper's "more
+compact patches" at a roller's sharp ends).  Fields on it are numpy
 arrays of shape ``(nx, ny)``, C-ordered: axis 0 is x, axis 1 is y, so the
 global index of patch ``(i, j)`` is ``i * ny + j``.
 
@@ -15,10 +17,30 @@ from functools import cached_property
 
 import numpy as np
 
+SPACINGS = ("uniform", "cosine")
+
+
+def axis_edges(count, size, centre, spacing):
+    """Patch boundaries along one axis, shape ``(count + 1,)``, mm.
+
+    ``"uniform"``: equal sides.  ``"cosine"``: the boundaries
+    ``centre - size/2 cos(pi k / count)``, sides shrinking like ``1/count^2``
+    at both ends, where a square-root edge singularity needs them.
+    """
+    k = np.arange(count + 1)
+    if spacing == "uniform":
+        return centre + (k - 0.5 * count) * (size / count)
+    if spacing != "cosine":
+        raise ValueError(f"unknown spacing {spacing!r}; allowed: {SPACINGS}")
+    edges = centre - 0.5 * size * np.cos(np.pi * k / count)
+    if count % 2 == 0:
+        edges[count // 2] = centre  # exactly, not centre + O(1e-16)
+    return edges
+
 
 @dataclass(frozen=True)
 class Grid:
-    """A uniform blanket of rectangular patches (lengths in mm).
+    """A blanket of rectangular patches (lengths in mm).
 
     Parameters
     ----------
@@ -28,6 +50,9 @@ class Grid:
         Side lengths of the blanket (``2 N A`` and ``2 L B``), mm.
     centre_x, centre_y : float
         Position of the blanket's centre, mm.
+    spacing_x, spacing_y : str
+        ``"uniform"`` (the paper's blanket; the FFT operator needs it) or
+        ``"cosine"`` (graded towards both ends, see :func:`axis_edges`).
     """
 
     nx: int
@@ -36,6 +61,13 @@ class Grid:
     size_y: float
     centre_x: float = 0.0
     centre_y: float = 0.0
+    spacing_x: str = "uniform"
+    spacing_y: str = "uniform"
+
+    @property
+    def is_uniform(self):
+        """True when all patches are equal (FFT operator, Fourier preconditioner)."""
+        return self.spacing_x == "uniform" and self.spacing_y == "uniform"
 
     @property
     def shape(self):
@@ -47,12 +79,12 @@ class Grid:
 
     @property
     def patch_size_x(self):
-        """Patch side ``2A`` along x, mm."""
+        """Patch side ``2A`` along x (the mean side on a graded grid), mm."""
         return self.size_x / self.nx
 
     @property
     def patch_size_y(self):
-        """Patch side ``2B`` along y, mm."""
+        """Patch side ``2B`` along y (the mean side on a graded grid), mm."""
         return self.size_y / self.ny
 
     @property
@@ -67,28 +99,46 @@ class Grid:
 
     @property
     def patch_area(self):
-        """Patch area ``S = 4AB``, mm^2."""
+        """Patch area ``S = 4AB`` (the mean area on a graded grid), mm^2."""
         return self.patch_size_x * self.patch_size_y
-
-    @cached_property
-    def x(self):
-        """x of the patch centres, shape ``(nx,)``, mm."""
-        return self.centre_x + (np.arange(self.nx) + 0.5 - 0.5 * self.nx) * self.patch_size_x
-
-    @cached_property
-    def y(self):
-        """y of the patch centres, shape ``(ny,)``, mm."""
-        return self.centre_y + (np.arange(self.ny) + 0.5 - 0.5 * self.ny) * self.patch_size_y
 
     @cached_property
     def x_edges(self):
         """x of the patch boundaries, shape ``(nx + 1,)``, mm."""
-        return self.centre_x + (np.arange(self.nx + 1) - 0.5 * self.nx) * self.patch_size_x
+        return axis_edges(self.nx, self.size_x, self.centre_x, self.spacing_x)
 
     @cached_property
     def y_edges(self):
         """y of the patch boundaries, shape ``(ny + 1,)``, mm."""
-        return self.centre_y + (np.arange(self.ny + 1) - 0.5 * self.ny) * self.patch_size_y
+        return axis_edges(self.ny, self.size_y, self.centre_y, self.spacing_y)
+
+    @cached_property
+    def x(self):
+        """x of the patch centres, shape ``(nx,)``, mm."""
+        if self.spacing_x == "uniform":
+            return self.centre_x + (np.arange(self.nx) + 0.5 - 0.5 * self.nx) * self.patch_size_x
+        return 0.5 * (self.x_edges[1:] + self.x_edges[:-1])
+
+    @cached_property
+    def y(self):
+        """y of the patch centres, shape ``(ny,)``, mm."""
+        if self.spacing_y == "uniform":
+            return self.centre_y + (np.arange(self.ny) + 0.5 - 0.5 * self.ny) * self.patch_size_y
+        return 0.5 * (self.y_edges[1:] + self.y_edges[:-1])
+
+    @cached_property
+    def sides_x(self):
+        """Patch sides ``2A_i`` along x, shape ``(nx,)``, mm."""
+        return np.diff(self.x_edges)
+
+    @cached_property
+    def sides_y(self):
+        """Patch sides ``2B_j`` along y, shape ``(ny,)``, mm."""
+        return np.diff(self.y_edges)
+
+    def areas(self, rows=slice(None)):
+        """Patch areas of the x-rows ``rows``, shape ``(rows, ny)``, mm^2."""
+        return self.sides_x[rows, None] * self.sides_y[None, :]
 
 
 def block_distribution(count, size, rank):

@@ -16,6 +16,7 @@ from .reference import hertz_elliptic
 
 FIELD_UNITS = {
     "pressure": "MPa",
+    "pressure_coefficient": "MPa",
     "displacement": "mm",
     "gap": "mm",
     "initial_gap": "mm",
@@ -33,7 +34,13 @@ class Result:
     fields : dict of numpy.ndarray
         ``pressure`` (MPa), ``displacement`` (surface approach ``u1z + u2z``
         of eq. (5), mm), ``initial_gap`` ``f`` and deformed ``gap`` ``e`` of
-        eq. (5) (mm), ``contact`` (1 in contact, 0 not); local rows.
+        eq. (5) (mm), ``contact`` (1 in contact, 0 not); local rows.  With
+        singular edge elements also ``pressure_coefficient``, the ``p'`` of
+        eq. (25), and ``pressure`` is ``p'`` times the weight at the patch
+        centres.
+    load_factors : numpy.ndarray
+        Force per unit unknown on each local patch (mm^2): the patch areas,
+        or eq. (29) with singular edge elements.
     approach : float
         ``delta``, mm.
     summary : dict
@@ -50,7 +57,13 @@ class Result:
     timings: dict
     operator_name: str
     fallback_used: bool = False
+    load_factors: object = None
     summary: dict = field(default_factory=dict)
+
+    @property
+    def unknown(self):
+        """The solved-for field: ``p'`` with singular edge elements, else the pressure."""
+        return self.fields.get("pressure_coefficient", self.fields["pressure"])
 
     @property
     def grid(self):
@@ -113,17 +126,22 @@ def summarize(result, gap_scale):
     comm, grid, layout = result.comm, result.grid, result.layout
     pressure, gap, contact = result.fields["pressure"], result.fields["gap"], result.contact
     x, y = layout.local_x(), grid.y
+    areas = grid.areas(layout.rows)
+    load_factors = areas if result.load_factors is None else result.load_factors
+    loads = result.unknown * load_factors
     max_pressure, max_x, max_y = _extreme_location(comm, pressure, x, y)
-    sums = comm.allreduce(np.array([pressure.sum(), np.count_nonzero(contact),
-                                    np.sum(pressure * x[:, None]), np.sum(pressure * y[None, :])]),
+    sums = comm.allreduce(np.array([loads.sum(), np.count_nonzero(contact), np.sum(areas[contact]),
+                                    np.sum(loads * x[:, None]), np.sum(loads * y[None, :])]),
                           op=MPI.SUM)
-    total_load = sums[0] * grid.patch_area
+    total_load = sums[0]
     n_contact = int(round(sums[1]))
-    pressure_centre = [sums[2] / sums[0], sums[3] / sums[0]] if sums[0] > 0 else [math.nan] * 2
-    xs = np.broadcast_to(x[:, None], pressure.shape)[contact]
-    ys = np.broadcast_to(y[None, :], pressure.shape)[contact]
-    x_low, x_high = _extent(comm, xs)
-    y_low, y_high = _extent(comm, ys)
+    pressure_centre = [sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2
+    # the extent of the contact patches, edge to edge
+    rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
+    in_row, in_column = contact.any(axis=1), contact.any(axis=0)
+    x_low, x_high = _extent(comm, np.concatenate([grid.x_edges[rows[in_row]], grid.x_edges[rows[in_row] + 1]]))
+    y_columns = np.flatnonzero(in_column)
+    y_low, y_high = _extent(comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]]))
     penetration = comm.allreduce(float(np.max(-gap, initial=0.0)), op=MPI.MAX)
     complementarity = comm.allreduce(float(np.max(np.abs(pressure * gap), initial=0.0)), op=MPI.MAX)
     min_pressure = comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN)
@@ -137,10 +155,10 @@ def summarize(result, gap_scale):
         "total_load": total_load,
         "normal_force": normal_force,
         "load_error": abs(total_load - normal_force) / normal_force,
-        "contact_area": n_contact * grid.patch_area,
+        "contact_area": float(sums[2]),
         "contact_patches": n_contact,
-        "semi_axis_x": 0.5 * (x_high - x_low) + grid.half_x if n_contact else 0.0,
-        "semi_axis_y": 0.5 * (y_high - y_low) + grid.half_y if n_contact else 0.0,
+        "semi_axis_x": 0.5 * (x_high - x_low) if n_contact else 0.0,
+        "semi_axis_y": 0.5 * (y_high - y_low) if n_contact else 0.0,
         "contact_centre": [0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
         "pressure_centre": pressure_centre,
         "min_pressure": min_pressure,
@@ -154,6 +172,8 @@ def summarize(result, gap_scale):
         "operator": result.operator_name,
         "grid": [grid.nx, grid.ny],
         "patch_size": [grid.patch_size_x, grid.patch_size_y],
+        "spacing": [grid.spacing_x, grid.spacing_y],
+        "edge_elements": result.scene.edge_elements,
         "fallback_used": result.fallback_used,
         "mpi_ranks": comm.Get_size(),
         "wall_time": result.timings.get("total"),
@@ -240,3 +260,50 @@ def add_friction(result, kernel, frictionless=None):
             "pressure_centre_shift": [a - b for a, b in zip(summary["pressure_centre"],
                                                              reference["pressure_centre"])],
         })
+
+
+def edge_intensity(unknown, y, half_length):
+    """Stress intensity factors at the ends ``y = -l`` and ``y = +l`` of each local x-row.
+
+    With ``p = p' l / sqrt(l^2 - y^2)`` (eq. (25)), ``K = lim sqrt(2 pi r) p
+    = p'(edge) sqrt(pi l)`` with ``r`` the distance to the edge.  ``p'`` at
+    the edge is extrapolated linearly from the two outermost patch centres
+    (clipped at 0: a row whose contact ends before the edge has ``K = 0``).
+    Returns ``(lower, upper)``, MPa mm^0.5.
+    """
+    l = half_length
+    root = math.sqrt(math.pi * l)
+    if unknown.shape[1] < 2:
+        edge = unknown[:, 0]
+        return edge * root, edge * root
+
+    def extrapolate(first, second, y_first, y_second, y_edge):
+        return first + (first - second) * (y_edge - y_first) / (y_first - y_second)
+
+    lower = extrapolate(unknown[:, 0], unknown[:, 1], y[0], y[1], -l)
+    upper = extrapolate(unknown[:, -1], unknown[:, -2], y[-1], y[-2], l)
+    # a patch out of contact next to the edge means the row does not reach it
+    lower = np.where(unknown[:, 0] > 0, np.maximum(lower, 0.0), 0.0)
+    upper = np.where(unknown[:, -1] > 0, np.maximum(upper, 0.0), 0.0)
+    return lower * root, upper * root
+
+
+def add_edge_intensity(result, weight):
+    """Add the stress intensity factors along both roller ends to the summary. Collective."""
+    lower, upper = edge_intensity(result.unknown, result.grid.y, weight.half_length)
+    counts = [count // result.grid.ny for count in result.layout.counts()]
+    whole = []
+    for values in (lower, upper):
+        gathered = np.empty(result.grid.nx)
+        result.comm.Allgatherv(np.ascontiguousarray(values), (gathered, counts))
+        whole.append(gathered)
+    lower, upper = whole
+    result.summary["stress_intensity"] = {
+        "units": "MPa mm^0.5",
+        "definition": "K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",
+        "x": result.grid.x.tolist(),
+        "lower": lower.tolist(),
+        "upper": upper.tolist(),
+        "max_lower": float(lower.max()),
+        "max_upper": float(upper.max()),
+    }

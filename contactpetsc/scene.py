@@ -15,17 +15,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SceneError
-from .geometry import FiniteCylinderGap, HeightMapGap, QuadraticGap
-from .grid import Grid
-from .materials import Material
+from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
+from .grid import SPACINGS, Grid
+from .materials import Material, elastic_constant_k2
 
 OPERATORS = ("auto", "dense", "fft")
 LINEAR_SOLVERS = ("gmres", "direct")
-PRECONDITIONERS = ("fourier", "none")
+PRECONDITIONERS = ("auto", "fourier", "none")
+EDGE_ELEMENTS = ("constant", "singular")
 METHODS = ("active-set",)
 EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary")
-FIELDS = ("pressure", "displacement", "gap", "initial_gap", "contact", "traction")
+FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 # the dense operator is chosen by "auto" up to this many patches
 AUTO_DENSE_LIMIT = 4096
@@ -38,7 +39,7 @@ class SolverSettings:
     method: str = "active-set"
     operator: str = "auto"
     linear_solver: str = "gmres"
-    preconditioner: str = "fourier"
+    preconditioner: str = "auto"
     rtol: float = 1e-12
     max_linear_iterations: int = 5000
     gmres_restart: int = 200
@@ -50,7 +51,15 @@ class SolverSettings:
     def resolved_operator(self, grid):
         if self.operator != "auto":
             return self.operator
+        if not grid.is_uniform:
+            return "dense"
         return "dense" if grid.size <= AUTO_DENSE_LIMIT else "fft"
+
+    def resolved_preconditioner(self, grid):
+        """``auto``: the Fourier preconditioner on a uniform blanket, none on a graded one."""
+        if self.preconditioner != "auto":
+            return self.preconditioner
+        return "fourier" if grid.is_uniform else "none"
 
 
 @dataclass(frozen=True)
@@ -99,6 +108,12 @@ class Scene:
     output: OutputSettings
     source: str = "<string>"
     friction: Friction = Friction()
+    edge_elements: str = "constant"
+
+    @property
+    def singular_edges(self):
+        """True when the roller's ends carry square-root singular elements (eq. (25))."""
+        return self.edge_elements == "singular"
 
 
 class _Table:
@@ -237,14 +252,22 @@ def _read_grid(table):
         counts.append(count)
     centre_x = table.number("centre_x", default=0.0)
     centre_y = table.number("centre_y", default=0.0)
+    spacing_x = table.string("spacing_x", default="uniform", choices=SPACINGS)
+    spacing_y = table.string("spacing_y", default="uniform", choices=SPACINGS)
+    edge_elements = table.string("edge_elements", default="constant", choices=EDGE_ELEMENTS)
     table.finish()
-    return Grid(counts[0], counts[1], size_x, size_y, centre_x, centre_y)
+    return Grid(counts[0], counts[1], size_x, size_y, centre_x, centre_y, spacing_x, spacing_y), edge_elements
 
 
 def _read_geometry(table, grid, base_dir, comm):
-    kind = table.string("type", required=True, choices=("quadratic", "cylinder", "height_map"))
+    kind = table.string("type", required=True, choices=("quadratic", "cylinder", "flat_punch", "height_map"))
     if kind == "cylinder":
         return _read_cylinder(table, grid)
+    if kind == "flat_punch":
+        table.finish()
+        if abs(grid.centre_y) > 1e-12 * grid.size_y:
+            raise SceneError("blanket.centre_y", "must be 0 for a flat punch (its ends are at y = +-size_y/2)")
+        return FlatPunchGap(grid.size_y)
     if kind == "quadratic":
         radius_x = table.number("radius_x", required=True, positive=True, allow_inf=True)
         radius_y = table.number("radius_y", required=True, positive=True, allow_inf=True)
@@ -401,7 +424,7 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     top = _Table(data, "")
     title = top.string("title", default=os.path.basename(source))
     top.string("description", default="")
-    grid = _read_grid(top.table("blanket"))
+    grid, edge_elements = _read_grid(top.table("blanket"))
     materials = top.table("materials")
     body1 = _read_material(materials.table("body1"))
     body2 = _read_material(materials.table("body2"))
@@ -420,7 +443,29 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
         raise SceneError("solver.linear_solver",
                          f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "
                          f"resolves to 'fft' for {grid.size} patches: set solver.operator = 'dense'")
-    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction)
+    if not grid.is_uniform:
+        if solver.operator == "fft":
+            raise SceneError("solver.operator", "'fft' needs a uniform blanket (blanket.spacing_x and "
+                                                "blanket.spacing_y = 'uniform'); use 'dense' or 'auto'")
+        if solver.preconditioner == "fourier":
+            raise SceneError("solver.preconditioner", "'fourier' needs a uniform blanket; use 'auto' or 'none'")
+    if edge_elements == "singular":
+        _check_singular_edges(geometry, grid, body1, body2, friction)
+    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
+                 edge_elements)
+
+
+def _check_singular_edges(geometry, grid, body1, body2, friction):
+    key = "blanket.edge_elements"
+    if not isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)):
+        raise SceneError(key, "'singular' needs geometry.type = 'cylinder' or 'flat_punch' (flat ends at y = +-l)")
+    if not grid.is_uniform:
+        raise SceneError(key, "'singular' needs a uniform blanket: the singular elements replace the graded "
+                              "patches (blanket.spacing_y = 'cosine'); choose one of the two")
+    if friction.coefficient > 0.0 and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0:
+        raise SceneError(key, "'singular' assumes the frictionless edge singularity (l^2 - y^2)^(-1/2) of "
+                              "eq. (25); with friction coupled into the normal problem (K2 != 0) the "
+                              "exponent differs: use 'constant' edge elements")
 
 
 def load_scene(path, comm=None, output_directory=None):

@@ -87,3 +87,35 @@ def small_scene_dict(output="output/test"):
         "solver": {"operator": "dense"},
         "output": {"directory": output},
     }
+
+
+def roller_scene(nx, ny, size_x=3.2, edge_elements="constant", spacing_y="uniform", operator="auto",
+                 slope=0.0, crown_radius="inf", force=26700.0, extra_solver=""):
+    """The paper's rigid roller (Rx 50.8 mm, length 12.7 mm) on a steel half-space."""
+    text = f"""
+title = "roller {nx} x {ny} {edge_elements} {spacing_y}"
+[geometry]
+type = "cylinder"
+radius = 50.8
+length = 12.7
+slope = {slope}
+crown_radius = {crown_radius}
+[materials.body1]
+rigid = true
+[materials.body2]
+young_modulus = 2.099e5
+poisson_ratio = 0.3
+[load]
+normal_force = {force}
+[blanket]
+size_x = {size_x}
+size_y = 12.7
+patches_x = {nx}
+patches_y = {ny}
+spacing_y = "{spacing_y}"
+edge_elements = "{edge_elements}"
+[solver]
+operator = "{operator}"
+{extra_solver}
+"""
+    return scene_from_text(text)

@@ -9,14 +9,23 @@ from .operator import InfluenceOperator
 OPERATOR_KINDS = ("dense", "fft")
 
 
-def make_operator(kind, grid, comm, kernel):
+def make_operator(kind, grid, comm, kernel, edge_weight=None):
     """Build the influence operator ``kind`` ('dense' or 'fft'). Collective.
 
     ``kernel`` is a :class:`ContactKernel`, or a number ``K1`` (1/MPa) for
-    the frictionless kernel.
+    the frictionless kernel.  With an ``edge_weight``
+    (:class:`~contactpetsc.influence.singular.EdgeWeight`) the unknowns are
+    the ``p'`` of the singular edge elements (eq. (25)).
     """
     if not isinstance(kernel, ContactKernel):
         kernel = ContactKernel(kernel)
+    if edge_weight is not None:
+        from .singular import SingularDenseInfluence, SingularFFTInfluence
+
+        if kind not in OPERATOR_KINDS:
+            raise ValueError(f"unknown operator kind {kind!r}; allowed: {OPERATOR_KINDS}")
+        cls = SingularDenseInfluence if kind == "dense" else SingularFFTInfluence
+        return cls(grid, comm, kernel, edge_weight)
     if kind == "dense":
         from .dense import DenseInfluence
 

@@ -10,13 +10,24 @@ from .kernels import offset_table
 from .operator import InfluenceOperator
 
 
+def dense_mat(operator):
+    """A PETSc dense matrix holding ``operator.local_rows()`` on each rank. Collective."""
+    n_local, n = operator.layout.local_size, operator.grid.size
+    mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=operator.comm)
+    mat.setUp()
+    mat.getDenseArray()[:, :] = operator.local_rows()
+    mat.assemble()
+    return mat
+
+
 class DenseInfluence(InfluenceOperator):
     """The kernel's matrix assembled as a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
 
     Collective on ``comm`` at construction.  Entry ``(i, j)`` is
-    ``kernel(x_j - x_i, y_j - y_i)``, gathered from the same offset table
-    that the FFT operator transforms, so the two apply identical
-    coefficients.
+    ``kernel(x_j - x_i, y_j - y_i, A_j, B_j)``.  On a uniform grid it is
+    gathered from the same offset table that the FFT operator transforms, so
+    the two apply identical coefficients; on a graded grid every entry is
+    evaluated with the source patch's own sides.
     """
 
     name = "dense"
@@ -29,6 +40,8 @@ class DenseInfluence(InfluenceOperator):
     def local_rows(self):
         """The locally owned rows of the matrix, shape ``(row_count*ny, nx*ny)``."""
         grid, layout = self.grid, self.layout
+        if not grid.is_uniform:
+            return self._graded_rows()
         table = offset_table(self.kernel, grid)
         # entry (i, j) takes the offset x_j - x_i: table index j - i + n - 1
         rows_x = np.arange(layout.row_start, layout.row_start + layout.row_count)
@@ -37,13 +50,16 @@ class DenseInfluence(InfluenceOperator):
         block = table[di[:, None, :, None], dj[None, :, None, :]]
         return block.reshape(layout.local_size, grid.size)
 
+    def _graded_rows(self):
+        grid, layout = self.grid, self.layout
+        offset_x = grid.x[None, :] - layout.local_x()[:, None]
+        offset_y = grid.y[None, :] - grid.y[:, None]
+        block = self.kernel(offset_x[:, None, :, None], offset_y[None, :, None, :],
+                            0.5 * grid.sides_x[None, None, :, None], 0.5 * grid.sides_y[None, None, None, :])
+        return block.reshape(layout.local_size, grid.size)
+
     def _assemble(self):
-        n_local, n = self.layout.local_size, self.grid.size
-        mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=self.comm)
-        mat.setUp()
-        mat.getDenseArray()[:, :] = self.local_rows()
-        mat.assemble()
-        return mat
+        return dense_mat(self)
 
     def _apply(self, pressure, out):
         self._x.array[:] = pressure.ravel()

@@ -135,6 +135,9 @@ class FFTInfluence(InfluenceOperator):
         self._data.columns_to_rows(self._cols_hat, self._rows_hat)
         out[...] = scipy.fft.irfft(self._rows_hat, n=2 * ny, axis=1)[:, :ny]
 
+    def fourier_inverse(self):
+        return self, None
+
     def apply_inverse(self, displacement, out=None):
         """Approximate inverse: the padded circulant's inverse, restricted. Collective.
 

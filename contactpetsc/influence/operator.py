@@ -37,8 +37,31 @@ class InfluenceOperator:
 
     @property
     def self_influence(self):
-        """Displacement at a patch centre per unit pressure on that patch, mm/MPa."""
+        """Displacement at a patch centre per unit pressure on a mean-sized patch, mm/MPa."""
         return float(self.kernel(0.0, 0.0, self.grid.half_x, self.grid.half_y))
+
+    def load_factors(self):
+        """Force on each local patch per unit of its unknown, shape ``(row_count, ny)``, mm^2.
+
+        The patch area for piecewise-constant pressure; the equilibrium row
+        of the contact system is ``sum_j load_factor_j p_j = P_N``.
+        """
+        return self.grid.areas(self.layout.rows)
+
+    def fourier_inverse(self):
+        """``(fft_operator, unknown_scale)`` for the Fourier preconditioner. Collective.
+
+        The same kernel by FFT on the same (uniform) grid, whose
+        ``apply_inverse`` approximates this operator's inverse, and local
+        factors applied after it (None: none).
+        """
+        from .fft import FFTInfluence
+
+        return FFTInfluence(self.grid, self.comm, self.kernel), None
+
+    def pressure_factors(self):
+        """Pressure at the patch centres per unit unknown, shape ``(ny,)``, or None for 1."""
+        return None
 
     def apply(self, pressure, out=None):
         """Displacement (mm) of the local rows for a pressure (MPa). Collective.

@@ -4,10 +4,12 @@ The contact system of one active-set step is eqs. (16) and (15) on the
 active patches ``A``::
 
     [ M_AA   -s 1 ] [ p_A ]   [ -f_A      ]
-    [ s 1^T    0  ] [  t  ] = [ s P_N / S ]        delta = s t
+    [ s w^T    0  ] [  t  ] = [ s P_N / S ]        delta = s t
 
 with ``M = K1 F`` and ``s`` the self-influence of a patch (mm/MPa), which
-puts the border on the scale of ``M``'s diagonal.  Inactive patches keep
+puts the border on the scale of ``M``'s diagonal.  ``w_j`` is the force per
+unit unknown on patch ``j`` (its area, or eq. (29) for singular edge
+elements) divided by the mean patch area ``S``: 1 on a uniform blanket.  Inactive patches keep
 their place in the vector (the layout is fixed across active-set steps) and
 get the rows ``s p_i = 0``: the operator masks them, so one KSP and its work
 vectors serve every step.
@@ -61,6 +63,7 @@ class ContactSystem:
         self.n_local = operator.layout.local_size
         self.owns_approach = self.comm.Get_rank() == self.comm.Get_size() - 1
         self.active = np.ones(self.n_local, dtype=bool)
+        self.load_weights = operator.load_factors().ravel() / operator.grid.patch_area
         self._sums = np.zeros(2)
         self._reduced = np.zeros(2)
 
@@ -80,7 +83,7 @@ class ContactSystem:
         xa, ya = x.array_r, y.array
         pressure = np.where(self.active, xa[:self.n_local], 0.0)
         self._sums[0] = xa[self.n_local] if self.owns_approach else 0.0
-        self._sums[1] = pressure.sum()
+        self._sums[1] = np.dot(pressure, self.load_weights)
         self.comm.Allreduce(self._sums, self._reduced, op=MPI.SUM)
         t, load_sum = self._reduced
         displacement = self.operator.apply(pressure).ravel()
@@ -113,11 +116,15 @@ class FourierPreconditioner:
     fft_operator : FFTInfluence
         The same kernel on the same grid (the solver's operator when it is
         the FFT one).
+    unknown_scale : numpy.ndarray, optional
+        Local factors applied after the inverse (flat): ``1 / mean(w)`` of
+        the singular edge elements, whose operator is close to ``F diag(w)``.
     """
 
-    def __init__(self, system, fft_operator):
+    def __init__(self, system, fft_operator, unknown_scale=None):
         self.system = system
         self.fft_operator = fft_operator
+        self.unknown_scale = unknown_scale
 
     def apply(self, pc, r, z):
         system = self.system
@@ -125,6 +132,8 @@ class FourierPreconditioner:
         ra, za = r.array_r, z.array
         masked = np.where(system.active, ra[:n], 0.0)
         approximation = self.fft_operator.apply_inverse(masked).ravel()
+        if self.unknown_scale is not None:
+            approximation *= self.unknown_scale
         za[:n] = np.where(system.active, approximation, ra[:n] / system.scale)
         if system.owns_approach:
             za[n] = ra[n] / system.scale
@@ -141,6 +150,8 @@ def assemble_system(dense_operator, active, scale):
     rows = dense_operator.layout.local_size
     active = np.asarray(active, dtype=bool).ravel()
     active_global = np.concatenate(comm.allgather(active))
+    weights = dense_operator.load_factors().ravel() / dense_operator.grid.patch_area
+    weights_global = np.concatenate(comm.allgather(weights))
     mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=comm)
     mat.setUp()
     block = mat.getDenseArray()
@@ -152,7 +163,7 @@ def assemble_system(dense_operator, active, scale):
     inactive = np.flatnonzero(~active)
     block[inactive, start + inactive] = scale
     if n_local > rows:
-        block[rows, :-1] = scale * active_global
+        block[rows, :-1] = scale * active_global * weights_global
         block[rows, -1] = 0.0
     mat.assemble()
     return mat

@@ -9,31 +9,34 @@ from ..errors import BlanketTooSmallError, ConvergenceError
 from ..geometry import gap_on_layout
 from ..grid import RowLayout
 from ..influence import ContactKernel, make_operator
+from ..influence.singular import EdgeWeight
 from ..materials import elastic_constant_k1, elastic_constant_k2
-from ..results import Result, add_friction, summarize
+from ..results import Result, add_edge_intensity, add_friction, summarize
 from .active_set import ActiveSetSolver, StepRecord
 
 __all__ = ["solve", "StepRecord"]
 
 
-def _edge_patches(layout, physical_edges_y=False):
+def _edge_patches(layout, physical_edges_x=False, physical_edges_y=False):
     """Local mask of the patches on the blanket's boundary.
 
     With ``physical_edges_y`` the y-edges are the body's own ends (a finite
-    roller), where contact is expected, and only the x-edges count.
+    roller), where contact is expected, and do not count; likewise x.
     """
     grid = layout.grid
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     mask = np.zeros(layout.local_shape, dtype=bool)
-    mask[(rows == 0) | (rows == grid.nx - 1), :] = True
+    if not physical_edges_x:
+        mask[(rows == 0) | (rows == grid.nx - 1), :] = True
     if not physical_edges_y:
         mask[:, [0, grid.ny - 1]] = True
     return mask
 
 
 def _check_edge(result, policy):
-    physical_y = getattr(result.scene.geometry, "physical_edges_y", False)
-    edge = _edge_patches(result.layout, physical_y) & result.contact
+    geometry = result.scene.geometry
+    edge = _edge_patches(result.layout, getattr(geometry, "physical_edges_x", False),
+                         getattr(geometry, "physical_edges_y", False)) & result.contact
     touching = result.comm.allreduce(int(np.count_nonzero(edge)), op=MPI.SUM)
     if touching == 0:
         return
@@ -74,25 +77,32 @@ def _solve_normal(scene, comm, kernel, monitor):
     started = time.perf_counter()
     grid = scene.grid
     layout = RowLayout.for_comm(grid, comm)
-    operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel)
+    edge_weight = EdgeWeight(scene.geometry.half_length, grid.y_edges) if scene.singular_edges else None
+    operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel, edge_weight)
     initial_gap = gap_on_layout(scene.geometry, layout)
     solver = ActiveSetSolver(operator, initial_gap, scene.normal_force, scene.solver, monitor)
     set_up = time.perf_counter()
     outcome = solver.solve()
     solved = time.perf_counter()
     shape = layout.local_shape
-    pressure = outcome.pressure.reshape(shape)
+    unknown = outcome.pressure.reshape(shape)
+    factors = operator.pressure_factors()
+    pressure = unknown if factors is None else unknown * factors[None, :]
     displacement = outcome.displacement.reshape(shape)
     fields = {"pressure": pressure, "displacement": displacement,
               "gap": initial_gap + displacement - outcome.approach,
               "initial_gap": initial_gap, "contact": outcome.active.reshape(shape).astype(np.int8)}
+    if factors is not None:
+        fields["pressure_coefficient"] = unknown
     timings = {"setup": set_up - started, "solve": solved - set_up,
                "total": solved - started, "matvecs": operator.matvec_count}
     result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
-                    operator.name, outcome.fallback_used)
+                    operator.name, outcome.fallback_used, load_factors=operator.load_factors())
     gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
                                                          op=MPI.MAX))
     result.summary = summarize(result, gap_scale)
+    if edge_weight is not None:
+        add_edge_intensity(result, edge_weight)
     _check_complementarity(result, 10 * scene.solver.gap_tolerance)
     _check_edge(result, scene.solver.on_edge_contact)
     return result

@@ -19,7 +19,6 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..errors import ConvergenceError, SceneError
-from ..influence.fft import FFTInfluence
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 
@@ -113,15 +112,12 @@ class ActiveSetSolver:
 
     def _set_preconditioner(self, ksp):
         pc = ksp.getPC()
-        if self.settings.preconditioner == "none":
+        if self.settings.resolved_preconditioner(self.operator.grid) == "none":
             pc.setType(PETSc.PC.Type.NONE)
             return
-        fft = self.operator
-        if not isinstance(fft, FFTInfluence):
-            # the dense operator on a uniform grid: the same kernel by FFT
-            fft = FFTInfluence(self.operator.grid, self.comm, self.operator.kernel)
+        fft, unknown_scale = self.operator.fourier_inverse()
         pc.setType(PETSc.PC.Type.PYTHON)
-        pc.setPythonContext(FourierPreconditioner(self.system, fft))
+        pc.setPythonContext(FourierPreconditioner(self.system, fft, unknown_scale))
         # right preconditioning: GMRES monitors the true residual
         ksp.setPCSide(PETSc.PC.Side.RIGHT)
 

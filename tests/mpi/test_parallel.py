@@ -126,3 +126,37 @@ def test_fourier_preconditioner_gives_the_same_answer_in_fewer_iterations(fricti
     assert error < 1e-9, f"preconditioned vs plain GMRES: {error:.2e}"
     assert fast.summary["ksp_iterations"] * 2 < slow.summary["ksp_iterations"], \
         (fast.summary["ksp_iterations_per_step"], slow.summary["ksp_iterations_per_step"])
+
+
+@pytest.mark.parametrize("shape", [(13, 11), (6, 17)])
+def test_dense_and_fft_singular_edge_operators_agree(shape):
+    from contactpetsc.influence.singular import EdgeWeight
+
+    grid = Grid(*shape, 2.6, 12.7)
+    weight = EdgeWeight(6.35, grid.y_edges)
+    layout = RowLayout.for_comm(grid, WORLD)
+    coefficient = random_pressure(grid, seed=21)[layout.rows]
+    dense = make_operator("dense", grid, WORLD, K1, weight)
+    fft = make_operator("fft", grid, WORLD, K1, weight)
+    expected, applied = dense.apply(coefficient), fft.apply(coefficient)
+    error = global_norm(WORLD, applied - expected) / global_norm(WORLD, expected)
+    assert error < 1e-12, f"singular dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+    # and on this rank alone: the distributed table is the serial one
+    alone = make_operator("dense", grid, MPI.COMM_SELF, K1, weight)
+    assert_allclose(alone.table, dense.table, rtol=0, atol=0)
+
+
+def test_singular_and_graded_roller_solves_match_one_rank():
+    from tests.helpers import roller_scene
+
+    for scene in (roller_scene(24, 16, edge_elements="singular", operator="fft"),
+                  roller_scene(12, 10, spacing_y="cosine")):
+        distributed = solve(scene, comm=WORLD)
+        alone = solve(scene, comm=MPI.COMM_SELF)
+        pressure = distributed.allgather("pressure")
+        error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
+        assert error < 1e-10, f"{scene.title}: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
+        assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
+        if scene.singular_edges:
+            assert_allclose(distributed.summary["stress_intensity"]["upper"],
+                            alone.summary["stress_intensity"]["upper"], rtol=1e-9)

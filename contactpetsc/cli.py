@@ -72,7 +72,7 @@ def _summary_table(summary):
         ("approach", f"{summary['approach']:.6g} mm"),
         ("total load", f"{summary['total_load']:.6g} N (relative error {summary['load_error']:.1e})"),
         ("contact area", f"{summary['contact_area']:.6g} mm^2 ({summary['contact_patches']} patches)"),
-        ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm"),
+        ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)"),
         ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
                             f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
         ("iterations", f"{summary['active_set_iterations']} active-set steps, "
@@ -80,12 +80,30 @@ def _summary_table(summary):
         ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
                       f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
     ]
+    boundary = summary.get("contact_boundary")
+    if boundary:
+        text = ", ".join("-" if value is None else f"{value:.5g}"
+                         for value in (boundary["semi_axis_x"], boundary["semi_axis_y"]))
+        text = f"half-extents x, y {text} mm"
+        if boundary.get("ellipse"):
+            ellipse = boundary["ellipse"]
+            text += (f"; ellipse {ellipse['semi_axis_x']:.5g}, {ellipse['semi_axis_y']:.5g} mm "
+                     f"(rms residual {ellipse['rms_residual']:.1e})")
+        rows.append(("boundary fit", text))
+    intensity = summary.get("stress_intensity")
+    if intensity:
+        rows.append(("edge K max", f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
+                                   f"({intensity['units']})"))
     reference = summary.get("reference")
     if reference:
         rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
                                  f"delta {reference['approach']:.6g} mm (error {reference['error_approach']:.2e}), "
                                  f"area error {reference['error_contact_area']:.2e}, "
                                  f"L2 pressure error {reference['error_pressure_l2']:.2e}"))
+        if "error_boundary_semi_axis_x" in reference:
+            rows.append(("fit vs Hertz", f"x {reference['semi_axis_x']:.5g} mm (error "
+                                         f"{reference['error_boundary_semi_axis_x']:.2e}), y {reference['semi_axis_y']:.5g} mm "
+                                         f"(error {reference['error_boundary_semi_axis_y']:.2e})"))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
 

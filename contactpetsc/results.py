@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from mpi4py import MPI
 
+from .boundary import contact_boundary
 from .geometry import QuadraticGap
 from .materials import contact_modulus, elastic_constant_k2
 from .reference import hertz_elliptic
@@ -59,6 +60,7 @@ class Result:
     fallback_used: bool = False
     load_factors: object = None
     summary: dict = field(default_factory=dict)
+    boundary_points: object = None
 
     @property
     def unknown(self):
@@ -180,8 +182,28 @@ def summarize(result, gap_scale):
         "setup_time": result.timings.get("setup"),
         "solve_time": result.timings.get("solve"),
     }
+    summary["contact_boundary"] = boundary_summary(result)
     summary["reference"] = reference_errors(result, summary)
     return summary
+
+
+def boundary_summary(result):
+    """Fit the contact boundary (eqs. (31)-(32)) on rank 0; the points go to ``result.boundary_points``. Collective."""
+    geometry = result.scene.geometry
+    along_x = not getattr(geometry, "physical_edges_x", False)
+    along_y = not getattr(geometry, "physical_edges_y", False)
+    pressure = result.gather("pressure")
+    fitted = None
+    if pressure is not None and (along_x or along_y):
+        fitted = contact_boundary(result.grid, pressure, along_x, along_y)
+    fitted = result.comm.bcast(fitted, root=0)
+    if fitted is None:
+        result.boundary_points = np.empty((0, 2))
+        return None
+    result.boundary_points = fitted.pop("points")
+    fitted["point_count"] = len(result.boundary_points)
+    fitted["method"] = "eqs. (31)-(32) with N = 2 per run of contact; ellipse: least squares through the points"
+    return fitted
 
 
 def reference_errors(result, summary):
@@ -216,7 +238,16 @@ def reference_errors(result, summary):
         "error_semi_axis_x": relative(summary["semi_axis_x"], exact.semi_axis_x),
         "error_semi_axis_y": relative(summary["semi_axis_y"], exact.semi_axis_y),
         "error_pressure_l2": math.sqrt(squares[0] / squares[1]),
+        **_boundary_errors(summary.get("contact_boundary"), exact, relative),
     }
+
+
+def _boundary_errors(boundary, exact, relative):
+    if not boundary or not boundary.get("ellipse"):
+        return {}
+    ellipse = boundary["ellipse"]
+    return {"error_boundary_semi_axis_x": relative(ellipse["semi_axis_x"], exact.semi_axis_x),
+            "error_boundary_semi_axis_y": relative(ellipse["semi_axis_y"], exact.semi_axis_y)}
 
 
 def add_friction(result, kernel, frictionless=None):

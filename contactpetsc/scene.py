@@ -25,7 +25,7 @@ PRECONDITIONERS = ("auto", "fourier", "none")
 EDGE_ELEMENTS = ("constant", "singular")
 METHODS = ("active-set",)
 EDGE_POLICIES = ("error", "warn")
-FORMATS = ("xdmf", "vtk", "summary")
+FORMATS = ("xdmf", "vtk", "summary", "boundary")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 # the dense operator is chosen by "auto" up to this many patches

@@ -37,7 +37,16 @@ def expected_fields(result):
 def test_files_written(written):
     result, directory, paths = written
     names = sorted(os.path.basename(p) for p in paths)
-    assert names == ["contact.h5", "contact.vtu", "contact.xdmf", "summary.json"]
+    assert names == ["contact.h5", "contact.vtu", "contact.xdmf", "contact_boundary.csv", "summary.json"]
+
+
+def test_boundary_points_read_back(written):
+    result, directory, _ = written
+    points = np.loadtxt(os.path.join(directory, "contact_boundary.csv"), delimiter=",", skiprows=1)
+    assert points.shape == result.boundary_points.shape and points.shape[0] > 0
+    assert_allclose(points, result.boundary_points, rtol=1e-9)
+    with open(os.path.join(directory, "contact_boundary.csv")) as stream:
+        assert stream.readline().strip() == "x_mm,y_mm"
 
 
 @pytest.mark.parametrize("filename", ["contact.xdmf", "contact.vtu"])

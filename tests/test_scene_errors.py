@@ -46,6 +46,11 @@ def _height_map(shape, name="surface.npy", poison=False):
     return change
 
 
+def _roller(scene):
+    scene["geometry"] = {"type": "cylinder", "radius": 50.8, "length": 10.16}
+    scene["materials"]["body1"] = {"rigid": True}
+
+
 # (case, change, the field the message must name)
 BAD_FIELDS = [
     ("negative load", _set("load.normal_force", -100.0), "load.normal_force"),
@@ -84,6 +89,18 @@ BAD_FIELDS = [
      lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 12.7}), "blanket.size_y"),
     ("height map missing", lambda s: s.update(geometry={"type": "height_map", "file": "none.npy"}),
      "geometry.file"),
+    ("unknown spacing", _set("blanket.spacing_y", "geometric"), "blanket.spacing_y"),
+    ("unknown edge elements", _set("blanket.edge_elements", "hybrid"), "blanket.edge_elements"),
+    ("singular edges without a roller", _set("blanket.edge_elements", "singular"), "blanket.edge_elements"),
+    ("singular edges on a graded blanket", lambda s: (_roller(s), s["blanket"].update(
+        edge_elements="singular", spacing_y="cosine")), "blanket.edge_elements"),
+    ("singular edges with friction", lambda s: (_roller(s), s["blanket"].update(edge_elements="singular"),
+                                                s.update(friction={"coefficient": 0.5})), "blanket.edge_elements"),
+    ("FFT on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
+                                           s["solver"].update(operator="fft")), "solver.operator"),
+    ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
+                                                              s["solver"].update(preconditioner="fourier")),
+     "solver.preconditioner"),
 ]
 
 

@@ -9,7 +9,7 @@ import time
 
 from ..errors import ContactPetscError
 from ..results import FIELD_UNITS
-from .summary import write_summary
+from .summary import write_boundary, write_summary
 from .vtk import write_vtk
 from .xdmf import write_xdmf
 
@@ -68,6 +68,8 @@ def write_result(result, settings=None):
                 paths += FIELD_WRITERS[name](settings.directory, settings.basename, result.grid,
                                              fields, title=result.scene.title)
             write_time = time.perf_counter() - started
+            if "boundary" in settings.formats and result.boundary_points is not None:
+                paths += write_boundary(settings.directory, settings.basename, result.boundary_points)
             if "summary" in settings.formats:
                 document = summary_document(result)
                 document["write_time"] = write_time

@@ -24,3 +24,16 @@ def write_summary(directory, summary, name="summary.json"):
         json.dump(_clean(summary), stream, indent=2, allow_nan=False)
         stream.write("\n")
     return [path]
+
+
+def write_boundary(directory, basename, points):
+    """The fitted contact-boundary points as ``<basename>_boundary.csv`` (x, y in mm). Not collective.
+
+    ParaView reads it with its CSV reader ("Table To Points" to draw it).
+    """
+    import numpy as np
+
+    path = os.path.join(directory, f"{basename}_boundary.csv")
+    np.savetxt(path, np.asarray(points, dtype=float).reshape(-1, 2), delimiter=",", header="x_mm,y_mm",
+               comments="", fmt="%.10g")
+    return [path]

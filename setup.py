@@ -25,7 +25,8 @@ setup(
     packages=find_packages(include=["contactpetsc", "contactpetsc.*"]),
     install_requires=["numpy>=1.24", "scipy>=1.10", "h5py>=3.8", "meshio>=5.3"],
     extras_require={
-        "test": ["pytest>=7", "pytest-timeout>=2", "vtk>=9.2"],
+        "test": ["pytest>=7", "pytest-timeout>=2", "vtk>=9.2", "matplotlib>=3.7"],
+        "figures": ["matplotlib>=3.7"],
         "bench": ["tamaas", "contactmechanics"],
     },
     entry_points={"console_scripts": ["contactpetsc = contactpetsc.cli:main"]},

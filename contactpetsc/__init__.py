@@ -16,11 +16,11 @@ from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
 from .scene import load_scene, scene_from_text
 
 
-def solve(scene, comm=None, monitor=None):
+def solve(scene, comm=None, monitor=None, progress=None):
     """Solve ``scene`` (see :func:`contactpetsc.solver.solve`). Collective."""
     from .solver import solve as _solve
 
-    return _solve(scene, comm=comm, monitor=monitor)
+    return _solve(scene, comm=comm, monitor=monitor, progress=progress)
 
 
 def write_result(result, settings=None):

@@ -94,6 +94,10 @@ def _summary_table(summary):
     if intensity:
         rows.append(("edge K max", f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
                                    f"({intensity['units']})"))
+    slope = summary.get("critical_slope")
+    if slope:
+        rows.append(("critical slope", f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "
+                                       f"{slope['bracket'][1]:.6g}, {len(slope['trials'])} solves)"))
     reference = summary.get("reference")
     if reference:
         rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
@@ -117,7 +121,7 @@ def _run(args, comm):
     say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
         f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator "
         f"{scene.solver.resolved_operator(grid)}, {comm.Get_size()} rank(s)")
-    result = solve(scene, comm=comm, monitor=say.step)
+    result = solve(scene, comm=comm, monitor=say.step, progress=say)
     paths = write_result(result)
     say(_summary_table(result.summary))
     for warning in result.summary.get("warnings", []):

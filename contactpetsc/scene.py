@@ -85,6 +85,14 @@ class Friction:
 
 
 @dataclass(frozen=True)
+class Analysis:
+    """Extra computations around the solve (see README, "Analysis")."""
+
+    critical_slope: bool = False
+    critical_slope_rtol: float = 1e-3
+
+
+@dataclass(frozen=True)
 class OutputSettings:
     """What to write and where."""
 
@@ -109,6 +117,7 @@ class Scene:
     source: str = "<string>"
     friction: Friction = Friction()
     edge_elements: str = "constant"
+    analysis: Analysis = Analysis()
 
     @property
     def singular_edges(self):
@@ -436,6 +445,7 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     load.finish()
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     friction = _read_friction(top.table("friction", required=False))
+    analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
     top.finish()
@@ -452,7 +462,20 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     if edge_elements == "singular":
         _check_singular_edges(geometry, grid, body1, body2, friction)
     return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
-                 edge_elements)
+                 edge_elements, analysis)
+
+
+def _read_analysis(table, geometry):
+    if table is None:
+        return Analysis()
+    analysis = Analysis(
+        critical_slope=table.boolean("critical_slope", default=False),
+        critical_slope_rtol=table.number("critical_slope_rtol", default=1e-3, positive=True, below=1.0),
+    )
+    table.finish()
+    if analysis.critical_slope and not isinstance(geometry, FiniteCylinderGap):
+        raise SceneError("analysis.critical_slope", "needs geometry.type = 'cylinder' (a roller whose axis is tilted)")
+    return analysis
 
 
 def _check_singular_edges(geometry, grid, body1, body2, friction):

@@ -13,6 +13,7 @@ from ..influence.singular import EdgeWeight
 from ..materials import elastic_constant_k1, elastic_constant_k2
 from ..results import Result, add_edge_intensity, add_friction, summarize
 from .active_set import ActiveSetSolver, StepRecord
+from .slope import critical_slope
 
 __all__ = ["solve", "StepRecord"]
 
@@ -108,7 +109,7 @@ def _solve_normal(scene, comm, kernel, monitor):
     return result
 
 
-def solve(scene, comm=None, monitor=None):
+def solve(scene, comm=None, monitor=None, progress=None):
     """Solve the contact problem of ``scene``. Collective.
 
     Without friction: the frictionless normal problem (eqs. (15)-(16)).
@@ -126,6 +127,9 @@ def solve(scene, comm=None, monitor=None):
         alone.
     monitor : callable, optional
         Called on every rank with each active-set :class:`StepRecord`.
+    progress : callable, optional
+        Called on every rank with a line of text per extra solve of an
+        analysis (``analysis.critical_slope``).
 
     Returns
     -------
@@ -139,4 +143,8 @@ def solve(scene, comm=None, monitor=None):
         if scene.friction.compare_frictionless and not kernel.is_even:
             frictionless = _solve_normal(scene, comm, ContactKernel(kernel.k1), None)
         add_friction(result, kernel, frictionless)
+    if scene.analysis.critical_slope:
+        result.summary["critical_slope"] = critical_slope(
+            scene, comm, lambda tilted: _solve_normal(tilted, comm, kernel, None),
+            scene.analysis.critical_slope_rtol, progress)
     return result

@@ -1,0 +1,75 @@
+"""The paper's scenes in configs/: they validate, and the misaligned roller's critical slope."""
+import dataclasses
+import glob
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from contactpetsc.scene import Analysis, load_scene
+from contactpetsc.solver import solve
+from tests.helpers import roller_scene
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIGS = sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[os.path.basename(p) for p in CONFIGS])
+def test_config_is_valid(path):
+    scene = load_scene(path, comm=MPI.COMM_SELF)
+    assert scene.normal_force > 0 and scene.title
+
+
+def test_every_paper_figure_has_a_config():
+    names = {os.path.basename(p) for p in CONFIGS}
+    for prefix in ("hertz.toml", "hertz_friction.toml", "fig05_", "fig06a_", "fig06b_", "fig07a_", "fig07b_",
+                   "cylinder_friction_across", "cylinder_friction_along", "fig10_", "fig11_", "fig12_"):
+        assert any(name.startswith(prefix) for name in names), prefix
+
+
+def tilted(slope, edge_elements="singular", rtol=None):
+    scene = roller_scene(24, 32, size_x=4.0, edge_elements=edge_elements, slope=slope,
+                         operator="fft" if edge_elements == "singular" else "auto")
+    if rtol is not None:
+        scene = dataclasses.replace(scene, analysis=Analysis(True, rtol))
+    return scene
+
+
+def test_critical_slope_separates_full_and_receding_contact():
+    result = solve(tilted(0.0, rtol=1e-3))
+    study = result.summary["critical_slope"]
+    theta0 = study["value"]
+    low, high = study["bracket"]
+    assert low < theta0 < high and high - low <= 1e-3 * high
+    assert 1e-3 < theta0 < 4e-3  # the tilt that lifts the end by about the approach (0.021 mm / 6.35 mm)
+    below, beyond = solve(tilted(0.8 * theta0)), solve(tilted(1.3 * theta0))
+    # below theta0 both ends carry a singular pressure; the deeper end (y = -l) more
+    k_below = below.summary["stress_intensity"]
+    assert 0 < k_below["max_upper"] < k_below["max_lower"]
+    # beyond it the end y = +l carries nothing and the contact has receded from it
+    assert beyond.summary["stress_intensity"]["max_upper"] == 0.0
+    contact = beyond.allgather("contact")
+    assert not contact[:, -1].any()
+    extent = beyond.grid.y_edges[np.flatnonzero(contact.any(axis=0))[-1] + 1]
+    assert extent < beyond.grid.y_edges[-1] - 2 * beyond.grid.patch_size_y
+    assert beyond.summary["load_error"] < 1e-10
+
+
+def test_critical_slope_agrees_between_edge_treatments():
+    singular = solve(tilted(0.0, rtol=1e-2)).summary["critical_slope"]["value"]
+    constant = solve(tilted(0.0, edge_elements="constant", rtol=1e-2)).summary["critical_slope"]["value"]
+    assert abs(constant - singular) < 0.1 * singular, (singular, constant)
+
+
+def test_paper_figure_script_makes_an_image(tmp_path):
+    completed = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "paper_figures.py"),
+                                "--only", "fig04_hertz", "fig06a", "--out", str(tmp_path)],
+                               capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    for name in ("fig04_hertz.png", "fig06a_roller_singular.png", "numbers.md", "numbers.json"):
+        assert (tmp_path / name).stat().st_size > 1000 or name.endswith(".md")
+    with open(tmp_path / "fig04_hertz.png", "rb") as stream:
+        assert stream.read(8) == b"\x89PNG\r\n\x1a\n"

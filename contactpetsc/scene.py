@@ -444,6 +444,10 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
     normal_force = load.number("normal_force", required=True, positive=True)
     load.finish()
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
+    if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not (body1.is_rigid or body2.is_rigid):
+        raise SceneError("materials", "a roller or punch with sharp ends must be rigid (set rigid = true for "
+                                      "it): the half-space solution cannot describe the edge of an elastic "
+                                      "body (the paper's remark; that needs a quarter-space solution)")
     friction = _read_friction(top.table("friction", required=False))
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))

@@ -35,6 +35,8 @@ from contactpetsc.reference import hertz_elliptic  # noqa: E402
 from contactpetsc.scene import Friction  # noqa: E402
 
 COMM = MPI.COMM_WORLD
+DEFAULT_OUT = os.path.join(ROOT, "docs", "figures")
+NUMBERS_START, NUMBERS_END = "<!-- numbers:start", "<!-- numbers:end -->"
 ROOT_RANK = COMM.Get_rank() == 0
 
 
@@ -270,9 +272,11 @@ def _friction_roller(out, name, figure):
     friction = sliding.summary["friction"]
     p = sliding.allgather("pressure")
     ends = [float(p[:, 0].sum() * grid.patch_size_x), float(p[:, -1].sum() * grid.patch_size_x)]
-    return numbers(sliding, max_pressure_shift=friction["max_pressure_shift"],
-                   pressure_centre_shift=friction["pressure_centre_shift"],
-                   end_line_loads=ends)
+    # the peak of the middle section (the maximum itself sits at an end, where a tie between
+    # the two ends makes its location jump)
+    peak_shift = float(grid.x[np.argmax(p[:, j])] - grid.x[np.argmax(plain.allgather("pressure")[:, j])])
+    return numbers(sliding, pressure_centre_shift=friction["pressure_centre_shift"],
+                   middle_peak_shift_x=peak_shift, end_line_loads=ends)
 
 
 def fig08_friction_across(out):
@@ -361,6 +365,10 @@ def write_numbers(out, table):
                 extra.append("fit error a, b {:.2%}, {:.2%}".format(*row["error_boundary_semi_axes"]))
             if row.get("max_pressure_shift"):
                 extra.append("peak shift ({:.3g}, {:.3g}) mm".format(*row["max_pressure_shift"]))
+            if "middle_peak_shift_x" in row:
+                extra.append(f"middle-section peak shift {row['middle_peak_shift_x']:+.3g} mm in x")
+            if row.get("pressure_centre_shift") and "middle_peak_shift_x" in row:
+                extra.append("pressure-centre shift ({:+.3g}, {:+.3g}) mm".format(*row["pressure_centre_shift"]))
             if row.get("end_line_loads"):
                 extra.append("end line loads {:.4g} / {:.4g} N/mm".format(*row["end_line_loads"]))
             if row.get("end_max_pressures"):
@@ -370,12 +378,22 @@ def write_numbers(out, table):
                          f"{row['max_pressure']:.5g} | {row['approach']:.5g} | {half:.4g} | {'; '.join(extra)} |")
     with open(os.path.join(out, "numbers.md"), "w") as stream:
         stream.write("\n".join(lines) + "\n")
+    page = os.path.join(ROOT, "docs", "paper_scenes.md")
+    if os.path.abspath(out) == os.path.abspath(DEFAULT_OUT) and os.path.exists(page):
+        with open(page) as stream:
+            text = stream.read()
+        start, end = text.find(NUMBERS_START), text.find(NUMBERS_END)
+        if start >= 0 and end > start:
+            text = text[:text.index("\n", start) + 1] + "\n".join(lines) + "\n" + text[end:]
+            with open(page, "w") as stream:
+                stream.write(text)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only", nargs="*", default=None, help="figure names (prefixes) to make")
-    parser.add_argument("--out", default=os.path.join(ROOT, "docs", "figures"))
+    parser.add_argument("--out", default=DEFAULT_OUT,
+                        help="output directory (the default also refreshes the table of docs/paper_scenes.md)")
     parser.add_argument("--list", action="store_true")
     args = parser.parse_args(argv)
     if args.list:

@@ -98,6 +98,8 @@ BAD_FIELDS = [
                                                 s.update(friction={"coefficient": 0.5})), "blanket.edge_elements"),
     ("FFT on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                            s["solver"].update(operator="fft")), "solver.operator"),
+    ("elastic roller", lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 10.16}),
+     "materials"),
     ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                                               s["solver"].update(preconditioner="fourier")),
      "solver.preconditioner"),

@@ -56,6 +56,13 @@ class _Printer:
     def step(self, record):
         if not self.enabled:
             return
+        if record.ksp_reason == "cg":
+            # constrained CG: one line per iteration, every 10th unless verbose
+            if self.verbose or record.step % 10 == 0 or record.step == 1:
+                print(f"  cg {record.step:5d}  contact {record.active_patches:9d}  left {record.removed:6d}  "
+                      f"entered {record.added:6d}  gap residual {record.ksp_residual:.2e}  "
+                      f"approach {record.approach:.9g} mm", flush=True)
+            return
         line = (f"  step {record.step:3d}  active {record.active_patches:9d}  "
                 f"removed {record.removed:7d}  added {record.added:6d}  "
                 f"ksp {record.ksp_iterations:5d}  approach {record.approach:.9g} mm  "
@@ -75,8 +82,11 @@ def _summary_table(summary):
         ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)"),
         ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
                             f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
-        ("iterations", f"{summary['active_set_iterations']} active-set steps, "
-                       f"{summary['ksp_iterations']} KSP iterations, {summary['matvecs']} matvecs"),
+        ("iterations", f"{summary['iterations']} constrained-CG iterations, {summary['matvecs']} matvecs, "
+                       f"{summary['preconditioner_applications']} preconditioner applications"
+         if summary["method"] == "cg" else
+         f"{summary['active_set_iterations']} active-set steps, {summary['ksp_iterations']} KSP iterations, "
+         f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} preconditioner applications"),
         ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
                       f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
     ]

@@ -59,6 +59,7 @@ class Result:
     operator_name: str
     fallback_used: bool = False
     load_factors: object = None
+    method: str = "active-set"
     summary: dict = field(default_factory=dict)
     boundary_points: object = None
 
@@ -167,10 +168,13 @@ def summarize(result, gap_scale):
         "max_penetration": penetration,
         "relative_penetration": penetration / gap_scale if gap_scale > 0 else 0.0,
         "relative_complementarity": complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,
-        "active_set_iterations": len(result.steps),
+        "method": result.method,
+        "iterations": len(result.steps),
+        "active_set_iterations": len(result.steps) if result.method == "active-set" else 0,
         "ksp_iterations": ksp_iterations,
         "ksp_iterations_per_step": [step.ksp_iterations for step in result.steps],
         "matvecs": result.timings.get("matvecs"),
+        "preconditioner_applications": result.timings.get("preconditioner_applications", 0),
         "operator": result.operator_name,
         "grid": [grid.nx, grid.ny],
         "patch_size": [grid.patch_size_x, grid.patch_size_y],

@@ -23,7 +23,7 @@ OPERATORS = ("auto", "dense", "fft")
 LINEAR_SOLVERS = ("gmres", "direct")
 PRECONDITIONERS = ("auto", "fourier", "none")
 EDGE_ELEMENTS = ("constant", "singular")
-METHODS = ("active-set",)
+METHODS = ("auto", "active-set", "cg")
 EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary", "boundary")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
@@ -36,7 +36,7 @@ AUTO_DENSE_LIMIT = 4096
 class SolverSettings:
     """How to solve (see README, "Solver")."""
 
-    method: str = "active-set"
+    method: str = "auto"
     operator: str = "auto"
     linear_solver: str = "gmres"
     preconditioner: str = "auto"
@@ -44,6 +44,7 @@ class SolverSettings:
     max_linear_iterations: int = 5000
     gmres_restart: int = 200
     max_active_set_iterations: int = 100
+    max_cg_iterations: int = 2000
     gap_tolerance: float = 1e-9
     on_edge_contact: str = "error"
     petsc_options: dict = field(default_factory=dict)
@@ -355,6 +356,7 @@ def _read_solver(table):
         gmres_restart=table.integer("gmres_restart", default=defaults.gmres_restart, minimum=1),
         max_active_set_iterations=table.integer("max_active_set_iterations",
                                                 default=defaults.max_active_set_iterations, minimum=1),
+        max_cg_iterations=table.integer("max_cg_iterations", default=defaults.max_cg_iterations, minimum=1),
         gap_tolerance=table.number("gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0),
         on_edge_contact=table.string("on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES),
         petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),
@@ -465,6 +467,8 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
             raise SceneError("solver.preconditioner", "'fourier' needs a uniform blanket; use 'auto' or 'none'")
     if edge_elements == "singular":
         _check_singular_edges(geometry, grid, body1, body2, friction)
+    if solver.method == "cg":
+        _check_cg(solver, grid, edge_elements, body1, body2, friction)
     return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
                  edge_elements, analysis)
 
@@ -480,6 +484,26 @@ def _read_analysis(table, geometry):
     if analysis.critical_slope and not isinstance(geometry, FiniteCylinderGap):
         raise SceneError("analysis.critical_slope", "needs geometry.type = 'cylinder' (a roller whose axis is tilted)")
     return analysis
+
+
+def cg_applies(solver, grid, edge_elements, coupled):
+    """Whether constrained CG can solve the problem: why not, or None."""
+    if solver.linear_solver == "direct":
+        return "solver.linear_solver = 'direct' is a step of the active-set method"
+    if not grid.is_uniform:
+        return "a graded blanket's collocated operator is not symmetric"
+    if edge_elements != "constant":
+        return "singular edge elements give a non-symmetric operator"
+    if coupled:
+        return "friction coupled into the normal problem (K2 != 0) makes the operator non-symmetric"
+    return None
+
+
+def _check_cg(solver, grid, edge_elements, body1, body2, friction):
+    coupled = friction.coefficient > 0.0 and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
+    reason = cg_applies(solver, grid, edge_elements, coupled)
+    if reason:
+        raise SceneError("solver.method", f"'cg' needs a symmetric operator: {reason}; use 'active-set' or 'auto'")
 
 
 def _check_singular_edges(geometry, grid, body1, body2, friction):

@@ -16,8 +16,12 @@ poisson_ratio = 0.3
 
 def hertz_scene(n=20, size=10.16, operator="dense", linear_solver="gmres", rtol=1e-12,
                 extra_solver="", radius_x=50.8, radius_y=101.6, force=88960.0, ny=None,
-                size_y=None, output="output/test"):
-    """The paper's Hertz case on an ``n x ny`` blanket (TOML built here)."""
+                size_y=None, output="output/test", method="active-set"):
+    """The paper's Hertz case on an ``n x ny`` blanket (TOML built here).
+
+    The method defaults to the paper's active set (the reference); pass
+    ``method="cg"`` or ``"auto"`` for the constrained CG.
+    """
     text = f"""
 title = "Hertz {n}"
 [geometry]
@@ -33,6 +37,7 @@ size_y = {size_y or size}
 patches_x = {n}
 patches_y = {ny or n}
 [solver]
+method = "{method}"
 operator = "{operator}"
 linear_solver = "{linear_solver}"
 rtol = {rtol}
@@ -84,7 +89,7 @@ def small_scene_dict(output="output/test"):
                       "body2": {"young_modulus": 2.099e5, "poisson_ratio": 0.3}},
         "load": {"normal_force": 88960.0},
         "blanket": {"size_x": 10.16, "size_y": 10.16, "patches_x": 8, "patches_y": 8},
-        "solver": {"operator": "dense"},
+        "solver": {"operator": "dense", "method": "active-set"},
         "output": {"directory": output},
     }
 

@@ -34,7 +34,9 @@ def test_run_paper_hertz_scene(tmp_path, ranks):
         summary = json.load(stream)
     assert summary["mpi_ranks"] == (ranks or 1)
     assert summary["reference"]["error_max_pressure"] < 5e-3
-    assert "step   1" in completed.stdout and "max pressure" in completed.stdout
+    # the default method resolves to constrained CG here: its progress lines
+    assert "cg     1" in completed.stdout and "max pressure" in completed.stdout
+    assert summary["method"] == "cg"
     # progress is printed once, by rank 0
     assert completed.stdout.count("max pressure") == 1
     for name in ("contact.xdmf", "contact.h5", "contact.vtu"):

@@ -149,6 +149,7 @@ class FFTInfluence(InfluenceOperator):
         """
         if out is None:
             out = np.empty(self.layout.local_shape)
+        self.inverse_count = getattr(self, "inverse_count", 0) + 1
         if not hasattr(self, "_inverse_spectrum"):
             self._inverse_spectrum = 1.0 / self.spectrum
         self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,

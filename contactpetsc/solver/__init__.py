@@ -5,14 +5,16 @@ import warnings
 import numpy as np
 from mpi4py import MPI
 
-from ..errors import BlanketTooSmallError, ConvergenceError
+from ..errors import BlanketTooSmallError, ConvergenceError, SceneError
 from ..geometry import gap_on_layout
 from ..grid import RowLayout
 from ..influence import ContactKernel, make_operator
 from ..influence.singular import EdgeWeight
 from ..materials import elastic_constant_k1, elastic_constant_k2
 from ..results import Result, add_edge_intensity, add_friction, summarize
+from ..scene import cg_applies
 from .active_set import ActiveSetSolver, StepRecord
+from .cg import ConstrainedCG
 from .slope import critical_slope
 
 __all__ = ["solve", "StepRecord"]
@@ -73,6 +75,14 @@ def contact_kernel(scene):
     return ContactKernel(k1, k2, friction.direction_vector)
 
 
+def resolved_method(scene, kernel):
+    """``scene.solver.method``, with ``auto`` resolved: constrained CG where it applies, else active set."""
+    if scene.solver.method != "auto":
+        return scene.solver.method
+    reason = cg_applies(scene.solver, scene.grid, scene.edge_elements, not kernel.is_even)
+    return "active-set" if reason else "cg"
+
+
 def _solve_normal(scene, comm, kernel, monitor):
     """One normal-contact solve with ``kernel``; returns a Result. Collective."""
     started = time.perf_counter()
@@ -81,7 +91,14 @@ def _solve_normal(scene, comm, kernel, monitor):
     edge_weight = EdgeWeight(scene.geometry.half_length, grid.y_edges) if scene.singular_edges else None
     operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel, edge_weight)
     initial_gap = gap_on_layout(scene.geometry, layout)
-    solver = ActiveSetSolver(operator, initial_gap, scene.normal_force, scene.solver, monitor)
+    method = resolved_method(scene, kernel)
+    if method == "cg" and scene.solver.petsc_options:
+        raise SceneError(f"solver.petsc_options.{sorted(scene.solver.petsc_options)[0]}", "PETSc options apply to the KSP of the active-set method, but solver.method "
+                                                 "resolves to 'cg' here: set solver.method = 'active-set'")
+    if method == "cg":
+        solver = ConstrainedCG(operator, initial_gap, scene.normal_force, scene.solver, monitor)
+    else:
+        solver = ActiveSetSolver(operator, initial_gap, scene.normal_force, scene.solver, monitor)
     set_up = time.perf_counter()
     outcome = solver.solve()
     solved = time.perf_counter()
@@ -96,9 +113,10 @@ def _solve_normal(scene, comm, kernel, monitor):
     if factors is not None:
         fields["pressure_coefficient"] = unknown
     timings = {"setup": set_up - started, "solve": solved - set_up,
-               "total": solved - started, "matvecs": operator.matvec_count}
+               "total": solved - started, "matvecs": operator.matvec_count,
+               "preconditioner_applications": solver.preconditioner_applications}
     result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
-                    operator.name, outcome.fallback_used, load_factors=operator.load_factors())
+                    operator.name, outcome.fallback_used, load_factors=operator.load_factors(), method=method)
     gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
                                                          op=MPI.MAX))
     result.summary = summarize(result, gap_scale)

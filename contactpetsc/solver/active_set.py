@@ -84,6 +84,7 @@ class ActiveSetSolver:
         self.system = ContactSystem(operator, self.scale)
         self.direct = settings.linear_solver == "direct"
         self.ksp = None
+        self.inverse = None
         self.x, self.b = self._create_vectors()
 
     # -- set-up ---------------------------------------------------------
@@ -116,10 +117,15 @@ class ActiveSetSolver:
             pc.setType(PETSc.PC.Type.NONE)
             return
         fft, unknown_scale = self.operator.fourier_inverse()
+        self.inverse = fft
         pc.setType(PETSc.PC.Type.PYTHON)
         pc.setPythonContext(FourierPreconditioner(self.system, fft, unknown_scale))
         # right preconditioning: GMRES monitors the true residual
         ksp.setPCSide(PETSc.PC.Side.RIGHT)
+
+    @property
+    def preconditioner_applications(self):
+        return getattr(self.inverse, "inverse_count", 0)
 
     def _check_options_used(self):
         """Raise if PETSc ignored a scene option (after the first solve, when

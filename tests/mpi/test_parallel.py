@@ -160,3 +160,17 @@ def test_singular_and_graded_roller_solves_match_one_rank():
         if scene.singular_edges:
             assert_allclose(distributed.summary["stress_intensity"]["upper"],
                             alone.summary["stress_intensity"]["upper"], rtol=1e-9)
+
+
+@pytest.mark.parametrize("operator, n", [("fft", 40), ("dense", 16)])
+def test_constrained_cg_matches_one_rank_and_the_active_set(operator, n):
+    scene = hertz_scene(n=n, operator=operator, method="cg")
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    pressure = distributed.allgather("pressure")
+    error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
+    assert error < 1e-10, f"CG on {WORLD.Get_size()} ranks vs 1: {error:.2e}"
+    assert distributed.summary["iterations"] == alone.summary["iterations"]
+    reference = solve(hertz_scene(n=n, operator=operator, method="active-set"), comm=WORLD)
+    error = np.linalg.norm(pressure - reference.allgather("pressure")) / np.linalg.norm(pressure)
+    assert error < 1e-9, f"CG vs active set on {WORLD.Get_size()} ranks: {error:.2e}"

@@ -175,6 +175,7 @@ def summarize(result, gap_scale):
         "ksp_iterations_per_step": [step.ksp_iterations for step in result.steps],
         "matvecs": result.timings.get("matvecs"),
         "preconditioner_applications": result.timings.get("preconditioner_applications", 0),
+        "coarse_iterations": result.timings.get("coarse_iterations", []),
         "operator": result.operator_name,
         "grid": [grid.nx, grid.ny],
         "patch_size": [grid.patch_size_x, grid.patch_size_y],

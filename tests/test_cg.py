@@ -56,10 +56,12 @@ def test_cg_matches_the_active_set_method_on_a_rough_surface():
 
 
 def test_cg_iterations_barely_grow_with_the_grid():
-    counts = {n: solve(hertz_scene(n=n, operator="fft", method="cg"), comm=SELF).summary["iterations"]
-              for n in (64, 256)}
-    # 16 times the unknowns: at most 50 % more iterations (24 -> 32 measured)
-    assert counts[256] <= 1.5 * counts[64], counts
+    results = {n: solve(hertz_scene(n=n, operator="fft", method="cg"), comm=SELF) for n in (128, 256, 512)}
+    counts = {n: result.summary["iterations"] for n, result in results.items()}
+    # 16 times the unknowns: at most 30 % more iterations (16, 17, 17 measured with the nested start)
+    assert counts[512] <= 1.3 * counts[128], counts
+    assert results[512].summary["coarse_iterations"][-1] > 0  # it did start from the 256 x 256 solution
+    assert results[512].summary["reference"]["error_max_pressure"] < 1e-5
     unpreconditioned = solve(hertz_scene(n=256, operator="fft", method="cg",
                                          extra_solver='preconditioner = "none"'), comm=SELF)
     assert unpreconditioned.summary["iterations"] > 2 * counts[256]

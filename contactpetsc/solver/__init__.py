@@ -114,7 +114,8 @@ def _solve_normal(scene, comm, kernel, monitor):
         fields["pressure_coefficient"] = unknown
     timings = {"setup": set_up - started, "solve": solved - set_up,
                "total": solved - started, "matvecs": operator.matvec_count,
-               "preconditioner_applications": solver.preconditioner_applications}
+               "preconditioner_applications": solver.preconditioner_applications,
+               "coarse_iterations": getattr(solver, "coarse_iterations", [])}
     result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
                     operator.name, outcome.fallback_used, load_factors=operator.load_factors(), method=method)
     gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),

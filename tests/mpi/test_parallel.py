@@ -162,8 +162,9 @@ def test_singular_and_graded_roller_solves_match_one_rank():
                             alone.summary["stress_intensity"]["upper"], rtol=1e-9)
 
 
-@pytest.mark.parametrize("operator, n", [("fft", 40), ("dense", 16)])
+@pytest.mark.parametrize("operator, n", [("fft", 40), ("dense", 16), ("fft", 128)])
 def test_constrained_cg_matches_one_rank_and_the_active_set(operator, n):
+    # n = 128 starts from the nested 64 x 64 solution
     scene = hertz_scene(n=n, operator=operator, method="cg")
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)

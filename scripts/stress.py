@@ -1,0 +1,326 @@
+#!/usr/bin/env python
+"""Numerical-stability stress suite: hard cases, each with its answer checked.
+
+    python scripts/stress.py [--reduced] [--markdown docs/stability.md]
+
+Every case either passes all of its checks or raises one of contactpetsc's
+clear errors where that is the right answer (a contact that reaches the
+blanket's edge); anything else (an exception of another kind, a check that
+fails) is a failure.  The checks of a solved case:
+
+* equilibrium: relative load error below 1e-10;
+* complementarity: ``p >= 0``, relative penetration and ``p * gap`` below
+  1e-8 (the solver's own tolerance is 1e-9);
+* where an independent computation exists: dense against FFT operator, CG
+  against the active set, a rescaled copy of the problem (the same answer in
+  other length units), or the exact Hertz solution.
+
+The suite also reports the condition number of the dense influence matrix as
+the grid is refined, next to the error against Hertz on the same grids.
+``tests/test_stress.py`` runs the reduced suite.
+"""
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from mpi4py import MPI  # noqa: E402
+
+from contactpetsc.errors import BlanketTooSmallError  # noqa: E402
+from contactpetsc.geometry import HeightMapGap  # noqa: E402
+from contactpetsc.scene import Friction, scene_from_text  # noqa: E402
+from contactpetsc.solver import solve  # noqa: E402
+
+COMM = MPI.COMM_SELF
+NOMINAL = 88960.0
+
+
+def scene(n=16, ny=None, size_x=10.16, size_y=None, radius_x=50.8, radius_y=101.6, force=NOMINAL,
+          nu=0.3, method="auto", operator="auto", rigid2=False, on_edge="error", modulus=2.099e5):
+    body2 = "rigid = true" if rigid2 else f"young_modulus = {modulus}\npoisson_ratio = {nu}"
+    return scene_from_text(f"""
+title = "stress"
+[geometry]
+type = "quadratic"
+radius_x = {radius_x}
+radius_y = {radius_y}
+[materials.body1]
+young_modulus = {modulus}
+poisson_ratio = {nu}
+[materials.body2]
+{body2}
+[load]
+normal_force = {force}
+[blanket]
+size_x = {size_x}
+size_y = {size_y or size_x}
+patches_x = {n}
+patches_y = {ny or n}
+[solver]
+method = "{method}"
+operator = "{operator}"
+on_edge_contact = "{on_edge}"
+""")
+
+
+def residual_checks(result):
+    s = result.summary
+    problems = []
+    if not s["load_error"] < 1e-10:
+        problems.append(f"load error {s['load_error']:.1e}")
+    if s["min_pressure"] < 0:
+        problems.append(f"negative pressure {s['min_pressure']:.3e}")
+    if not s["relative_penetration"] < 1e-8:
+        problems.append(f"penetration {s['relative_penetration']:.1e}")
+    if not s["relative_complementarity"] < 1e-8:
+        problems.append(f"p*gap {s['relative_complementarity']:.1e}")
+    return problems
+
+
+def relative_difference(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
+
+
+def compare(first, second, tolerance, label):
+    difference = relative_difference(first.pressure, second.pressure)
+    return [] if difference < tolerance else [f"{label}: pressures differ by {difference:.1e}"]
+
+
+def rough(base, amplitude, seed=3):
+    n = base.grid.nx
+    rng = np.random.default_rng(seed)
+    k = np.hypot(*np.meshgrid(np.fft.fftfreq(n), np.fft.fftfreq(base.grid.ny), indexing="ij"))
+    spectrum = (rng.normal(size=k.shape) + 1j * rng.normal(size=k.shape)) * np.where(k > 0, k, np.inf) ** -1.6
+    heights = np.fft.ifft2(spectrum).real
+    heights *= amplitude / heights.std()
+    grid = base.grid
+    smooth = base.geometry.gap(grid.x[:, None], grid.y[None, :])
+    return dataclasses.replace(base, geometry=HeightMapGap(smooth + heights))
+
+
+# -- the cases: (name, builder) where the builder returns (result or None, notes, problems) --
+
+def case_grid(n):
+    def run():
+        cg = solve(scene(n=n), comm=COMM)
+        problems = residual_checks(cg)
+        active = solve(scene(n=n, method="active-set"), comm=COMM)
+        problems += compare(cg, active, 1e-8, "CG vs active set")
+        if n <= 32:
+            problems += compare(solve(scene(n=n, method="active-set", operator="dense"), comm=COMM), active,
+                                1e-10, "dense vs FFT")
+        reference = cg.summary["reference"]
+        return cg, f"p0 error {reference['error_max_pressure']:.1e}", problems
+    return f"grid {n}x{n}", run
+
+
+def case_aspect(ratio):
+    def run():
+        nx, ny = (48, max(4, round(48 / ratio))) if ratio >= 1 else (max(4, round(48 * ratio)), 48)
+        result = solve(scene(n=nx, ny=ny), comm=COMM)
+        problems = residual_checks(result)
+        problems += compare(result, solve(scene(n=nx, ny=ny, method="active-set"), comm=COMM), 1e-8,
+                            "CG vs active set")
+        grid = result.grid
+        return result, f"patches {grid.patch_size_x:.3f} x {grid.patch_size_y:.3f} mm", problems
+    return f"patch aspect {ratio:g}:1", run
+
+
+def case_poisson(nu):
+    def run():
+        result = solve(scene(n=32, nu=nu), comm=COMM)
+        problems = residual_checks(result)
+        error = result.summary["reference"]["error_max_pressure"]
+        if not error < 2e-3:
+            problems.append(f"p0 error against Hertz {error:.1e}")
+        return result, f"p0 error {error:.1e}", problems
+    return f"nu = {nu:g}", run
+
+
+def case_load(factor):
+    def run():
+        result = solve(scene(n=32, force=NOMINAL * factor), comm=COMM)
+        problems = residual_checks(result)
+        note = f"{result.summary['contact_patches']} patches in contact"
+        if factor >= 1e-3:
+            problems += compare(result, solve(scene(n=32, force=NOMINAL * factor, method="active-set"), comm=COMM),
+                                1e-8, "CG vs active set")
+        return result, note, problems
+    return f"load x {factor:g}", run
+
+
+def case_edge():
+    def run():
+        try:
+            solve(scene(n=16, force=NOMINAL * 1e3), comm=COMM)
+        except BlanketTooSmallError as error:
+            return None, f"clear error: {str(error)[:60]}...", []
+        return None, "", ["contact reaching the blanket edge was not reported"]
+    return "load x 1000 (contact reaches the edge)", run
+
+
+def case_friction(mu):
+    def run():
+        base = scene(n=32, rigid2=True, method="active-set")
+        result = solve(dataclasses.replace(base, friction=Friction(mu, 0.0, False)), comm=COMM)
+        problems = residual_checks(result)
+        dense = solve(dataclasses.replace(scene(n=24, rigid2=True, method="active-set", operator="dense"),
+                                          friction=Friction(mu, 0.0, False)), comm=COMM)
+        fft = solve(dataclasses.replace(scene(n=24, rigid2=True, method="active-set", operator="fft"),
+                                        friction=Friction(mu, 0.0, False)), comm=COMM)
+        problems += compare(dense, fft, 1e-10, "dense vs FFT")
+        shift = result.summary["pressure_centre"][0]
+        return result, f"pressure centre x {shift:+.3f} mm", problems
+    return f"friction mu = {mu:g}", run
+
+
+def case_curvature(radius):
+    def run():
+        size = 10.16 * (radius / 50.8) ** (1 / 3)  # the contact scales like R^(1/3) at fixed load
+        result = solve(scene(n=32, radius_x=radius, radius_y=2 * radius, size_x=size), comm=COMM)
+        problems = residual_checks(result)
+        error = result.summary["reference"]["error_max_pressure"]
+        if not error < 5e-3:
+            problems.append(f"p0 error against Hertz {error:.1e}")
+        return result, f"R = {radius:g} mm, p0 error {error:.1e}", problems
+    return f"radius {radius:g} mm", run
+
+
+def case_rough(n):
+    def run():
+        base = scene(n=n, radius_x=2000.0, radius_y=2000.0, force=2000.0)
+        cg = solve(rough(base, 2e-3), comm=COMM)
+        problems = residual_checks(cg)
+        active = solve(rough(dataclasses.replace(base, solver=dataclasses.replace(base.solver, method="active-set")),
+                             2e-3), comm=COMM)
+        problems += compare(cg, active, 1e-8, "CG vs active set")
+        from scipy import ndimage
+
+        spots = ndimage.label(cg.contact)[1]
+        if spots < 20:
+            problems.append(f"only {spots} contact spots")
+        return cg, f"{spots} separate contact spots", problems
+    return f"rough surface {n}x{n}", run
+
+
+def case_units(scale):
+    def run():
+        base = solve(scene(n=32), comm=COMM)
+        # lengths times s, force times s^2: the same pressures, displacements times s
+        scaled = solve(scene(n=32, radius_x=50.8 * scale, radius_y=101.6 * scale, size_x=10.16 * scale,
+                             force=NOMINAL * scale ** 2), comm=COMM)
+        problems = residual_checks(scaled)
+        problems += compare(scaled, base, 1e-9, f"lengths x {scale:g}")
+        approach = abs(scaled.approach / scale - base.approach) / base.approach
+        if not approach < 1e-9:
+            problems.append(f"approach differs by {approach:.1e}")
+        return scaled, f"approach / s differs by {approach:.1e}", problems
+    return f"lengths x {scale:g}", run
+
+
+def cases(reduced):
+    if reduced:
+        grids, aspects, nus, loads = (4, 8, 32), (0.1, 10.0), (0.0, 0.4999), (1e-6, 1e-3, 10.0)
+        mus, radii, rough_sizes, scales = (0.0, 1.0), (5.08, 5080.0), (64,), (1e-3, 1e3)
+    else:
+        grids, aspects, nus, loads = (4, 8, 16, 32, 64, 128, 256, 512, 1024), (0.1, 0.25, 1.0, 4.0, 10.0), \
+            (0.0, 0.25, 0.4, 0.49, 0.4999), (1e-6, 1e-4, 1e-2, 1.0, 10.0, 100.0)
+        mus, radii, rough_sizes, scales = (0.0, 0.25, 0.5, 1.0), (0.508, 5.08, 508.0, 50800.0), (64, 256), \
+            (1e-3, 1e3)
+    return ([case_grid(n) for n in grids] + [case_aspect(r) for r in aspects] + [case_poisson(v) for v in nus]
+            + [case_load(f) for f in loads] + [case_edge()] + [case_friction(m) for m in mus]
+            + [case_curvature(r) for r in radii] + [case_rough(n) for n in rough_sizes]
+            + [case_units(s) for s in scales])
+
+
+def run_all(reduced=True, report=print):
+    rows = []
+    for name, run in cases(reduced):
+        started = time.perf_counter()
+        try:
+            result, note, problems = run()
+            status = "pass" if not problems else "FAIL"
+        except Exception as error:  # anything else is a failure of the suite
+            result, note, problems, status = None, "", [f"{type(error).__name__}: {error}"], "FAIL"
+        row = {"case": name, "status": status, "note": note, "problems": problems,
+               "time": time.perf_counter() - started}
+        if result is not None:
+            s = result.summary
+            row.update(method=s["method"], iterations=s["iterations"], load_error=s["load_error"],
+                       penetration=s["relative_penetration"], complementarity=s["relative_complementarity"],
+                       min_pressure=s["min_pressure"])
+        rows.append(row)
+        report(f"{status:4s}  {name:40s} {row['time']:6.2f} s  {note}  {'; '.join(problems)}")
+    return rows
+
+
+def condition_numbers(sizes):
+    from contactpetsc.grid import Grid
+    from contactpetsc.influence.dense import DenseInfluence
+    from contactpetsc.influence.kernels import ContactKernel
+
+    rows = []
+    for n in sizes:
+        matrix = DenseInfluence(Grid(n, n, 10.16, 10.16), COMM, ContactKernel(2.76e-6)).local_rows()
+        condition = float(np.linalg.cond(matrix))
+        result = solve(scene(n=n, method="active-set", operator="dense"), comm=COMM)
+        rows.append({"n": n, "condition": condition, "error_max_pressure": result.summary["reference"]["error_max_pressure"],
+                     "error_pressure_l2": result.summary["reference"]["error_pressure_l2"],
+                     "load_error": result.summary["load_error"],
+                     "penetration": result.summary["relative_penetration"]})
+    return rows
+
+
+def markdown(rows, conditions, reduced):
+    lines = ["# Numerical stability: the stress suite (generated by `scripts/stress.py`)", "",
+             f"{'Reduced' if reduced else 'Full'} suite, one process. Each case passes when its answer meets "
+             "its checks (load error < 1e-10, p >= 0, relative penetration and p·gap < 1e-8, and its "
+             "comparison: CG against active set to 1e-8, dense against FFT to 1e-10, rescaled lengths "
+             "to 1e-9, or Hertz), or when it raises the clear error that is the right answer.", "",
+             "| case | status | method | iterations | load error | penetration | p·gap | note |",
+             "|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        def value(key, fmt):
+            return format(row[key], fmt) if key in row else ""
+        problems = ("; " + "; ".join(row["problems"])) if row["problems"] else ""
+        lines.append(f"| {row['case']} | {row['status']} | {row.get('method', '')} | {value('iterations', 'd')} | "
+                     f"{value('load_error', '.1e')} | {value('penetration', '.1e')} | "
+                     f"{value('complementarity', '.1e')} | {row['note']}{problems} |")
+    lines += ["", "## Condition number of the dense influence matrix", "",
+              "The paper's patch coefficients on the Hertz blanket (10.16 mm square); the dense active-set "
+              "solve on the same grid.", "",
+              "| n x n | cond(K1 F) | error p0 vs Hertz | L2 error | load error | penetration |",
+              "|---|---|---|---|---|---|"]
+    for row in conditions:
+        lines.append(f"| {row['n']} | {row['condition']:.3g} | {row['error_max_pressure']:.2e} | "
+                     f"{row['error_pressure_l2']:.2e} | {row['load_error']:.1e} | {row['penetration']:.1e} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--reduced", action="store_true", help="the test suite's subset (under a minute)")
+    parser.add_argument("--markdown", help="write the tables here (docs/stability.md)")
+    args = parser.parse_args(argv)
+    rows = run_all(args.reduced)
+    conditions = condition_numbers((4, 8, 16, 32) if args.reduced else (4, 8, 16, 32, 48, 64))
+    for row in conditions:
+        print(f"cond n = {row['n']:3d}: {row['condition']:.3g}, p0 error {row['error_max_pressure']:.2e}")
+    if args.markdown:
+        with open(args.markdown, "w") as stream:
+            stream.write(markdown(rows, conditions, args.reduced))
+    failures = [row for row in rows if row["status"] != "pass"]
+    print(f"{len(rows) - len(failures)} of {len(rows)} cases pass")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -242,7 +242,8 @@ def reference_errors(result, summary):
         "error_contact_area": relative(summary["contact_area"], exact.contact_area),
         "error_semi_axis_x": relative(summary["semi_axis_x"], exact.semi_axis_x),
         "error_semi_axis_y": relative(summary["semi_axis_y"], exact.semi_axis_y),
-        "error_pressure_l2": math.sqrt(squares[0] / squares[1]),
+        # nan when no patch centre lies inside the exact contact (a load far below the grid's reach)
+        "error_pressure_l2": math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else math.nan,
         **_boundary_errors(summary.get("contact_boundary"), exact, relative),
     }
 

@@ -1,5 +1,7 @@
 #!/usr/bin/env python
-"""Benchmark: the paper's Hertz case on growing grids, both operators.
+"""Benchmark: the paper's Hertz case on growing grids, both operators, with the active-set method.
+
+(The constrained CG, the default method, and the peers are in bench_solvers.py.)
 
 For each grid (n x n patches on the paper's 10.16 mm blanket) and operator:
 wall time (set-up and solve), active-set steps, KSP iterations, matvecs and
@@ -39,6 +41,7 @@ size_y = 10.16
 patches_x = {n}
 patches_y = {n}
 [solver]
+method = "active-set"
 operator = "{operator}"
 linear_solver = "{linear_solver}"
 preconditioner = "{preconditioner}"

@@ -23,9 +23,9 @@ def test_every_hard_case_is_right_or_a_clear_error():
 
 
 def test_accuracy_does_not_degrade_with_the_condition_number():
-    rows = load_suite().condition_numbers((4, 8, 16, 32))
+    rows = load_suite().condition_numbers((8, 16, 32))
     conditions = [row["condition"] for row in rows]
     assert all(b > a for a, b in zip(conditions, conditions[1:])), conditions  # grows with the grid
-    errors = [row["error_max_pressure"] for row in rows[1:]]
+    errors = [row["error_max_pressure"] for row in rows]
     assert all(b < a for a, b in zip(errors, errors[1:])), errors  # while the error keeps falling
     assert all(row["load_error"] < 1e-10 and row["penetration"] < 1e-8 for row in rows)

@@ -181,10 +181,16 @@ class ConstrainedCG:
             projected = np.where(contact, product - product_sum / count, 0.0)
             numerator, denominator = self._sums(np.dot(residual[contact], direction[contact]),
                                                 np.dot(projected[contact], direction[contact]))
-            if not denominator > 0.0:
+            if numerator == 0.0 and denominator == 0.0:
+                # the contact set is solved exactly (one patch, or a zero residual) but points outside
+                # it penetrate: no CG step; they re-enter with the pressure that would close their gap
+                # alone (p = -g / K_ii)
+                tau = 1.0 / self.operator.self_influence
+            elif not denominator > 0.0:
                 raise ConvergenceError("constrained CG broke down (the operator is not positive definite on the "
                                        "contact set); use solver.method = 'active-set'", outcome.steps)
-            tau = numerator / denominator
+            else:
+                tau = numerator / denominator
             trial = pressure - tau * direction
             clipped = trial < 0.0
             trial[clipped] = 0.0

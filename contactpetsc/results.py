@@ -129,13 +129,21 @@ def summarize(result, gap_scale):
     comm, grid, layout = result.comm, result.grid, result.layout
     pressure, gap, contact = result.fields["pressure"], result.fields["gap"], result.contact
     x, y = layout.local_x(), grid.y
-    areas = grid.areas(layout.rows)
-    load_factors = areas if result.load_factors is None else result.load_factors
-    loads = result.unknown * load_factors
+    sides_x, sides_y = grid.sides_x[layout.rows], grid.sides_y
     max_pressure, max_x, max_y = _extreme_location(comm, pressure, x, y)
-    sums = comm.allreduce(np.array([loads.sum(), np.count_nonzero(contact), np.sum(areas[contact]),
-                                    np.sum(loads * x[:, None]), np.sum(loads * y[None, :])]),
-                          op=MPI.SUM)
+    if result.load_factors is None:
+        # loads are pressure times patch area: reduce row and column sums, no full-size temporaries
+        unknown = result.unknown
+        row_loads = sides_x * (unknown @ sides_y)
+        column_loads = sides_y * (sides_x @ unknown)
+    else:
+        loads = result.unknown * result.load_factors
+        row_loads, column_loads = loads.sum(axis=1), loads.sum(axis=0)
+        del loads
+    contact_area = float(sides_x @ (contact @ sides_y)) if not grid.is_uniform else \
+        np.count_nonzero(contact) * grid.patch_area
+    sums = comm.allreduce(np.array([row_loads.sum(), np.count_nonzero(contact), contact_area,
+                                    row_loads @ x, column_loads @ y]), op=MPI.SUM)
     total_load = sums[0]
     n_contact = int(round(sums[1]))
     pressure_centre = [sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2
@@ -145,8 +153,11 @@ def summarize(result, gap_scale):
     x_low, x_high = _extent(comm, np.concatenate([grid.x_edges[rows[in_row]], grid.x_edges[rows[in_row] + 1]]))
     y_columns = np.flatnonzero(in_column)
     y_low, y_high = _extent(comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]]))
-    penetration = comm.allreduce(float(np.max(-gap, initial=0.0)), op=MPI.MAX)
-    complementarity = comm.allreduce(float(np.max(np.abs(pressure * gap), initial=0.0)), op=MPI.MAX)
+    penetration = comm.allreduce(max(-float(np.min(gap, initial=0.0)), 0.0), op=MPI.MAX)
+    product = pressure * gap
+    complementarity = comm.allreduce(max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))),
+                                     op=MPI.MAX)
+    del product
     min_pressure = comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN)
     normal_force = result.scene.normal_force
     ksp_iterations = sum(step.ksp_iterations for step in result.steps)
@@ -223,9 +234,12 @@ def reference_errors(result, summary):
                            contact_modulus(scene.body1, scene.body2))
     x = result.layout.local_x()[:, None] - geometry.origin_x
     y = result.grid.y[None, :] - geometry.origin_y
-    exact_pressure = exact.pressure(x, y)
-    squares = result.comm.allreduce(
-        np.array([np.sum((result.pressure - exact_pressure) ** 2), np.sum(exact_pressure ** 2)]), op=MPI.SUM)
+    exact_pressure = np.ascontiguousarray(exact.pressure(x, y)).ravel()
+    reference_square = float(np.dot(exact_pressure, exact_pressure))
+    exact_pressure -= result.pressure.ravel()
+    squares = result.comm.allreduce(np.array([float(np.dot(exact_pressure, exact_pressure)), reference_square]),
+                                    op=MPI.SUM)
+    del exact_pressure
 
     def relative(value, reference):
         return abs(value - reference) / abs(reference)

@@ -23,6 +23,9 @@ import scipy.fft
 
 from .operator import InfluenceOperator
 
+# rows per block of the y-transforms (bounds their temporary arrays)
+ROW_BLOCK = 256
+
 
 def _padded_offsets(count, spacing):
     """Offsets of the circular (wrap-around) layout of a padded axis.
@@ -94,8 +97,13 @@ class FFTInfluence(InfluenceOperator):
             raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
         self.spectrum = self._kernel_spectrum()
         cols = self._data.col_count
-        self._rows_hat = np.empty((layout.row_count, self._n_freq_y), dtype=complex)
-        self._cols_hat = np.empty((nx, cols), dtype=complex)
+        # the x-transform works in place in one padded buffer; on one rank the
+        # transposes are the identity and no slab buffers are needed
+        self._padded = np.empty((2 * nx, cols), dtype=complex)
+        self._serial = comm.Get_size() == 1
+        if not self._serial:
+            self._rows_hat = np.empty((layout.row_count, self._n_freq_y), dtype=complex)
+            self._cols_hat = np.empty((nx, cols), dtype=complex)
 
     def _kernel_spectrum(self):
         """2-D spectrum of the padded kernel, x-aligned columns of this rank.
@@ -112,31 +120,69 @@ class FFTInfluence(InfluenceOperator):
         offsets_y = _padded_offsets(ny, grid.patch_size_y)
         # the field point is at padded index 0 and the source at m: the
         # circular convolution u_i = sum_j k[i - j] p_j takes offset -(m)
-        kernel = self.kernel(-offsets_x[:, None], -offsets_y[None, :], grid.half_x, grid.half_y)
-        rows_hat = np.ascontiguousarray(scipy.fft.rfft(kernel, axis=1))
-        cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
-        padded.rows_to_columns(rows_hat, cols_hat)
-        spectrum = scipy.fft.fft(cols_hat, axis=0, overwrite_x=True)
+        # in blocks of rows: the kernel's evaluation makes several temporaries of its block's size
+        rows_hat = np.empty((len(offsets_x), self._n_freq_y), dtype=complex)
+        for start in range(0, len(offsets_x), ROW_BLOCK):
+            rows = slice(start, min(start + ROW_BLOCK, len(offsets_x)))
+            block = self.kernel(-offsets_x[rows, None], -offsets_y[None, :], grid.half_x, grid.half_y)
+            rows_hat[rows] = scipy.fft.rfft(block, axis=1)
+        if self.comm.Get_size() == 1:
+            cols_hat = rows_hat
+        else:
+            cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
+            padded.rows_to_columns(rows_hat, cols_hat)
+        del rows_hat
+        self._fft_in_place(cols_hat)
         # an even kernel has a real spectrum: keep it real (half the memory
         # and a cheaper product)
-        return np.ascontiguousarray(spectrum.real) if self.kernel.is_even else spectrum
+        return np.ascontiguousarray(cols_hat.real) if self.kernel.is_even else cols_hat
 
     def _apply(self, pressure, out):
         self._convolve(pressure, out, self.spectrum)
 
-    def _convolve(self, field, out, spectrum):
+    def _convolve(self, field, out, spectrum, inverse=False):
         """``out = restrict(IFFT(spectrum * FFT(pad(field))))``. Collective."""
         nx, ny = self.grid.shape
-        self._rows_hat[...] = scipy.fft.rfft(field, n=2 * ny, axis=1)
-        self._data.rows_to_columns(self._rows_hat, self._cols_hat)
-        full = scipy.fft.fft(self._cols_hat, n=2 * nx, axis=0)
-        full *= spectrum
-        self._cols_hat[...] = scipy.fft.ifft(full, axis=0, overwrite_x=True)[:nx]
-        self._data.columns_to_rows(self._cols_hat, self._rows_hat)
-        out[...] = scipy.fft.irfft(self._rows_hat, n=2 * ny, axis=1)[:, :ny]
+        padded = self._padded
+        # the y-transforms go in blocks of rows, so that their temporaries stay small
+        target = padded if self._serial else self._rows_hat
+        for start in range(0, field.shape[0], ROW_BLOCK):
+            rows = slice(start, min(start + ROW_BLOCK, field.shape[0]))
+            target[rows] = scipy.fft.rfft(field[rows], n=2 * ny, axis=1)
+        if not self._serial:
+            self._data.rows_to_columns(self._rows_hat, self._cols_hat)
+            padded[:nx] = self._cols_hat
+        padded[nx:] = 0.0
+        self._fft_in_place(padded)
+        if inverse:
+            padded /= spectrum
+        else:
+            padded *= spectrum
+        # the inverse transform as conj(FFT(conj(.))) / (2 nx): in place too
+        np.conjugate(padded, out=padded)
+        self._fft_in_place(padded)
+        columns = padded[:nx]
+        np.conjugate(columns, out=columns)
+        columns *= 1.0 / (2 * nx)
+        if self._serial:
+            rows_hat = columns
+        else:
+            self._cols_hat[...] = columns
+            self._data.columns_to_rows(self._cols_hat, self._rows_hat)
+            rows_hat = self._rows_hat
+        for start in range(0, out.shape[0], ROW_BLOCK):
+            rows = slice(start, min(start + ROW_BLOCK, out.shape[0]))
+            out[rows] = scipy.fft.irfft(rows_hat[rows], n=2 * ny, axis=1)[:, :ny]
 
     def fourier_inverse(self):
         return self, None
+
+    @staticmethod
+    def _fft_in_place(buffer):
+        """Complex FFT along axis 0 into ``buffer`` itself (scipy's overwrite_x, checked)."""
+        result = scipy.fft.fft(buffer, axis=0, overwrite_x=True)
+        if not np.shares_memory(result, buffer):
+            buffer[...] = result
 
     def apply_inverse(self, displacement, out=None):
         """Approximate inverse: the padded circulant's inverse, restricted. Collective.
@@ -144,16 +190,14 @@ class FFTInfluence(InfluenceOperator):
         The kernel's padded circulant matrix ``C`` contains the operator as
         its leading block; ``restrict(C^-1 pad(u))`` is a spectrally close
         approximation of the operator's inverse (the Boussinesq operator
-        behaves like ``2 / (E* |k|)``), used as a preconditioner.  The
-        inverse spectrum is computed on first use.
+        behaves like ``2 / (E* |k|)``), used as a preconditioner.
         """
         if out is None:
             out = np.empty(self.layout.local_shape)
         self.inverse_count = getattr(self, "inverse_count", 0) + 1
-        if not hasattr(self, "_inverse_spectrum"):
-            self._inverse_spectrum = 1.0 / self.spectrum
+        # divide by the kernel's spectrum (no second spectrum is stored)
         self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,
-                       self._inverse_spectrum)
+                       self.spectrum, inverse=True)
         return out
 
     def petsc_mat(self):

@@ -116,10 +116,14 @@ def _solve_normal(scene, comm, kernel, monitor):
                "total": solved - started, "matvecs": operator.matvec_count,
                "preconditioner_applications": solver.preconditioner_applications,
                "coarse_iterations": getattr(solver, "coarse_iterations", [])}
-    result = Result(scene, layout, comm, fields, outcome.approach, outcome.steps, timings,
-                    operator.name, outcome.fallback_used, load_factors=operator.load_factors(), method=method)
-    gap_scale = max(abs(outcome.approach), comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
-                                                         op=MPI.MAX))
+    # the areas are the load factors unless the unknowns are singular-element coefficients
+    load_factors = operator.load_factors() if factors is not None else None
+    name, approach, steps, fallback_used = operator.name, outcome.approach, outcome.steps, outcome.fallback_used
+    del operator, solver, outcome  # free the operator's spectra before the reductions
+    result = Result(scene, layout, comm, fields, approach, steps, timings, name, fallback_used,
+                    load_factors=load_factors, method=method)
+    largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
+    gap_scale = max(abs(approach), comm.allreduce(largest, op=MPI.MAX))
     result.summary = summarize(result, gap_scale)
     if edge_weight is not None:
         add_edge_intensity(result, edge_weight)

@@ -100,14 +100,18 @@ class ConstrainedCG:
     def _apply(self, field):
         return self.operator.apply(field).ravel()
 
-    def _precondition(self, residual, contact, count):
+    def _precondition(self, residual, contact, count, z, scratch):
+        """``z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
+        np.multiply(residual, contact, out=scratch)
         if self.inverse is None:
-            z = residual.copy()
+            z[...] = scratch
         else:
-            z = self.inverse.apply_inverse(np.where(contact, residual, 0.0)).ravel()
-        z = np.where(contact, z, 0.0)
+            self.inverse.apply_inverse(scratch, out=z.reshape(self.operator.layout.local_shape))
+        z *= contact
         z_sum = self._sums(z.sum())[0]
-        return np.where(contact, z - z_sum / count, 0.0)
+        z -= z_sum / count
+        z *= contact
+        return z
 
     # -- the iteration --------------------------------------------------
     def _initial_pressure(self):
@@ -140,10 +144,12 @@ class ConstrainedCG:
         return np.ascontiguousarray(fine[self.operator.layout.rows]).ravel()
 
     def solve(self):
-        settings = self.settings
+        """Iterate to convergence; the work arrays are allocated once (8 fields). Collective."""
+        settings, shape = self.settings, self.operator.layout.local_shape
         pressure = self._initial_pressure()
-        displacement = self._apply(pressure)
-        direction = np.zeros_like(pressure)
+        displacement = np.empty_like(pressure)
+        self.operator.apply(pressure, out=displacement.reshape(shape))
+        direction, product, residual, z, trial = (np.zeros_like(pressure) for _ in range(5))
         outcome = ActiveSetOutcome(None, None, None, 0.0)
         previous_g = 1.0
         conjugate = False
@@ -151,14 +157,17 @@ class ConstrainedCG:
         for step in range(1, settings.max_cg_iterations + 1):
             started = time.perf_counter()
             contact = pressure > 0.0
-            deformed = self.gap + displacement
-            count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(deformed[contact]))
+            np.add(self.gap, displacement, out=residual)
+            count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(residual, where=contact))
             approach = deformed_sum / count
-            residual = deformed - approach
+            residual -= approach
             scale = max(abs(approach), self.comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
                                                            op=MPI.MAX))
-            worst_contact = self.comm.allreduce(float(np.max(np.abs(residual[contact]), initial=0.0)), op=MPI.MAX)
-            worst_penetration = self.comm.allreduce(float(np.max(-residual[~contact], initial=0.0)), op=MPI.MAX)
+            worst_contact = self.comm.allreduce(
+                max(float(np.max(residual, where=contact, initial=0.0)),
+                    -float(np.min(residual, where=contact, initial=0.0))), op=MPI.MAX)
+            worst_penetration = self.comm.allreduce(-float(np.min(residual, where=~contact, initial=0.0)),
+                                                    op=MPI.MAX)
             left, entered = self._changed(previous_contact, contact)
             record = StepRecord(step, int(count), 0, worst_contact / scale if scale > 0 else 0.0, "cg",
                                 max(left, 0), entered, approach, 0.0)
@@ -171,16 +180,20 @@ class ConstrainedCG:
                 outcome.converged = True
                 break
             previous_contact = contact
-            z = self._precondition(residual, contact, count)
-            g_dot_z = self._sums(np.dot(residual[contact], z[contact]))[0]
+            self._precondition(residual, contact, count, z, trial)
+            g_dot_z = self._sums(np.dot(residual, z))[0]  # z is 0 off the contact
             beta = g_dot_z / previous_g if conjugate else 0.0
-            direction = np.where(contact, z + beta * direction, 0.0)
+            direction *= beta
+            direction += z
+            direction *= contact
             previous_g = g_dot_z
-            product = self._apply(direction)
-            product_sum = self._sums(product[contact].sum())[0]
-            projected = np.where(contact, product - product_sum / count, 0.0)
-            numerator, denominator = self._sums(np.dot(residual[contact], direction[contact]),
-                                                np.dot(projected[contact], direction[contact]))
+            self.operator.apply(direction, out=product.reshape(shape))
+            # the projected product (K t minus its mean on the contact) enters only through its
+            # dot with t, which is 0 off the contact
+            product_sum, direction_sum, numerator, raw = self._sums(
+                np.sum(product, where=contact), direction.sum(), np.dot(residual, direction),
+                np.dot(product, direction))
+            denominator = raw - product_sum / count * direction_sum
             if numerator == 0.0 and denominator == 0.0:
                 # the contact set is solved exactly (one patch, or a zero residual) but points outside
                 # it penetrate: no CG step; they re-enter with the pressure that would close their gap
@@ -191,24 +204,27 @@ class ConstrainedCG:
                                        "contact set); use solver.method = 'active-set'", outcome.steps)
             else:
                 tau = numerator / denominator
-            trial = pressure - tau * direction
-            clipped = trial < 0.0
-            trial[clipped] = 0.0
+            np.multiply(direction, -tau, out=trial)
+            trial += pressure
+            n_clipped_local = np.count_nonzero(trial < 0.0)
+            np.maximum(trial, 0.0, out=trial)
             overlap = (trial == 0.0) & ~contact & (residual < 0.0)
-            n_clipped, n_overlap = self._sums(np.count_nonzero(clipped), np.count_nonzero(overlap))
+            n_clipped, n_overlap = self._sums(n_clipped_local, np.count_nonzero(overlap))
             if n_overlap > 0:
                 trial[overlap] -= tau * residual[overlap]
                 conjugate = False
             else:
                 conjugate = True
-            load = self._sums(trial.sum())[0] * self.area
-            factor = self.normal_force / load
+            factor = self.normal_force / (self._sums(trial.sum())[0] * self.area)
+            trial *= factor
             if n_clipped == 0 and n_overlap == 0:
                 # p_new = factor (p - tau t): K p_new follows from K t exactly
-                displacement = factor * (displacement - tau * product)
+                product *= tau
+                displacement -= product
+                displacement *= factor
             else:
-                displacement = self._apply(factor * trial)
-            pressure = factor * trial
+                self.operator.apply(trial, out=displacement.reshape(shape))
+            pressure, trial = trial, pressure
             record.wall_time = time.perf_counter() - started
             outcome.steps.append(record)
             if self.monitor is not None:
@@ -218,8 +234,10 @@ class ConstrainedCG:
                 f"constrained CG did not converge in {settings.max_cg_iterations} iterations (gap residual on "
                 f"the contact {outcome.steps[-1].ksp_residual:.2e} relative; raise solver.max_cg_iterations "
                 f"or loosen solver.rtol)", outcome.steps)
+        del direction, product, residual, z, trial
+        self.operator.apply(pressure, out=displacement.reshape(shape))
         outcome.pressure = pressure
-        outcome.displacement = self._apply(pressure)
+        outcome.displacement = displacement
         outcome.active = pressure > 0.0
         outcome.approach = approach
         return outcome

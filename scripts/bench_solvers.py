@@ -151,6 +151,39 @@ def case_fft(n, repeat=5):
     return {"n": n, "bare_fft_pair": bare, "operator_product": ours, "ratio": ours / bare}
 
 
+def case_skips(n):
+    """What a scene does not ask for costs nothing: measured, one process."""
+    sys.path.insert(0, ROOT)
+    import dataclasses
+
+    from mpi4py import MPI
+
+    from contactpetsc.io import write_result
+    from contactpetsc.scene import Friction, OutputSettings, scene_from_text
+    from contactpetsc.solver import solve
+
+    comm = MPI.COMM_SELF
+    base = scene_from_text(scene_text(n, "auto"))
+    rows = {}
+    for label, scene in (("frictionless", base),
+                         ("mu 0.5, identical bodies (K2 = 0)",
+                          dataclasses.replace(base, friction=Friction(0.5, 30.0, True)))):
+        started = time.perf_counter()
+        result = solve(scene, comm=comm)
+        rows[label] = {"time": time.perf_counter() - started, "method": result.summary["method"],
+                       "matvecs": result.summary["matvecs"],
+                       "cerruti_term": "k2" in result.summary.get("friction", {}) and
+                       result.summary["friction"]["k2"] != 0.0}
+    with tempfile.TemporaryDirectory() as directory:
+        for label, formats in (("write: summary only", ("summary",)),
+                               ("write: xdmf + vtk + summary + boundary", ("xdmf", "vtk", "summary", "boundary"))):
+            settings = OutputSettings(directory=directory, formats=formats)
+            started = time.perf_counter()
+            paths = write_result(result, settings)
+            rows[label] = {"time": time.perf_counter() - started, "files": len(paths)}
+    return {"n": n, "skips": rows}
+
+
 # -- the orchestration --------------------------------------------------------
 
 def run_subprocess(command, env=None, timeout=3600):
@@ -277,6 +310,7 @@ def main(argv=None):
     parser.add_argument("--ranks", type=int, nargs="+", default=[1])
     parser.add_argument("--time-limit", type=float, default=300.0,
                         help="skip a solver at the next size once its predicted time (8x) exceeds this")
+    parser.add_argument("--skips", type=int, default=512, help="grid of the skip measurements (0: none)")
     parser.add_argument("--json")
     parser.add_argument("--plot")
     parser.add_argument("--case", help=argparse.SUPPRESS)
@@ -286,7 +320,12 @@ def main(argv=None):
     if args.measure:
         return measure(args.measure)
     if args.case:
-        row = case_fft(args.n) if args.case == "fft" else case_ours(args.n, args.case)
+        if args.case == "fft":
+            row = case_fft(args.n)
+        elif args.case == "skips":
+            row = case_skips(args.n)
+        else:
+            row = case_ours(args.n, args.case)
         if row is not None:
             print(json.dumps(row))
         return 0
@@ -312,10 +351,19 @@ def main(argv=None):
                 rows.append(row)
                 last_time[key] = row["time"]
                 print(json.dumps(row), flush=True)
+    skips = None
+    if args.skips:
+        skips = run_subprocess([sys.executable, os.path.abspath(__file__), "--case", "skips", "--n", str(args.skips)],
+                               env=single_thread_env())
+        for label, item in skips["skips"].items():
+            print(f"# skip, n = {args.skips}: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
+                                                                     f"{k} {v}" for k, v in item.items()),
+                  flush=True)
+        print("# skip: symmetry reduction and blanket trimming are not implemented (no numbers)", flush=True)
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows, "fft": list(pairs.values()),
-              "equal_error": equal_error_ratios(rows), "skipped": skipped}
+              "equal_error": equal_error_ratios(rows), "skipped": skipped, "skips": skips}
     print(table(rows, pairs))
     for item in report["equal_error"]:
         print(f"# at the L2 error of {item['peer']} on {item['n']}^2 ({item['error_pressure_l2']:.2e}): ours "

@@ -151,8 +151,9 @@ def solve(scene, comm=None, monitor=None, progress=None):
     monitor : callable, optional
         Called on every rank with each active-set :class:`StepRecord`.
     progress : callable, optional
-        Called on every rank with a line of text per extra solve of an
-        analysis (``analysis.critical_slope``).
+        Called on every rank with a line of text before a long set-up (the
+        singular-edge table) and per extra solve of an analysis
+        (``analysis.critical_slope``).
 
     Returns
     -------
@@ -160,6 +161,10 @@ def solve(scene, comm=None, monitor=None, progress=None):
     """
     comm = MPI.COMM_WORLD if comm is None else comm
     kernel = contact_kernel(scene)
+    if progress is not None and scene.singular_edges:
+        grid = scene.grid
+        progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
+                 f"{grid.nx * grid.ny ** 2:,} coefficients")
     result = _solve_normal(scene, comm, kernel, monitor)
     if scene.friction.coefficient > 0.0:
         frictionless = None

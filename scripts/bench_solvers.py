@@ -174,6 +174,15 @@ def case_skips(n):
                        "matvecs": result.summary["matvecs"],
                        "cerruti_term": "k2" in result.summary.get("friction", {}) and
                        result.summary["friction"]["k2"] != 0.0}
+    # symmetry: the dense operator on the quarter blanket (64 x 64, the dense limit) against the whole one
+    dense = scene_from_text(scene_text(64, "active-set").replace('operator = "fft"', 'operator = "dense"'))
+    for label, symmetry in (("dense 64^2, symmetry reduced", "auto"), ("dense 64^2, whole blanket", "none")):
+        scene = dataclasses.replace(dense, solver=dataclasses.replace(dense.solver, symmetry=symmetry))
+        started = time.perf_counter()
+        reduced = solve(scene, comm=comm)
+        rows[label] = {"time": time.perf_counter() - started,
+                       "unknowns": (reduced.summary["symmetry"] or {"unknowns": 4096})["unknowns"],
+                       "max_pressure": reduced.summary["max_pressure"]}
     with tempfile.TemporaryDirectory() as directory:
         for label, formats in (("write: summary only", ("summary",)),
                                ("write: xdmf + vtk + summary + boundary", ("xdmf", "vtk", "summary", "boundary"))):
@@ -359,7 +368,7 @@ def main(argv=None):
             print(f"# skip, n = {args.skips}: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in item.items()),
                   flush=True)
-        print("# skip: symmetry reduction and blanket trimming are not implemented (no numbers)", flush=True)
+        print("# skip: trimming the blanket before the solve is not implemented (no number)", flush=True)
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows, "fft": list(pairs.values()),

@@ -69,6 +69,9 @@ def test_cg_iterations_barely_grow_with_the_grid():
 
 
 def test_auto_uses_cg_where_it_applies():
-    assert solve(hertz_scene(n=16, method="auto"), comm=SELF).summary["method"] == "cg"
+    assert solve(hertz_scene(n=16, method="auto", operator="fft"), comm=SELF).summary["method"] == "cg"
     direct = hertz_scene(n=16, method="auto", linear_solver="direct")
     assert solve(direct, comm=SELF).summary["method"] == "active-set"
+    # a symmetric dense scene: the reduced (folded) problem, by the active set
+    symmetric = solve(hertz_scene(n=16, method="auto"), comm=SELF).summary
+    assert symmetric["method"] == "active-set" and symmetric["symmetry"]["unknowns"] == 64

@@ -34,9 +34,10 @@ def test_run_paper_hertz_scene(tmp_path, ranks):
         summary = json.load(stream)
     assert summary["mpi_ranks"] == (ranks or 1)
     assert summary["reference"]["error_max_pressure"] < 5e-3
-    # the default method resolves to constrained CG here: its progress lines
-    assert "cg     1" in completed.stdout and "max pressure" in completed.stdout
-    assert summary["method"] == "cg"
+    # the scene is symmetric and dense: the quarter blanket's 100 unknowns, by the active set
+    assert "step   1" in completed.stdout and "max pressure" in completed.stdout
+    assert summary["method"] == "active-set"
+    assert summary["symmetry"] == {"axes": ["x", "y"], "unknowns": 100, "patches": 400}
     # progress is printed once, by rank 0
     assert completed.stdout.count("max pressure") == 1
     for name in ("contact.xdmf", "contact.h5", "contact.vtu"):

@@ -68,3 +68,33 @@ class DenseInfluence(InfluenceOperator):
 
     def petsc_mat(self):
         return self._mat
+
+
+class FoldedDenseInfluence(DenseInfluence):
+    """The dense operator on the reduced unknowns of a symmetric scene (:mod:`contactpetsc.symmetry`).
+
+    Row ``i`` (a reduced patch) and column ``j`` hold the displacement at
+    patch ``i`` from a unit pressure on reduced patch ``j`` and on its
+    mirror images.  Collective at construction.
+    """
+
+    name = "dense-symmetric"
+
+    def __init__(self, reduction, comm, kernel):
+        self.reduction = reduction
+        super().__init__(reduction.grid, comm, kernel)
+
+    def local_rows(self):
+        full, layout = self.reduction.full, self.layout
+        table = offset_table(self.kernel, full)
+        rows_x = np.arange(layout.row_start, layout.row_start + layout.row_count)
+        rows_y = np.arange(self.grid.ny)
+        # field points: the reduced rows; sources: every patch of the full blanket
+        di = np.arange(full.nx)[None, :] - rows_x[:, None] + full.nx - 1
+        dj = np.arange(full.ny)[None, :] - rows_y[:, None] + full.ny - 1
+        block = table[di[:, None, :, None], dj[None, :, None, :]]
+        return self.reduction.fold_columns(block).reshape(layout.local_size, self.grid.size)
+
+    def load_factors(self):
+        """The patch area times the number of images: the force of a reduced unknown."""
+        return self.reduction.multiplicity()[self.layout.rows] * self.grid.patch_area

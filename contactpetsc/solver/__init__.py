@@ -9,7 +9,9 @@ from ..errors import BlanketTooSmallError, ConvergenceError, SceneError
 from ..geometry import gap_on_layout
 from ..grid import RowLayout
 from ..influence import ContactKernel, make_operator
+from ..influence.dense import FoldedDenseInfluence
 from ..influence.singular import EdgeWeight
+from ..symmetry import Reduction, allgather_field, global_gap, mirror_axes
 from ..materials import elastic_constant_k1, elastic_constant_k2
 from ..results import Result, add_edge_intensity, add_friction, summarize
 from ..scene import cg_applies
@@ -75,12 +77,28 @@ def contact_kernel(scene):
     return ContactKernel(k1, k2, friction.direction_vector)
 
 
-def resolved_method(scene, kernel):
-    """``scene.solver.method``, with ``auto`` resolved: constrained CG where it applies, else active set."""
+def resolved_method(scene, kernel, reduced=False):
+    """``scene.solver.method``, with ``auto`` resolved: constrained CG where it applies, else active set.
+
+    A symmetry-reduced problem (folded, not symmetric as a matrix) uses the active set.
+    """
     if scene.solver.method != "auto":
         return scene.solver.method
+    if reduced:
+        return "active-set"
     reason = cg_applies(scene.solver, scene.grid, scene.edge_elements, not kernel.is_even)
     return "active-set" if reason else "cg"
+
+
+def symmetry_reduction(scene, kernel, comm):
+    """The :class:`~contactpetsc.symmetry.Reduction` of ``scene``, or None (see that module). Collective."""
+    grid = scene.grid
+    if (scene.solver.symmetry != "auto" or not kernel.is_even or scene.singular_edges or not grid.is_uniform
+            or scene.solver.resolved_operator(grid) != "dense" or scene.solver.method == "cg"):
+        return None
+    axes = mirror_axes(global_gap(scene.geometry, grid))
+    axes = comm.bcast(axes, root=0)  # every rank computed the same; agree anyway
+    return Reduction(grid, axes) if axes else None
 
 
 def _solve_normal(scene, comm, kernel, monitor):
@@ -89,9 +107,15 @@ def _solve_normal(scene, comm, kernel, monitor):
     grid = scene.grid
     layout = RowLayout.for_comm(grid, comm)
     edge_weight = EdgeWeight(scene.geometry.half_length, grid.y_edges) if scene.singular_edges else None
-    operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel, edge_weight)
-    initial_gap = gap_on_layout(scene.geometry, layout)
-    method = resolved_method(scene, kernel)
+    reduction = symmetry_reduction(scene, kernel, comm)
+    full_gap = gap_on_layout(scene.geometry, layout)
+    if reduction is None:
+        operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel, edge_weight)
+        initial_gap = full_gap
+    else:
+        operator = FoldedDenseInfluence(reduction, comm, kernel)
+        initial_gap = reduction.restrict(global_gap(scene.geometry, grid))[operator.layout.rows]
+    method = resolved_method(scene, kernel, reduced=reduction is not None)
     if method == "cg" and scene.solver.petsc_options:
         raise SceneError(f"solver.petsc_options.{sorted(scene.solver.petsc_options)[0]}", "PETSc options apply to the KSP of the active-set method, but solver.method "
                                                  "resolves to 'cg' here: set solver.method = 'active-set'")
@@ -103,16 +127,26 @@ def _solve_normal(scene, comm, kernel, monitor):
     outcome = solver.solve()
     solved = time.perf_counter()
     shape = layout.local_shape
+    if reduction is not None:
+        # unfold the reduced fields onto the whole blanket (these scenes are small: dense operator)
+        solved_layout = operator.layout
+        for name in ("pressure", "displacement", "active"):
+            reduced = allgather_field(comm, solved_layout,
+                                      getattr(outcome, name).reshape(solved_layout.local_shape))
+            setattr(outcome, name, np.ascontiguousarray(reduction.unfold(reduced)[layout.rows]).ravel())
     unknown = outcome.pressure.reshape(shape)
     factors = operator.pressure_factors()
     pressure = unknown if factors is None else unknown * factors[None, :]
     displacement = outcome.displacement.reshape(shape)
+    initial_gap = full_gap
     fields = {"pressure": pressure, "displacement": displacement,
               "gap": initial_gap + displacement - outcome.approach,
               "initial_gap": initial_gap, "contact": outcome.active.reshape(shape).astype(np.int8)}
     if factors is not None:
         fields["pressure_coefficient"] = unknown
     timings = {"setup": set_up - started, "solve": solved - set_up,
+               "symmetry": {"axes": list(reduction.axes), "unknowns": reduction.grid.size, "patches": grid.size}
+               if reduction is not None else None,
                "total": solved - started, "matvecs": operator.matvec_count,
                "preconditioner_applications": solver.preconditioner_applications,
                "coarse_iterations": getattr(solver, "coarse_iterations", [])}

@@ -188,6 +188,7 @@ def summarize(result, gap_scale):
         "preconditioner_applications": result.timings.get("preconditioner_applications", 0),
         "coarse_iterations": result.timings.get("coarse_iterations", []),
         "symmetry": result.timings.get("symmetry"),
+        "trim": result.timings.get("trim"),
         "operator": result.operator_name,
         "grid": [grid.nx, grid.ny],
         "patch_size": [grid.patch_size_x, grid.patch_size_y],

@@ -47,6 +47,7 @@ class SolverSettings:
     max_active_set_iterations: int = 100
     max_cg_iterations: int = 2000
     symmetry: str = "auto"
+    trim: str = "auto"
     gap_tolerance: float = 1e-9
     on_edge_contact: str = "error"
     petsc_options: dict = field(default_factory=dict)
@@ -360,6 +361,7 @@ def _read_solver(table):
                                                 default=defaults.max_active_set_iterations, minimum=1),
         max_cg_iterations=table.integer("max_cg_iterations", default=defaults.max_cg_iterations, minimum=1),
         symmetry=table.string("symmetry", default=defaults.symmetry, choices=SYMMETRY),
+        trim=table.string("trim", default=defaults.trim, choices=SYMMETRY),
         gap_tolerance=table.number("gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0),
         on_edge_contact=table.string("on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES),
         petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),

@@ -183,6 +183,16 @@ def case_skips(n):
         rows[label] = {"time": time.perf_counter() - started,
                        "unknowns": (reduced.summary["symmetry"] or {"unknowns": 4096})["unknowns"],
                        "max_pressure": reduced.summary["max_pressure"]}
+    # trimming: the Hertz case on a blanket twice as wide (20 mm), 1024^2, trimmed and whole
+    wide = scene_from_text(scene_text(1024, "auto").replace(f"size_x = {SIZE}", "size_x = 20.0")
+                           .replace(f"size_y = {SIZE}", "size_y = 20.0"))
+    for label, trim in (("1024^2 on a 20 mm blanket, trimmed", "auto"), ("1024^2 on a 20 mm blanket, whole", "none")):
+        scene = dataclasses.replace(wide, solver=dataclasses.replace(wide.solver, trim=trim))
+        started = time.perf_counter()
+        trimmed = solve(scene, comm=comm)
+        rows[label] = {"time": time.perf_counter() - started,
+                       "unknowns": (trimmed.summary["trim"] or {"patches": 1024 * 1024})["patches"],
+                       "max_pressure": trimmed.summary["max_pressure"]}
     with tempfile.TemporaryDirectory() as directory:
         for label, formats in (("write: summary only", ("summary",)),
                                ("write: xdmf + vtk + summary + boundary", ("xdmf", "vtk", "summary", "boundary"))):
@@ -368,7 +378,6 @@ def main(argv=None):
             print(f"# skip, n = {args.skips}: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in item.items()),
                   flush=True)
-        print("# skip: trimming the blanket before the solve is not implemented (no number)", flush=True)
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows, "fft": list(pairs.values()),

@@ -1,4 +1,5 @@
 """Solve a scene: build the operator, run the active-set method, make a Result."""
+import dataclasses
 import time
 import warnings
 
@@ -7,7 +8,8 @@ from mpi4py import MPI
 
 from ..errors import BlanketTooSmallError, ConvergenceError, SceneError
 from ..geometry import gap_on_layout
-from ..grid import RowLayout
+from ..geometry import QuadraticGap
+from ..grid import Grid, RowLayout
 from ..influence import ContactKernel, make_operator
 from ..influence.dense import FoldedDenseInfluence
 from ..influence.singular import EdgeWeight
@@ -166,6 +168,107 @@ def _solve_normal(scene, comm, kernel, monitor):
     return result
 
 
+# trimming: tried from this many patches a side; the coarse grid that bounds the approach; the
+# safety factor on that bound; the margin (patches) around the region that can touch; and the
+# largest fraction of the blanket worth solving on instead of the whole
+TRIM_MIN = 128
+TRIM_COARSE = 64
+TRIM_SAFETY = 1.1
+TRIM_MARGIN = 2
+TRIM_WORTH = 0.7
+
+
+def _trim_box(scene, comm, kernel):
+    """The x-rows and y-columns where contact is possible, or None. Collective.
+
+    The contact lies where ``f < delta`` (the displacements are positive).
+    ``delta`` is bounded by ``TRIM_SAFETY`` times the approach on a coarse
+    grid; the bound is checked after the solve.
+    """
+    grid, settings = scene.grid, scene.solver
+    if (settings.trim != "auto" or not grid.is_uniform or min(grid.nx, grid.ny) < TRIM_MIN or not kernel.is_even
+            or scene.singular_edges or not isinstance(scene.geometry, QuadraticGap)
+            or settings.resolved_operator(grid) != "fft"):
+        return None
+    coarse_grid = Grid(TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
+    coarse_solver = dataclasses.replace(settings, trim="none", symmetry="none", on_edge_contact="warn",
+                                        operator="fft", method="auto", rtol=max(settings.rtol, 1e-8))
+    coarse = _solve_normal(dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver), comm, kernel, None)
+    bound = TRIM_SAFETY * coarse.approach
+    possible = gap_on_layout(scene.geometry, RowLayout(grid, 0, 1)) < bound
+    rows, columns = np.flatnonzero(possible.any(axis=1)), np.flatnonzero(possible.any(axis=0))
+    if rows.size == 0:
+        return None
+    i0, i1 = max(rows[0] - TRIM_MARGIN, 0), min(rows[-1] + 1 + TRIM_MARGIN, grid.nx)
+    j0, j1 = max(columns[0] - TRIM_MARGIN, 0), min(columns[-1] + 1 + TRIM_MARGIN, grid.ny)
+    # even counts, so that the constrained CG can start from its nested half-grid solution
+    i0, i1 = _even_span(i0, i1, grid.nx)
+    j0, j1 = _even_span(j0, j1, grid.ny)
+    if (i1 - i0) * (j1 - j0) > TRIM_WORTH * grid.size:
+        return None
+    return (int(i0), int(i1), int(j0), int(j1)), float(bound)
+
+
+def _even_span(start, stop, count):
+    if (stop - start) % 2 == 0:
+        return start, stop
+    return (start, stop + 1) if stop < count else (start - 1, stop)
+
+
+def _solve_trimmed(scene, comm, kernel, monitor):
+    """Solve on the part of the blanket where contact is possible, then embed; None if not worth it.
+
+    Exact, not an approximation: if the trimmed solution's approach is below
+    the bound, every patch outside the part has ``f >= bound > delta`` and a
+    positive gap, so the embedded pressures solve the whole blanket's problem
+    (whose solution is unique).  Otherwise, or if the contact reaches the
+    part's edge, the whole blanket is solved.  Collective.
+    """
+    started = time.perf_counter()
+    trimmed = _trim_box(scene, comm, kernel)
+    if trimmed is None:
+        return None
+    (i0, i1, j0, j1), bound = trimmed
+    grid = scene.grid
+    part = Grid(i1 - i0, j1 - j0, (i1 - i0) * grid.patch_size_x, (j1 - j0) * grid.patch_size_y,
+                grid.x_edges[i0] + 0.5 * (i1 - i0) * grid.patch_size_x,
+                grid.y_edges[j0] + 0.5 * (j1 - j0) * grid.patch_size_y)
+    solver = dataclasses.replace(scene.solver, trim="none", on_edge_contact="error")
+    try:
+        inner = _solve_normal(dataclasses.replace(scene, grid=part, solver=solver), comm, kernel, monitor)
+    except BlanketTooSmallError:
+        return None
+    if not inner.approach < bound:
+        return None
+    layout = RowLayout.for_comm(grid, comm)
+    whole = np.zeros(grid.shape)
+    whole[i0:i1, j0:j1] = inner.allgather("pressure")
+    contact = np.zeros(grid.shape, dtype=np.int8)
+    contact[i0:i1, j0:j1] = inner.allgather("contact")
+    del inner.fields
+    operator = make_operator("fft", grid, comm, kernel)
+    pressure = np.ascontiguousarray(whole[layout.rows])
+    del whole
+    displacement = operator.apply(pressure)
+    initial_gap = gap_on_layout(scene.geometry, layout)
+    fields = {"pressure": pressure, "displacement": displacement,
+              "gap": initial_gap + displacement - inner.approach, "initial_gap": initial_gap,
+              "contact": np.ascontiguousarray(contact[layout.rows])}
+    del operator
+    timings = dict(inner.timings)
+    timings["total"] = time.perf_counter() - started
+    timings["setup"] = timings["total"] - timings["solve"]
+    timings["trim"] = {"rows": [i0, i1], "columns": [j0, j1], "patches": part.size, "of": grid.size,
+                       "approach_bound": bound}
+    result = Result(scene, layout, comm, fields, inner.approach, inner.steps, timings, inner.operator_name,
+                    inner.fallback_used, method=inner.method)
+    largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
+    result.summary = summarize(result, max(abs(inner.approach), comm.allreduce(largest, op=MPI.MAX)))
+    _check_complementarity(result, 10 * scene.solver.gap_tolerance)
+    _check_edge(result, scene.solver.on_edge_contact)
+    return result
+
+
 def solve(scene, comm=None, monitor=None, progress=None):
     """Solve the contact problem of ``scene``. Collective.
 
@@ -199,7 +302,7 @@ def solve(scene, comm=None, monitor=None, progress=None):
         grid = scene.grid
         progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
                  f"{grid.nx * grid.ny ** 2:,} coefficients")
-    result = _solve_normal(scene, comm, kernel, monitor)
+    result = _solve_trimmed(scene, comm, kernel, monitor) or _solve_normal(scene, comm, kernel, monitor)
     if scene.friction.coefficient > 0.0:
         frictionless = None
         if scene.friction.compare_frictionless and not kernel.is_even:

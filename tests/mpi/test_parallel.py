@@ -175,3 +175,13 @@ def test_constrained_cg_matches_one_rank_and_the_active_set(operator, n):
     reference = solve(hertz_scene(n=n, operator=operator, method="active-set"), comm=WORLD)
     error = np.linalg.norm(pressure - reference.allgather("pressure")) / np.linalg.norm(pressure)
     assert error < 1e-9, f"CG vs active set on {WORLD.Get_size()} ranks: {error:.2e}"
+
+
+def test_trimmed_solve_matches_one_rank():
+    scene = hertz_scene(n=128, size=24.0, operator="fft", method="cg")
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    assert distributed.summary["trim"] == alone.summary["trim"] and alone.summary["trim"] is not None
+    pressure = distributed.allgather("pressure")
+    error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
+    assert error < 1e-10, f"trimmed on {WORLD.Get_size()} ranks vs 1: {error:.2e}"

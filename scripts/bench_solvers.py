@@ -183,6 +183,18 @@ def case_skips(n):
         rows[label] = {"time": time.perf_counter() - started,
                        "unknowns": (reduced.summary["symmetry"] or {"unknowns": 4096})["unknowns"],
                        "max_pressure": reduced.summary["max_pressure"]}
+    # singular-edge machinery: the paper's roller (Fig. 6a's scene) with constant and singular ends
+    from contactpetsc import load_scene
+
+    roller = load_scene(os.path.join(ROOT, "configs", "fig06a_roller_singular.toml"), comm=comm)
+    for label, edges in (("roller 48 x 96, constant edge elements", "constant"),
+                         ("roller 48 x 96, singular edge elements", "singular")):
+        scene = dataclasses.replace(roller, edge_elements=edges,
+                                    solver=dataclasses.replace(roller.solver, operator="fft"))
+        started = time.perf_counter()
+        solved = solve(scene, comm=comm)
+        rows[label] = {"time": time.perf_counter() - started, "setup": solved.summary["setup_time"],
+                       "singular_coefficients": scene.grid.nx * scene.grid.ny ** 2 if edges == "singular" else 0}
     # trimming: the Hertz case on a blanket twice as wide (20 mm), 1024^2, trimmed and whole
     wide = scene_from_text(scene_text(1024, "auto").replace(f"size_x = {SIZE}", "size_x = 20.0")
                            .replace(f"size_y = {SIZE}", "size_y = 20.0"))
@@ -375,9 +387,10 @@ def main(argv=None):
         skips = run_subprocess([sys.executable, os.path.abspath(__file__), "--case", "skips", "--n", str(args.skips)],
                                env=single_thread_env())
         for label, item in skips["skips"].items():
-            print(f"# skip, n = {args.skips}: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
+            print(f"# skip: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in item.items()),
                   flush=True)
+        print("# skip: subsurface stresses are not implemented yet: nothing is computed for them", flush=True)
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows, "fft": list(pairs.values()),

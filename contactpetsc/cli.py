@@ -115,9 +115,9 @@ def _summary_table(summary):
                                  f"area error {reference['error_contact_area']:.2e}, "
                                  f"L2 pressure error {reference['error_pressure_l2']:.2e}"))
         if "error_boundary_semi_axis_x" in reference:
-            rows.append(("fit vs Hertz", f"x {reference['semi_axis_x']:.5g} mm (error "
-                                         f"{reference['error_boundary_semi_axis_x']:.2e}), y {reference['semi_axis_y']:.5g} mm "
-                                         f"(error {reference['error_boundary_semi_axis_y']:.2e})"))
+            rows.append(("fit vs Hertz",
+                         f"x {reference['semi_axis_x']:.5g} mm (error {reference['error_boundary_semi_axis_x']:.2e}), "
+                         f"y {reference['semi_axis_y']:.5g} mm (error {reference['error_boundary_semi_axis_y']:.2e})"))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
 

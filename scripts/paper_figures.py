@@ -29,7 +29,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 from contactpetsc import load_scene, solve  # noqa: E402
-from contactpetsc.geometry import QuadraticGap  # noqa: E402
 from contactpetsc.materials import contact_modulus  # noqa: E402
 from contactpetsc.reference import hertz_elliptic  # noqa: E402
 from contactpetsc.scene import Friction  # noqa: E402

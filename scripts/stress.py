@@ -21,7 +21,6 @@ the grid is refined, next to the error against Hertz on the same grids.
 """
 import argparse
 import dataclasses
-import math
 import os
 import sys
 import time
@@ -287,8 +286,9 @@ def condition_numbers(sizes):
         matrix = DenseInfluence(Grid(n, n, 10.16, 10.16), COMM, ContactKernel(2.76e-6)).local_rows()
         condition = float(np.linalg.cond(matrix))
         result = solve(scene(n=n, method="active-set", operator="dense"), comm=COMM)
-        rows.append({"n": n, "condition": condition, "error_max_pressure": result.summary["reference"]["error_max_pressure"],
-                     "error_pressure_l2": result.summary["reference"]["error_pressure_l2"],
+        reference = result.summary["reference"]
+        rows.append({"n": n, "condition": condition, "error_max_pressure": reference["error_max_pressure"],
+                     "error_pressure_l2": reference["error_pressure_l2"],
                      "load_error": result.summary["load_error"],
                      "penetration": result.summary["relative_penetration"]})
     return rows

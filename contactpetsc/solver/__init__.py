@@ -119,8 +119,10 @@ def _solve_normal(scene, comm, kernel, monitor):
         initial_gap = reduction.restrict(global_gap(scene.geometry, grid))[operator.layout.rows]
     method = resolved_method(scene, kernel, reduced=reduction is not None)
     if method == "cg" and scene.solver.petsc_options:
-        raise SceneError(f"solver.petsc_options.{sorted(scene.solver.petsc_options)[0]}", "PETSc options apply to the KSP of the active-set method, but solver.method "
-                                                 "resolves to 'cg' here: set solver.method = 'active-set'")
+        first = sorted(scene.solver.petsc_options)[0]
+        raise SceneError(f"solver.petsc_options.{first}",
+                         "PETSc options apply to the KSP of the active-set method, but solver.method resolves "
+                         "to 'cg' here: set solver.method = 'active-set'")
     if method == "cg":
         solver = ConstrainedCG(operator, initial_gap, scene.normal_force, scene.solver, monitor)
     else:

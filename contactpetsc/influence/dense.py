@@ -10,17 +10,32 @@ from .kernels import offset_table
 from .operator import InfluenceOperator
 
 
-def dense_mat(operator):
-    """A PETSc dense matrix holding ``operator.local_rows()`` on each rank. Collective."""
-    n_local, n = operator.layout.local_size, operator.grid.size
-    mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=operator.comm)
-    mat.setUp()
-    mat.getDenseArray()[:, :] = operator.local_rows()
-    mat.assemble()
-    return mat
+class AssembledMatrix:
+    """Mixin for an :class:`InfluenceOperator` whose ``local_rows()`` are held in a PETSc dense matrix.
+
+    ``_assemble`` (collective) builds the ``MATDENSE`` (``MPIDENSE`` under
+    MPI) from the rows; ``_apply`` and ``petsc_mat`` use it.
+    """
+
+    def _assemble(self):
+        n_local, n = self.layout.local_size, self.grid.size
+        mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=self.comm)
+        mat.setUp()
+        mat.getDenseArray()[:, :] = self.local_rows()
+        mat.assemble()
+        self._mat = mat
+        self._x, self._y = mat.createVecs()
+
+    def _apply(self, pressure, out):
+        self._x.array[:] = pressure.ravel()
+        self._mat.mult(self._x, self._y)
+        out.ravel()[:] = self._y.array_r
+
+    def petsc_mat(self):
+        return self._mat
 
 
-class DenseInfluence(InfluenceOperator):
+class DenseInfluence(AssembledMatrix, InfluenceOperator):
     """The kernel's matrix assembled as a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
 
     Collective on ``comm`` at construction.  Entry ``(i, j)`` is
@@ -34,8 +49,7 @@ class DenseInfluence(InfluenceOperator):
 
     def __init__(self, grid, comm, kernel):
         super().__init__(grid, comm, kernel)
-        self._mat = self._assemble()
-        self._x, self._y = self._mat.createVecs()
+        self._assemble()
 
     def local_rows(self):
         """The locally owned rows of the matrix, shape ``(row_count*ny, nx*ny)``."""
@@ -57,18 +71,6 @@ class DenseInfluence(InfluenceOperator):
         block = self.kernel(offset_x[:, None, :, None], offset_y[None, :, None, :],
                             0.5 * grid.sides_x[None, None, :, None], 0.5 * grid.sides_y[None, None, None, :])
         return block.reshape(layout.local_size, grid.size)
-
-    def _assemble(self):
-        return dense_mat(self)
-
-    def _apply(self, pressure, out):
-        self._x.array[:] = pressure.ravel()
-        self._mat.mult(self._x, self._y)
-        out.ravel()[:] = self._y.array_r
-
-    def petsc_mat(self):
-        return self._mat
-
 
 class FoldedDenseInfluence(DenseInfluence):
     """The dense operator on the reduced unknowns of a symmetric scene (:mod:`contactpetsc.symmetry`).

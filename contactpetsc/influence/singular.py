@@ -37,6 +37,7 @@ import numpy as np
 import scipy.fft
 
 from ..grid import block_distribution
+from .dense import AssembledMatrix
 from .fft import FFTInfluence, _Transpose
 from .operator import InfluenceOperator
 
@@ -195,17 +196,14 @@ class _SingularOperator(InfluenceOperator):
         return FFTInfluence(self.grid, self.comm, self.kernel), scale
 
 
-class SingularDenseInfluence(_SingularOperator):
+class SingularDenseInfluence(AssembledMatrix, _SingularOperator):
     """``K1 F''`` assembled as a PETSc dense matrix (rows distributed)."""
 
     name = "dense-singular"
 
     def __init__(self, grid, comm, kernel, weight):
         super().__init__(grid, comm, kernel, weight)
-        from .dense import dense_mat
-
-        self._mat = dense_mat(self)
-        self._x, self._y = self._mat.createVecs()
+        self._assemble()
 
     def local_rows(self):
         grid, layout = self.grid, self.layout
@@ -214,14 +212,6 @@ class SingularDenseInfluence(_SingularOperator):
         iy = np.arange(grid.ny)
         block = self.table[di[:, None, :, None], iy[None, :, None, None], iy[None, None, None, :]]
         return block.reshape(layout.local_size, grid.size)
-
-    def _apply(self, pressure, out):
-        self._x.array[:] = pressure.ravel()
-        self._mat.mult(self._x, self._y)
-        out.ravel()[:] = self._y.array_r
-
-    def petsc_mat(self):
-        return self._mat
 
 
 class SingularFFTInfluence(_SingularOperator):

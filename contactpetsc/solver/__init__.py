@@ -93,14 +93,16 @@ def resolved_method(scene, kernel, reduced=False):
 
 
 def symmetry_reduction(scene, kernel, comm):
-    """The :class:`~contactpetsc.symmetry.Reduction` of ``scene``, or None (see that module). Collective."""
+    """``(reduction, whole_gap)``: the :class:`~contactpetsc.symmetry.Reduction` of ``scene`` or None,
+    and the gap on the whole blanket it was decided from (None when not needed). Collective.
+    """
     grid = scene.grid
     if (scene.solver.symmetry != "auto" or not kernel.is_even or scene.singular_edges or not grid.is_uniform
             or scene.solver.resolved_operator(grid) != "dense" or scene.solver.method == "cg"):
-        return None
-    axes = mirror_axes(global_gap(scene.geometry, grid))
-    axes = comm.bcast(axes, root=0)  # every rank computed the same; agree anyway
-    return Reduction(grid, axes) if axes else None
+        return None, None
+    whole_gap = global_gap(scene.geometry, grid)
+    axes = comm.bcast(mirror_axes(whole_gap), root=0)  # every rank computed the same; agree anyway
+    return (Reduction(grid, axes), whole_gap) if axes else (None, None)
 
 
 def _solve_normal(scene, comm, kernel, monitor):
@@ -109,14 +111,14 @@ def _solve_normal(scene, comm, kernel, monitor):
     grid = scene.grid
     layout = RowLayout.for_comm(grid, comm)
     edge_weight = EdgeWeight(scene.geometry.half_length, grid.y_edges) if scene.singular_edges else None
-    reduction = symmetry_reduction(scene, kernel, comm)
+    reduction, whole_gap = symmetry_reduction(scene, kernel, comm)
     full_gap = gap_on_layout(scene.geometry, layout)
     if reduction is None:
         operator = make_operator(scene.solver.resolved_operator(grid), grid, comm, kernel, edge_weight)
         initial_gap = full_gap
     else:
         operator = FoldedDenseInfluence(reduction, comm, kernel)
-        initial_gap = reduction.restrict(global_gap(scene.geometry, grid))[operator.layout.rows]
+        initial_gap = reduction.restrict(whole_gap)[operator.layout.rows]
     method = resolved_method(scene, kernel, reduced=reduction is not None)
     if method == "cg" and scene.solver.petsc_options:
         first = sorted(scene.solver.petsc_options)[0]

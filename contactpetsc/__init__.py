@@ -13,14 +13,14 @@ with its options first.
 from ._version import __version__
 from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
                      EnvironmentCheckError, SceneError)
-from .scene import load_scene, scene_from_text
+from .scene import load_scene, scene_from_dict, scene_from_text
 
 
-def solve(scene, comm=None, monitor=None, progress=None):
+def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     """Solve ``scene`` (see :func:`contactpetsc.solver.solve`). Collective."""
     from .solver import solve as _solve
 
-    return _solve(scene, comm=comm, monitor=monitor, progress=progress)
+    return _solve(scene, comm=comm, monitor=monitor, progress=progress, plan=plan)
 
 
 def write_result(result, settings=None):
@@ -30,6 +30,6 @@ def write_result(result, settings=None):
     return _write(result, settings)
 
 
-__all__ = ["__version__", "load_scene", "scene_from_text", "solve", "write_result",
+__all__ = ["__version__", "load_scene", "scene_from_text", "scene_from_dict", "solve", "write_result",
            "ContactPetscError", "SceneError", "ConvergenceError", "BlanketTooSmallError",
            "EnvironmentCheckError"]

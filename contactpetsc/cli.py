@@ -54,22 +54,22 @@ class _Printer:
             print(text, flush=True)
 
     def step(self, record):
+        """One line per iteration record: every one with --verbose, else the first ten, every tenth and the last."""
         if not self.enabled:
             return
-        if record.ksp_reason == "cg":
-            # constrained CG: one line per iteration, every 10th unless verbose
-            if self.verbose or record.step % 10 == 0 or record.step == 1:
-                print(f"  cg {record.step:5d}  contact {record.active_patches:9d}  left {record.removed:6d}  "
-                      f"entered {record.added:6d}  gap residual {record.ksp_residual:.2e}  "
-                      f"approach {record.approach:.9g} mm", flush=True)
+        if not (self.verbose or record.iteration <= 10 or record.iteration % 10 == 0 or record.converged):
             return
-        line = (f"  step {record.step:3d}  active {record.active_patches:9d}  "
-                f"removed {record.removed:7d}  added {record.added:6d}  "
-                f"ksp {record.ksp_iterations:5d}  approach {record.approach:.9g} mm  "
-                f"{record.wall_time:7.2f} s")
-        if self.verbose:
-            line += f"  residual {record.ksp_residual:.3e} ({record.ksp_reason})"
+        line = (f"  step {record.iteration:3d}  contact {record.contact_patches:9d}  left {record.left:7d}  "
+                f"entered {record.entered:6d}  residual {record.residual:.2e}  "
+                f"approach {record.approach:.9g} mm  {record.wall_time:7.2f} s")
+        counters = record.counters if self.verbose else {k: v for k, v in record.counters.items()
+                                                          if k == "ksp_iterations"}
+        line += "".join(f"  {name.replace('_iterations', '')} {_counter(value)}" for name, value in counters.items())
         print(line, flush=True)
+
+
+def _counter(value):
+    return f"{value:.3e}" if isinstance(value, float) else str(value)
 
 
 def _summary_table(summary):
@@ -82,11 +82,10 @@ def _summary_table(summary):
         ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)"),
         ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
                             f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
-        ("iterations", f"{summary['iterations']} constrained-CG iterations, {summary['matvecs']} matvecs, "
-                       f"{summary['preconditioner_applications']} preconditioner applications"
-         if summary["method"] == "cg" else
-         f"{summary['active_set_iterations']} active-set steps, {summary['ksp_iterations']} KSP iterations, "
-         f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} preconditioner applications"),
+        ("iterations", f"{summary['iterations']} {summary['method']} iterations, "
+                       + (f"{summary['ksp_iterations']} KSP iterations, " if summary["ksp_iterations"] else "")
+                       + f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} preconditioner "
+                         f"applications"),
         ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
                       f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
     ]
@@ -124,14 +123,22 @@ def _summary_table(summary):
 
 def _run(args, comm):
     from . import load_scene, solve, write_result
+    from .plan import make_plan
 
     say = _Printer(comm, args.quiet, args.verbose)
     scene = load_scene(args.scene, comm=comm, output_directory=args.output)
+    plan = make_plan(scene, comm)
     grid = scene.grid
     say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
-        f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator "
-        f"{scene.solver.resolved_operator(grid)}, {comm.Get_size()} rank(s)")
-    result = solve(scene, comm=comm, monitor=say.step, progress=say)
+        f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
+        f"{plan.method}, {comm.Get_size()} rank(s)")
+    if args.verbose:
+        for name, entry in plan.summary().items():
+            if name != "skipped":
+                say(f"  plan: {name} {entry['choice']} ({entry['reason']})")
+        for skipped in plan.skipped:
+            say(f"  plan: skipped {skipped}")
+    result = solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
     paths = write_result(result)
     say(_summary_table(result.summary))
     for warning in result.summary.get("warnings", []):

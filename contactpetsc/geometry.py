@@ -115,18 +115,14 @@ class HeightMapGap:
 
     values: np.ndarray
 
-    def gap_on_rows(self, rows):
-        """The gap on a slab of x-rows (a ``slice``)."""
-        return np.asarray(self.values[rows], dtype=float)
+
+def gap_on_block(geometry, grid, rows, columns):
+    """The initial gap on the patches ``[rows, columns]`` (two slices) of ``grid``. Not collective."""
+    if isinstance(geometry, HeightMapGap):
+        return np.asarray(geometry.values[rows, columns], dtype=float)
+    return geometry.gap(grid.x[rows][:, None], grid.y[columns][None, :])
 
 
 def gap_on_layout(geometry, layout):
-    """The initial gap on the rows of ``layout``, shape ``layout.local_shape``.
-
-    Not collective.
-    """
-    if isinstance(geometry, HeightMapGap):
-        return geometry.gap_on_rows(layout.rows)
-    x = layout.local_x()[:, None]
-    y = layout.grid.y[None, :]
-    return geometry.gap(x, y)
+    """The initial gap on the rows of ``layout``, shape ``layout.local_shape``. Not collective."""
+    return gap_on_block(geometry, layout.grid, layout.rows, slice(None))

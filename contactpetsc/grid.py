@@ -193,6 +193,34 @@ class RowLayout:
         return [block_distribution(self.grid.nx, self.size, r)[1] * self.grid.ny
                 for r in range(self.size)]
 
+    def _buffers(self, local, whole_wanted):
+        """Send buffer, receive buffer (or None) and global shape for a field of local rows."""
+        local = np.ascontiguousarray(local)
+        if local.shape[0] != self.row_count:
+            raise ValueError(f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}")
+        trailing = local.shape[1:]
+        per_row = int(np.prod(trailing, dtype=int))
+        counts = [block_distribution(self.grid.nx, self.size, r)[1] * per_row for r in range(self.size)]
+        whole = np.empty(sum(counts), dtype=local.dtype) if whole_wanted else None
+        return local.ravel(), whole, counts, (self.grid.nx,) + trailing
+
+    def allgather(self, comm, local):
+        """The global array of a field given by its local rows, on every rank. Collective.
+
+        ``local`` has this rank's rows on axis 0 (shape ``(row_count, ...)``:
+        a field ``(row_count, ny[, k])`` or one value per row); the result
+        has ``nx`` rows and the same trailing axes and dtype.
+        """
+        send, whole, counts, shape = self._buffers(local, True)
+        comm.Allgatherv(send, (whole, counts))
+        return whole.reshape(shape)
+
+    def gather(self, comm, local, root=0):
+        """Like :meth:`allgather`, on ``root`` only (None elsewhere). Collective."""
+        send, whole, counts, shape = self._buffers(local, comm.Get_rank() == root)
+        comm.Gatherv(send, (whole, counts) if whole is not None else None, root=root)
+        return None if whole is None else whole.reshape(shape)
+
     def local_x(self):
         """x of the locally owned patch centres, shape ``(row_count,)``."""
         return self.grid.x[self.rows]

@@ -46,7 +46,7 @@ class Result:
         ``delta``, mm.
     summary : dict
         Reduced scalars, identical on every rank (see :func:`summarize`).
-    steps : list of StepRecord
+    steps : list of IterationRecord
     """
 
     scene: object
@@ -80,25 +80,13 @@ class Result:
     def contact(self):
         return self.fields["contact"].astype(bool)
 
-    def _components(self, name):
-        return int(np.prod(self.fields[name].shape[2:], dtype=int))
-
     def gather(self, name, root=0):
-        """The global field ``name`` (shape ``(nx, ny, ...)``) on ``root``, None elsewhere. Collective."""
-        local = np.ascontiguousarray(self.fields[name], dtype=float).ravel()
-        components = self._components(name)
-        counts = [count * components for count in self.layout.counts()]
-        whole = np.empty(sum(counts)) if self.comm.Get_rank() == root else None
-        self.comm.Gatherv(local, (whole, counts) if whole is not None else None, root=root)
-        return None if whole is None else whole.reshape(self.grid.shape + self.fields[name].shape[2:])
+        """The global field ``name`` (shape ``(nx, ny, ...)``, float) on ``root``, None elsewhere. Collective."""
+        return self.layout.gather(self.comm, np.asarray(self.fields[name], dtype=float), root)
 
     def allgather(self, name):
-        """The global field ``name`` on every rank. Collective."""
-        local = np.ascontiguousarray(self.fields[name], dtype=float).ravel()
-        counts = [count * self._components(name) for count in self.layout.counts()]
-        whole = np.empty(sum(counts))
-        self.comm.Allgatherv(local, (whole, counts))
-        return whole.reshape(self.grid.shape + self.fields[name].shape[2:])
+        """The global field ``name`` (float) on every rank. Collective."""
+        return self.layout.allgather(self.comm, np.asarray(self.fields[name], dtype=float))
 
 
 def _extreme_location(comm, values, x, y):
@@ -118,54 +106,35 @@ def _extent(comm, coordinates):
     return low, high
 
 
-def summarize(result, gap_scale):
-    """Reduce the scalar summary of ``result`` over its communicator. Collective.
-
-    Parameters
-    ----------
-    gap_scale : float
-        Length against which gap residuals are made relative (mm).
-    """
-    comm, grid, layout = result.comm, result.grid, result.layout
-    pressure, gap, contact = result.fields["pressure"], result.fields["gap"], result.contact
-    x, y = layout.local_x(), grid.y
+def _loads(result):
+    """Row and column sums of the patch loads (no full-size temporaries on a uniform blanket)."""
+    grid, layout = result.grid, result.layout
     sides_x, sides_y = grid.sides_x[layout.rows], grid.sides_y
-    max_pressure, max_x, max_y = _extreme_location(comm, pressure, x, y)
     if result.load_factors is None:
-        # loads are pressure times patch area: reduce row and column sums, no full-size temporaries
         unknown = result.unknown
-        row_loads = sides_x * (unknown @ sides_y)
-        column_loads = sides_y * (sides_x @ unknown)
-    else:
-        loads = result.unknown * result.load_factors
-        row_loads, column_loads = loads.sum(axis=1), loads.sum(axis=0)
-        del loads
-    contact_area = float(sides_x @ (contact @ sides_y)) if not grid.is_uniform else \
+        return sides_x * (unknown @ sides_y), sides_y * (sides_x @ unknown)
+    loads = result.unknown * result.load_factors
+    return loads.sum(axis=1), loads.sum(axis=0)
+
+
+def _contact_summary(result):
+    """Load, contact area, pressure centre and the extent of the contact patches. Collective."""
+    comm, grid, layout = result.comm, result.grid, result.layout
+    contact, x, y = result.contact, layout.local_x(), grid.y
+    row_loads, column_loads = _loads(result)
+    contact_area = float(grid.sides_x[layout.rows] @ (contact @ grid.sides_y)) if not grid.is_uniform else \
         np.count_nonzero(contact) * grid.patch_area
     sums = comm.allreduce(np.array([row_loads.sum(), np.count_nonzero(contact), contact_area,
                                     row_loads @ x, column_loads @ y]), op=MPI.SUM)
-    total_load = sums[0]
-    n_contact = int(round(sums[1]))
-    pressure_centre = [sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2
+    total_load, n_contact = sums[0], int(round(sums[1]))
     # the extent of the contact patches, edge to edge
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     in_row, in_column = contact.any(axis=1), contact.any(axis=0)
     x_low, x_high = _extent(comm, np.concatenate([grid.x_edges[rows[in_row]], grid.x_edges[rows[in_row] + 1]]))
     y_columns = np.flatnonzero(in_column)
     y_low, y_high = _extent(comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]]))
-    penetration = comm.allreduce(max(-float(np.min(gap, initial=0.0)), 0.0), op=MPI.MAX)
-    product = pressure * gap
-    complementarity = comm.allreduce(max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))),
-                                     op=MPI.MAX)
-    del product
-    min_pressure = comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN)
     normal_force = result.scene.normal_force
-    ksp_iterations = sum(step.ksp_iterations for step in result.steps)
-    summary = {
-        "title": result.scene.title,
-        "max_pressure": max_pressure,
-        "max_pressure_location": [max_x, max_y],
-        "approach": result.approach,
+    return {
         "total_load": total_load,
         "normal_force": normal_force,
         "load_error": abs(total_load - normal_force) / normal_force,
@@ -174,32 +143,66 @@ def summarize(result, gap_scale):
         "semi_axis_x": 0.5 * (x_high - x_low) if n_contact else 0.0,
         "semi_axis_y": 0.5 * (y_high - y_low) if n_contact else 0.0,
         "contact_centre": [0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
-        "pressure_centre": pressure_centre,
-        "min_pressure": min_pressure,
+        "pressure_centre": [sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2,
+    }
+
+
+def _residual_summary(result, gap_scale, max_pressure):
+    """Penetration, complementarity and the smallest pressure, reduced. Collective."""
+    comm, pressure, gap = result.comm, result.fields["pressure"], result.fields["gap"]
+    penetration = comm.allreduce(max(-float(np.min(gap, initial=0.0)), 0.0), op=MPI.MAX)
+    product = pressure * gap
+    complementarity = comm.allreduce(max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))),
+                                     op=MPI.MAX)
+    del product
+    return {
+        "min_pressure": comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN),
         "max_penetration": penetration,
         "relative_penetration": penetration / gap_scale if gap_scale > 0 else 0.0,
         "relative_complementarity": complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,
-        "method": result.method,
-        "iterations": len(result.steps),
-        "active_set_iterations": len(result.steps) if result.method == "active-set" else 0,
-        "ksp_iterations": ksp_iterations,
-        "ksp_iterations_per_step": [step.ksp_iterations for step in result.steps],
-        "matvecs": result.timings.get("matvecs"),
-        "preconditioner_applications": result.timings.get("preconditioner_applications", 0),
-        "coarse_iterations": result.timings.get("coarse_iterations", []),
-        "symmetry": result.timings.get("symmetry"),
-        "trim": result.timings.get("trim"),
-        "operator": result.operator_name,
-        "grid": [grid.nx, grid.ny],
-        "patch_size": [grid.patch_size_x, grid.patch_size_y],
-        "spacing": [grid.spacing_x, grid.spacing_y],
-        "edge_elements": result.scene.edge_elements,
-        "fallback_used": result.fallback_used,
-        "mpi_ranks": comm.Get_size(),
-        "wall_time": result.timings.get("total"),
-        "setup_time": result.timings.get("setup"),
-        "solve_time": result.timings.get("solve"),
     }
+
+
+def _method_summary(result):
+    """What the method did: iterations, its counters, products, and where its time went."""
+    steps, timings = result.steps, result.timings
+    return {
+        "method": result.method,
+        "iterations": len(steps),
+        "active_set_iterations": len(steps) if result.method == "active-set" else 0,
+        "ksp_iterations": sum(step.counters.get("ksp_iterations", 0) for step in steps),
+        "ksp_iterations_per_step": [step.counters.get("ksp_iterations", 0) for step in steps],
+        "matvecs": timings.get("matvecs"),
+        "preconditioner_applications": timings.get("preconditioner_applications", 0),
+        "coarse_iterations": timings.get("coarse_iterations", []),
+        "symmetry": timings.get("symmetry"),
+        "trim": timings.get("trim"),
+        "operator": result.operator_name,
+        "fallback_used": result.fallback_used,
+        "wall_time": timings.get("total"),
+        "setup_time": timings.get("setup"),
+        "solve_time": timings.get("solve"),
+    }
+
+
+def summarize(result, gap_scale):
+    """Reduce the scalar summary of ``result`` over its communicator. Collective.
+
+    Parameters
+    ----------
+    gap_scale : float
+        Length against which gap residuals are made relative (mm).
+    """
+    comm, grid = result.comm, result.grid
+    max_pressure, max_x, max_y = _extreme_location(comm, result.fields["pressure"], result.layout.local_x(), grid.y)
+    summary = {"title": result.scene.title, "max_pressure": max_pressure, "max_pressure_location": [max_x, max_y],
+               "approach": result.approach}
+    summary.update(_contact_summary(result))
+    summary.update(_residual_summary(result, gap_scale, max_pressure))
+    summary.update(_method_summary(result))
+    summary.update({"grid": [grid.nx, grid.ny], "patch_size": [grid.patch_size_x, grid.patch_size_y],
+                    "spacing": [grid.spacing_x, grid.spacing_y], "edge_elements": result.scene.edge_elements,
+                    "mpi_ranks": comm.Get_size()})
     summary["contact_boundary"] = boundary_summary(result)
     summary["reference"] = reference_errors(result, summary)
     return summary
@@ -341,16 +344,10 @@ def edge_intensity(unknown, y, half_length):
     return lower * root, upper * root
 
 
-def add_edge_intensity(result, weight):
+def add_edge_intensity(result, half_length):
     """Add the stress intensity factors along both roller ends to the summary. Collective."""
-    lower, upper = edge_intensity(result.unknown, result.grid.y, weight.half_length)
-    counts = [count // result.grid.ny for count in result.layout.counts()]
-    whole = []
-    for values in (lower, upper):
-        gathered = np.empty(result.grid.nx)
-        result.comm.Allgatherv(np.ascontiguousarray(values), (gathered, counts))
-        whole.append(gathered)
-    lower, upper = whole
+    lower, upper = edge_intensity(result.unknown, result.grid.y, half_length)
+    lower, upper = (result.layout.allgather(result.comm, values) for values in (lower, upper))
     result.summary["stress_intensity"] = {
         "units": "MPa mm^0.5",
         "definition": "K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",

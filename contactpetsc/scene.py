@@ -18,6 +18,7 @@ from .errors import SceneError
 from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
 from .grid import SPACINGS, Grid
 from .materials import Material, elastic_constant_k2
+from .plan import cg_unavailable, resolve_operator
 
 OPERATORS = ("auto", "dense", "fft")
 LINEAR_SOLVERS = ("gmres", "direct")
@@ -29,8 +30,6 @@ EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary", "boundary")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
-# the dense operator is chosen by "auto" up to this many patches
-AUTO_DENSE_LIMIT = 4096
 
 
 @dataclass(frozen=True)
@@ -51,19 +50,6 @@ class SolverSettings:
     gap_tolerance: float = 1e-9
     on_edge_contact: str = "error"
     petsc_options: dict = field(default_factory=dict)
-
-    def resolved_operator(self, grid):
-        if self.operator != "auto":
-            return self.operator
-        if not grid.is_uniform:
-            return "dense"
-        return "dense" if grid.size <= AUTO_DENSE_LIMIT else "fft"
-
-    def resolved_preconditioner(self, grid):
-        """``auto``: the Fourier preconditioner on a uniform blanket, none on a graded one."""
-        if self.preconditioner != "auto":
-            return self.preconditioner
-        return "fourier" if grid.is_uniform else "none"
 
 
 @dataclass(frozen=True)
@@ -288,16 +274,34 @@ def _read_geometry(table, grid, base_dir, comm):
         origin_y = table.number("origin_y", default=0.0)
         table.finish()
         return QuadraticGap(radius_x, radius_y, origin_x, origin_y)
-    name = table.string("file", required=True)
+    if table.has("heights"):
+        if table.has("file"):
+            raise SceneError(table.key("heights"), "give either file or heights, not both")
+        key = table.key("heights")
+        values = _inline_heights(key, table.raw("heights"))
+    else:
+        key = table.key("file")
+        values = _read_height_map(key, os.path.join(base_dir, table.string("file", required=True)), comm)
     scale = table.number("scale", default=1.0, positive=True)
     table.finish()
-    values = _read_height_map(table.key("file"), os.path.join(base_dir, name), comm)
     if values.shape != grid.shape:
-        raise SceneError(table.key("file"),
-                         f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}")
+        raise SceneError(key, f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}")
     if not np.all(np.isfinite(values)):
-        raise SceneError(table.key("file"), "contains NaN or infinite values")
+        raise SceneError(key, "contains NaN or infinite values")
     return HeightMapGap(scale * values)
+
+
+def _inline_heights(key, raw):
+    """A height map given in the scene itself: a 2-D array of real numbers (or nested lists)."""
+    try:
+        values = np.asarray(raw)
+    except ValueError as error:  # ragged nested lists
+        raise SceneError(key, f"must be a 2-D array of numbers: {error}") from None
+    if values.dtype.kind not in "iuf":
+        raise SceneError(key, f"must be a 2-D array of real numbers, got values of type {values.dtype}")
+    if values.ndim != 2:
+        raise SceneError(key, f"must hold a 2-D array, got {values.ndim} dimension(s)")
+    return values.astype(float)
 
 
 def _read_cylinder(table, grid):
@@ -428,39 +432,61 @@ def _read_output(table, override_directory):
 
 
 def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_directory=None):
-    """Build a :class:`Scene` from TOML text.
-
-    Collective on ``comm`` when the scene has a height map (rank 0 reads it);
-    ``comm=None`` reads it on the calling process.
-    """
+    """Build a :class:`Scene` from TOML text (see :func:`scene_from_dict`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SceneError("<file>", f"is not valid TOML: {error}") from None
+    return scene_from_dict(data, base_dir=base_dir, source=source, comm=comm, output_directory=output_directory)
+
+
+def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_directory=None):
+    """Build a :class:`Scene` from nested tables, as a TOML file would give them.
+
+    ``data`` maps the scene's tables (``geometry``, ``materials``, ``load``,
+    ``blanket``, ...) to dicts of fields; every field is checked exactly as
+    in a scene file.  A height map may be given inline as
+    ``geometry.heights`` (a 2-D array or nested lists) instead of a file.
+    The builders of :mod:`contactpetsc.builders` make such dicts.
+
+    Collective on ``comm`` when the scene names a height-map file (rank 0
+    reads it); ``comm=None`` reads it on the calling process.
+    """
     top = _Table(data, "")
     title = top.string("title", default=os.path.basename(source))
     top.string("description", default="")
     grid, edge_elements = _read_grid(top.table("blanket"))
-    materials = top.table("materials")
-    body1 = _read_material(materials.table("body1"))
-    body2 = _read_material(materials.table("body2"))
-    materials.finish()
-    if body1.is_rigid and body2.is_rigid:
-        raise SceneError("materials", "at most one body can be rigid")
+    body1, body2 = _read_materials(top.table("materials"))
     load = top.table("load")
     normal_force = load.number("normal_force", required=True, positive=True)
     load.finish()
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
-    if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not (body1.is_rigid or body2.is_rigid):
-        raise SceneError("materials", "a roller or punch with sharp ends must be rigid (set rigid = true for "
-                                      "it): the half-space solution cannot describe the edge of an elastic "
-                                      "body (the paper's remark; that needs a quarter-space solution)")
     friction = _read_friction(top.table("friction", required=False))
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
     top.finish()
-    if solver.linear_solver == "direct" and solver.resolved_operator(grid) != "dense":
+    _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
+    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
+                 edge_elements, analysis)
+
+
+def _read_materials(materials):
+    body1 = _read_material(materials.table("body1"))
+    body2 = _read_material(materials.table("body2"))
+    materials.finish()
+    if body1.is_rigid and body2.is_rigid:
+        raise SceneError("materials", "at most one body can be rigid")
+    return body1, body2
+
+
+def _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver):
+    """Fields that are valid alone but not together."""
+    if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not (body1.is_rigid or body2.is_rigid):
+        raise SceneError("materials", "a roller or punch with sharp ends must be rigid (set rigid = true for "
+                                      "it): the half-space solution cannot describe the edge of an elastic "
+                                      "body (the paper's remark; that needs a quarter-space solution)")
+    if solver.linear_solver == "direct" and resolve_operator(solver, grid)[0] != "dense":
         raise SceneError("solver.linear_solver",
                          f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "
                          f"resolves to 'fft' for {grid.size} patches: set solver.operator = 'dense'")
@@ -474,8 +500,6 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
         _check_singular_edges(geometry, grid, body1, body2, friction)
     if solver.method == "cg":
         _check_cg(solver, grid, edge_elements, body1, body2, friction)
-    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
-                 edge_elements, analysis)
 
 
 def _read_analysis(table, geometry):
@@ -491,22 +515,9 @@ def _read_analysis(table, geometry):
     return analysis
 
 
-def cg_applies(solver, grid, edge_elements, coupled):
-    """Whether constrained CG can solve the problem: why not, or None."""
-    if solver.linear_solver == "direct":
-        return "solver.linear_solver = 'direct' is a step of the active-set method"
-    if not grid.is_uniform:
-        return "a graded blanket's collocated operator is not symmetric"
-    if edge_elements != "constant":
-        return "singular edge elements give a non-symmetric operator"
-    if coupled:
-        return "friction coupled into the normal problem (K2 != 0) makes the operator non-symmetric"
-    return None
-
-
 def _check_cg(solver, grid, edge_elements, body1, body2, friction):
     coupled = friction.coefficient > 0.0 and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
-    reason = cg_applies(solver, grid, edge_elements, coupled)
+    reason = cg_unavailable(solver, grid, edge_elements, coupled)
     if reason:
         raise SceneError("solver.method", f"'cg' needs a symmetric operator: {reason}; use 'active-set' or 'auto'")
 

@@ -16,6 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .geometry import gap_on_layout
 from .grid import Grid, RowLayout
 
 # relative tolerance of the symmetry test on the gap
@@ -96,17 +97,4 @@ class Reduction:
 
 def global_gap(geometry, grid):
     """The initial gap on the whole blanket, on this process (small grids only)."""
-    from .geometry import gap_on_layout
-
     return gap_on_layout(geometry, RowLayout(grid, 0, 1))
-
-
-def allgather_field(comm, layout, local):
-    """A reduced field's global array on every rank (leading axes ``(nx, ny)``). Collective."""
-    local = np.ascontiguousarray(local)
-    trailing = local.shape[2:]
-    size = int(np.prod(trailing, dtype=int))
-    counts = [count * size for count in layout.counts()]
-    whole = np.empty(sum(counts), dtype=local.dtype)
-    comm.Allgatherv(local.ravel(), (whole, counts))
-    return whole.reshape(layout.grid.shape + trailing)

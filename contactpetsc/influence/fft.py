@@ -22,6 +22,7 @@ import numpy as np
 import scipy.fft
 
 from .operator import InfluenceOperator
+from .transpose import Transpose
 
 # rows per block of the y-transforms (bounds their temporary arrays)
 ROW_BLOCK = 256
@@ -39,43 +40,6 @@ def _padded_offsets(count, spacing):
     return np.where(m <= count, m, m - 2 * count) * spacing
 
 
-class _Transpose:
-    """Row-slab <-> column-slab redistribution of an ``(nrows, ncols)`` complex array.
-
-    Collective.  Wraps mpi4py-fft's ``Pencil.transfer``; the identity on one
-    rank.
-    """
-
-    def __init__(self, comm, shape):
-        self.shape = tuple(shape)
-        if comm.Get_size() == 1:
-            self._transfer = None
-            self.row_start, self.row_count = 0, shape[0]
-            self.col_start, self.col_count = 0, shape[1]
-            return
-        from mpi4py_fft.pencil import Pencil, Subcomm
-
-        rows = Pencil(Subcomm(comm, [0, 1]), self.shape, axis=1)
-        cols = rows.pencil(0)
-        self._transfer = rows.transfer(cols, np.complex128)
-        self.row_start, self.row_count = rows.substart[0], rows.subshape[0]
-        self.col_start, self.col_count = cols.substart[1], cols.subshape[1]
-
-    def rows_to_columns(self, row_slab, col_slab):
-        if self._transfer is None:
-            col_slab[...] = row_slab
-        else:
-            self._transfer.forward(row_slab, col_slab)
-        return col_slab
-
-    def columns_to_rows(self, col_slab, row_slab):
-        if self._transfer is None:
-            row_slab[...] = col_slab
-        else:
-            self._transfer.backward(col_slab, row_slab)
-        return row_slab
-
-
 class FFTInfluence(InfluenceOperator):
     """The kernel applied by zero-padded FFT convolution (see module doc).
 
@@ -91,7 +55,7 @@ class FFTInfluence(InfluenceOperator):
         super().__init__(grid, comm, kernel)
         nx, ny = grid.shape
         self._n_freq_y = ny + 1
-        self._data = _Transpose(comm, (nx, self._n_freq_y))
+        self._data = Transpose(comm, (nx, self._n_freq_y))
         layout = self.layout
         if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
             raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
@@ -113,7 +77,7 @@ class FFTInfluence(InfluenceOperator):
         """
         grid = self.grid
         nx, ny = grid.shape
-        padded = _Transpose(self.comm, (2 * nx, self._n_freq_y))
+        padded = Transpose(self.comm, (2 * nx, self._n_freq_y))
         if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
             raise RuntimeError("kernel and data spectra are distributed differently")
         offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
@@ -174,9 +138,6 @@ class FFTInfluence(InfluenceOperator):
             rows = slice(start, min(start + ROW_BLOCK, out.shape[0]))
             out[rows] = scipy.fft.irfft(rows_hat[rows], n=2 * ny, axis=1)[:, :ny]
 
-    def fourier_inverse(self):
-        return self, None
-
     @staticmethod
     def _fft_in_place(buffer):
         """Complex FFT along axis 0 into ``buffer`` itself (scipy's overwrite_x, checked)."""
@@ -184,18 +145,18 @@ class FFTInfluence(InfluenceOperator):
         if not np.shares_memory(result, buffer):
             buffer[...] = result
 
-    def apply_inverse(self, displacement, out=None):
-        """Approximate inverse: the padded circulant's inverse, restricted. Collective.
+    def solve_circulant(self, displacement, out=None):
+        """``restrict(C^-1 pad(u))``: the inverse of the padded circulant, restricted. Collective.
 
         The kernel's padded circulant matrix ``C`` contains the operator as
-        its leading block; ``restrict(C^-1 pad(u))`` is a spectrally close
-        approximation of the operator's inverse (the Boussinesq operator
-        behaves like ``2 / (E* |k|)``), used as a preconditioner.
+        its leading block, so this is a spectrally close approximation of the
+        operator's inverse (the Boussinesq operator behaves like
+        ``2 / (E* |k|)``): the Fourier preconditioner
+        (:mod:`contactpetsc.influence.fourier`).  It divides by the kernel's
+        spectrum; no second spectrum is stored.
         """
         if out is None:
             out = np.empty(self.layout.local_shape)
-        self.inverse_count = getattr(self, "inverse_count", 0) + 1
-        # divide by the kernel's spectrum (no second spectrum is stored)
         self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,
                        self.spectrum, inverse=True)
         return out

@@ -48,16 +48,9 @@ class InfluenceOperator:
         """
         return self.grid.areas(self.layout.rows)
 
-    def fourier_inverse(self):
-        """``(fft_operator, unknown_scale)`` for the Fourier preconditioner. Collective.
-
-        The same kernel by FFT on the same (uniform) grid, whose
-        ``apply_inverse`` approximates this operator's inverse, and local
-        factors applied after it (None: none).
-        """
-        from .fft import FFTInfluence
-
-        return FFTInfluence(self.grid, self.comm, self.kernel), None
+    def preconditioner_scale(self):
+        """Local factors applied after the Fourier preconditioner's inverse (flat), or None for 1."""
+        return None
 
     def pressure_factors(self):
         """Pressure at the patch centres per unit unknown, shape ``(ny,)``, or None for 1."""

@@ -103,37 +103,28 @@ class ContactSystem:
 class FourierPreconditioner:
     """Right preconditioner of the contact system (a MatPython PC context).
 
-    On the active patches it applies the inverse circulant of the padded
-    kernel (:meth:`FFTInfluence.apply_inverse`) to the masked residual; the
-    inactive rows and the approach row (entries of size ``s``) are scaled by
-    ``1/s``.  The kernel's symbol makes the iteration count nearly
-    independent of the grid (issue 5; Polonsky & Keer, Wear 231 (1999) 206
-    use the same lever in their conjugate gradients).
+    On the active patches it applies the Fourier preconditioner
+    (:class:`~contactpetsc.influence.fourier.FourierInverse`) to the masked
+    residual; the inactive rows and the approach row (entries of size ``s``)
+    are scaled by ``1/s``.
 
     Parameters
     ----------
     system : ContactSystem
-    fft_operator : FFTInfluence
-        The same kernel on the same grid (the solver's operator when it is
-        the FFT one).
-    unknown_scale : numpy.ndarray, optional
-        Local factors applied after the inverse (flat): ``1 / mean(w)`` of
-        the singular edge elements, whose operator is close to ``F diag(w)``.
+    inverse : FourierInverse
+        For the same kernel on the same grid.
     """
 
-    def __init__(self, system, fft_operator, unknown_scale=None):
+    def __init__(self, system, inverse):
         self.system = system
-        self.fft_operator = fft_operator
-        self.unknown_scale = unknown_scale
+        self.inverse = inverse
 
     def apply(self, pc, r, z):
         system = self.system
         n = system.n_local
         ra, za = r.array_r, z.array
         masked = np.where(system.active, ra[:n], 0.0)
-        approximation = self.fft_operator.apply_inverse(masked).ravel()
-        if self.unknown_scale is not None:
-            approximation *= self.unknown_scale
+        approximation = self.inverse.apply(masked).ravel()
         za[:n] = np.where(system.active, approximation, ra[:n] / system.scale)
         if system.owns_approach:
             za[n] = ra[n] / system.scale

@@ -38,8 +38,8 @@ import scipy.fft
 
 from ..grid import block_distribution
 from .dense import AssembledMatrix
-from .fft import FFTInfluence, _Transpose
 from .operator import InfluenceOperator
+from .transpose import Transpose
 
 # tanh-sinh step and truncation: nodes where the weight is below 1e-20 of
 # the interval are dropped (|k h| <= 3.4)
@@ -190,10 +190,9 @@ class _SingularOperator(InfluenceOperator):
     def pressure_factors(self):
         return self.weight.at_centres()
 
-    def fourier_inverse(self):
-        """The unweighted kernel by FFT, then ``1 / mean(w)``: ``F'' ~ F diag(mean w)``."""
-        scale = np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape).ravel().copy()
-        return FFTInfluence(self.grid, self.comm, self.kernel), scale
+    def preconditioner_scale(self):
+        """``1 / mean(w)`` per patch: ``F'' ~ F diag(mean w)``, so the unweighted inverse is scaled."""
+        return np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape).ravel().copy()
 
 
 class SingularDenseInfluence(AssembledMatrix, _SingularOperator):
@@ -228,8 +227,8 @@ class SingularFFTInfluence(_SingularOperator):
     def __init__(self, grid, comm, kernel, weight):
         super().__init__(grid, comm, kernel, weight)
         nx, ny = grid.shape
-        self._space = _Transpose(comm, (nx, ny))
-        self._freq = _Transpose(comm, (nx + 1, ny))
+        self._space = Transpose(comm, (nx, ny))
+        self._freq = Transpose(comm, (nx + 1, ny))
         if (self._space.row_start, self._space.row_count) != (self.layout.row_start, self.layout.row_count):
             raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
         if self._space.col_count != self._freq.col_count:

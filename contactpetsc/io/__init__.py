@@ -40,7 +40,7 @@ def summary_document(result):
     document["petsc_version"] = document["versions"]["petsc"]
     document["scene"] = os.path.abspath(result.scene.source) if result.scene.source != "<string>" else None
     document["units"] = {"length": "mm", "force": "N", "stress": "MPa", "fields": FIELD_UNITS}
-    document["history"] = [vars(step) for step in result.steps]
+    document["history"] = [step.as_dict() for step in result.steps]
     return document
 
 

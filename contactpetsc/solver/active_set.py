@@ -12,43 +12,16 @@ rule, which only removes patches and so terminates.
 """
 import hashlib
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
 
 from ..errors import ConvergenceError, SceneError
+from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
 from .petsc_options import PREFIX, ScopedOptions, unused_options
-
-
-@dataclass
-class StepRecord:
-    """One active-set step."""
-
-    step: int
-    active_patches: int
-    ksp_iterations: int
-    ksp_residual: float
-    ksp_reason: str
-    removed: int
-    added: int
-    approach: float
-    wall_time: float
-
-
-@dataclass
-class ActiveSetOutcome:
-    """What the active-set iteration returns (local arrays are flat)."""
-
-    pressure: np.ndarray
-    displacement: np.ndarray
-    active: np.ndarray
-    approach: float
-    steps: list = field(default_factory=list)
-    converged: bool = False
-    fallback_used: bool = False
+from .records import IterationRecord, MethodOutcome
 
 
 def _reason_name(reason):
@@ -69,12 +42,18 @@ class ActiveSetSolver:
     normal_force : float
         Total load ``P_N``, N.
     settings : SolverSettings
+    preconditioner : str
+        Of the GMRES: ``"fourier"`` or ``"none"``.
     monitor : callable, optional
-        Called on every rank with each :class:`StepRecord`.
+        Called on every rank with each
+        :class:`~contactpetsc.solver.records.IterationRecord`.
     """
 
-    def __init__(self, operator, gap, normal_force, settings, monitor=None):
+    name = "active-set"
+
+    def __init__(self, operator, gap, normal_force, settings, preconditioner="none", monitor=None):
         self.operator = operator
+        self.preconditioner = preconditioner
         self.comm = operator.comm
         self.gap = np.asarray(gap, dtype=float).ravel()
         self.normal_force = float(normal_force)
@@ -113,19 +92,18 @@ class ActiveSetSolver:
 
     def _set_preconditioner(self, ksp):
         pc = ksp.getPC()
-        if self.settings.resolved_preconditioner(self.operator.grid) == "none":
+        if self.preconditioner == "none":
             pc.setType(PETSc.PC.Type.NONE)
             return
-        fft, unknown_scale = self.operator.fourier_inverse()
-        self.inverse = fft
+        self.inverse = FourierInverse(self.operator)
         pc.setType(PETSc.PC.Type.PYTHON)
-        pc.setPythonContext(FourierPreconditioner(self.system, fft, unknown_scale))
+        pc.setPythonContext(FourierPreconditioner(self.system, self.inverse))
         # right preconditioning: GMRES monitors the true residual
         ksp.setPCSide(PETSc.PC.Side.RIGHT)
 
     @property
     def preconditioner_applications(self):
-        return getattr(self.inverse, "inverse_count", 0)
+        return 0 if self.inverse is None else self.inverse.count
 
     def _check_options_used(self):
         """Raise if PETSc ignored a scene option (after the first solve, when
@@ -174,9 +152,8 @@ class ActiveSetSolver:
         pressure, t = self.system.split(self.x.array_r)
         return pressure, self.scale * t, reason
 
-    def _gap_tolerance(self, approach, displacement):
-        scale = max(abs(approach), self._global_max(np.abs(displacement)))
-        return self.settings.gap_tolerance * scale
+    def _gap_scale(self, approach, displacement):
+        return max(abs(approach), self._global_max(np.abs(displacement)))
 
     def _global_max(self, values):
         return self.comm.allreduce(float(np.max(values, initial=0.0)), op=MPI.MAX)
@@ -206,34 +183,18 @@ class ActiveSetSolver:
     def _iterate(self, active):
         self.x.set(0.0)
         seen = {self._fingerprint(active)}
-        outcome = ActiveSetOutcome(None, None, active, 0.0)
+        outcome = MethodOutcome(active=active)
         drop_only = False
         for step in range(1, self.settings.max_active_set_iterations + 1):
             started = time.perf_counter()
-            self._assemble_rhs(active)
-            pressure, approach, reason = self._solve_linear(active)
-            if step == 1:
-                self._check_options_used()
-            displacement = self.operator.apply(pressure).ravel()
-            gap = self.gap + displacement - approach
-            tolerance = self._gap_tolerance(approach, displacement)
-            keep = active & (pressure > 0.0)
-            enter = np.zeros_like(active) if drop_only else (~active) & (gap < -tolerance)
-            new_active = keep | enter
-            removed, added, count = self._global_sum(
-                np.array([np.count_nonzero(active & ~keep), np.count_nonzero(enter),
-                          np.count_nonzero(active)]))
-            record = StepRecord(step, int(count), self.ksp.getIterationNumber(),
-                                self.ksp.getResidualNorm(), _reason_name(reason),
-                                int(removed), int(added), approach, time.perf_counter() - started)
+            record, keep, enter = self._step(step, active, drop_only, outcome)
+            record.wall_time = time.perf_counter() - started
             outcome.steps.append(record)
             if self.monitor is not None:
                 self.monitor(record)
-            outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
-            outcome.active = active
-            if removed == 0 and added == 0:
-                outcome.converged = True
+            if outcome.converged:
                 break
+            new_active = keep | enter
             fingerprint = self._fingerprint(new_active)
             if fingerprint in seen and not drop_only:
                 drop_only = True
@@ -244,7 +205,34 @@ class ActiveSetSolver:
         if not outcome.converged:
             raise ConvergenceError(
                 f"the active set did not settle in {self.settings.max_active_set_iterations} steps "
-                f"(last step removed {removed} and added {added} patches; "
+                f"(last step removed {record.left} and added {record.entered} patches; "
                 f"raise solver.max_active_set_iterations)",
                 outcome.steps)
+        outcome.counters = {"preconditioner_applications": self.preconditioner_applications}
         return outcome
+
+    def _step(self, step, active, drop_only, outcome):
+        """One linear solve on ``active`` and the set rule; the state goes into ``outcome``."""
+        self._assemble_rhs(active)
+        pressure, approach, reason = self._solve_linear(active)
+        if step == 1:
+            self._check_options_used()
+        displacement = self.operator.apply(pressure).ravel()
+        gap = self.gap + displacement - approach
+        scale = self._gap_scale(approach, displacement)
+        tolerance = self.settings.gap_tolerance * scale
+        keep = active & (pressure > 0.0)
+        enter = np.zeros_like(active) if drop_only else (~active) & (gap < -tolerance)
+        removed, added, count = self._global_sum(
+            np.array([np.count_nonzero(active & ~keep), np.count_nonzero(enter), np.count_nonzero(active)]))
+        worst = self._global_max(np.abs(gap[active]))
+        record = IterationRecord(step, int(count), worst / scale if scale > 0 else 0.0, int(removed), int(added),
+                                 approach, method=self.name,
+                                 counters={"ksp_iterations": self.ksp.getIterationNumber(),
+                                           "ksp_residual": self.ksp.getResidualNorm(),
+                                           "ksp_reason": _reason_name(reason)})
+        outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
+        outcome.active = active
+        if removed == 0 and added == 0:
+            record.converged = outcome.converged = True
+        return record, keep, enter

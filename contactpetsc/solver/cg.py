@@ -27,14 +27,18 @@ on a uniform blanket with constant patches (the singular elements'
 ``F''`` and graded blankets are collocated, not symmetric: they use the
 active-set method).
 """
+import dataclasses
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from mpi4py import MPI
 
 from ..errors import ConvergenceError
-from .active_set import ActiveSetOutcome, StepRecord
-
+from ..grid import Grid, RowLayout
+from ..influence.fft import FFTInfluence
+from ..influence.fourier import FourierInverse
+from .records import IterationRecord, MethodOutcome
 
 # nested iteration: the coarsest grid solved from a uniform pressure, and
 # the tolerance of the coarse solves
@@ -42,18 +46,26 @@ COARSEST = 64
 COARSE_RTOL = 1e-6
 
 
-def _replace(settings, **changes):
-    import dataclasses
+@dataclass
+class _State:
+    """The measured state of one iteration (reduced over all ranks)."""
 
-    return dataclasses.replace(settings, **changes)
+    contact: np.ndarray
+    count: float
+    approach: float
+    scale: float
+    worst_contact: float
+    worst_penetration: float
 
 
-def _allgather_rows(comm, layout, local):
-    """The global ``(nx, ny)`` field from each rank's rows, on every rank. Collective."""
-    counts = layout.counts()
-    whole = np.empty(sum(counts))
-    comm.Allgatherv(np.ascontiguousarray(local, dtype=float).ravel(), (whole, counts))
-    return whole.reshape(layout.grid.shape)
+class _Work:
+    """The solve's work arrays, allocated once: eight fields of the local rows."""
+
+    def __init__(self, pressure):
+        self.pressure = pressure
+        self.displacement = np.empty_like(pressure)
+        self.direction, self.product, self.residual, self.z, self.trial = (np.zeros_like(pressure)
+                                                                           for _ in range(5))
 
 
 class ConstrainedCG:
@@ -70,12 +82,20 @@ class ConstrainedCG:
     settings : SolverSettings
         ``rtol`` (relative gap residual on the contact set, against the
         larger of the approach and the largest displacement),
-        ``gap_tolerance``, ``max_cg_iterations``, ``preconditioner``.
+        ``gap_tolerance``, ``max_cg_iterations``.
+    preconditioner : str
+        ``"fourier"`` (:class:`~contactpetsc.influence.fourier.FourierInverse`)
+        or ``"none"``.
     monitor : callable, optional
-        Called with a :class:`StepRecord` every iteration.
+        Called with an :class:`~contactpetsc.solver.records.IterationRecord`
+        every iteration.
+    nested : bool
+        Start from the solution on the grid with half the patches.
     """
 
-    def __init__(self, operator, gap, normal_force, settings, monitor=None, nested=True):
+    name = "cg"
+
+    def __init__(self, operator, gap, normal_force, settings, preconditioner="none", monitor=None, nested=True):
         self.nested = nested
         self.coarse_iterations = []
         self.operator = operator
@@ -83,37 +103,23 @@ class ConstrainedCG:
         self.gap = np.asarray(gap, dtype=float).ravel()
         self.normal_force = float(normal_force)
         self.settings = settings
+        self.preconditioner = preconditioner
         self.monitor = monitor
         self.area = operator.grid.patch_area
-        self.inverse = None
-        if settings.resolved_preconditioner(operator.grid) == "fourier":
-            self.inverse, _ = operator.fourier_inverse()
+        self.inverse = FourierInverse(operator) if preconditioner == "fourier" else None
 
     @property
     def preconditioner_applications(self):
-        return getattr(self.inverse, "inverse_count", 0)
+        return 0 if self.inverse is None else self.inverse.count
 
     # -- reductions -----------------------------------------------------
     def _sums(self, *values):
         return self.comm.allreduce(np.array(values, dtype=float), op=MPI.SUM)
 
-    def _apply(self, field):
-        return self.operator.apply(field).ravel()
+    def _max(self, value):
+        return self.comm.allreduce(value, op=MPI.MAX)
 
-    def _precondition(self, residual, contact, count, z, scratch):
-        """``z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
-        np.multiply(residual, contact, out=scratch)
-        if self.inverse is None:
-            z[...] = scratch
-        else:
-            self.inverse.apply_inverse(scratch, out=z.reshape(self.operator.layout.local_shape))
-        z *= contact
-        z_sum = self._sums(z.sum())[0]
-        z -= z_sum / count
-        z *= contact
-        return z
-
-    # -- the iteration --------------------------------------------------
+    # -- the start --------------------------------------------------------
     def _initial_pressure(self):
         """Uniform, or (nested iteration) the solution on the grid with half the patches, prolonged.
 
@@ -122,125 +128,160 @@ class ConstrainedCG:
         ``COARSEST`` patches a side.  The fine iteration then mostly adjusts
         the contact boundary, so its count hardly grows with the grid.
         """
-        grid, comm = self.operator.grid, self.comm
+        grid, comm, layout = self.operator.grid, self.comm, self.operator.layout
         uniform = np.full(self.gap.shape, self.normal_force / (self.area * grid.size))
         if not (self.nested and grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * COARSEST):
             return uniform
-        from ..grid import Grid, RowLayout
-        from ..influence.fft import FFTInfluence
-
         coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
-        fine_gap = _allgather_rows(comm, self.operator.layout, self.gap.reshape(self.operator.layout.local_shape))
+        fine_gap = layout.allgather(comm, self.gap.reshape(layout.local_shape))
         coarse_gap = fine_gap.reshape(coarse_grid.nx, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
         coarse_layout = RowLayout.for_comm(coarse_grid, comm)
         coarse_operator = FFTInfluence(coarse_grid, comm, self.operator.kernel)
-        loose = _replace(self.settings, rtol=max(self.settings.rtol, COARSE_RTOL))
-        coarse = ConstrainedCG(coarse_operator, coarse_gap[coarse_layout.rows], self.normal_force, loose)
+        loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, COARSE_RTOL))
+        coarse = ConstrainedCG(coarse_operator, coarse_gap[coarse_layout.rows], self.normal_force, loose,
+                               self.preconditioner)
         outcome = coarse.solve()
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
-        coarse_pressure = _allgather_rows(comm, coarse_layout, outcome.pressure.reshape(coarse_layout.local_shape))
+        coarse_pressure = coarse_layout.allgather(comm, outcome.pressure.reshape(coarse_layout.local_shape))
         # each coarse patch's pressure on its four children: the same load
         fine = np.repeat(np.repeat(coarse_pressure, 2, axis=0), 2, axis=1)
-        return np.ascontiguousarray(fine[self.operator.layout.rows]).ravel()
+        return np.ascontiguousarray(fine[layout.rows]).ravel()
 
+    # -- one iteration, in steps ----------------------------------------
+    def _measure(self, work):
+        """The gap residual on the contact set (into ``work.residual``) and its norms."""
+        pressure, displacement, residual = work.pressure, work.displacement, work.residual
+        contact = pressure > 0.0
+        np.add(self.gap, displacement, out=residual)
+        count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(residual, where=contact))
+        approach = deformed_sum / count
+        residual -= approach
+        scale = max(abs(approach), self._max(float(np.max(np.abs(displacement), initial=0.0))))
+        worst_contact = self._max(max(float(np.max(residual, where=contact, initial=0.0)),
+                                      -float(np.min(residual, where=contact, initial=0.0))))
+        worst_penetration = self._max(-float(np.min(residual, where=~contact, initial=0.0)))
+        return _State(contact, count, approach, scale, worst_contact, worst_penetration)
+
+    def _converged(self, state, left, entered):
+        settings = self.settings
+        return (state.worst_contact <= settings.rtol * state.scale
+                and state.worst_penetration <= settings.gap_tolerance * state.scale and (left, entered) == (0, 0))
+
+    def _precondition(self, state, work):
+        """``work.z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
+        contact, z, scratch = state.contact, work.z, work.trial
+        np.multiply(work.residual, contact, out=scratch)
+        if self.inverse is None:
+            z[...] = scratch
+        else:
+            self.inverse.apply(scratch, out=z.reshape(self.operator.layout.local_shape))
+        z *= contact
+        z_sum = self._sums(z.sum())[0]
+        z -= z_sum / state.count
+        z *= contact
+        return z
+
+    def _search_direction(self, state, work, search):
+        """Conjugate the preconditioned residual to the last direction (unless restarted)."""
+        z = self._precondition(state, work)
+        g_dot_z = self._sums(np.dot(work.residual, z))[0]  # z is 0 off the contact
+        beta = g_dot_z / search["previous_g"] if search["conjugate"] else 0.0
+        direction = work.direction
+        direction *= beta
+        direction += z
+        direction *= state.contact
+        search["previous_g"] = g_dot_z
+
+    def _step_length(self, state, work, steps):
+        """``tau`` along the direction, from one operator product (into ``work.product``)."""
+        contact, direction, product = state.contact, work.direction, work.product
+        self.operator.apply(direction, out=product.reshape(self.operator.layout.local_shape))
+        # the projected product (K t minus its mean on the contact) enters only through its
+        # dot with t, which is 0 off the contact
+        product_sum, direction_sum, numerator, raw = self._sums(
+            np.sum(product, where=contact), direction.sum(), np.dot(work.residual, direction),
+            np.dot(product, direction))
+        denominator = raw - product_sum / state.count * direction_sum
+        if numerator == 0.0 and denominator == 0.0:
+            # the contact set is solved exactly (one patch, or a zero residual) but points outside
+            # it penetrate: no CG step; they re-enter with the pressure that would close their gap
+            # alone (p = -g / K_ii)
+            return 1.0 / self.operator.self_influence
+        if not denominator > 0.0:
+            raise ConvergenceError("constrained CG broke down (the operator is not positive definite on the "
+                                   "contact set); use solver.method = 'active-set'", steps)
+        return numerator / denominator
+
+    def _advance(self, state, work, tau, search):
+        """The next pressure: step, clip, re-enter, rescale to the load; its displacement."""
+        trial, residual, product, displacement = work.trial, work.residual, work.product, work.displacement
+        np.multiply(work.direction, -tau, out=trial)
+        trial += work.pressure
+        n_clipped_local = np.count_nonzero(trial < 0.0)
+        np.maximum(trial, 0.0, out=trial)
+        overlap = (trial == 0.0) & ~state.contact & (residual < 0.0)
+        n_clipped, n_overlap = self._sums(n_clipped_local, np.count_nonzero(overlap))
+        if n_overlap > 0:
+            trial[overlap] -= tau * residual[overlap]
+        search["conjugate"] = n_overlap == 0
+        factor = self.normal_force / (self._sums(trial.sum())[0] * self.area)
+        trial *= factor
+        if n_clipped == 0 and n_overlap == 0:
+            # p_new = factor (p - tau t): K p_new follows from K t exactly
+            product *= tau
+            displacement -= product
+            displacement *= factor
+        else:
+            self.operator.apply(trial, out=displacement.reshape(self.operator.layout.local_shape))
+        work.pressure, work.trial = trial, work.pressure
+
+    def _record(self, step, state, changes, started):
+        residual = state.worst_contact / state.scale if state.scale > 0 else 0.0
+        left, entered = changes
+        return IterationRecord(step, int(state.count), residual, max(left, 0), entered, state.approach,
+                               time.perf_counter() - started, self.name)
+
+    # -- the iteration --------------------------------------------------
     def solve(self):
         """Iterate to convergence; the work arrays are allocated once (8 fields). Collective."""
-        settings, shape = self.settings, self.operator.layout.local_shape
-        pressure = self._initial_pressure()
-        displacement = np.empty_like(pressure)
-        self.operator.apply(pressure, out=displacement.reshape(shape))
-        direction, product, residual, z, trial = (np.zeros_like(pressure) for _ in range(5))
-        outcome = ActiveSetOutcome(None, None, None, 0.0)
-        previous_g = 1.0
-        conjugate = False
+        work = _Work(self._initial_pressure())
+        self.operator.apply(work.pressure, out=work.displacement.reshape(self.operator.layout.local_shape))
+        outcome = MethodOutcome()
+        search = {"previous_g": 1.0, "conjugate": False}
         previous_contact = None
-        for step in range(1, settings.max_cg_iterations + 1):
+        for step in range(1, self.settings.max_cg_iterations + 1):
             started = time.perf_counter()
-            contact = pressure > 0.0
-            np.add(self.gap, displacement, out=residual)
-            count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(residual, where=contact))
-            approach = deformed_sum / count
-            residual -= approach
-            scale = max(abs(approach), self.comm.allreduce(float(np.max(np.abs(displacement), initial=0.0)),
-                                                           op=MPI.MAX))
-            worst_contact = self.comm.allreduce(
-                max(float(np.max(residual, where=contact, initial=0.0)),
-                    -float(np.min(residual, where=contact, initial=0.0))), op=MPI.MAX)
-            worst_penetration = self.comm.allreduce(-float(np.min(residual, where=~contact, initial=0.0)),
-                                                    op=MPI.MAX)
-            left, entered = self._changed(previous_contact, contact)
-            record = StepRecord(step, int(count), 0, worst_contact / scale if scale > 0 else 0.0, "cg",
-                                max(left, 0), entered, approach, 0.0)
-            if (worst_contact <= settings.rtol * scale and worst_penetration <= settings.gap_tolerance * scale
-                    and (left, entered) == (0, 0)):
-                record.wall_time = time.perf_counter() - started
-                outcome.steps.append(record)
-                if self.monitor is not None:
-                    self.monitor(record)
-                outcome.converged = True
+            state = self._measure(work)
+            changes = self._changed(previous_contact, state.contact)
+            record = self._record(step, state, changes, started)
+            if self._converged(state, *changes):
+                record.converged = outcome.converged = True
+                self._report(record, started, outcome)
                 break
-            previous_contact = contact
-            self._precondition(residual, contact, count, z, trial)
-            g_dot_z = self._sums(np.dot(residual, z))[0]  # z is 0 off the contact
-            beta = g_dot_z / previous_g if conjugate else 0.0
-            direction *= beta
-            direction += z
-            direction *= contact
-            previous_g = g_dot_z
-            self.operator.apply(direction, out=product.reshape(shape))
-            # the projected product (K t minus its mean on the contact) enters only through its
-            # dot with t, which is 0 off the contact
-            product_sum, direction_sum, numerator, raw = self._sums(
-                np.sum(product, where=contact), direction.sum(), np.dot(residual, direction),
-                np.dot(product, direction))
-            denominator = raw - product_sum / count * direction_sum
-            if numerator == 0.0 and denominator == 0.0:
-                # the contact set is solved exactly (one patch, or a zero residual) but points outside
-                # it penetrate: no CG step; they re-enter with the pressure that would close their gap
-                # alone (p = -g / K_ii)
-                tau = 1.0 / self.operator.self_influence
-            elif not denominator > 0.0:
-                raise ConvergenceError("constrained CG broke down (the operator is not positive definite on the "
-                                       "contact set); use solver.method = 'active-set'", outcome.steps)
-            else:
-                tau = numerator / denominator
-            np.multiply(direction, -tau, out=trial)
-            trial += pressure
-            n_clipped_local = np.count_nonzero(trial < 0.0)
-            np.maximum(trial, 0.0, out=trial)
-            overlap = (trial == 0.0) & ~contact & (residual < 0.0)
-            n_clipped, n_overlap = self._sums(n_clipped_local, np.count_nonzero(overlap))
-            if n_overlap > 0:
-                trial[overlap] -= tau * residual[overlap]
-                conjugate = False
-            else:
-                conjugate = True
-            factor = self.normal_force / (self._sums(trial.sum())[0] * self.area)
-            trial *= factor
-            if n_clipped == 0 and n_overlap == 0:
-                # p_new = factor (p - tau t): K p_new follows from K t exactly
-                product *= tau
-                displacement -= product
-                displacement *= factor
-            else:
-                self.operator.apply(trial, out=displacement.reshape(shape))
-            pressure, trial = trial, pressure
-            record.wall_time = time.perf_counter() - started
-            outcome.steps.append(record)
-            if self.monitor is not None:
-                self.monitor(record)
+            previous_contact = state.contact
+            self._search_direction(state, work, search)
+            tau = self._step_length(state, work, outcome.steps)
+            self._advance(state, work, tau, search)
+            self._report(record, started, outcome)
         if not outcome.converged:
             raise ConvergenceError(
-                f"constrained CG did not converge in {settings.max_cg_iterations} iterations (gap residual on "
-                f"the contact {outcome.steps[-1].ksp_residual:.2e} relative; raise solver.max_cg_iterations "
+                f"constrained CG did not converge in {self.settings.max_cg_iterations} iterations (gap residual "
+                f"on the contact {outcome.steps[-1].residual:.2e} relative; raise solver.max_cg_iterations "
                 f"or loosen solver.rtol)", outcome.steps)
-        del direction, product, residual, z, trial
-        self.operator.apply(pressure, out=displacement.reshape(shape))
-        outcome.pressure = pressure
-        outcome.displacement = displacement
-        outcome.active = pressure > 0.0
-        outcome.approach = approach
+        pressure, displacement = work.pressure, work.displacement
+        del work  # the six other work arrays go before the final product
+        self.operator.apply(pressure, out=displacement.reshape(self.operator.layout.local_shape))
+        outcome.pressure, outcome.displacement, outcome.active = pressure, displacement, pressure > 0.0
+        outcome.approach = state.approach
+        outcome.counters = {"coarse_iterations": self.coarse_iterations,
+                            "preconditioner_applications": self.preconditioner_applications}
         return outcome
+
+    def _report(self, record, started, outcome):
+        record.wall_time = time.perf_counter() - started
+        outcome.steps.append(record)
+        if self.monitor is not None:
+            self.monitor(record)
 
     def _changed(self, previous, contact):
         """Patches that left and entered the contact set since the last iteration (-1: first)."""

@@ -57,32 +57,17 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
         positive slopes, ``y = -l`` symmetrically for negative ones),
         ``bracket``, ``trials``.
     """
-    geometry = scene.geometry
-    trials = []
-
-    def trial(theta):
-        tilted = dataclasses.replace(scene, geometry=dataclasses.replace(geometry, slope=theta))
-        result = solve_at(tilted)
-        measure, touching, recession = end_measure(result)
-        trials.append({"slope": theta, "end_measure": measure, "end_in_contact": touching,
-                       "recession": recession, "approach": result.approach})
-        if progress is not None:
-            state = (f"end load measure {measure:.6g}" if touching
-                     else f"end unloaded (contact ends {recession:.4g} mm from it)")
-            progress(f"  critical slope: trial {len(trials):2d}  slope {theta:.6g}  {state}")
-        return measure if touching else None
-
-    start = trial(0.0)
+    search = _SlopeSearch(scene, solve_at, progress)
+    start = search.trial(0.0)
     if start is None:
         raise ConvergenceError("critical slope: the aligned roller's end y = +l is not in contact, so no "
                                "tilt is needed to unload it (analysis.critical_slope)", [])
     below = [(0.0, start)]
     above = math.inf
     # first guess: the tilt that lifts the end by the aligned approach
-    aligned_approach = trials[0]["approach"]
-    theta = abs(geometry.slope) or aligned_approach / geometry.half_length
+    theta = abs(scene.geometry.slope) or search.trials[0]["approach"] / scene.geometry.half_length
     for _ in range(MAX_TRIALS):
-        measure = trial(theta)
+        measure = search.trial(theta)
         if measure is None:
             above = min(above, theta)
         else:
@@ -90,23 +75,52 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
             below.sort()
         low = below[-1][0]
         if math.isfinite(above) and above - low <= rtol * above:
-            value = 0.5 * (low + above)
-            return {"value": value, "bracket": [low, above], "rtol": rtol, "trials": trials,
-                    "unloaded_end": "y = +l for slope > 0 (y = -l for slope < 0)",
-                    "end_measure": "integral of K along the end (MPa mm^1.5)" if scene.singular_edges
-                    else "integral of the end patches' pressure along the end (N/mm)"}
-        if len(below) >= 2:
-            (t1, m1), (t2, m2) = below[-2], below[-1]
-            proposal = t2 - m2 * (t2 - t1) / (m2 - m1) if m2 != m1 else math.inf
-        else:
-            proposal = math.inf
-        if not math.isfinite(proposal) or proposal <= low:
-            proposal = 2.0 * low if not math.isfinite(above) else 0.5 * (low + above)
-        if math.isfinite(above) and not low < proposal < above:
-            proposal = 0.5 * (low + above)
-        elif proposal - low < rtol * low:
-            # the secant has settled: confirm with a trial just beyond it
-            proposal = low * (1.0 + rtol)
-        theta = proposal
+            return search.report(low, above, rtol)
+        theta = _next_slope(below, above, rtol)
     raise ConvergenceError(f"critical slope: no bracket narrower than rtol = {rtol:g} after {MAX_TRIALS} trials "
                            f"(last bracket [{below[-1][0]:.6g}, {above:.6g}])", [])
+
+
+def _next_slope(below, above, rtol):
+    """The next trial: a secant step through the two largest loaded slopes, kept inside the bracket."""
+    low = below[-1][0]
+    if len(below) >= 2:
+        (t1, m1), (t2, m2) = below[-2], below[-1]
+        proposal = t2 - m2 * (t2 - t1) / (m2 - m1) if m2 != m1 else math.inf
+    else:
+        proposal = math.inf
+    if not math.isfinite(proposal) or proposal <= low:
+        proposal = 2.0 * low if not math.isfinite(above) else 0.5 * (low + above)
+    if math.isfinite(above) and not low < proposal < above:
+        proposal = 0.5 * (low + above)
+    elif proposal - low < rtol * low:
+        # the secant has settled: confirm with a trial just beyond it
+        proposal = low * (1.0 + rtol)
+    return proposal
+
+
+class _SlopeSearch:
+    """The trials of one search: each solves the tilted scene and records the end's state."""
+
+    def __init__(self, scene, solve_at, progress):
+        self.scene, self.solve_at, self.progress = scene, solve_at, progress
+        self.trials = []
+
+    def trial(self, theta):
+        """The end's load measure at slope ``theta``, or None when the end is out of contact. Collective."""
+        tilted = dataclasses.replace(self.scene, geometry=dataclasses.replace(self.scene.geometry, slope=theta))
+        result = self.solve_at(tilted)
+        measure, touching, recession = end_measure(result)
+        self.trials.append({"slope": theta, "end_measure": measure, "end_in_contact": touching,
+                            "recession": recession, "approach": result.approach})
+        if self.progress is not None:
+            state = (f"end load measure {measure:.6g}" if touching
+                     else f"end unloaded (contact ends {recession:.4g} mm from it)")
+            self.progress(f"  critical slope: trial {len(self.trials):2d}  slope {theta:.6g}  {state}")
+        return measure if touching else None
+
+    def report(self, low, above, rtol):
+        return {"value": 0.5 * (low + above), "bracket": [low, above], "rtol": rtol, "trials": self.trials,
+                "unloaded_end": "y = +l for slope > 0 (y = -l for slope < 0)",
+                "end_measure": "integral of K along the end (MPa mm^1.5)" if self.scene.singular_edges
+                else "integral of the end patches' pressure along the end (N/mm)"}

@@ -1,0 +1,261 @@
+"""The solve plan: every "auto" rule of contactpetsc, decided once from the scene.
+
+A :class:`SolvePlan` says which influence operator, preconditioner and
+iteration method solve a scene, whether it is reduced by symmetry or trimmed
+to where contact is possible, and which costly extras (the frictionless
+comparison, the singular-edge table, the Cerruti term) it needs; each choice
+carries its reason, which the summary reports (``summary["plan"]``).  The
+driver (:mod:`contactpetsc.solver.pipeline`) follows the plan and decides
+nothing itself; scene validation (:mod:`contactpetsc.scene`) asks the same
+rules whether an explicit choice is possible.
+
+Plain Python and numpy: no PETSc.
+"""
+from dataclasses import dataclass, field
+
+from .errors import SceneError
+from .geometry import QuadraticGap
+from .influence.kernels import ContactKernel
+from .materials import elastic_constant_k1, elastic_constant_k2
+from .symmetry import global_gap, mirror_axes
+
+# "auto" picks the dense operator up to this many patches
+AUTO_DENSE_LIMIT = 4096
+# trimming: tried from this many patches a side; the coarse grid that bounds the approach; the
+# safety factor on that bound; the margin (patches) around the region that can touch; and the
+# largest fraction of the blanket worth solving on instead of the whole
+TRIM_MIN = 128
+TRIM_COARSE = 64
+TRIM_SAFETY = 1.1
+TRIM_MARGIN = 2
+TRIM_WORTH = 0.7
+
+
+def contact_kernel(scene):
+    """The influence kernel of ``scene``: ``K1 F``, plus ``K2 F'`` with friction.
+
+    The Cerruti term is built only when it changes the gap (``mu > 0`` and
+    ``K2 != 0``); identical materials give ``K2 = 0`` exactly.
+    """
+    k1 = elastic_constant_k1(scene.body1, scene.body2)
+    friction = scene.friction
+    if friction.coefficient == 0.0:
+        return ContactKernel(k1)
+    k2 = elastic_constant_k2(scene.body1, scene.body2, friction.coefficient)
+    return ContactKernel(k1, k2, friction.direction_vector)
+
+
+def resolve_operator(settings, grid):
+    """``(operator, reason)``: ``solver.operator`` with ``auto`` resolved."""
+    if settings.operator != "auto":
+        return settings.operator, "solver.operator"
+    if not grid.is_uniform:
+        return "dense", "a graded blanket needs the dense operator"
+    if grid.size <= AUTO_DENSE_LIMIT:
+        return "dense", f"{grid.size} patches <= {AUTO_DENSE_LIMIT}"
+    return "fft", f"{grid.size} patches > {AUTO_DENSE_LIMIT}"
+
+
+def resolve_preconditioner(settings, grid):
+    """``(preconditioner, reason)``: ``auto`` is the Fourier one on a uniform blanket, none on a graded one."""
+    if settings.preconditioner != "auto":
+        return settings.preconditioner, "solver.preconditioner"
+    if grid.is_uniform:
+        return "fourier", "uniform blanket"
+    return "none", "the Fourier preconditioner needs a uniform blanket"
+
+
+def cg_unavailable(settings, grid, edge_elements, coupled):
+    """Why constrained CG cannot solve the problem, or None when it can."""
+    if settings.linear_solver == "direct":
+        return "solver.linear_solver = 'direct' is a step of the active-set method"
+    if not grid.is_uniform:
+        return "a graded blanket's collocated operator is not symmetric"
+    if edge_elements != "constant":
+        return "singular edge elements give a non-symmetric operator"
+    if coupled:
+        return "friction coupled into the normal problem (K2 != 0) makes the operator non-symmetric"
+    return None
+
+
+@dataclass(frozen=True)
+class SolvePlan:
+    """How one scene is solved; every field was decided by :func:`make_plan`.
+
+    Attributes
+    ----------
+    kernel : ContactKernel
+    operator : str
+        ``"dense"`` or ``"fft"``.
+    preconditioner : str
+        ``"fourier"`` or ``"none"``.
+    method : str
+        ``"cg"`` or ``"active-set"``.
+    symmetry : tuple
+        Mirror axes of a symmetry reduction (``("x",)``, ``("x", "y")``), or ``()``.
+    trim : bool
+        Try solving on the part of the blanket where contact is possible.
+    frictionless_comparison : bool
+        Also solve without friction, for the shifts of the pressure.
+    reasons : dict
+        Choice name -> why.
+    skipped : tuple of str
+        Costly work the scene does not need, each with the reason.
+    """
+
+    kernel: ContactKernel
+    operator: str
+    preconditioner: str
+    method: str
+    symmetry: tuple = ()
+    trim: bool = False
+    singular_edges: bool = False
+    frictionless_comparison: bool = False
+    critical_slope: bool = False
+    reasons: dict = field(default_factory=dict)
+    skipped: tuple = ()
+
+    def summary(self):
+        """The plan for ``summary.json``: each choice with its reason, and what is skipped."""
+        choices = {"operator": self.operator, "preconditioner": self.preconditioner, "method": self.method,
+                   "symmetry": list(self.symmetry), "trim": self.trim,
+                   "frictionless_comparison": self.frictionless_comparison}
+        document = {name: {"choice": value, "reason": self.reasons.get(name, "")} for name, value in choices.items()}
+        document["skipped"] = list(self.skipped)
+        return document
+
+
+def make_plan(scene, comm, kernel=None, trim=True):
+    """Decide how to solve ``scene``. Collective (the symmetry test agrees over ``comm``).
+
+    Parameters
+    ----------
+    kernel : ContactKernel, optional
+        Default :func:`contact_kernel` of the scene; the frictionless
+        comparison passes ``K1 F`` alone.
+    trim : bool
+        False for the solves that trimming itself makes.
+
+    Raises
+    ------
+    SceneError
+        For an explicit choice that the resolved plan contradicts (PETSc
+        options with the constrained CG).
+    """
+    kernel = contact_kernel(scene) if kernel is None else kernel
+    grid, settings = scene.grid, scene.solver
+    reasons = {}
+    operator, reasons["operator"] = resolve_operator(settings, grid)
+    preconditioner, reasons["preconditioner"] = resolve_preconditioner(settings, grid)
+    symmetry, reasons["symmetry"] = _symmetry(scene, kernel, operator, comm)
+    method, reasons["method"] = _method(scene, kernel, reduced=bool(symmetry))
+    if method == "cg" and settings.petsc_options:
+        first = sorted(settings.petsc_options)[0]
+        raise SceneError(f"solver.petsc_options.{first}",
+                         "PETSc options apply to the KSP of the active-set method, but solver.method resolves "
+                         "to 'cg' here: set solver.method = 'active-set'")
+    trimmed, reasons["trim"] = _trim(scene, kernel, operator) if trim else (False, "a solve made by trimming")
+    comparison, reasons["frictionless_comparison"] = _comparison(scene, kernel)
+    return SolvePlan(kernel, operator, preconditioner, method, symmetry, trimmed, scene.singular_edges, comparison,
+                     scene.analysis.critical_slope, reasons, _skipped(scene, kernel))
+
+
+def _method(scene, kernel, reduced):
+    settings = scene.solver
+    if settings.method != "auto":
+        return settings.method, "solver.method"
+    if reduced:
+        return "active-set", "the symmetry-reduced (folded) matrix is not symmetric"
+    reason = cg_unavailable(settings, scene.grid, scene.edge_elements, not kernel.is_even)
+    if reason:
+        return "active-set", reason
+    return "cg", "a symmetric positive definite operator"
+
+
+def _symmetry(scene, kernel, operator, comm):
+    grid, settings = scene.grid, scene.solver
+    why_not = _first_reason((
+        (settings.symmetry != "auto", "solver.symmetry = 'none'"),
+        (not kernel.is_even, "friction coupled into the normal problem (the kernel is not even)"),
+        (scene.singular_edges, "singular edge elements"),
+        (not grid.is_uniform, "a graded blanket"),
+        (operator != "dense", "the FFT operator costs the same transforms on the whole blanket"),
+        (settings.method == "cg", "solver.method = 'cg' (the folded matrix is not symmetric)"),
+    ))
+    if why_not:
+        return (), why_not
+    # every rank computed the same gap; agree anyway
+    axes = comm.bcast(mirror_axes(global_gap(scene.geometry, grid)), root=0)
+    if not axes:
+        return (), "the gap is not even about a centre line of the blanket"
+    return axes, f"the gap is even about the blanket's centre line in {' and '.join(axes)}"
+
+
+def _trim(scene, kernel, operator):
+    grid = scene.grid
+    why_not = _first_reason((
+        (scene.solver.trim != "auto", "solver.trim = 'none'"),
+        (not grid.is_uniform, "a graded blanket"),
+        (min(grid.nx, grid.ny) < TRIM_MIN, f"fewer than {TRIM_MIN} patches a side"),
+        (not kernel.is_even, "friction coupled into the normal problem"),
+        (scene.singular_edges, "singular edge elements"),
+        (not isinstance(scene.geometry, QuadraticGap), "the approach bound needs a quadratic gap"),
+        (operator != "fft", "the dense operator"),
+    ))
+    if why_not:
+        return False, why_not
+    return True, (f"tried (summary 'trim' says whether it was worth it): a quadratic gap on {grid.nx} x {grid.ny} "
+                  f"patches is solved where f is below {TRIM_SAFETY} times the approach of a {TRIM_COARSE}^2 solve, "
+                  f"when that is under {TRIM_WORTH:.0%} of the blanket")
+
+
+def _comparison(scene, kernel):
+    friction = scene.friction
+    if friction.coefficient == 0.0:
+        return False, "no friction"
+    if not friction.compare_frictionless:
+        return False, "friction.compare_frictionless = false"
+    if kernel.is_even:
+        return False, "K2 = 0: the friction does not change the pressure"
+    return True, "friction.compare_frictionless"
+
+
+def _skipped(scene, kernel):
+    skipped = []
+    if scene.friction.coefficient > 0.0 and kernel.is_even:
+        skipped.append("Cerruti term: K2 = 0 (the friction does not couple into the normal problem)")
+    if not scene.singular_edges:
+        skipped.append("singular-edge coefficient table: constant edge elements")
+    return tuple(skipped)
+
+
+def _first_reason(conditions):
+    return next((reason for condition, reason in conditions if condition), None)
+
+
+def trim_box(possible, margin=TRIM_MARGIN, worth=TRIM_WORTH):
+    """``(i0, i1, j0, j1)`` of the rows and columns where ``possible`` holds, with a margin, or None.
+
+    Even counts (so that the constrained CG can start from its nested
+    half-grid solution); None when nothing is possible or the part is not
+    under ``worth`` of the blanket.
+    """
+    nx, ny = possible.shape
+    rows, columns = possible.any(axis=1).nonzero()[0], possible.any(axis=0).nonzero()[0]
+    if rows.size == 0:
+        return None
+    i0, i1 = _even_span(max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, nx), nx)
+    j0, j1 = _even_span(max(columns[0] - margin, 0), min(columns[-1] + 1 + margin, ny), ny)
+    if (i1 - i0) * (j1 - j0) > worth * nx * ny:
+        return None
+    return int(i0), int(i1), int(j0), int(j1)
+
+
+def _even_span(start, stop, count):
+    if (stop - start) % 2 == 0:
+        return start, stop
+    return (start, stop + 1) if stop < count else (start - 1, stop)
+
+
+__all__ = ["SolvePlan", "make_plan", "contact_kernel", "resolve_operator", "resolve_preconditioner",
+           "cg_unavailable", "trim_box", "AUTO_DENSE_LIMIT"]

@@ -1,0 +1,215 @@
+"""Where a normal-contact problem is solved, and how its answer returns to the whole blanket.
+
+Three domains, one contract: ``solve(monitor)`` returns a :class:`Surface`,
+the solved state on the local rows of the *whole* blanket, or None when the
+domain's answer turned out not to be valid for the whole blanket (then the
+whole blanket is solved).
+
+* :class:`WholeBlanket`: the blanket itself (any operator, any method).
+* :class:`MirrorReduced`: a symmetric scene on its half or quarter, with the
+  mirror images folded into the dense matrix (:mod:`contactpetsc.symmetry`);
+  the fields are unfolded.
+* :class:`TrimmedPart`: a quadratic gap on an oversized blanket, solved on
+  the part where contact is possible and embedded (exact: see its doc).
+"""
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..geometry import gap_on_block, gap_on_layout
+from ..grid import Grid, RowLayout
+from ..influence import make_operator
+from ..plan import TRIM_COARSE, TRIM_SAFETY, make_plan, trim_box
+from ..symmetry import Reduction
+from .checks import edge_contact
+from .methods import make_method
+
+
+@dataclass
+class Surface:
+    """A solved normal-contact state on the local rows of the whole blanket.
+
+    ``unknown`` is the solved-for field (the pressure, or ``p'`` of the
+    singular edge elements, whose ``pressure_factors`` give the pressure at
+    the centres); ``load_factors`` the force per unit unknown where it is not
+    the patch area.  ``timings`` and ``details`` go into the summary.
+    """
+
+    unknown: np.ndarray
+    displacement: np.ndarray
+    contact: np.ndarray
+    initial_gap: np.ndarray
+    approach: float
+    steps: list
+    method: str
+    operator_name: str
+    fallback_used: bool = False
+    pressure_factors: np.ndarray = None
+    load_factors: np.ndarray = None
+    timings: dict = field(default_factory=dict)
+    details: dict = field(default_factory=dict)
+
+
+def solve_on(domain, monitor):
+    """Build the domain's operator, run the plan's method, embed the answer. Collective."""
+    started = time.perf_counter()
+    plan, scene = domain.plan, domain.scene
+    operator = domain.operator()
+    method = make_method(plan.method, operator, domain.gap, scene.normal_force, scene.solver,
+                         plan.preconditioner, monitor)
+    set_up = time.perf_counter()
+    outcome = method.solve()
+    solved = time.perf_counter()
+    pressure_factors = operator.pressure_factors()
+    surface = Surface(
+        *domain.embed(outcome), approach=outcome.approach, steps=outcome.steps, method=plan.method,
+        operator_name=operator.name, fallback_used=outcome.fallback_used, pressure_factors=pressure_factors,
+        # the areas are the load factors unless the unknowns are singular-element coefficients
+        load_factors=operator.load_factors() if pressure_factors is not None else None,
+        timings={"setup": set_up - started, "solve": solved - set_up, "total": solved - started,
+                 "matvecs": operator.matvec_count,
+                 "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
+                 "coarse_iterations": outcome.counters.get("coarse_iterations", [])},
+        details=domain.details())
+    return surface
+
+
+class WholeBlanket:
+    """The scene's own blanket."""
+
+    def __init__(self, scene, plan, comm):
+        self.scene, self.plan, self.comm = scene, plan, comm
+        self.layout = RowLayout.for_comm(scene.grid, comm)
+        self.gap = gap_on_layout(scene.geometry, self.layout)
+
+    def operator(self):
+        edge_weight = None
+        if self.plan.singular_edges:
+            from ..influence.singular import EdgeWeight
+
+            edge_weight = EdgeWeight(self.scene.geometry.half_length, self.scene.grid.y_edges)
+        return make_operator(self.plan.operator, self.scene.grid, self.comm, self.plan.kernel, edge_weight)
+
+    def solve(self, monitor=None):
+        return solve_on(self, monitor)
+
+    def embed(self, outcome):
+        shape = self.layout.local_shape
+        return (outcome.pressure.reshape(shape), outcome.displacement.reshape(shape),
+                outcome.active.reshape(shape), self.gap)
+
+    def details(self):
+        return {"symmetry": None}
+
+
+class MirrorReduced:
+    """The half or quarter of a symmetric scene (dense, folded matrix; small grids)."""
+
+    def __init__(self, scene, plan, comm):
+        self.scene, self.plan, self.comm = scene, plan, comm
+        self.reduction = Reduction(scene.grid, plan.symmetry)
+        self.reduced_layout = RowLayout.for_comm(self.reduction.grid, comm)
+        self.layout = RowLayout.for_comm(scene.grid, comm)
+        self.gap = gap_on_block(scene.geometry, scene.grid, self.reduced_layout.rows,
+                                slice(0, self.reduction.grid.ny))
+
+    def operator(self):
+        from ..influence.dense import FoldedDenseInfluence
+
+        return FoldedDenseInfluence(self.reduction, self.comm, self.plan.kernel)
+
+    def solve(self, monitor=None):
+        return solve_on(self, monitor)
+
+    def embed(self, outcome):
+        """Unfold the reduced fields onto the whole blanket (these scenes are small: dense operator)."""
+        reduced_layout, rows = self.reduced_layout, self.layout.rows
+
+        def unfold(values):
+            reduced = reduced_layout.allgather(self.comm, values.reshape(reduced_layout.local_shape))
+            return np.ascontiguousarray(self.reduction.unfold(reduced)[rows])
+
+        return (unfold(outcome.pressure), unfold(outcome.displacement), unfold(outcome.active),
+                gap_on_layout(self.scene.geometry, self.layout))
+
+    def details(self):
+        return {"symmetry": {"axes": list(self.reduction.axes), "unknowns": self.reduction.grid.size,
+                             "patches": self.scene.grid.size}}
+
+
+def domain_for(scene, plan, comm):
+    """The untrimmed domain of the plan: mirror-reduced or the whole blanket."""
+    return MirrorReduced(scene, plan, comm) if plan.symmetry else WholeBlanket(scene, plan, comm)
+
+
+class TrimmedPart:
+    """The part of an oversized blanket where contact is possible, solved and embedded.
+
+    Exact, not an approximation: contact lies where ``f < delta`` (the
+    displacements are positive); ``delta`` is bounded by ``TRIM_SAFETY``
+    times the approach of a coarse solve.  If the part's approach is below
+    the bound, every patch outside the part has ``f >= bound > delta`` and a
+    positive gap, so the embedded pressures solve the whole blanket's problem
+    (whose solution is unique).  Otherwise, or if the contact reaches the
+    part's edge, :meth:`solve` returns None and the whole blanket is solved.
+    """
+
+    def __init__(self, scene, plan, comm, box, bound):
+        self.scene, self.plan, self.comm = scene, plan, comm
+        self.box, self.bound = box, bound
+        grid = scene.grid
+        i0, i1, j0, j1 = box
+        self.part_grid = Grid(i1 - i0, j1 - j0, (i1 - i0) * grid.patch_size_x, (j1 - j0) * grid.patch_size_y,
+                              grid.x_edges[i0] + 0.5 * (i1 - i0) * grid.patch_size_x,
+                              grid.y_edges[j0] + 0.5 * (j1 - j0) * grid.patch_size_y)
+        solver = dataclasses.replace(scene.solver, trim="none", on_edge_contact="error")
+        self.part_scene = dataclasses.replace(scene, grid=self.part_grid, solver=solver)
+
+    @classmethod
+    def open(cls, scene, plan, comm, solve_normal):
+        """The part, or None when it is not worth it. Collective (one coarse solve).
+
+        ``solve_normal(scene, plan, comm)`` solves the coarse scene that
+        bounds the approach.
+        """
+        grid, settings = scene.grid, scene.solver
+        coarse_grid = Grid(TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
+        coarse_solver = dataclasses.replace(settings, trim="none", symmetry="none", on_edge_contact="warn",
+                                            operator="fft", method="auto", rtol=max(settings.rtol, 1e-8))
+        coarse_scene = dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver)
+        coarse = solve_normal(coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm)
+        bound = TRIM_SAFETY * coarse.approach
+        # every rank evaluates the whole (analytic) gap: the box is the same everywhere
+        box = trim_box(gap_on_layout(scene.geometry, RowLayout(grid, 0, 1)) < bound)
+        return None if box is None else cls(scene, plan, comm, box, float(bound))
+
+    def solve(self, monitor=None):
+        part_plan = make_plan(self.part_scene, self.comm, self.plan.kernel, trim=False)
+        part_domain = domain_for(self.part_scene, part_plan, self.comm)
+        part = part_domain.solve(monitor)
+        touching = edge_contact(part_domain.layout, part.contact, self.part_scene.geometry, self.comm)
+        if touching or not part.approach < self.bound:
+            return None
+        part.unknown, part.displacement, part.contact, part.initial_gap = self._embed(part_domain.layout, part)
+        i0, i1, j0, j1 = self.box
+        part.details["trim"] = {"rows": [i0, i1], "columns": [j0, j1], "patches": self.part_grid.size,
+                                "of": self.scene.grid.size, "approach_bound": self.bound,
+                                "method": part_plan.method, "operator": part_plan.operator}
+        return part
+
+    def _embed(self, part_layout, part):
+        """The part's pressures and contact on the whole blanket; displacements by one full product."""
+        grid, comm = self.scene.grid, self.comm
+        i0, i1, j0, j1 = self.box
+        layout = RowLayout.for_comm(grid, comm)
+        whole = np.zeros(grid.shape)
+        whole[i0:i1, j0:j1] = part_layout.allgather(comm, part.unknown)
+        contact = np.zeros(grid.shape, dtype=bool)
+        contact[i0:i1, j0:j1] = part_layout.allgather(comm, part.contact)
+        pressure = np.ascontiguousarray(whole[layout.rows])
+        del whole
+        displacement = make_operator("fft", grid, comm, self.plan.kernel).apply(pressure)
+        return pressure, displacement, np.ascontiguousarray(contact[layout.rows]), \
+            gap_on_layout(self.scene.geometry, layout)

@@ -1,0 +1,113 @@
+"""Solve a scene: plan -> operator -> method -> checks -> result, once down the layers.
+
+:func:`solve` takes the plan (:func:`contactpetsc.plan.make_plan`), solves
+the normal problem on the plan's domain (:mod:`contactpetsc.solver.domains`:
+trimmed, mirror-reduced or the whole blanket; each builds its operator and
+runs the plan's method), assembles one :class:`~contactpetsc.results.Result`
+on the whole blanket, checks its final state
+(:mod:`contactpetsc.solver.checks`), and adds what the scene asks for on
+top: the friction summary (with the frictionless comparison solve) and the
+critical slope.
+"""
+import time
+
+import numpy as np
+from mpi4py import MPI
+
+from ..grid import RowLayout
+from ..influence import ContactKernel
+from ..plan import make_plan
+from ..results import Result, add_edge_intensity, add_friction, summarize
+from .checks import check_final_state
+from .domains import TrimmedPart, domain_for
+from .slope import critical_slope
+
+
+def solve(scene, comm=None, monitor=None, progress=None, plan=None):
+    """Solve the contact problem of ``scene``. Collective.
+
+    Without friction: the frictionless normal problem (eqs. (15)-(16)).
+    With ``friction.coefficient > 0``: the normal problem coupled with the
+    Cerruti displacements of the sliding traction (eqs. (23)-(24)); the
+    traction field and tangential force are added to the result and, when
+    ``friction.compare_frictionless`` and ``K2 != 0``, the frictionless
+    problem is solved too for the shifts of the pressure centre and maximum.
+
+    Parameters
+    ----------
+    scene : Scene
+    comm : mpi4py.MPI.Comm, optional
+        Default ``MPI.COMM_WORLD``; ``MPI.COMM_SELF`` solves on this process
+        alone.
+    monitor : callable, optional
+        Called on every rank with each
+        :class:`~contactpetsc.solver.records.IterationRecord` of the main solve.
+    progress : callable, optional
+        Called on every rank with a line of text before a long set-up (the
+        singular-edge table) and per extra solve of an analysis
+        (``analysis.critical_slope``).
+    plan : SolvePlan, optional
+        Made by :func:`~contactpetsc.plan.make_plan` when not given.
+
+    Returns
+    -------
+    Result
+    """
+    comm = MPI.COMM_WORLD if comm is None else comm
+    plan = make_plan(scene, comm) if plan is None else plan
+    if progress is not None and plan.singular_edges:
+        grid = scene.grid
+        progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
+                 f"{grid.nx * grid.ny ** 2:,} coefficients")
+    result = solve_normal(scene, plan, comm, monitor)
+    if scene.friction.coefficient > 0.0:
+        frictionless = None
+        if plan.frictionless_comparison:
+            kernel = ContactKernel(plan.kernel.k1)
+            frictionless = solve_normal(scene, make_plan(scene, comm, kernel), comm)
+        add_friction(result, plan.kernel, frictionless)
+    if plan.critical_slope:
+        result.summary["critical_slope"] = critical_slope(
+            scene, comm, lambda tilted: solve_normal(tilted, make_plan(tilted, comm, plan.kernel), comm),
+            scene.analysis.critical_slope_rtol, progress)
+    return result
+
+
+def solve_normal(scene, plan, comm, monitor=None):
+    """One normal-contact solve of ``scene`` as ``plan`` says; returns a checked Result. Collective."""
+    started = time.perf_counter()
+    surface = None
+    if plan.trim:
+        part = TrimmedPart.open(scene, plan, comm, solve_normal)
+        surface = part.solve(monitor) if part is not None else None
+    if surface is None:
+        surface = domain_for(scene, plan, comm).solve(monitor)
+    timings = surface.timings
+    timings["total"] = time.perf_counter() - started
+    timings["setup"] = timings["total"] - timings["solve"]
+    result = assemble_result(scene, plan, comm, surface)
+    check_final_state(result, scene.solver)
+    return result
+
+
+def assemble_result(scene, plan, comm, surface):
+    """The Result of a solved surface on the whole blanket, with its reduced summary. Collective."""
+    layout = RowLayout.for_comm(scene.grid, comm)
+    factors = surface.pressure_factors
+    unknown = surface.unknown
+    pressure = unknown if factors is None else unknown * factors[None, :]
+    displacement = surface.displacement
+    fields = {"pressure": pressure, "displacement": displacement,
+              "gap": surface.initial_gap + displacement - surface.approach,
+              "initial_gap": surface.initial_gap, "contact": surface.contact.astype(np.int8)}
+    if factors is not None:
+        fields["pressure_coefficient"] = unknown
+    timings = dict(surface.timings, **surface.details)
+    result = Result(scene, layout, comm, fields, surface.approach, surface.steps, timings, surface.operator_name,
+                    surface.fallback_used, load_factors=surface.load_factors, method=surface.method)
+    largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
+    result.summary = summarize(result, max(abs(surface.approach), comm.allreduce(largest, op=MPI.MAX)))
+    result.summary["plan"] = plan.summary()
+    if plan.singular_edges:
+        add_edge_intensity(result, scene.geometry.half_length)
+    return result

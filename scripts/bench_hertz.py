@@ -15,57 +15,26 @@ import json
 import platform
 import time
 
-import numpy as np
 from mpi4py import MPI
 
-from contactpetsc.scene import scene_from_text
+from contactpetsc.builders import RIGID, build, hertz
 from contactpetsc.solver import solve
-
-SCENE = """
-title = "Hertz {n}"
-[geometry]
-type = "quadratic"
-radius_x = 50.8
-radius_y = 101.6
-[materials.body1]
-young_modulus = 2.099e5
-poisson_ratio = 0.3
-[materials.body2]
-young_modulus = 2.099e5
-poisson_ratio = 0.3
-[load]
-normal_force = 88960.0
-[blanket]
-size_x = 10.16
-size_y = 10.16
-patches_x = {n}
-patches_y = {n}
-[solver]
-method = "active-set"
-operator = "{operator}"
-linear_solver = "{linear_solver}"
-preconditioner = "{preconditioner}"
-rtol = {rtol}
-{friction}
-"""
 
 # friction variants: none; mu = 0.5 between identical bodies (K2 = 0: the
 # Cerruti operator is skipped, the cost must equal the frictionless run);
 # mu = 0.5 with a rigid body 2 (K2 != 0, the paper's Fig. 4e set-up)
 FRICTION = {
-    "none": "",
-    "mu0.5-K2=0": "[friction]\ncoefficient = 0.5\ncompare_frictionless = false",
-    "mu0.5-rigid2": "[friction]\ncoefficient = 0.5\ncompare_frictionless = false",
+    "none": None,
+    "mu0.5-K2=0": {"coefficient": 0.5, "compare_frictionless": False},
+    "mu0.5-rigid2": {"coefficient": 0.5, "compare_frictionless": False},
 }
 
 
 def run_case(n, operator, linear_solver, rtol, comm, friction="none", preconditioner="fourier"):
-    text = SCENE.format(n=n, operator=operator, linear_solver=linear_solver, rtol=rtol,
-                        friction=FRICTION[friction], preconditioner=preconditioner)
-    if friction == "mu0.5-rigid2":
-        text = text.replace("[materials.body2]\nyoung_modulus = 2.099e5\npoisson_ratio = 0.3",
-                            "[materials.body2]\nrigid = true")
-    scene = scene_from_text(text)
+    solver = {"method": "active-set", "operator": operator, "linear_solver": linear_solver,
+              "preconditioner": preconditioner, "rtol": rtol}
+    extra = {"body2": RIGID} if friction == "mu0.5-rigid2" else {}
+    scene = build(hertz(n, solver=solver, friction=FRICTION[friction], **extra))
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)

@@ -40,33 +40,14 @@ RADII, FORCE, SIZE = (50.8, 101.6), 88960.0, 10.16
 E, NU = 2.099e5, 0.3
 
 
-def scene_text(n, method, preconditioner="auto"):
-    return f"""
-title = "Hertz {n}"
-[geometry]
-type = "quadratic"
-radius_x = {RADII[0]}
-radius_y = {RADII[1]}
-[materials.body1]
-young_modulus = {E}
-poisson_ratio = {NU}
-[materials.body2]
-young_modulus = {E}
-poisson_ratio = {NU}
-[load]
-normal_force = {FORCE}
-[blanket]
-size_x = {SIZE}
-size_y = {SIZE}
-patches_x = {n}
-patches_y = {n}
-[solver]
-method = "{method}"
-operator = "fft"
-preconditioner = "{preconditioner}"
-rtol = 1e-10
-gap_tolerance = 1e-9
-"""
+def hertz_scene(n, method, preconditioner="auto", operator="fft", size=SIZE):
+    """The paper's Hertz case on an ``n x n`` blanket of side ``size`` (contactpetsc.builders)."""
+    sys.path.insert(0, ROOT)
+    from contactpetsc.builders import build, hertz
+
+    return build(hertz(n, size=size, radius_x=RADII[0], radius_y=RADII[1], force=FORCE,
+                       solver={"method": method, "operator": operator, "preconditioner": preconditioner,
+                               "rtol": 1e-10, "gap_tolerance": 1e-9}))
 
 
 def exact():
@@ -98,11 +79,10 @@ def case_ours(n, method):
     sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
-    from contactpetsc.scene import scene_from_text
     from contactpetsc.solver import solve
 
     comm = MPI.COMM_WORLD
-    scene = scene_from_text(scene_text(n, method))
+    scene = hertz_scene(n, method)
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)
@@ -159,11 +139,11 @@ def case_skips(n):
     from mpi4py import MPI
 
     from contactpetsc.io import write_result
-    from contactpetsc.scene import Friction, OutputSettings, scene_from_text
+    from contactpetsc.scene import Friction, OutputSettings
     from contactpetsc.solver import solve
 
     comm = MPI.COMM_SELF
-    base = scene_from_text(scene_text(n, "auto"))
+    base = hertz_scene(n, "auto")
     rows = {}
     for label, scene in (("frictionless", base),
                          ("mu 0.5, identical bodies (K2 = 0)",
@@ -175,7 +155,7 @@ def case_skips(n):
                        "cerruti_term": "k2" in result.summary.get("friction", {}) and
                        result.summary["friction"]["k2"] != 0.0}
     # symmetry: the dense operator on the quarter blanket (64 x 64, the dense limit) against the whole one
-    dense = scene_from_text(scene_text(64, "active-set").replace('operator = "fft"', 'operator = "dense"'))
+    dense = hertz_scene(64, "active-set", operator="dense")
     for label, symmetry in (("dense 64^2, symmetry reduced", "auto"), ("dense 64^2, whole blanket", "none")):
         scene = dataclasses.replace(dense, solver=dataclasses.replace(dense.solver, symmetry=symmetry))
         started = time.perf_counter()
@@ -196,8 +176,7 @@ def case_skips(n):
         rows[label] = {"time": time.perf_counter() - started, "setup": solved.summary["setup_time"],
                        "singular_coefficients": scene.grid.nx * scene.grid.ny ** 2 if edges == "singular" else 0}
     # trimming: the Hertz case on a blanket twice as wide (20 mm), 1024^2, trimmed and whole
-    wide = scene_from_text(scene_text(1024, "auto").replace(f"size_x = {SIZE}", "size_x = 20.0")
-                           .replace(f"size_y = {SIZE}", "size_y = 20.0"))
+    wide = hertz_scene(1024, "auto", size=20.0)
     for label, trim in (("1024^2 on a 20 mm blanket, trimmed", "auto"), ("1024^2 on a 20 mm blanket, whole", "none")):
         scene = dataclasses.replace(wide, solver=dataclasses.replace(wide.solver, trim=trim))
         started = time.perf_counter()

@@ -24,12 +24,18 @@ sys.path.insert(0, ROOT)
 
 from mpi4py import MPI  # noqa: E402
 
+from contactpetsc.builders import build, roller  # noqa: E402
 from contactpetsc.influence.singular import EdgeWeight  # noqa: E402
 from contactpetsc.scene import Analysis  # noqa: E402
 from contactpetsc.solver import solve  # noqa: E402
-from tests.helpers import roller_scene  # noqa: E402
 
 COMM = MPI.COMM_WORLD
+
+
+def roller_scene(nx, ny, size_x=3.2, edge_elements="constant", spacing_y="uniform", operator="auto"):
+    """The paper's rigid roller (R 50.8 mm, length 12.7 mm, 26.7 kN) on steel."""
+    return build(roller(nx, ny, size_x, edge_elements=edge_elements, spacing_y=spacing_y,
+                        solver={"operator": operator}))
 
 
 def say(text=""):

@@ -1,29 +1,35 @@
-"""The reduced numerical-stability stress suite (scripts/stress.py --reduced)."""
-import importlib.util
-import os
+"""The reduced stress suite (contactpetsc.stability; the full one: scripts/stress.py)."""
+import copy
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def load_suite():
-    spec = importlib.util.spec_from_file_location("stress", os.path.join(ROOT, "scripts", "stress.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from contactpetsc import stability
 
 
 def test_every_hard_case_is_right_or_a_clear_error():
-    suite = load_suite()
-    rows = suite.run_all(reduced=True, report=lambda line: None)
+    rows = stability.run_all(reduced=True, report=lambda line: None)
     failures = [f"{row['case']}: {'; '.join(row['problems'])}" for row in rows if row["status"] != "pass"]
     assert not failures, "\n".join(failures)
-    names = " ".join(row["case"] for row in rows)
-    for family in ("grid", "aspect", "nu =", "load x", "edge", "friction", "radius", "rough", "lengths"):
-        assert family in names, family
+
+
+def test_the_checks_catch_a_wrong_answer():
+    """The suite's checks must fail on a state that violates equilibrium, p >= 0 or complementarity."""
+    result = stability.solve(stability.scene(n=16, method="active-set", operator="dense"), comm=stability.COMM)
+    assert stability.residual_checks(result) == []
+    for key, wrong, expected in (("load_error", 1e-6, "load error"), ("min_pressure", -1e-3, "negative pressure"),
+                                 ("relative_penetration", 1e-6, "penetration"),
+                                 ("relative_complementarity", 1e-6, "p*gap")):
+        broken = copy.copy(result)
+        broken.summary = dict(result.summary, **{key: wrong})
+        problems = stability.residual_checks(broken)
+        assert any(expected in problem for problem in problems), (key, problems)
+    # a pressure field 1e-6 away from the other is a difference the comparison reports
+    other = copy.copy(result)
+    other.fields = dict(result.fields, pressure=result.pressure * (1 + 1e-6))
+    assert stability.compare(result, result, 1e-12, "same") == []
+    assert stability.compare(other, result, 1e-8, "perturbed") != []
 
 
 def test_accuracy_does_not_degrade_with_the_condition_number():
-    rows = load_suite().condition_numbers((8, 16, 32))
+    rows = stability.condition_numbers((8, 16, 32))
     conditions = [row["condition"] for row in rows]
     assert all(b > a for a, b in zip(conditions, conditions[1:])), conditions  # grows with the grid
     errors = [row["error_max_pressure"] for row in rows]

@@ -1,0 +1,188 @@
+"""The package's shape: an acyclic import graph, a CG without PETSc, short functions, no cross imports."""
+import ast
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PACKAGE = os.path.join(ROOT, "contactpetsc")
+LONGEST_FUNCTION = 60
+
+
+def _modules():
+    """``{module name: path}`` of every module of the package."""
+    modules = {}
+    for folder, _, files in os.walk(PACKAGE):
+        for name in files:
+            if name.endswith(".py"):
+                path = os.path.join(folder, name)
+                parts = os.path.relpath(path, ROOT)[:-3].split(os.sep)
+                if parts[-1] == "__init__":
+                    parts = parts[:-1]
+                modules[".".join(parts)] = path
+    return modules
+
+
+def _imported(module, path, tree):
+    """Every module that ``module`` imports anywhere in its file (deferred imports inside functions too)."""
+    is_package = path.endswith("__init__.py")
+    package = module if is_package else module.rpartition(".")[0]
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                stem = ".".join(base + ([node.module] if node.module else []))
+            else:
+                stem = node.module
+            names.add(stem)
+            # "from . import x" / "from .influence import dense": x may be a module
+            names.update(f"{stem}.{alias.name}" for alias in node.names)
+    return names
+
+
+def import_graph():
+    modules = _modules()
+    graph = {}
+    for module, path in modules.items():
+        with open(path) as stream:
+            tree = ast.parse(stream.read())
+        graph[module] = sorted(name for name in _imported(module, path, tree) if name in modules and name != module)
+    return graph
+
+
+def _find_cycle(graph):
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for target in graph[node]:
+            if state.get(target) == "open":
+                return stack[stack.index(target):] + [target]
+            if target not in state:
+                found = visit(target)
+                if found:
+                    return found
+        state[node] = "done"
+        stack.pop()
+        return None
+
+    for node in graph:
+        if node not in state:
+            found = visit(node)
+            if found:
+                return found
+    return None
+
+
+def test_the_import_graph_is_acyclic():
+    graph = import_graph()
+    assert len(graph) > 30 and graph["contactpetsc.solver.cg"], "the graph was not built"
+    cycle = _find_cycle(graph)
+    assert cycle is None, " -> ".join(cycle)
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _find_cycle({"a": ["b"], "b": ["c"], "c": ["a"]}) == ["a", "b", "c", "a"]
+    assert _find_cycle({"a": ["b"], "b": [], "c": ["a", "b"]}) is None
+
+
+def test_no_private_names_are_imported_across_modules():
+    modules = _modules()
+    offenders = []
+    for module, path in modules.items():
+        with open(path) as stream:
+            tree = ast.parse(stream.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("contactpetsc")):
+                offenders += [f"{module}: {alias.name}" for alias in node.names
+                              if alias.name.startswith("_") and alias.name != "__version__"]
+    assert not offenders, offenders
+
+
+BLOCK_PETSC = """
+import sys
+
+class NoPetsc:
+    def find_spec(self, name, path=None, target=None):
+        if name == "petsc4py" or name.startswith("petsc4py."):
+            raise ImportError("petsc4py is blocked in this test")
+        return None
+
+sys.meta_path.insert(0, NoPetsc())
+"""
+
+
+def _run_without_petsc(code):
+    completed = subprocess.run([sys.executable, "-c", BLOCK_PETSC + code], capture_output=True, text=True,
+                               timeout=300, cwd=ROOT)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    return completed.stdout
+
+
+def test_the_constrained_cg_loads_and_solves_without_petsc():
+    output = _run_without_petsc("""
+import contactpetsc.solver.cg
+from mpi4py import MPI
+from contactpetsc.builders import build, hertz
+from contactpetsc.solver import solve
+result = solve(build(hertz(64, solver={"operator": "fft", "method": "cg"})), comm=MPI.COMM_SELF)
+assert "petsc4py" not in sys.modules
+print(result.summary["method"], result.summary["reference"]["error_max_pressure"])
+""")
+    method, error = output.split()
+    assert method == "cg" and float(error) < 2e-3, output
+
+
+def test_the_petsc_block_is_real():
+    """The same harness must fail where PETSc is needed (the active set's KSP)."""
+    completed = subprocess.run([sys.executable, "-c", BLOCK_PETSC + "import contactpetsc.solver.active_set"],
+                               capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert completed.returncode != 0 and "petsc4py is blocked" in completed.stderr, completed.stderr
+
+
+def test_solver_package_only_re_exports():
+    with open(os.path.join(PACKAGE, "solver", "__init__.py")) as stream:
+        tree = ast.parse(stream.read())
+    for index, node in enumerate(tree.body):
+        is_docstring = index == 0 and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+        is_all = isinstance(node, ast.Assign) and [t.id for t in node.targets] == ["__all__"]
+        assert is_docstring or is_all or isinstance(node, (ast.Import, ast.ImportFrom)), ast.dump(node)[:200]
+
+
+def test_no_function_is_longer_than_sixty_lines():
+    long = []
+    for module, path in _modules().items():
+        with open(path) as stream:
+            tree = ast.parse(stream.read())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                if length > LONGEST_FUNCTION:
+                    long.append(f"{module}.{node.name}: {length} lines")
+    assert not long, long
+
+
+@pytest.mark.parametrize("folder, forbidden", [("tests", "scripts"), ("scripts", "tests")])
+def test_tests_and_scripts_do_not_import_each_other(folder, forbidden):
+    offenders = []
+    for dirpath, _, files in os.walk(os.path.join(ROOT, folder)):
+        for name in files:
+            if not name.endswith(".py"):
+                continue
+            path = os.path.join(dirpath, name)
+            with open(path) as stream:
+                source = stream.read()
+            for node in ast.walk(ast.parse(source)):
+                names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                         else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+                offenders += [f"{path}: {n}" for n in names if n == forbidden or n.startswith(forbidden + ".")]
+            if f"{forbidden}/" in source and "spec_from_file_location" in source:
+                offenders.append(f"{path}: loads a file from {forbidden}/")
+    assert not offenders, offenders

@@ -1,9 +1,10 @@
 """The contact boundary fit of eqs. (31)-(32)."""
 import numpy as np
+from mpi4py import MPI
 from numpy.testing import assert_allclose
 
 from contactpetsc.boundary import contact_boundary, fit_ellipse, line_boundary
-from contactpetsc.grid import Grid
+from contactpetsc.builders import build, flat_punch
 from contactpetsc.solver import solve
 from tests.helpers import hertz_scene, roller_scene
 
@@ -67,5 +68,12 @@ def test_roller_boundary_is_fitted_across_the_axis_only():
 
 
 def test_no_fit_for_a_flat_punch():
-    grid = Grid(4, 4, 1.0, 1.0)
-    assert contact_boundary(grid, np.ones(grid.shape), along_x=False, along_y=False)["points"].shape == (0, 2)
+    """A rigid flat punch touches everywhere and all four blanket edges are its own: nothing to fit."""
+    result = solve(build(flat_punch(12, 8, length=6.0, width=2.0, edge_elements="constant")), comm=MPI.COMM_SELF)
+    assert result.summary["contact_patches"] == result.grid.size  # the whole face carries load
+    assert result.summary["contact_boundary"] is None
+    assert result.boundary_points.shape == (0, 2)
+    # the same fit on a Hertz contact of the same blanket does find a boundary
+    hertz = contact_boundary(result.grid, np.maximum(1.0 - result.grid.x[:, None] ** 2 / 4.0
+                                                     - result.grid.y[None, :] ** 2, 0.0), True, True)
+    assert len(hertz["points"]) > 0

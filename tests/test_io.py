@@ -21,7 +21,9 @@ REQUIRED_SUMMARY_KEYS = ["max_pressure", "approach", "total_load", "contact_area
 def written(tmp_path_factory):
     directory = tmp_path_factory.mktemp("out")
     scene = hertz_scene(n=12, ny=9, size=10.16, size_y=12.0, output=str(directory))
-    result = solve(scene, comm=MPI.COMM_SELF)
+    monitored = []
+    result = solve(scene, comm=MPI.COMM_SELF, monitor=lambda record: monitored.append(record.as_dict()))
+    result.monitored = monitored  # what the monitor saw, while the solve ran
     paths = write_result(result)
     return result, directory, paths
 
@@ -106,8 +108,17 @@ def test_summary_json_has_the_documented_keys(written):
         assert key in summary, key
     assert summary["max_pressure"] == result.summary["max_pressure"]
     assert summary["units"]["fields"]["pressure"] == "MPa" and summary["units"]["length"] == "mm"
-    assert summary["active_set_iterations"] == len(summary["history"])
-    assert summary["ksp_iterations"] == sum(step["ksp_iterations"] for step in summary["history"])
+    # the history read back is what the monitor saw during the solve, and it ends converged
+    assert summary["history"] == result.monitored
+    assert summary["active_set_iterations"] == len(result.monitored) >= 2
+    assert summary["history"][-1]["converged"] and summary["history"][-1]["left"] == 0
+    assert summary["history"][-1]["approach"] == summary["approach"]
+    ksp = sum(step["ksp_iterations"] for step in result.monitored)
+    assert summary["ksp_iterations"] == ksp > 0
+    # independently of the records, from the operator's own counter: GMRES applies the operator once per
+    # KSP iteration and at most once for its initial residual, each step once more for the displacement
+    steps = len(result.monitored)
+    assert ksp + steps <= summary["matvecs"] <= ksp + 2 * steps, (summary["matvecs"], ksp, steps)
 
 
 def test_only_requested_outputs_are_written(tmp_path):

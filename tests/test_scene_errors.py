@@ -1,6 +1,7 @@
 """Bad scene fields: one clear message, a non-zero exit, no traceback, no hang."""
 import copy
 import os
+import re
 import subprocess
 import sys
 
@@ -14,6 +15,7 @@ from contactpetsc.solver import solve
 from tests.helpers import small_scene_dict, to_toml
 
 TIMEOUT = 120
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _set(path, value):
@@ -106,6 +108,17 @@ BAD_FIELDS = [
     ("unknown method", _set("solver.method", "newton"), "solver.method"),
     ("elastic roller", lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 10.16}),
      "materials"),
+    ("critical slope without a roller", _set("analysis.critical_slope", True), "analysis.critical_slope"),
+    ("critical slope tolerance out of range", _set("analysis.critical_slope_rtol", 1.5),
+     "analysis.critical_slope_rtol"),
+    ("unknown analysis", _set("analysis.critical_load", True), "analysis.critical_load"),
+    ("inline heights that are not numbers", _set("geometry", {"type": "height_map", "heights": [["a", "b"]]}),
+     "geometry.heights"),
+    ("inline heights of the wrong shape", _set("geometry", {"type": "height_map", "heights": [[0.0] * 8] * 7}),
+     "geometry.heights"),
+    ("both a height file and inline heights",
+     _set("geometry", {"type": "height_map", "file": "surface.npy", "heights": [[0.0] * 8] * 8}),
+     "geometry.heights"),
     ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                                               s["solver"].update(preconditioner="fourier")),
      "solver.preconditioner"),
@@ -132,8 +145,16 @@ def run_cli(args, ranks=None, cwd=None):
     return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd)
 
 
-def test_at_least_fifteen_bad_fields_are_covered():
-    assert len(BAD_FIELDS) >= 15
+def test_bad_fields_cover_every_table_of_the_scene_format():
+    """Every table that the README's scene-file table documents has bad-field cases here."""
+    with open(os.path.join(ROOT, "README.md")) as stream:
+        readme = stream.read()
+    fields = readme[readme.index("## Scene files (TOML)"):readme.index("Scenes in `configs/`")]
+    documented = set(re.findall(r"^\| `([a-z_]+)\.", fields, re.M))
+    covered = {key.split(".")[0] for _, _, key in BAD_FIELDS}
+    assert len(documented) >= 8, documented
+    assert documented <= covered, f"no bad-field case for: {sorted(documented - covered)}"
+    assert len({key for _, _, key in BAD_FIELDS}) >= 30
 
 
 @pytest.mark.parametrize("case, change, key", BAD_FIELDS, ids=[c[0] for c in BAD_FIELDS])

@@ -9,16 +9,29 @@ from .operator import InfluenceOperator
 OPERATOR_KINDS = ("dense", "fft")
 
 
-def make_operator(kind, grid, comm, kernel, edge_weight=None):
+def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
     """Build the influence operator ``kind`` ('dense' or 'fft'). Collective.
 
     ``kernel`` is a :class:`ContactKernel`, or a number ``K1`` (1/MPa) for
     the frictionless kernel.  With an ``edge_weight``
     (:class:`~contactpetsc.influence.singular.EdgeWeight`) the unknowns are
-    the ``p'`` of the singular edge elements (eq. (25)).
+    the ``p'`` of the singular edge elements (eq. (25)).  With ``split`` a
+    coupled kernel is kept as its symmetric and skew parts
+    (:class:`~contactpetsc.influence.split.SplitInfluence`).
     """
     if not isinstance(kernel, ContactKernel):
         kernel = ContactKernel(kernel)
+    if split and not kernel.is_even and edge_weight is None:
+        from .split import SplitInfluence
+
+        normal = make_operator(kind, grid, comm, kernel.normal_part())
+        if kind == "fft":
+            from .fft import FFTInfluence
+
+            cerruti = FFTInfluence(grid, comm, kernel.cerruti_part(), share_buffers_with=normal)
+        else:
+            cerruti = make_operator(kind, grid, comm, kernel.cerruti_part())
+        return SplitInfluence(normal, cerruti, kernel)
     if edge_weight is not None:
         from .singular import SingularDenseInfluence, SingularFFTInfluence
 

@@ -51,7 +51,7 @@ class FFTInfluence(InfluenceOperator):
 
     name = "fft"
 
-    def __init__(self, grid, comm, kernel):
+    def __init__(self, grid, comm, kernel, share_buffers_with=None):
         super().__init__(grid, comm, kernel)
         nx, ny = grid.shape
         self._n_freq_y = ny + 1
@@ -59,12 +59,22 @@ class FFTInfluence(InfluenceOperator):
         layout = self.layout
         if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
             raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
+        # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
+        # either is stored as one real array
+        self._imaginary = kernel.is_odd
         self.spectrum = self._kernel_spectrum()
+        self._serial = comm.Get_size() == 1
+        other = share_buffers_with
+        if other is not None and other.grid == grid and other.comm is comm:
+            # products of two operators on one grid never overlap: one set of work buffers
+            self._padded = other._padded
+            if not self._serial:
+                self._rows_hat, self._cols_hat = other._rows_hat, other._cols_hat
+            return
         cols = self._data.col_count
         # the x-transform works in place in one padded buffer; on one rank the
         # transposes are the identity and no slab buffers are needed
         self._padded = np.empty((2 * nx, cols), dtype=complex)
-        self._serial = comm.Get_size() == 1
         if not self._serial:
             self._rows_hat = np.empty((layout.row_count, self._n_freq_y), dtype=complex)
             self._cols_hat = np.empty((nx, cols), dtype=complex)
@@ -89,6 +99,11 @@ class FFTInfluence(InfluenceOperator):
         for start in range(0, len(offsets_x), ROW_BLOCK):
             rows = slice(start, min(start + ROW_BLOCK, len(offsets_x)))
             block = self.kernel(-offsets_x[rows, None], -offsets_y[None, :], grid.half_x, grid.half_y)
+            if self._imaginary:
+                # the padded indices nx (x) and ny (y) are their own mirror images and never reached by
+                # a linear convolution: 0 there makes the table exactly odd, its spectrum imaginary
+                block[:, ny] = 0.0
+                block[padded.row_start + start + np.arange(block.shape[0]) == nx, :] = 0.0
             rows_hat[rows] = scipy.fft.rfft(block, axis=1)
         if self.comm.Get_size() == 1:
             cols_hat = rows_hat
@@ -97,9 +112,11 @@ class FFTInfluence(InfluenceOperator):
             padded.rows_to_columns(rows_hat, cols_hat)
         del rows_hat
         self._fft_in_place(cols_hat)
-        # an even kernel has a real spectrum: keep it real (half the memory
-        # and a cheaper product)
-        return np.ascontiguousarray(cols_hat.real) if self.kernel.is_even else cols_hat
+        # an even kernel has a real spectrum, an odd one an imaginary one: keep one real array (half the
+        # memory and a cheaper product)
+        if self.kernel.is_even:
+            return np.ascontiguousarray(cols_hat.real)
+        return np.ascontiguousarray(cols_hat.imag) if self._imaginary else cols_hat
 
     def _apply(self, pressure, out):
         self._convolve(pressure, out, self.spectrum)
@@ -122,6 +139,8 @@ class FFTInfluence(InfluenceOperator):
             padded /= spectrum
         else:
             padded *= spectrum
+            if self._imaginary:
+                padded *= 1j
         # the inverse transform as conj(FFT(conj(.))) / (2 nx): in place too
         np.conjugate(padded, out=padded)
         self._fft_in_place(padded)
@@ -155,6 +174,8 @@ class FFTInfluence(InfluenceOperator):
         (:mod:`contactpetsc.influence.fourier`).  It divides by the kernel's
         spectrum; no second spectrum is stored.
         """
+        if self._imaginary:
+            raise ValueError("the Cerruti term alone has no circulant inverse to precondition with")
         if out is None:
             out = np.empty(self.layout.local_shape)
         self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,

@@ -10,6 +10,7 @@ active patches, the active set's GMRES.  With it the iteration counts hardly
 grow with the grid.
 """
 from .fft import FFTInfluence
+from .split import SplitInfluence
 
 
 class FourierInverse:
@@ -27,10 +28,12 @@ class FourierInverse:
     """
 
     def __init__(self, operator):
-        if isinstance(operator, FFTInfluence):
-            self.fft = operator
+        # a split coupled operator is preconditioned by its symmetric part's inverse
+        base = operator.normal if isinstance(operator, SplitInfluence) else operator
+        if isinstance(base, FFTInfluence):
+            self.fft = base
         else:
-            self.fft = FFTInfluence(operator.grid, operator.comm, operator.kernel)
+            self.fft = FFTInfluence(base.grid, base.comm, base.kernel)
         self.unknown_scale = operator.preconditioner_scale()
         self.layout = self.fft.layout
         self.count = 0

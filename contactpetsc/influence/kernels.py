@@ -140,6 +140,19 @@ class ContactKernel:
         """True when the kernel is even in x and y (no friction term)."""
         return self.k2 == 0.0
 
+    @property
+    def is_odd(self):
+        """True for the Cerruti term alone (``k1 = 0``): odd under ``(x, y) -> (-x, -y)``."""
+        return self.k1 == 0.0 and self.k2 != 0.0
+
+    def normal_part(self):
+        """``K1 F``: the symmetric (Boussinesq) part."""
+        return ContactKernel(self.k1)
+
+    def cerruti_part(self):
+        """``K2 F'``: the skew (Cerruti) part; its matrix is antisymmetric on a uniform blanket."""
+        return ContactKernel(0.0, self.k2, self.direction)
+
     def __call__(self, offset_x, offset_y, half_x, half_y):
         value = self.k1 * boussinesq_patch(offset_x, offset_y, half_x, half_y)
         if self.k2 != 0.0:

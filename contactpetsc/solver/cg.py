@@ -58,12 +58,34 @@ class _State:
     worst_penetration: float
 
 
+def nested_start(layout, comm, gap, solve_coarse):
+    """The solution on the grid with half the patches along each axis, prolonged; None where it does not apply.
+
+    The coarse problem has the 2 x 2 averages of the gap ``gap`` (local flat
+    rows of ``layout``); ``solve_coarse(coarse_grid, coarse_gap)`` returns
+    its local pressure.  Each coarse patch's pressure goes on its four
+    children (the same load).  Applies from ``2 * COARSEST`` patches a side
+    with even counts.  Collective.
+    """
+    grid = layout.grid
+    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * COARSEST):
+        return None
+    coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
+    fine_gap = layout.allgather(comm, gap.reshape(layout.local_shape))
+    coarse_gap = fine_gap.reshape(coarse_grid.nx, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
+    coarse_layout = RowLayout.for_comm(coarse_grid, comm)
+    coarse_pressure = solve_coarse(coarse_grid, coarse_gap[coarse_layout.rows])
+    coarse_pressure = coarse_layout.allgather(comm, coarse_pressure.reshape(coarse_layout.local_shape))
+    fine = np.repeat(np.repeat(coarse_pressure, 2, axis=0), 2, axis=1)
+    return np.ascontiguousarray(fine[layout.rows]).ravel()
+
+
 class _Work:
     """The solve's work arrays, allocated once: eight fields of the local rows."""
 
-    def __init__(self, pressure):
+    def __init__(self, pressure, displacement=None):
         self.pressure = pressure
-        self.displacement = np.empty_like(pressure)
+        self.displacement = np.empty_like(pressure) if displacement is None else displacement
         self.direction, self.product, self.residual, self.z, self.trial = (np.zeros_like(pressure)
                                                                            for _ in range(5))
 
@@ -91,12 +113,23 @@ class ConstrainedCG:
         every iteration.
     nested : bool
         Start from the solution on the grid with half the patches.
+    start : tuple, optional
+        ``(pressure, displacement)``: a warm start (local flat arrays, the
+        displacement ``K p`` of that pressure), used instead of the nested
+        or uniform one; both arrays become the solver's own (they are
+        overwritten), and the solve may end at once if the start already
+        meets the tolerances.
+    inverse : FourierInverse, optional
+        A preconditioner built once for several solves (then
+        ``preconditioner`` is not read).
     """
 
     name = "cg"
 
-    def __init__(self, operator, gap, normal_force, settings, preconditioner="none", monitor=None, nested=True):
+    def __init__(self, operator, gap, normal_force, settings, preconditioner="none", monitor=None, nested=True,
+                 start=None, inverse=None):
         self.nested = nested
+        self.start = start
         self.coarse_iterations = []
         self.operator = operator
         self.comm = operator.comm
@@ -106,7 +139,9 @@ class ConstrainedCG:
         self.preconditioner = preconditioner
         self.monitor = monitor
         self.area = operator.grid.patch_area
-        self.inverse = FourierInverse(operator) if preconditioner == "fourier" else None
+        if inverse is None and preconditioner == "fourier":
+            inverse = FourierInverse(operator)
+        self.inverse = inverse
 
     @property
     def preconditioner_applications(self):
@@ -123,29 +158,25 @@ class ConstrainedCG:
     def _initial_pressure(self):
         """Uniform, or (nested iteration) the solution on the grid with half the patches, prolonged.
 
-        The coarse problem has the 2 x 2 averages of the gap; it is solved to
-        a loose tolerance, itself starting from a coarser one, down to
-        ``COARSEST`` patches a side.  The fine iteration then mostly adjusts
-        the contact boundary, so its count hardly grows with the grid.
+        The coarse problem is solved to a loose tolerance, itself starting
+        from a coarser one, down to ``COARSEST`` patches a side.  The fine
+        iteration then mostly adjusts the contact boundary, so its count
+        hardly grows with the grid.
         """
-        grid, comm, layout = self.operator.grid, self.comm, self.operator.layout
+        grid = self.operator.grid
         uniform = np.full(self.gap.shape, self.normal_force / (self.area * grid.size))
-        if not (self.nested and grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * COARSEST):
+        if not self.nested:
             return uniform
-        coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
-        fine_gap = layout.allgather(comm, self.gap.reshape(layout.local_shape))
-        coarse_gap = fine_gap.reshape(coarse_grid.nx, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
-        coarse_layout = RowLayout.for_comm(coarse_grid, comm)
-        coarse_operator = FFTInfluence(coarse_grid, comm, self.operator.kernel)
+        fine = nested_start(self.operator.layout, self.comm, self.gap, self._solve_coarse)
+        return uniform if fine is None else fine
+
+    def _solve_coarse(self, coarse_grid, coarse_gap):
+        coarse_operator = FFTInfluence(coarse_grid, self.comm, self.operator.kernel)
         loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, COARSE_RTOL))
-        coarse = ConstrainedCG(coarse_operator, coarse_gap[coarse_layout.rows], self.normal_force, loose,
-                               self.preconditioner)
+        coarse = ConstrainedCG(coarse_operator, coarse_gap, self.normal_force, loose, self.preconditioner)
         outcome = coarse.solve()
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
-        coarse_pressure = coarse_layout.allgather(comm, outcome.pressure.reshape(coarse_layout.local_shape))
-        # each coarse patch's pressure on its four children: the same load
-        fine = np.repeat(np.repeat(coarse_pressure, 2, axis=0), 2, axis=1)
-        return np.ascontiguousarray(fine[layout.rows]).ravel()
+        return outcome.pressure
 
     # -- one iteration, in steps ----------------------------------------
     def _measure(self, work):
@@ -244,11 +275,17 @@ class ConstrainedCG:
     # -- the iteration --------------------------------------------------
     def solve(self):
         """Iterate to convergence; the work arrays are allocated once (8 fields). Collective."""
-        work = _Work(self._initial_pressure())
-        self.operator.apply(work.pressure, out=work.displacement.reshape(self.operator.layout.local_shape))
+        warm = self.start is not None
+        if not warm:
+            work = _Work(self._initial_pressure())
+            self.operator.apply(work.pressure, out=work.displacement.reshape(self.operator.layout.local_shape))
+        else:
+            work = _Work(*self.start)
+            self.start = None
         outcome = MethodOutcome()
         search = {"previous_g": 1.0, "conjugate": False}
-        previous_contact = None
+        # a warm start is the previous state itself: the first iteration may already be the last
+        previous_contact = work.pressure > 0.0 if warm else None
         for step in range(1, self.settings.max_cg_iterations + 1):
             started = time.perf_counter()
             state = self._measure(work)

@@ -63,7 +63,7 @@ class _Printer:
                 f"entered {record.entered:6d}  residual {record.residual:.2e}  "
                 f"approach {record.approach:.9g} mm  {record.wall_time:7.2f} s")
         counters = record.counters if self.verbose else {k: v for k, v in record.counters.items()
-                                                          if k == "ksp_iterations"}
+                                                          if k.endswith("_iterations")}
         line += "".join(f"  {name.replace('_iterations', '')} {_counter(value)}" for name, value in counters.items())
         print(line, flush=True)
 

@@ -13,6 +13,8 @@ Plain Python and numpy: no PETSc.
 """
 from dataclasses import dataclass, field
 
+from scipy.fft import next_fast_len
+
 from .errors import SceneError
 from .geometry import QuadraticGap
 from .influence.kernels import ContactKernel
@@ -93,6 +95,10 @@ class SolvePlan:
         ``"cg"`` or ``"active-set"``.
     symmetry : tuple
         Mirror axes of a symmetry reduction (``("x",)``, ``("x", "y")``), or ``()``.
+    split_operator : bool
+        Keep the coupled kernel's symmetric and skew parts apart (the fixed point).
+    fallback : str or None
+        The method that takes over when ``method`` reports that it cannot converge.
     trim : bool
         Try solving on the part of the blanket where contact is possible.
     frictionless_comparison : bool
@@ -108,6 +114,8 @@ class SolvePlan:
     preconditioner: str
     method: str
     symmetry: tuple = ()
+    split_operator: bool = False
+    fallback: str = None
     trim: bool = False
     singular_edges: bool = False
     frictionless_comparison: bool = False
@@ -118,6 +126,7 @@ class SolvePlan:
     def summary(self):
         """The plan for ``summary.json``: each choice with its reason, and what is skipped."""
         choices = {"operator": self.operator, "preconditioner": self.preconditioner, "method": self.method,
+                   "fallback": self.fallback,
                    "symmetry": list(self.symmetry), "trim": self.trim,
                    "frictionless_comparison": self.frictionless_comparison}
         document = {name: {"choice": value, "reason": self.reasons.get(name, "")} for name, value in choices.items()}
@@ -149,15 +158,19 @@ def make_plan(scene, comm, kernel=None, trim=True):
     preconditioner, reasons["preconditioner"] = resolve_preconditioner(settings, grid)
     symmetry, reasons["symmetry"] = _symmetry(scene, kernel, operator, comm)
     method, reasons["method"] = _method(scene, kernel, reduced=bool(symmetry))
-    if method == "cg" and settings.petsc_options:
+    if method in ("cg", "fixed-point") and settings.petsc_options:
         first = sorted(settings.petsc_options)[0]
         raise SceneError(f"solver.petsc_options.{first}",
-                         "PETSc options apply to the KSP of the active-set method, but solver.method resolves "
-                         "to 'cg' here: set solver.method = 'active-set'")
+                         f"PETSc options apply to the KSP of the active-set method, but solver.method resolves "
+                         f"to '{method}' here: set solver.method = 'active-set'")
     trimmed, reasons["trim"] = _trim(scene, kernel, operator) if trim else (False, "a solve made by trimming")
     comparison, reasons["frictionless_comparison"] = _comparison(scene, kernel)
-    return SolvePlan(kernel, operator, preconditioner, method, symmetry, trimmed, scene.singular_edges, comparison,
-                     scene.analysis.critical_slope, reasons, _skipped(scene, kernel))
+    # a method chosen by "auto" may hand over to the reference; one the scene names reports its failure
+    fallback = "active-set" if method == "fixed-point" and settings.method == "auto" else None
+    reasons["fallback"] = ("the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
+                           if fallback else "none")
+    return SolvePlan(kernel, operator, preconditioner, method, symmetry, method == "fixed-point", fallback, trimmed,
+                     scene.singular_edges, comparison, scene.analysis.critical_slope, reasons, _skipped(scene, kernel))
 
 
 def _method(scene, kernel, reduced):
@@ -166,9 +179,12 @@ def _method(scene, kernel, reduced):
         return settings.method, "solver.method"
     if reduced:
         return "active-set", "the symmetry-reduced (folded) matrix is not symmetric"
-    reason = cg_unavailable(settings, scene.grid, scene.edge_elements, not kernel.is_even)
+    reason = cg_unavailable(settings, scene.grid, scene.edge_elements, coupled=False)
     if reason:
         return "active-set", reason
+    if not kernel.is_even:
+        return "fixed-point", ("friction coupled into the normal problem (K2 != 0): the Cerruti term lagged, "
+                               "each step a constrained CG")
     return "cg", "a symmetric positive definite operator"
 
 
@@ -197,7 +213,6 @@ def _trim(scene, kernel, operator):
         (scene.solver.trim != "auto", "solver.trim = 'none'"),
         (not grid.is_uniform, "a graded blanket"),
         (min(grid.nx, grid.ny) < TRIM_MIN, f"fewer than {TRIM_MIN} patches a side"),
-        (not kernel.is_even, "friction coupled into the normal problem"),
         (scene.singular_edges, "singular edge elements"),
         (not isinstance(scene.geometry, QuadraticGap), "the approach bound needs a quadratic gap"),
         (operator != "fft", "the dense operator"),
@@ -205,8 +220,9 @@ def _trim(scene, kernel, operator):
     if why_not:
         return False, why_not
     return True, (f"tried (summary 'trim' says whether it was worth it): a quadratic gap on {grid.nx} x {grid.ny} "
-                  f"patches is solved where f is below {TRIM_SAFETY} times the approach of a {TRIM_COARSE}^2 solve, "
-                  f"when that is under {TRIM_WORTH:.0%} of the blanket")
+                  f"patches is solved where f is below {TRIM_SAFETY} times the approach (plus, with coupled friction, "
+                  f"the largest Cerruti lift) of a {TRIM_COARSE}^2 solve, when that is under {TRIM_WORTH:.0%} of the "
+                  f"blanket")
 
 
 def _comparison(scene, kernel):
@@ -236,25 +252,39 @@ def _first_reason(conditions):
 def trim_box(possible, margin=TRIM_MARGIN, worth=TRIM_WORTH):
     """``(i0, i1, j0, j1)`` of the rows and columns where ``possible`` holds, with a margin, or None.
 
-    Even counts (so that the constrained CG can start from its nested
-    half-grid solution); None when nothing is possible or the part is not
-    under ``worth`` of the blanket.
+    Each side's count is made FFT-friendly (:func:`_fast_count`), so that
+    the part's padded transforms are fast and the constrained CG can start
+    from its nested half-grid solution; None when nothing is possible or the
+    part is not under ``worth`` of the blanket.
     """
     nx, ny = possible.shape
     rows, columns = possible.any(axis=1).nonzero()[0], possible.any(axis=0).nonzero()[0]
     if rows.size == 0:
         return None
-    i0, i1 = _even_span(max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, nx), nx)
-    j0, j1 = _even_span(max(columns[0] - margin, 0), min(columns[-1] + 1 + margin, ny), ny)
+    i0, i1 = _fast_span(max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, nx), nx)
+    j0, j1 = _fast_span(max(columns[0] - margin, 0), min(columns[-1] + 1 + margin, ny), ny)
     if (i1 - i0) * (j1 - j0) > worth * nx * ny:
         return None
     return int(i0), int(i1), int(j0), int(j1)
 
 
-def _even_span(start, stop, count):
-    if (stop - start) % 2 == 0:
-        return start, stop
-    return (start, stop + 1) if stop < count else (start - 1, stop)
+def _fast_count(needed, count):
+    """The smallest count >= ``needed`` (and <= ``count``) whose padded FFT length ``2 n`` is 5-smooth.
+
+    Preferably a multiple of 16, so that four nested levels halve evenly; a
+    prime factor in ``2 n`` (a part of 692 rows: 1384 = 8 * 173) makes the
+    transforms several times slower.
+    """
+    candidates = [n for n in range(needed, count + 1) if n % 2 == 0 and next_fast_len(2 * n) == 2 * n]
+    preferred = [n for n in candidates if n % 16 == 0]
+    return (preferred or candidates or [count])[0]
+
+
+def _fast_span(start, stop, count):
+    """Widen ``[start, stop)`` within ``[0, count)`` to a fast length (:func:`_fast_count`)."""
+    length = _fast_count(stop - start, count)
+    start = max(0, min(start - (length - (stop - start)) // 2, count - length))
+    return start, start + length
 
 
 __all__ = ["SolvePlan", "make_plan", "contact_kernel", "resolve_operator", "resolve_preconditioner",

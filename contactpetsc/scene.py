@@ -25,7 +25,7 @@ LINEAR_SOLVERS = ("gmres", "direct")
 PRECONDITIONERS = ("auto", "fourier", "none")
 EDGE_ELEMENTS = ("constant", "singular")
 SYMMETRY = ("auto", "none")
-METHODS = ("auto", "active-set", "cg")
+METHODS = ("auto", "active-set", "cg", "fixed-point")
 EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary", "boundary")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
@@ -500,6 +500,11 @@ def _check_combinations(geometry, grid, edge_elements, body1, body2, friction, s
         _check_singular_edges(geometry, grid, body1, body2, friction)
     if solver.method == "cg":
         _check_cg(solver, grid, edge_elements, body1, body2, friction)
+    if solver.method == "fixed-point":
+        reason = cg_unavailable(solver, grid, edge_elements, coupled=False)
+        if reason:
+            raise SceneError("solver.method", f"'fixed-point' solves a constrained CG per step, which needs a "
+                                              f"symmetric frictionless part: {reason}; use 'active-set' or 'auto'")
 
 
 def _read_analysis(table, geometry):

@@ -17,7 +17,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from mpi4py import MPI
 
+from ..errors import ConvergenceError
 from ..geometry import gap_on_block, gap_on_layout
 from ..grid import Grid, RowLayout
 from ..influence import make_operator
@@ -60,19 +62,29 @@ def solve_on(domain, monitor):
     method = make_method(plan.method, operator, domain.gap, scene.normal_force, scene.solver,
                          plan.preconditioner, monitor)
     set_up = time.perf_counter()
-    outcome = method.solve()
+    details, name = domain.details(), plan.method
+    try:
+        outcome = method.solve()
+    except ConvergenceError as error:
+        if plan.fallback is None:
+            raise
+        details["fallback"] = {"from": plan.method, "to": plan.fallback, "reason": str(error)}
+        name = plan.fallback
+        outcome = make_method(name, operator, domain.gap, scene.normal_force, scene.solver, plan.preconditioner,
+                              monitor).solve()
     solved = time.perf_counter()
     pressure_factors = operator.pressure_factors()
     surface = Surface(
-        *domain.embed(outcome), approach=outcome.approach, steps=outcome.steps, method=plan.method,
+        *domain.embed(outcome), approach=outcome.approach, steps=outcome.steps, method=name,
         operator_name=operator.name, fallback_used=outcome.fallback_used, pressure_factors=pressure_factors,
         # the areas are the load factors unless the unknowns are singular-element coefficients
         load_factors=operator.load_factors() if pressure_factors is not None else None,
         timings={"setup": set_up - started, "solve": solved - set_up, "total": solved - started,
                  "matvecs": operator.matvec_count,
                  "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
-                 "coarse_iterations": outcome.counters.get("coarse_iterations", [])},
-        details=domain.details())
+                 "coarse_iterations": outcome.counters.get("coarse_iterations", []),
+                 "inner_iterations": outcome.counters.get("inner_iterations")},
+        details=details)
     return surface
 
 
@@ -90,7 +102,8 @@ class WholeBlanket:
             from ..influence.singular import EdgeWeight
 
             edge_weight = EdgeWeight(self.scene.geometry.half_length, self.scene.grid.y_edges)
-        return make_operator(self.plan.operator, self.scene.grid, self.comm, self.plan.kernel, edge_weight)
+        return make_operator(self.plan.operator, self.scene.grid, self.comm, self.plan.kernel, edge_weight,
+                             split=self.plan.split_operator)
 
     def solve(self, monitor=None):
         return solve_on(self, monitor)
@@ -147,13 +160,19 @@ def domain_for(scene, plan, comm):
 class TrimmedPart:
     """The part of an oversized blanket where contact is possible, solved and embedded.
 
-    Exact, not an approximation: contact lies where ``f < delta`` (the
-    displacements are positive); ``delta`` is bounded by ``TRIM_SAFETY``
-    times the approach of a coarse solve.  If the part's approach is below
-    the bound, every patch outside the part has ``f >= bound > delta`` and a
-    positive gap, so the embedded pressures solve the whole blanket's problem
-    (whose solution is unique).  Otherwise, or if the contact reaches the
-    part's edge, :meth:`solve` returns None and the whole blanket is solved.
+    Exact, not an approximation.  Frictionless: contact lies where
+    ``f < delta`` (the displacements are positive); ``delta`` is bounded by
+    ``TRIM_SAFETY`` times the approach of a coarse solve.  If the part's
+    approach is below the bound, every patch outside the part has
+    ``f >= bound > delta`` and a positive gap, so the embedded pressures
+    solve the whole blanket's problem (whose solution is unique).  With
+    coupled friction the Cerruti displacement ``N p`` can be negative:
+    contact needs ``f <= delta - S p - N p <= delta + max(-N p)``, bounded the
+    same way from the coarse solve, and the embedded state is checked
+    directly: no penetration anywhere on the whole blanket makes it the
+    solution (unique, since ``p . (S + N) p = p . S p > 0``).  Otherwise, or
+    if the contact reaches the part's edge, :meth:`solve` returns None and
+    the whole blanket is solved.
     """
 
     def __init__(self, scene, plan, comm, box, bound):
@@ -180,7 +199,11 @@ class TrimmedPart:
                                             operator="fft", method="auto", rtol=max(settings.rtol, 1e-8))
         coarse_scene = dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver)
         coarse = solve_normal(coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm)
-        bound = TRIM_SAFETY * coarse.approach
+        lift = 0.0
+        if not plan.kernel.is_even:
+            cerruti = make_operator("fft", coarse_grid, comm, plan.kernel.cerruti_part()).apply(coarse.unknown)
+            lift = max(0.0, comm.allreduce(-float(np.min(cerruti, initial=0.0)), op=MPI.MAX))
+        bound = TRIM_SAFETY * (coarse.approach + lift)
         # every rank evaluates the whole (analytic) gap: the box is the same everywhere
         box = trim_box(gap_on_layout(scene.geometry, RowLayout(grid, 0, 1)) < bound)
         return None if box is None else cls(scene, plan, comm, box, float(bound))
@@ -190,9 +213,11 @@ class TrimmedPart:
         part_domain = domain_for(self.part_scene, part_plan, self.comm)
         part = part_domain.solve(monitor)
         touching = edge_contact(part_domain.layout, part.contact, self.part_scene.geometry, self.comm)
-        if touching or not part.approach < self.bound:
+        if touching or (self.plan.kernel.is_even and not part.approach < self.bound):
             return None
         part.unknown, part.displacement, part.contact, part.initial_gap = self._embed(part_domain.layout, part)
+        if not self.plan.kernel.is_even and self._penetrates(part):
+            return None
         i0, i1, j0, j1 = self.box
         part.details["trim"] = {"rows": [i0, i1], "columns": [j0, j1], "patches": self.part_grid.size,
                                 "of": self.scene.grid.size, "approach_bound": self.bound,
@@ -210,6 +235,16 @@ class TrimmedPart:
         contact[i0:i1, j0:j1] = part_layout.allgather(comm, part.contact)
         pressure = np.ascontiguousarray(whole[layout.rows])
         del whole
-        displacement = make_operator("fft", grid, comm, self.plan.kernel).apply(pressure)
+        operator = make_operator("fft", grid, comm, self.plan.kernel, split=self.plan.split_operator)
+        displacement = operator.apply(pressure)
+        del operator
         return pressure, displacement, np.ascontiguousarray(contact[layout.rows]), \
             gap_on_layout(self.scene.geometry, layout)
+
+    def _penetrates(self, part):
+        """Whether the embedded coupled state penetrates anywhere (beyond the solver's gap tolerance). Collective."""
+        gap = part.initial_gap + part.displacement - part.approach
+        largest = max(float(np.max(part.displacement, initial=0.0)), -float(np.min(part.displacement, initial=0.0)))
+        scale = max(abs(part.approach), self.comm.allreduce(largest, op=MPI.MAX))
+        worst = self.comm.allreduce(-float(np.min(gap, initial=0.0)), op=MPI.MAX)
+        return worst > self.scene.solver.gap_tolerance * scale

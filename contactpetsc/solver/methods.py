@@ -22,7 +22,13 @@ def _active_set():
     return ActiveSetSolver
 
 
-METHODS = {"cg": _constrained_cg, "active-set": _active_set}
+def _fixed_point():
+    from .fixed_point import CerrutiFixedPoint
+
+    return CerrutiFixedPoint
+
+
+METHODS = {"cg": _constrained_cg, "active-set": _active_set, "fixed-point": _fixed_point}
 
 
 def make_method(name, operator, gap, normal_force, settings, preconditioner, monitor=None):

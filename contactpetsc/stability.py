@@ -157,6 +157,21 @@ def case_friction(mu):
     return f"friction mu = {mu:g}", run
 
 
+def case_sliding(mu, nu, direction):
+    """Coupled full sliding: the method ``auto`` picks (the Cerruti fixed point, or its fallback) against the
+    active set, for a rigid body 2 on a half-space of ``nu`` (|beta| = 0.5 at nu = 0)."""
+    def run():
+        friction = {"coefficient": mu, "sliding_direction": direction, "compare_frictionless": False}
+        fast = solve(scene(n=32, nu=nu, rigid2=True, friction=friction), comm=COMM)
+        problems = residual_checks(fast)
+        reference = solve(scene(n=32, nu=nu, rigid2=True, method="active-set", friction=friction), comm=COMM)
+        problems += compare(fast, reference, 1e-8, f"{fast.summary['method']} vs active set")
+        ratio = fast.summary["friction"]["k2_over_k1"]
+        fallback = " (fallback)" if fast.summary["fallback"] else ""
+        return fast, f"K2/K1 = {ratio:+.3f}, {fast.summary['iterations']} outer iterations{fallback}", problems
+    return f"sliding mu = {mu:g}, nu = {nu:g}, {direction:g} deg", run
+
+
 def case_curvature(radius):
     def run():
         size = 10.16 * (radius / 50.8) ** (1 / 3)  # the contact scales like R^(1/3) at fixed load
@@ -202,15 +217,18 @@ def cases(reduced):
     if reduced:
         grids, aspects, nus, loads = (4, 8, 32), (0.1, 10.0), (0.0, 0.4999), (1e-6, 1e-3, 10.0)
         mus, radii, rough_sizes, scales = (0.0, 1.0), (5.08, 5080.0), (64,), (1e-3, 1e3)
+        sliding = ((0.5, 0.3, 120.0), (1.0, 0.0, 210.0), (2.0, 0.0, 300.0))
     else:
         grids, aspects, nus, loads = (4, 8, 16, 32, 64, 128, 256, 512, 1024), (0.1, 0.25, 1.0, 4.0, 10.0), \
             (0.0, 0.25, 0.4, 0.49, 0.4999), (1e-6, 1e-4, 1e-2, 1.0, 10.0, 100.0)
         mus, radii, rough_sizes, scales = (0.0, 0.25, 0.5, 1.0), (0.508, 5.08, 508.0, 50800.0), (64, 256), \
             (1e-3, 1e3)
+        sliding = tuple((mu, nu, direction) for mu in (0.1, 0.5, 1.0, 2.0) for nu in (0.3, 0.0)
+                        for direction in (30.0, 120.0, 210.0, 300.0))
     return ([case_grid(n) for n in grids] + [case_aspect(r) for r in aspects] + [case_poisson(v) for v in nus]
             + [case_load(f) for f in loads] + [case_edge()] + [case_friction(m) for m in mus]
             + [case_curvature(r) for r in radii] + [case_rough(n) for n in rough_sizes]
-            + [case_units(s) for s in scales])
+            + [case_units(s) for s in scales] + [case_sliding(*case) for case in sliding])
 
 
 def run_all(reduced=True, report=print):

@@ -185,3 +185,23 @@ def test_trimmed_solve_matches_one_rank():
     pressure = distributed.allgather("pressure")
     error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
     assert error < 1e-10, f"trimmed on {WORLD.Get_size()} ranks vs 1: {error:.2e}"
+
+
+@pytest.mark.parametrize("n, ny, direction, size", [(128, 128, 0.0, 10.16), (48, 31, 225.0, 10.16),
+                                                    (256, 256, 100.0, 20.0)])
+def test_fixed_point_sliding_matches_one_rank(n, ny, direction, size):
+    """The lagged-Cerruti fixed point (coupled friction) on the FFT slabs: nested start at 128^2, trimmed
+    on the oversized 20 mm blanket."""
+    from contactpetsc.builders import RIGID, build, hertz
+
+    scene = build(hertz(n, ny, size=size, body2=RIGID, solver={"operator": "fft"},
+                        friction={"coefficient": 0.5, "sliding_direction": direction, "compare_frictionless": False}))
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    assert distributed.summary["method"] == alone.summary["method"] == "fixed-point"
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    assert error < 1e-10, f"fixed point: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
+    assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
+    if n >= 128 and size < 15:  # (the trimmed part is under 128 patches a side: no nested start)
+        assert distributed.summary["coarse_iterations"], "the nested start did not run"
+    assert (distributed.summary["trim"] is not None) == (size > 15), distributed.summary["trim"]

@@ -73,3 +73,19 @@ def test_paper_figure_script_makes_an_image(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000 or name.endswith(".md")
     with open(tmp_path / "fig04_hertz.png", "rb") as stream:
         assert stream.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_critical_slope_builds_the_singular_operator_once():
+    """Every trial slope solves the same blanket and kernel: one operator serves the main solve and all trials,
+    and the search finds the same slope as solves that each build their own."""
+    from contactpetsc.plan import make_plan
+    from contactpetsc.solver import solve_normal
+    from contactpetsc.solver.slope import critical_slope
+
+    scene = tilted(0.0, rtol=1e-2)
+    study = solve(scene, comm=MPI.COMM_SELF).summary["critical_slope"]
+    assert study["operators_built"] == 1 and len(study["trials"]) >= 4, study["operators_built"]
+    fresh = critical_slope(scene, MPI.COMM_SELF,
+                           lambda tilted_scene: solve_normal(tilted_scene, make_plan(tilted_scene, MPI.COMM_SELF),
+                                                             MPI.COMM_SELF), 1e-2)
+    assert fresh["bracket"] == study["bracket"], (fresh["bracket"], study["bracket"])

@@ -54,11 +54,37 @@ class Surface:
     details: dict = field(default_factory=dict)
 
 
+class OperatorCache:
+    """Influence operators built once and reused by later solves of the same blanket and kernel.
+
+    The critical-slope search solves one roller at many slopes: the gap
+    changes, the operator (for singular edge elements an ``nx ny^2`` table)
+    does not.  Keys name everything an operator depends on.
+    """
+
+    def __init__(self):
+        self._operators = {}
+        self.built = 0
+
+    def get(self, key, build):
+        if key not in self._operators:
+            self._operators[key] = build()
+            self.built += 1
+        return self._operators[key]
+
+
+def _operator_key(kind, scene, plan, extra=()):
+    kernel = plan.kernel
+    return (kind, plan.operator, plan.split_operator, plan.singular_edges, scene.grid,
+            getattr(scene.geometry, "half_length", None), kernel.k1, kernel.k2, kernel.direction) + tuple(extra)
+
+
 def solve_on(domain, monitor):
     """Build the domain's operator, run the plan's method, embed the answer. Collective."""
     started = time.perf_counter()
     plan, scene = domain.plan, domain.scene
     operator = domain.operator()
+    products_before = operator.matvec_count  # a cached operator has counted earlier solves' products
     method = make_method(plan.method, operator, domain.gap, scene.normal_force, scene.solver,
                          plan.preconditioner, monitor)
     set_up = time.perf_counter()
@@ -80,7 +106,7 @@ def solve_on(domain, monitor):
         # the areas are the load factors unless the unknowns are singular-element coefficients
         load_factors=operator.load_factors() if pressure_factors is not None else None,
         timings={"setup": set_up - started, "solve": solved - set_up, "total": solved - started,
-                 "matvecs": operator.matvec_count,
+                 "matvecs": operator.matvec_count - products_before,
                  "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
                  "coarse_iterations": outcome.counters.get("coarse_iterations", []),
                  "inner_iterations": outcome.counters.get("inner_iterations")},
@@ -91,12 +117,17 @@ def solve_on(domain, monitor):
 class WholeBlanket:
     """The scene's own blanket."""
 
-    def __init__(self, scene, plan, comm):
-        self.scene, self.plan, self.comm = scene, plan, comm
+    def __init__(self, scene, plan, comm, cache=None):
+        self.scene, self.plan, self.comm, self.cache = scene, plan, comm, cache
         self.layout = RowLayout.for_comm(scene.grid, comm)
         self.gap = gap_on_layout(scene.geometry, self.layout)
 
     def operator(self):
+        if self.cache is None:
+            return self._build()
+        return self.cache.get(_operator_key("whole", self.scene, self.plan), self._build)
+
+    def _build(self):
         edge_weight = None
         if self.plan.singular_edges:
             from ..influence.singular import EdgeWeight
@@ -120,8 +151,8 @@ class WholeBlanket:
 class MirrorReduced:
     """The half or quarter of a symmetric scene (dense, folded matrix; small grids)."""
 
-    def __init__(self, scene, plan, comm):
-        self.scene, self.plan, self.comm = scene, plan, comm
+    def __init__(self, scene, plan, comm, cache=None):
+        self.scene, self.plan, self.comm, self.cache = scene, plan, comm, cache
         self.reduction = Reduction(scene.grid, plan.symmetry)
         self.reduced_layout = RowLayout.for_comm(self.reduction.grid, comm)
         self.layout = RowLayout.for_comm(scene.grid, comm)
@@ -131,7 +162,12 @@ class MirrorReduced:
     def operator(self):
         from ..influence.dense import FoldedDenseInfluence
 
-        return FoldedDenseInfluence(self.reduction, self.comm, self.plan.kernel)
+        def build():
+            return FoldedDenseInfluence(self.reduction, self.comm, self.plan.kernel)
+
+        if self.cache is None:
+            return build()
+        return self.cache.get(_operator_key("mirror", self.scene, self.plan, self.reduction.axes), build)
 
     def solve(self, monitor=None):
         return solve_on(self, monitor)
@@ -152,9 +188,9 @@ class MirrorReduced:
                              "patches": self.scene.grid.size}}
 
 
-def domain_for(scene, plan, comm):
+def domain_for(scene, plan, comm, cache=None):
     """The untrimmed domain of the plan: mirror-reduced or the whole blanket."""
-    return MirrorReduced(scene, plan, comm) if plan.symmetry else WholeBlanket(scene, plan, comm)
+    return (MirrorReduced if plan.symmetry else WholeBlanket)(scene, plan, comm, cache)
 
 
 class TrimmedPart:

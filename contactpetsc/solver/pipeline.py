@@ -19,7 +19,7 @@ from ..influence import ContactKernel
 from ..plan import make_plan
 from ..results import Result, add_edge_intensity, add_friction, summarize
 from .checks import check_final_state
-from .domains import TrimmedPart, domain_for
+from .domains import OperatorCache, TrimmedPart, domain_for
 from .slope import critical_slope
 
 
@@ -59,7 +59,9 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
         grid = scene.grid
         progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
                  f"{grid.nx * grid.ny ** 2:,} coefficients")
-    result = solve_normal(scene, plan, comm, monitor)
+    # the critical-slope trials solve the same blanket and kernel: their operators are built once
+    cache = OperatorCache() if plan.critical_slope else None
+    result = solve_normal(scene, plan, comm, monitor, cache)
     if scene.friction.coefficient > 0.0:
         frictionless = None
         if plan.frictionless_comparison:
@@ -67,21 +69,28 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
             frictionless = solve_normal(scene, make_plan(scene, comm, kernel), comm)
         add_friction(result, plan.kernel, frictionless)
     if plan.critical_slope:
-        result.summary["critical_slope"] = critical_slope(
-            scene, comm, lambda tilted: solve_normal(tilted, make_plan(tilted, comm, plan.kernel), comm),
-            scene.analysis.critical_slope_rtol, progress)
+        def solve_at(tilted):
+            return solve_normal(tilted, make_plan(tilted, comm, plan.kernel), comm, cache=cache)
+
+        result.summary["critical_slope"] = critical_slope(scene, comm, solve_at, scene.analysis.critical_slope_rtol,
+                                                          progress)
+        result.summary["critical_slope"]["operators_built"] = cache.built
     return result
 
 
-def solve_normal(scene, plan, comm, monitor=None):
-    """One normal-contact solve of ``scene`` as ``plan`` says; returns a checked Result. Collective."""
+def solve_normal(scene, plan, comm, monitor=None, cache=None):
+    """One normal-contact solve of ``scene`` as ``plan`` says; returns a checked Result. Collective.
+
+    ``cache`` (an :class:`~contactpetsc.solver.domains.OperatorCache`) lends
+    operators already built for the same blanket and kernel.
+    """
     started = time.perf_counter()
     surface = None
     if plan.trim:
         part = TrimmedPart.open(scene, plan, comm, solve_normal)
         surface = part.solve(monitor) if part is not None else None
     if surface is None:
-        surface = domain_for(scene, plan, comm).solve(monitor)
+        surface = domain_for(scene, plan, comm, cache).solve(monitor)
     timings = surface.timings
     timings["total"] = time.perf_counter() - started
     timings["setup"] = timings["total"] - timings["solve"]

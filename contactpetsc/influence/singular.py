@@ -110,46 +110,54 @@ class EdgeWeight:
         return self.integrals() / np.diff(self.y_edges)
 
 
-def singular_table(grid, weight, rows, rule=None):
-    """Geometric ``F''`` for x-offsets ``rows`` (indices ``|di|``), shape ``(len(rows), ny, ny)``.
+def singular_coefficients(grid, weight, rows, index_i, index_j, rule=None):
+    """Geometric ``F''`` of the y-patch pairs ``(index_i[k], index_j[k])`` at the x-offsets ``rows`` (``|di|``).
 
-    ``T[m, i, j]`` is the displacement at the centre of y-patch ``i`` from a
-    unit ``p'`` on y-patch ``j`` ``m`` patches away along x (mm; times
-    ``K1`` it is the operator's coefficient).
+    Returns shape ``(len(rows), len(index_i))``: the displacement at the
+    centre of y-patch ``i`` from a unit ``p'`` on y-patch ``j``, ``m``
+    patches away along x (mm; times ``K1`` it is the operator's coefficient),
+    by the tanh-sinh rule in the paper's angle (see the module doc).
     """
     near, from_lower, weights = tanh_sinh_rule() if rule is None else rule
-    ny, l = grid.ny, weight.half_length
+    l = weight.half_length
     angles = weight.angles
     field_angle = np.arccos(np.clip(-grid.y / l, -1.0, 1.0))
-    # the pieces of each (i, j): split at the field point's own angle when
-    # it lies inside patch j (i == j)
-    pieces = []
-    for i in range(ny):
-        for j in range(ny):
-            if i == j:
-                pieces += [(i, j, angles[j], field_angle[i]), (i, j, field_angle[i], angles[j + 1])]
-            else:
-                pieces.append((i, j, angles[j], angles[j + 1]))
-    index_i = np.array([p[0] for p in pieces])
-    index_j = np.array([p[1] for p in pieces])
-    lower = np.array([p[2] for p in pieces])[:, None]
-    upper = np.array([p[3] for p in pieces])[:, None]
+    index_i, index_j = np.asarray(index_i), np.asarray(index_j)
+    # the pieces of each pair: split at the field point's own angle when it lies inside patch j (i == j)
+    same = index_i == index_j
+    pair = np.concatenate([np.arange(len(index_i)), np.flatnonzero(same)])
+    piece_i, piece_j = index_i[pair], index_j[pair]
+    second = np.zeros(len(pair), dtype=bool)
+    second[len(index_i):] = True
+    lower = np.where(second, field_angle[piece_i], angles[piece_j])
+    upper = np.where(same[pair] & ~second, field_angle[piece_i], angles[piece_j + 1])
+    lower, upper = lower[:, None], upper[:, None]
     length = upper - lower
     # angle of each node relative to the field point's angle, accurately
     # near an endpoint that coincides with it
-    start = np.where(from_lower[None, :], lower, upper) - field_angle[index_i][:, None]
+    start = np.where(from_lower[None, :], lower, upper) - field_angle[piece_i][:, None]
     step = np.where(from_lower[None, :], 1.0, -1.0) * length * near[None, :]
     relative = start + step
-    node = field_angle[index_i][:, None] + relative
+    node = field_angle[piece_i][:, None] + relative
     # eta - y_i = -l (cos u - cos u*) = 2 l sin((u + u*)/2) sin((u - u*)/2)
-    offset_y = 2.0 * l * np.sin(0.5 * (node + field_angle[index_i][:, None])) * np.sin(0.5 * relative)
+    offset_y = 2.0 * l * np.sin(0.5 * (node + field_angle[piece_i][:, None])) * np.sin(0.5 * relative)
     offset_y = np.where(offset_y == 0.0, np.finfo(float).tiny, offset_y)
     node_weights = l * length * weights[None, :]
-    table = np.zeros((len(rows), ny, ny))
+    values = np.zeros((len(rows), len(index_i)))
     for position, m in enumerate(rows):
-        values = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * node_weights).sum(axis=1)
-        np.add.at(table[position], (index_i, index_j), values)
-    return table
+        pieces = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * node_weights).sum(axis=1)
+        np.add.at(values[position], pair, pieces)
+    return values
+
+
+def singular_table(grid, weight, rows, rule=None):
+    """Geometric ``F''`` for x-offsets ``rows`` (indices ``|di|``), shape ``(len(rows), ny, ny)``.
+
+    ``T[m, i, j]``: :func:`singular_coefficients` of every pair.
+    """
+    ny = grid.ny
+    index_i, index_j = np.divmod(np.arange(ny * ny), ny)
+    return singular_coefficients(grid, weight, rows, index_i, index_j, rule).reshape(len(rows), ny, ny)
 
 
 def full_singular_table(grid, weight, comm):
@@ -166,8 +174,69 @@ def full_singular_table(grid, weight, comm):
     return table
 
 
-class _SingularOperator(InfluenceOperator):
-    """Shared part of the singular-edge operators: the unknown is ``p'``."""
+class EdgeElementFactors:
+    """What the singular edge elements' unknown ``p'`` means, for any operator that applies ``F''``.
+
+    Mixin of an :class:`InfluenceOperator` with ``weight`` (an :class:`EdgeWeight`).
+    """
+
+    def load_factors(self):
+        """``2A int w dy`` per patch (eq. (29)), mm^2."""
+        return np.broadcast_to(self.grid.patch_size_x * self.weight.integrals()[None, :],
+                               self.layout.local_shape).copy()
+
+    def pressure_factors(self):
+        return self.weight.at_centres()
+
+    def preconditioner_scale(self):
+        """``1 / mean(w)`` per patch: ``F'' ~ F diag(mean w)``, so the unweighted inverse is scaled."""
+        return np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape).ravel().copy()
+
+
+class FrequencySlabs:
+    """A field of x-row slabs transformed along x (padded to ``2 nx``) into slabs of x-frequencies, and back.
+
+    The operators that are translation invariant in x only multiply each
+    x-frequency's ``ny`` values by a matrix: these slabs hold every y for
+    this rank's frequencies (``row_start``, ``row_count`` of ``nx + 1``).
+    Collective in both transforms.
+    """
+
+    def __init__(self, comm, layout):
+        nx, ny = layout.grid.shape
+        self.nx = nx
+        self._space = Transpose(comm, (nx, ny))
+        self._freq = Transpose(comm, (nx + 1, ny))
+        if (self._space.row_start, self._space.row_count) != (layout.row_start, layout.row_count):
+            raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
+        if self._space.col_count != self._freq.col_count:
+            raise RuntimeError("space and frequency columns are distributed differently")
+        self.row_start, self.row_count = self._freq.row_start, self._freq.row_count
+        cols = self._space.col_count
+        self._rows = np.empty((layout.row_count, ny), dtype=complex)
+        self._cols = np.empty((nx, cols), dtype=complex)
+        self._freq_cols = np.empty((nx + 1, cols), dtype=complex)
+        self.frequencies = np.empty((self.row_count, ny), dtype=complex)
+
+    def forward(self, field):
+        """``self.frequencies`` = the x-transform of ``field`` (local rows) on this rank's frequencies."""
+        self._rows[...] = field
+        self._space.rows_to_columns(self._rows, self._cols)
+        self._freq_cols[...] = scipy.fft.rfft(self._cols.real, n=2 * self.nx, axis=0)
+        self._freq.columns_to_rows(self._freq_cols, self.frequencies)
+        return self.frequencies
+
+    def backward(self, out):
+        """``out`` (local rows) = the restricted inverse x-transform of ``self.frequencies``."""
+        self._freq.rows_to_columns(self.frequencies, self._freq_cols)
+        self._cols[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[:self.nx]
+        self._space.columns_to_rows(self._cols, self._rows)
+        out[...] = self._rows.real
+        return out
+
+
+class _SingularOperator(EdgeElementFactors, InfluenceOperator):
+    """Shared part of the table operators: the unknown is ``p'``, the coefficients the full table."""
 
     def __init__(self, grid, comm, kernel, weight):
         if not kernel.is_even:
@@ -181,18 +250,6 @@ class _SingularOperator(InfluenceOperator):
     @property
     def self_influence(self):
         return float(np.mean(np.diagonal(self.table[0])))
-
-    def load_factors(self):
-        """``2A int w dy`` per patch (eq. (29)), mm^2."""
-        return np.broadcast_to(self.grid.patch_size_x * self.weight.integrals()[None, :],
-                               self.layout.local_shape).copy()
-
-    def pressure_factors(self):
-        return self.weight.at_centres()
-
-    def preconditioner_scale(self):
-        """``1 / mean(w)`` per patch: ``F'' ~ F diag(mean w)``, so the unweighted inverse is scaled."""
-        return np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape).ravel().copy()
 
 
 class SingularDenseInfluence(AssembledMatrix, _SingularOperator):
@@ -214,51 +271,35 @@ class SingularDenseInfluence(AssembledMatrix, _SingularOperator):
 
 
 class SingularFFTInfluence(_SingularOperator):
-    """``K1 F''`` applied by FFT along x and dense ``ny x ny`` products along y.
+    """``K1 F''`` applied by FFT along x and dense ``ny x ny`` products along y (the table operator).
 
-    Per matvec: transpose the x-row slabs to y-column slabs, real FFT along
-    x padded to ``2 nx``, transpose to slabs of x-frequencies, multiply each
-    frequency's ``ny`` values by the table's ``ny x ny`` spectrum, and back.
-    Memory per rank: ``(nx + 1) ny^2 / P`` reals for the spectrum.  Collective.
+    Per matvec: the x-transform into slabs of x-frequencies
+    (:class:`FrequencySlabs`), each frequency's ``ny`` values times the
+    table's ``ny x ny`` spectrum, and back.  Memory per rank:
+    ``(nx + 1) ny^2 / P`` reals for the spectrum.  The reference of the
+    O(N log N) operator (:mod:`contactpetsc.influence.singular_fast`).  Collective.
     """
 
-    name = "fft-singular"
+    name = "fft-singular-table"
 
     def __init__(self, grid, comm, kernel, weight):
         super().__init__(grid, comm, kernel, weight)
-        nx, ny = grid.shape
-        self._space = Transpose(comm, (nx, ny))
-        self._freq = Transpose(comm, (nx + 1, ny))
-        if (self._space.row_start, self._space.row_count) != (self.layout.row_start, self.layout.row_count):
-            raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
-        if self._space.col_count != self._freq.col_count:
-            raise RuntimeError("space and frequency columns are distributed differently")
+        nx = grid.nx
+        self._slabs = FrequencySlabs(comm, self.layout)
         # circular layout of the x-offsets: index m holds |offset| min(m, 2nx - m);
         # index nx is never reached by a linear convolution (0 keeps it even)
         m = np.arange(2 * nx)
         wrapped = np.minimum(m, 2 * nx - m)
         circular = np.where((wrapped < nx)[:, None, None], self.table[np.minimum(wrapped, nx - 1)], 0.0)
-        start, count = self._freq.row_start, self._freq.row_count
+        start, count = self._slabs.row_start, self._slabs.row_count
         # an even sequence has a real spectrum
         self.spectrum = np.ascontiguousarray(scipy.fft.rfft(circular, axis=0).real[start:start + count])
-        cols = self._space.col_count
-        self._rows = np.empty((self.layout.row_count, ny), dtype=complex)
-        self._cols = np.empty((nx, cols), dtype=complex)
-        self._freq_cols = np.empty((nx + 1, cols), dtype=complex)
-        self._freq_rows = np.empty((count, ny), dtype=complex)
 
     def _apply(self, pressure, out):
-        nx = self.grid.nx
-        self._rows[...] = pressure
-        self._space.rows_to_columns(self._rows, self._cols)
-        self._freq_cols[...] = scipy.fft.rfft(self._cols.real, n=2 * nx, axis=0)
-        self._freq.columns_to_rows(self._freq_cols, self._freq_rows)
-        parts = self._freq_rows.view(float).reshape(self._freq_rows.shape + (2,))
-        self._freq_rows.view(float).reshape(parts.shape)[...] = np.matmul(self.spectrum, parts)
-        self._freq.rows_to_columns(self._freq_rows, self._freq_cols)
-        self._cols[...] = scipy.fft.irfft(self._freq_cols, n=2 * nx, axis=0)[:nx]
-        self._space.columns_to_rows(self._cols, self._rows)
-        out[...] = self._rows.real
+        frequencies = self._slabs.forward(pressure)
+        parts = frequencies.view(float).reshape(frequencies.shape + (2,))
+        frequencies.view(float).reshape(parts.shape)[...] = np.matmul(self.spectrum, parts)
+        self._slabs.backward(out)
 
     def petsc_mat(self):
         from .petsc import operator_mat

@@ -33,12 +33,17 @@ def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
             cerruti = make_operator(kind, grid, comm, kernel.cerruti_part())
         return SplitInfluence(normal, cerruti, kernel)
     if edge_weight is not None:
-        from .singular import SingularDenseInfluence, SingularFFTInfluence
-
         if kind not in OPERATOR_KINDS:
             raise ValueError(f"unknown operator kind {kind!r}; allowed: {OPERATOR_KINDS}")
-        cls = SingularDenseInfluence if kind == "dense" else SingularFFTInfluence
-        return cls(grid, comm, kernel, edge_weight)
+        if kind == "dense":
+            from .singular import SingularDenseInfluence
+
+            return SingularDenseInfluence(grid, comm, kernel, edge_weight)
+        # O(N log N): far-field convolutions and an exact sparse near part (the nx ny^2 table operator,
+        # singular.SingularFFTInfluence, stays as the reference it is tested against)
+        from .singular_fast import SingularSplitInfluence
+
+        return SingularSplitInfluence(grid, comm, kernel, edge_weight)
     if kind == "dense":
         from .dense import DenseInfluence
 

@@ -123,6 +123,22 @@ class FFTInfluence(InfluenceOperator):
 
     def _convolve(self, field, out, spectrum, inverse=False):
         """``out = restrict(IFFT(spectrum * FFT(pad(field))))``. Collective."""
+        padded = self.transform(field)
+        if inverse:
+            padded /= spectrum
+        else:
+            padded *= spectrum
+            if self._imaginary:
+                padded *= 1j
+        self.transform_back(padded, out)
+
+    def transform(self, field):
+        """The padded 2-D transform of a field of local rows, in the work buffer (x-aligned columns). Collective.
+
+        With :meth:`transform_back` the two halves of a product, for callers
+        that combine several spectra (the far part of
+        :class:`~contactpetsc.influence.singular_fast.SingularSplitInfluence`).
+        """
         nx, ny = self.grid.shape
         padded = self._padded
         # the y-transforms go in blocks of rows, so that their temporaries stay small
@@ -135,12 +151,11 @@ class FFTInfluence(InfluenceOperator):
             padded[:nx] = self._cols_hat
         padded[nx:] = 0.0
         self._fft_in_place(padded)
-        if inverse:
-            padded /= spectrum
-        else:
-            padded *= spectrum
-            if self._imaginary:
-                padded *= 1j
+        return padded
+
+    def transform_back(self, padded, out):
+        """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten). Collective."""
+        nx, ny = self.grid.shape
         # the inverse transform as conj(FFT(conj(.))) / (2 nx): in place too
         np.conjugate(padded, out=padded)
         self._fft_in_place(padded)

@@ -136,8 +136,12 @@ def test_dense_and_fft_singular_edge_operators_agree(shape):
     weight = EdgeWeight(6.35, grid.y_edges)
     layout = RowLayout.for_comm(grid, WORLD)
     coefficient = random_pressure(grid, seed=21)[layout.rows]
+    from contactpetsc.influence import ContactKernel
+    from contactpetsc.influence.singular import SingularFFTInfluence
+
     dense = make_operator("dense", grid, WORLD, K1, weight)
-    fft = make_operator("fft", grid, WORLD, K1, weight)
+    # the table applied by FFT along x (make_operator's "fft" is now the O(N log N) operator, tested below)
+    fft = SingularFFTInfluence(grid, WORLD, ContactKernel(K1), weight)
     expected, applied = dense.apply(coefficient), fft.apply(coefficient)
     error = global_norm(WORLD, applied - expected) / global_norm(WORLD, expected)
     assert error < 1e-12, f"singular dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
@@ -205,3 +209,36 @@ def test_fixed_point_sliding_matches_one_rank(n, ny, direction, size):
     if n >= 128 and size < 15:  # (the trimmed part is under 128 patches a side: no nested start)
         assert distributed.summary["coarse_iterations"], "the nested start did not run"
     assert (distributed.summary["trim"] is not None) == (size > 15), distributed.summary["trim"]
+
+
+@pytest.mark.parametrize("shape, size_x", [((48, 96), 3.2), ((64, 256), 3.2), ((13, 11), 2.6), ((20, 9), 0.5)])
+def test_fast_singular_operator_equals_the_table_operators(shape, size_x):
+    """The O(N log N) singular-edge operator (far convolutions + exact sparse near part) against the
+    nx ny^2 table, applied dense and by FFT, on this many ranks; and against one rank."""
+    from contactpetsc.influence import ContactKernel
+    from contactpetsc.influence.singular import EdgeWeight, SingularFFTInfluence
+    from contactpetsc.influence.singular_fast import SingularSplitInfluence
+
+    grid = Grid(*shape, size_x, 12.7)
+    weight = EdgeWeight(6.35, grid.y_edges)
+    layout = RowLayout.for_comm(grid, WORLD)
+    fast = make_operator("fft", grid, WORLD, K1, weight)
+    assert isinstance(fast, SingularSplitInfluence)
+    references = {"FFT table": SingularFFTInfluence(grid, WORLD, ContactKernel(K1), weight)}
+    if grid.size <= 5000:
+        references["dense table"] = make_operator("dense", grid, WORLD, K1, weight)
+    for seed in (3, 4):
+        coefficient = random_pressure(grid, seed=seed)[layout.rows]
+        applied = fast.apply(coefficient)
+        for name, reference in references.items():
+            expected = reference.apply(coefficient)
+            error = global_norm(WORLD, applied - expected) / global_norm(WORLD, expected)
+            worst = WORLD.allreduce(float(np.max(np.abs(applied - expected), initial=0.0)), op=MPI.MAX)
+            largest = WORLD.allreduce(float(np.max(np.abs(expected), initial=0.0)), op=MPI.MAX)
+            assert error < 1e-10 and worst < 1e-10 * largest, (name, error, worst / largest, WORLD.Get_size())
+    # the same diagonal coefficients, averaged in another order
+    assert fast.self_influence == pytest.approx(references["FFT table"].self_influence, rel=1e-14)
+    alone = SingularSplitInfluence(grid, MPI.COMM_SELF, ContactKernel(K1), weight)
+    whole = random_pressure(grid, seed=5)
+    assert_allclose(fast.apply(whole[layout.rows]), alone.apply(whole)[layout.rows], rtol=1e-13, atol=0)
+

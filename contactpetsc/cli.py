@@ -103,6 +103,14 @@ def _summary_table(summary):
     if intensity:
         rows.append(("edge K max", f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
                                    f"({intensity['units']})"))
+        for end, label in (("lower", "-l"), ("upper", "+l")):
+            middle = (intensity.get("extrapolated") or {}).get(f"middle_{end}")
+            if middle:
+                order = middle["observed_order_of_k"]
+                order = "-" if order is None else f"{order:.2f}"
+                rows.append((f"K extrap. y = {label}",
+                             f"{middle['value']:.6g} +- {middle['error_estimate']:.2g} at the middle of the end "
+                             f"(order of K {order}{'' if middle['asymptotic'] else ', not in the asymptotic range'})"))
     slope = summary.get("critical_slope")
     if slope:
         rows.append(("critical slope", f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "

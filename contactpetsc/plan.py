@@ -120,6 +120,7 @@ class SolvePlan:
     singular_edges: bool = False
     frictionless_comparison: bool = False
     critical_slope: bool = False
+    edge_extrapolation: bool = False
     reasons: dict = field(default_factory=dict)
     skipped: tuple = ()
 
@@ -170,7 +171,8 @@ def make_plan(scene, comm, kernel=None, trim=True):
     reasons["fallback"] = ("the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
                            if fallback else "none")
     return SolvePlan(kernel, operator, preconditioner, method, symmetry, method == "fixed-point", fallback, trimmed,
-                     scene.singular_edges, comparison, scene.analysis.critical_slope, reasons, _skipped(scene, kernel))
+                     scene.singular_edges, comparison, scene.analysis.critical_slope,
+                     scene.analysis.edge_extrapolation, reasons, _skipped(scene, kernel))
 
 
 def _method(scene, kernel, reduced):

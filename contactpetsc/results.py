@@ -359,3 +359,43 @@ def add_edge_intensity(result, half_length):
         "max_lower": float(lower.max()),
         "max_upper": float(upper.max()),
     }
+
+
+def _middle(values):
+    """The value at the middle of an end (x = 0 on a centred blanket): the mean of the central row(s)."""
+    count = len(values)
+    return float(np.mean(values[(count - 1) // 2:count // 2 + 1]))
+
+
+def add_edge_extrapolation(result, coarser):
+    """Richardson-extrapolate the stress intensity factors in the patch length along the axis.
+
+    ``coarser`` are the same scene solved with ``ny / 2`` and ``ny / 4``
+    patches along y (same blanket, same x-rows).  ``p'`` is piecewise
+    constant, so ``K`` converges to first order in the patch length ``h``
+    (docs/edge_study.md): ``K* = 2 K(h) - K(2h)`` removes that term and
+    converges at second order (measured: orders 2.0 and 1.8 over ny 128 to
+    1024).  Per end, at its middle: the three grids' ``K``, the observed
+    order of ``K`` from them (``asymptotic`` when within 0.5 to 1.5 of the
+    expected 1; None where the differences change sign), and the error
+    estimate of ``K*``, ``|K*(h) - K*(2h)| / 3`` (order 2).  Rows whose
+    contact does not reach the end (K = 0 on a grid) are not extrapolated.
+    Not collective (uses the summaries).
+    """
+    intensity = result.summary["stress_intensity"]
+    half, quarter = (coarse.summary["stress_intensity"] for coarse in coarser)
+    block = {"method": "Richardson, order 1 in the patch length along y, from patches_y, /2 and /4",
+             "patches_y": [result.grid.ny, coarser[0].grid.ny, coarser[1].grid.ny]}
+    for end in ("lower", "upper"):
+        fine, middle, coarse = (np.asarray(k[end]) for k in (intensity, half, quarter))
+        reached = (fine > 0) & (middle > 0) & (coarse > 0)
+        extrapolated = np.where(reached, 2.0 * fine - middle, fine)
+        values = [_middle(v) for v in (fine, middle, coarse)]
+        first, second = values[0] - values[1], values[1] - values[2]
+        order = math.log2(second / first) if first != 0.0 and second / first > 0.0 else None
+        previous = 2.0 * values[1] - values[2]
+        block[end] = extrapolated.tolist()
+        block[f"middle_{end}"] = {"value": _middle(extrapolated), "grids": values, "observed_order_of_k": order,
+                                  "asymptotic": order is not None and 0.5 <= order <= 1.5,
+                                  "error_estimate": abs(_middle(extrapolated) - previous) / 3.0}
+    intensity["extrapolated"] = block

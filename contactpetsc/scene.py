@@ -80,6 +80,7 @@ class Analysis:
 
     critical_slope: bool = False
     critical_slope_rtol: float = 1e-3
+    edge_extrapolation: bool = False
 
 
 @dataclass(frozen=True)
@@ -467,6 +468,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     output = _read_output(top.table("output", required=False), output_directory)
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
+    _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
                  edge_elements, analysis)
 
@@ -513,11 +515,20 @@ def _read_analysis(table, geometry):
     analysis = Analysis(
         critical_slope=table.boolean("critical_slope", default=False),
         critical_slope_rtol=table.number("critical_slope_rtol", default=1e-3, positive=True, below=1.0),
+        edge_extrapolation=table.boolean("edge_extrapolation", default=False),
     )
     table.finish()
     if analysis.critical_slope and not isinstance(geometry, FiniteCylinderGap):
         raise SceneError("analysis.critical_slope", "needs geometry.type = 'cylinder' (a roller whose axis is tilted)")
     return analysis
+
+
+def _check_edge_extrapolation(analysis, grid, edge_elements):
+    if analysis.edge_extrapolation and (edge_elements != "singular" or grid.ny % 4 or grid.ny < 32):
+        raise SceneError("analysis.edge_extrapolation", "needs blanket.edge_elements = 'singular' and "
+                                                       "blanket.patches_y a multiple of 4, at least 32 (the "
+                                                       f"stress intensity is also solved with patches_y / 2 and / 4); "
+                                                       f"got {edge_elements!r} with {grid.ny}")
 
 
 def _check_cg(solver, grid, edge_elements, body1, body2, friction):

@@ -112,6 +112,8 @@ BAD_FIELDS = [
     ("critical slope tolerance out of range", _set("analysis.critical_slope_rtol", 1.5),
      "analysis.critical_slope_rtol"),
     ("unknown analysis", _set("analysis.critical_load", True), "analysis.critical_load"),
+    ("edge extrapolation without singular edges", _set("analysis.edge_extrapolation", True),
+     "analysis.edge_extrapolation"),
     ("inline heights that are not numbers", _set("geometry", {"type": "height_map", "heights": [["a", "b"]]}),
      "geometry.heights"),
     ("inline heights of the wrong shape", _set("geometry", {"type": "height_map", "heights": [[0.0] * 8] * 7}),

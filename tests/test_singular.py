@@ -171,3 +171,22 @@ def test_roller_stress_intensity_converges():
     changes = np.abs(np.diff(values))
     assert changes[1] < 0.8 * changes[0], f"K at the middle of the edge: {values}"
     assert changes[1] < 0.02 * values[-1]
+
+
+def test_extrapolated_stress_intensity_converges_faster():
+    """analysis.edge_extrapolation: K* = 2 K(h) - K(2h) at the middle of the end changes by <= 0.25 % from
+    ny = 256 to 512 (the raw K by about 0.6 %), with a reported error estimate that covers the change."""
+    from contactpetsc.builders import build, roller
+
+    blocks = {}
+    for ny in (256, 512):
+        scene = build(roller(64, ny, size_x=3.2, edge_elements="singular", solver={"operator": "fft"},
+                             analysis={"edge_extrapolation": True}))
+        blocks[ny] = solve(scene).summary["stress_intensity"]["extrapolated"]["middle_lower"]
+    coarse, fine = blocks[256], blocks[512]
+    change = abs(fine["value"] - coarse["value"]) / fine["value"]
+    raw_change = abs(fine["grids"][0] - coarse["grids"][0]) / fine["grids"][0]
+    assert change <= 2.5e-3 < raw_change, (change, raw_change)
+    assert fine["asymptotic"] and 0.5 <= fine["observed_order_of_k"] <= 1.5, fine
+    # the estimate of K*'s error at ny = 256 is of the size of the change to ny = 512
+    assert 0.2 < coarse["error_estimate"] / abs(fine["value"] - coarse["value"]) < 5.0, (coarse, fine)

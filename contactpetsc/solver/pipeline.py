@@ -9,6 +9,7 @@ on the whole blanket, checks its final state
 top: the friction summary (with the frictionless comparison solve) and the
 critical slope.
 """
+import dataclasses
 import time
 
 import numpy as np
@@ -17,7 +18,8 @@ from mpi4py import MPI
 from ..grid import RowLayout
 from ..influence import ContactKernel
 from ..plan import make_plan
-from ..results import Result, add_edge_intensity, add_friction, summarize
+from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
+from ..scene import Analysis
 from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .slope import critical_slope
@@ -68,6 +70,9 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
             kernel = ContactKernel(plan.kernel.k1)
             frictionless = solve_normal(scene, make_plan(scene, comm, kernel), comm)
         add_friction(result, plan.kernel, frictionless)
+    if plan.edge_extrapolation:
+        add_edge_extrapolation(result, [solve_normal(scene_along_y(scene, factor), make_plan(
+            scene_along_y(scene, factor), comm, plan.kernel), comm) for factor in (2, 4)])
     if plan.critical_slope:
         def solve_at(tilted):
             return solve_normal(tilted, make_plan(tilted, comm, plan.kernel), comm, cache=cache)
@@ -120,3 +125,9 @@ def assemble_result(scene, plan, comm, surface):
     if plan.singular_edges:
         add_edge_intensity(result, scene.geometry.half_length)
     return result
+
+
+def scene_along_y(scene, factor):
+    """The scene with ``factor`` times fewer patches along y (the same blanket), its analyses off."""
+    grid = dataclasses.replace(scene.grid, ny=scene.grid.ny // factor)
+    return dataclasses.replace(scene, grid=grid, analysis=Analysis())

@@ -10,6 +10,8 @@ Units: lengths in mm, forces in N, stresses in MPa (N/mm^2).
 PETSc is imported on first use, so that the command line can initialise it
 with its options first.
 """
+# first, before numpy loads its BLAS: one BLAS thread per rank under mpirun (see threads.py)
+from . import threads  # noqa: F401  isort: skip
 from ._version import __version__
 from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
                      EnvironmentCheckError, SceneError)

@@ -16,3 +16,23 @@ def test_mpi_suite(ranks):
     output = completed.stdout + completed.stderr
     assert completed.returncode == 0, output[-5000:]
     assert output.count(" passed") >= ranks, output[-2000:]
+
+
+@pytest.mark.parametrize("user_setting", [None, "3"])
+def test_one_blas_thread_per_rank_unless_the_user_says(user_setting):
+    env = {key: value for key, value in os.environ.items()
+           if key not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")}
+    if user_setting:
+        env["OPENBLAS_NUM_THREADS"] = user_setting
+    code = ("import os, contactpetsc; "
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('OMP_NUM_THREADS'))")
+    completed = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-c", code], capture_output=True, text=True,
+                               timeout=120, cwd=ROOT, env=env)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    lines = completed.stdout.split("\n")
+    expected = "3 None" if user_setting else "1 1"
+    assert [line for line in lines if line.strip()] == [expected, expected], completed.stdout
+    # one process alone keeps the BLAS's own choice
+    alone = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                           env=env)
+    assert alone.stdout.strip() == ("3 None" if user_setting else "None None"), alone.stdout

@@ -8,8 +8,8 @@ libraries mapped into this process after importing all of them.
 import os
 import re
 
-from . import threads
 from .errors import EnvironmentCheckError
+from .threads import DECISION as BLAS_THREADS
 
 # the core library of MPICH (libmpich.so), Open MPI (libmpi.so) and vendors
 # built on them (Intel MPI, Cray MPICH: libmpi*.so)
@@ -62,7 +62,7 @@ def environment_report():
         "petsc": "{}.{}.{}".format(*PETSc.Sys.getVersion()),
         "mpi_library_version": MPI.Get_library_version().strip().splitlines()[0],
         "mpi_ranks": MPI.COMM_WORLD.Get_size(),
-        "blas_threads": threads.DECISION,
+        "blas_threads": BLAS_THREADS,
     }
     try:
         import mpi4py_fft

@@ -26,12 +26,16 @@ def test_one_blas_thread_per_rank_unless_the_user_says(user_setting):
         env["OPENBLAS_NUM_THREADS"] = user_setting
     code = ("import os, contactpetsc; "
             "print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('OMP_NUM_THREADS'))")
-    completed = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-c", code], capture_output=True, text=True,
-                               timeout=120, cwd=ROOT, env=env)
+    # each rank's values, printed by rank 0 (two ranks printing at once can interleave)
+    gathered = ("import os, contactpetsc; from mpi4py import MPI; "
+                "values = MPI.COMM_WORLD.gather(f\"{os.environ.get('OPENBLAS_NUM_THREADS')} "
+                "{os.environ.get('OMP_NUM_THREADS')}\"); "
+                "MPI.COMM_WORLD.Get_rank() == 0 and print('|'.join(values))")
+    completed = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-c", gathered], capture_output=True,
+                               text=True, timeout=120, cwd=ROOT, env=env)
     assert completed.returncode == 0, completed.stderr[-2000:]
-    lines = completed.stdout.split("\n")
     expected = "3 None" if user_setting else "1 1"
-    assert [line for line in lines if line.strip()] == [expected, expected], completed.stdout
+    assert completed.stdout.strip() == f"{expected}|{expected}", completed.stdout
     # one process alone keeps the BLAS's own choice
     alone = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
                            env=env)

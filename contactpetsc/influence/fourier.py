@@ -33,7 +33,9 @@ class FourierInverse:
         if isinstance(base, FFTInfluence):
             self.fft = base
         else:
-            self.fft = FFTInfluence(base.grid, base.comm, base.kernel)
+            # an operator with FFT work buffers on this grid lends them (its products and ours never overlap)
+            self.fft = FFTInfluence(base.grid, base.comm, base.kernel,
+                                    share_buffers_with=getattr(base, "fft_buffers", None))
         self.unknown_scale = operator.preconditioner_scale()
         self.layout = self.fft.layout
         self.count = 0

@@ -190,6 +190,11 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
     def self_influence(self):
         return self._self_influence
 
+    @property
+    def fft_buffers(self):
+        """An FFT operator on this grid whose work buffers others may share (the Fourier preconditioner)."""
+        return self.far[0]
+
     def _apply(self, pressure, out):
         self._apply_near(pressure, out)
         # the far part: G forward transforms summed against their spectra, one inverse

@@ -67,20 +67,21 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     if scene.friction.coefficient > 0.0:
         frictionless = None
         if plan.frictionless_comparison:
-            kernel = ContactKernel(plan.kernel.k1)
-            frictionless = solve_normal(scene, make_plan(scene, comm, kernel), comm)
+            frictionless = _planned(scene, comm, ContactKernel(plan.kernel.k1))
         add_friction(result, plan.kernel, frictionless)
     if plan.edge_extrapolation:
-        add_edge_extrapolation(result, [solve_normal(scene_along_y(scene, factor), make_plan(
-            scene_along_y(scene, factor), comm, plan.kernel), comm) for factor in (2, 4)])
+        add_edge_extrapolation(result, [_planned(scene_along_y(scene, factor), comm, plan.kernel) for factor in (2, 4)])
     if plan.critical_slope:
-        def solve_at(tilted):
-            return solve_normal(tilted, make_plan(tilted, comm, plan.kernel), comm, cache=cache)
-
-        result.summary["critical_slope"] = critical_slope(scene, comm, solve_at, scene.analysis.critical_slope_rtol,
-                                                          progress)
+        result.summary["critical_slope"] = critical_slope(
+            scene, comm, lambda tilted: _planned(tilted, comm, plan.kernel, cache), scene.analysis.critical_slope_rtol,
+            progress)
         result.summary["critical_slope"]["operators_built"] = cache.built
     return result
+
+
+def _planned(scene, comm, kernel, cache=None):
+    """A further solve of a scene derived from the main one (same kernel), with a plan of its own. Collective."""
+    return solve_normal(scene, make_plan(scene, comm, kernel), comm, cache=cache)
 
 
 def solve_normal(scene, plan, comm, monitor=None, cache=None):

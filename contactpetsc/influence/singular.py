@@ -205,7 +205,8 @@ class FrequencySlabs:
     def __init__(self, comm, layout):
         nx, ny = layout.grid.shape
         self.nx = nx
-        self._space = Transpose(comm, (nx, ny))
+        self._serial = comm.Get_size() == 1
+        self._space = Transpose(comm, (nx, ny), dtype=np.float64)
         self._freq = Transpose(comm, (nx + 1, ny))
         if (self._space.row_start, self._space.row_count) != (layout.row_start, layout.row_count):
             raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
@@ -213,25 +214,34 @@ class FrequencySlabs:
             raise RuntimeError("space and frequency columns are distributed differently")
         self.row_start, self.row_count = self._freq.row_start, self._freq.row_count
         cols = self._space.col_count
-        self._rows = np.empty((layout.row_count, ny), dtype=complex)
-        self._cols = np.empty((nx, cols), dtype=complex)
         self._freq_cols = np.empty((nx + 1, cols), dtype=complex)
-        self.frequencies = np.empty((self.row_count, ny), dtype=complex)
+        if self._serial:
+            # one rank: the column slab is the field itself, the frequency slab the columns' transform
+            self._cols = None
+            self.frequencies = self._freq_cols
+        else:
+            self._cols = np.empty((nx, cols))
+            self.frequencies = np.empty((self.row_count, ny), dtype=complex)
 
     def forward(self, field):
         """``self.frequencies`` = the x-transform of ``field`` (local rows) on this rank's frequencies."""
-        self._rows[...] = field
-        self._space.rows_to_columns(self._rows, self._cols)
-        self._freq_cols[...] = scipy.fft.rfft(self._cols.real, n=2 * self.nx, axis=0)
-        self._freq.columns_to_rows(self._freq_cols, self.frequencies)
+        field = np.ascontiguousarray(field, dtype=float)
+        columns = field if self._serial else self._space.rows_to_columns(field, self._cols)
+        self._freq_cols[...] = scipy.fft.rfft(columns, n=2 * self.nx, axis=0)
+        if not self._serial:
+            self._freq.columns_to_rows(self._freq_cols, self.frequencies)
         return self.frequencies
 
     def backward(self, out):
         """``out`` (local rows) = the restricted inverse x-transform of ``self.frequencies``."""
+        if self._serial:
+            out[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[:self.nx]
+            return out
         self._freq.rows_to_columns(self.frequencies, self._freq_cols)
         self._cols[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[:self.nx]
-        self._space.columns_to_rows(self._cols, self._rows)
-        out[...] = self._rows.real
+        if out.flags.c_contiguous and out.dtype == np.float64:
+            return self._space.columns_to_rows(self._cols, out)
+        out[...] = self._space.columns_to_rows(self._cols, np.empty(out.shape))
         return out
 
 

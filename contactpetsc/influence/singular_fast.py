@@ -22,8 +22,10 @@ its integrand is smooth:
   by FFT along x and, per x-frequency, a sparse product of ``2r + 1 + 2 n0``
   entries a row (the slabs of :class:`~contactpetsc.influence.singular.SingularFFTInfluence`).
 
-Set-up ``O(nx ny (G + (r + n0)))`` kernel evaluations, memory ``G`` complex
-spectra of the padded blanket plus ``(nx + 1) ny (2r + 1 + 2 n0)`` reals,
+Set-up ``O(nx ny (G + (r + n0)))`` kernel evaluations, memory ``G / 2`` complex
+spectra of the padded blanket plus ``(nx + 1) ceil(ny / 2) (2r + 1 + 2 n0)``
+reals (the blanket is symmetric about ``y = 0``: the upper rows' coefficients
+are their mirror rows'),
 a product ``G`` FFT pairs plus the sparse product.  Same coefficients as
 the table operator to about 1e-13 (tested against it to 1e-10).
 """
@@ -65,17 +67,34 @@ def _slots(ny, band, end_columns):
     """Source columns of each field row's exact part: ``(columns, valid)``, shape ``(ny, 2 band + 1 + 2 n0)``.
 
     The band ``i - band .. i + band`` (within the blanket) and the end
-    columns not already in it; unused slots are marked invalid.
+    columns not already in it; unused slots are marked invalid.  The rows
+    of the upper half take the mirror image of the lower half's layout
+    (``columns[ny - 1 - i] = ny - 1 - columns[i]``), so that the blanket's
+    symmetry about ``y = 0`` maps each slot of a row onto the same slot of
+    its mirror row (the coefficients are stored for the lower half only).
     """
     ends = np.concatenate([np.arange(min(end_columns, ny)), np.arange(max(ny - end_columns, end_columns), ny)])
     rows = []
-    for i in range(ny):
+    for i in range(_lower_rows(ny)):
         band_columns = [j for j in range(i - band, i + band + 1) if 0 <= j < ny]
         rows.append(band_columns + [int(j) for j in ends if abs(j - i) > band])
     width = max(len(row) for row in rows)
-    columns = np.array([row + [row[0]] * (width - len(row)) for row in rows])
-    valid = np.array([[k < len(row) for k in range(width)] for row in rows])
+    lower = np.array([row + [row[0]] * (width - len(row)) for row in rows])
+    lower_valid = np.array([[k < len(row) for k in range(width)] for row in rows])
+    upper = _mirror_rows(ny)
+    columns = np.concatenate([lower, ny - 1 - lower[upper]])
+    valid = np.concatenate([lower_valid, lower_valid[upper]])
     return columns, valid
+
+
+def _lower_rows(ny):
+    """The rows whose coefficients are stored: ``0 .. ceil(ny / 2) - 1``."""
+    return (ny + 1) // 2
+
+
+def _mirror_rows(ny):
+    """For the upper rows ``ceil(ny / 2) .. ny - 1``, their mirror rows ``ny - 1 - i`` (descending)."""
+    return np.arange(ny - 1 - _lower_rows(ny), -1, -1)
 
 
 class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
@@ -96,6 +115,9 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         if not kernel.is_even:
             raise ValueError("singular edge elements apply to frictionless contact only")
         super().__init__(grid, comm, kernel)
+        edges = np.asarray(weight.y_edges, dtype=float)
+        if not np.allclose(edges, -edges[::-1], rtol=0.0, atol=1e-12 * weight.half_length):
+            raise ValueError("the fast singular-edge operator needs y-patches symmetric about y = 0")
         self.weight = weight
         nx, ny = grid.shape
         self.band = min(BAND, ny - 1)
@@ -107,7 +129,7 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
 
     # -- set-up ---------------------------------------------------------
     def _exact_slot(self, slot, valid):
-        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m``, shape ``(nx, ny)``.
+        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m`` and lower row ``i``, shape ``(nx, ceil(ny / 2))``.
 
         Tanh-sinh (the table's rule) in the band at x-offsets up to the
         reach; Gauss in the angle ``u`` (``w d eta = l du``) for the end
@@ -116,8 +138,10 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         """
         grid, weight = self.grid, self.weight
         nx, ny = grid.shape
-        index_i, index_j = np.arange(ny), self.columns[:, slot]
-        entries = np.zeros((nx, ny))
+        lower = _lower_rows(ny)
+        index_i, index_j = np.arange(lower), self.columns[:lower, slot]
+        valid = valid[:lower]
+        entries = np.zeros((nx, lower))
         band = np.flatnonzero((np.abs(index_i - index_j) <= self.band) & valid[:, slot])
         entries[:self.reach + 1, band] = singular_coefficients(grid, weight, range(self.reach + 1),
                                                                index_i[band], index_j[band])
@@ -137,21 +161,26 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
     def _set_up_near(self, valid):
         """The x-spectrum of the exact part on this rank's x-frequencies (real: the sequence is even in x).
 
-        One slot at a time: only the spectrum, ``(nx + 1) ny`` reals a slot, is kept.
+        One slot at a time: only the spectrum, ``(nx + 1) ceil(ny / 2)``
+        reals a slot (the lower rows; the upper ones are their mirror
+        images), is kept.
         """
         nx, ny = self.grid.shape
+        lower = _lower_rows(ny)
         self._slabs = FrequencySlabs(self.comm, self.layout)
         m = np.arange(2 * nx)
         wrapped = np.minimum(m, 2 * nx - m)
         start, count = self._slabs.row_start, self._slabs.row_count
-        self.near_spectrum = np.empty((count, ny, self.columns.shape[1]))
-        diagonal = np.minimum(np.arange(ny), self.band)  # the slot of j = i
-        self._self_influence = 0.0
+        self.near_spectrum = np.empty((self.columns.shape[1], count, lower))
+        diagonal = np.minimum(np.arange(lower), self.band)  # the slot of j = i
+        self_values = np.zeros(lower)
         for slot in range(self.columns.shape[1]):
             exact = self._exact_slot(slot, valid)
-            self._self_influence += float(np.sum(exact[0, diagonal == slot])) / ny
+            self_values[diagonal == slot] = exact[0, diagonal == slot]
             circular = np.where((wrapped < nx)[:, None], exact[np.minimum(wrapped, nx - 1)], 0.0)
-            self.near_spectrum[:, :, slot] = scipy.fft.rfft(circular, axis=0).real[start:start + count]
+            self.near_spectrum[slot] = scipy.fft.rfft(circular, axis=0).real[start:start + count]
+        rows = np.arange(ny)
+        self._self_influence = float(np.mean(self_values[np.minimum(rows, ny - 1 - rows)]))
 
     def _set_up_far(self):
         """The far Gauss nodes' spectra and input factors ``B lambda_g w(y_j + B t_g)``.
@@ -222,9 +251,15 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
 
     def _apply_near(self, pressure, out):
         frequencies = self._slabs.forward(pressure)
+        lower = _lower_rows(self.grid.ny)
         product = np.zeros_like(frequencies)
-        for slot in range(self.columns.shape[1]):
-            product += self.near_spectrum[:, :, slot] * frequencies[:, self.columns[:, slot]]
+        low, high = product[:, :lower], product[:, lower:]
+        for slot, spectrum in enumerate(self.near_spectrum):
+            columns = self.columns[:, slot]
+            low += spectrum * frequencies[:, columns[:lower]]
+            if high.shape[1]:
+                # the upper rows: the lower rows' coefficients in mirror order
+                high += spectrum[:, high.shape[1] - 1::-1] * frequencies[:, columns[lower:]]
         frequencies[...] = product
         self._slabs.backward(out)
 

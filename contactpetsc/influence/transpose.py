@@ -3,7 +3,7 @@ import numpy as np
 
 
 class Transpose:
-    """Row-slab <-> column-slab redistribution of an ``(nrows, ncols)`` complex array.
+    """Row-slab <-> column-slab redistribution of an ``(nrows, ncols)`` array (complex by default).
 
     Collective at construction and in both transfers.  Wraps mpi4py-fft's
     ``Pencil.transfer`` (an ``Alltoallw`` with subarray types); the identity
@@ -12,7 +12,7 @@ class Transpose:
     ``col_start``/``col_count`` its columns of the column slabs.
     """
 
-    def __init__(self, comm, shape):
+    def __init__(self, comm, shape, dtype=np.complex128):
         self.shape = tuple(shape)
         if comm.Get_size() == 1:
             self._transfer = None
@@ -23,7 +23,7 @@ class Transpose:
 
         rows = Pencil(Subcomm(comm, [0, 1]), self.shape, axis=1)
         cols = rows.pencil(0)
-        self._transfer = rows.transfer(cols, np.complex128)
+        self._transfer = rows.transfer(cols, dtype)
         self.row_start, self.row_count = rows.substart[0], rows.subshape[0]
         self.col_start, self.col_count = cols.substart[1], cols.subshape[1]
 

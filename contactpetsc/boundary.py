@@ -88,8 +88,40 @@ def fit_ellipse(points):
             "semi_axis_y": semi_y, "rms_residual": float(np.sqrt(np.mean((radial - 1.0) ** 2)))}
 
 
+def points_along_x(grid, columns, column_start=0):
+    """Boundary points of the lines along x through the columns ``column_start ..``: array ``(k, 2)``.
+
+    ``columns`` is the pressure on every x of those y-columns, shape
+    ``(nx, count)`` (a column slab: each rank fits its own lines).
+    """
+    points = [(x0, grid.y[column_start + j]) for j in range(columns.shape[1])
+              for x0 in line_boundary(grid.x, grid.x_edges, columns[:, j])]
+    return np.array(points, dtype=float).reshape(-1, 2)
+
+
+def points_along_y(grid, rows, row_start=0):
+    """Boundary points of the lines along y through the x-rows ``row_start ..``: array ``(k, 2)``."""
+    points = [(grid.x[row_start + i], y0) for i in range(rows.shape[0])
+              for y0 in line_boundary(grid.y, grid.y_edges, rows[i])]
+    return np.array(points, dtype=float).reshape(-1, 2)
+
+
+def boundary_from_points(from_x, from_y, along_x=True, along_y=True):
+    """The semi-axes and ellipse of the boundary points of both line families (see :func:`contact_boundary`)."""
+
+    def half_extent(values):
+        return 0.5 * float(values.max() - values.min()) if values.size else None
+
+    points = np.concatenate([from_x, from_y])
+    return {"points": points, "semi_axis_x": half_extent(from_x[:, 0]), "semi_axis_y": half_extent(from_y[:, 1]),
+            "ellipse": fit_ellipse(points) if (along_x and along_y) else None}
+
+
 def contact_boundary(grid, pressure, along_x=True, along_y=True):
     """Boundary points and semi-axes of the contact region (global pressure, one process).
+
+    The distributed fit (:func:`contactpetsc.results.boundary_summary`) runs
+    the same line fits on each rank's column and row slabs.
 
     Parameters
     ----------
@@ -107,19 +139,7 @@ def contact_boundary(grid, pressure, along_x=True, along_y=True):
         (half-extents of the points; None without points on that axis), and
         ``ellipse`` (see :func:`fit_ellipse`, None when not fitted).
     """
-    from_x, from_y = [], []
-    if along_x:
-        for j in range(grid.ny):
-            from_x += [(x0, grid.y[j]) for x0 in line_boundary(grid.x, grid.x_edges, pressure[:, j])]
-    if along_y:
-        for i in range(grid.nx):
-            from_y += [(grid.x[i], y0) for y0 in line_boundary(grid.y, grid.y_edges, pressure[i, :])]
-    from_x = np.array(from_x, dtype=float).reshape(-1, 2)
-    from_y = np.array(from_y, dtype=float).reshape(-1, 2)
-
-    def half_extent(values):
-        return 0.5 * float(values.max() - values.min()) if values.size else None
-
-    points = np.concatenate([from_x, from_y])
-    return {"points": points, "semi_axis_x": half_extent(from_x[:, 0]), "semi_axis_y": half_extent(from_y[:, 1]),
-            "ellipse": fit_ellipse(points) if (along_x and along_y) else None}
+    empty = np.empty((0, 2))
+    from_x = points_along_x(grid, pressure) if along_x else empty
+    from_y = points_along_y(grid, pressure) if along_y else empty
+    return boundary_from_points(from_x, from_y, along_x, along_y)

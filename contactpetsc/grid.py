@@ -221,6 +221,46 @@ class RowLayout:
         comm.Gatherv(send, (whole, counts) if whole is not None else None, root=root)
         return None if whole is None else whole.reshape(shape)
 
+    def fetch_rows(self, comm, local, start, stop):
+        """Rows ``start .. stop - 1`` of a distributed field, wherever they are owned. Collective.
+
+        Each rank asks for its own contiguous range (empty: ``start >= stop``)
+        and receives only those rows, shape ``(stop - start, ...)``: the
+        redistribution between two layouts (a coarse and a fine grid, a part
+        and its blanket) without any rank holding the whole field.  One
+        ``Alltoallv``; ``local`` has this rank's rows on axis 0.
+        """
+        local = np.ascontiguousarray(local)
+        if local.shape[0] != self.row_count:
+            raise ValueError(f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}")
+        trailing = local.shape[1:]
+        per_row = int(np.prod(trailing, dtype=int))
+        start, stop = int(start), max(int(start), int(stop))
+        if not (0 <= start and stop <= self.grid.nx):
+            raise ValueError(f"rows {start}..{stop} outside the grid's {self.grid.nx}")
+        wanted = comm.allgather((start, stop))
+        mine = (self.row_start, self.row_start + self.row_count)
+        owners = [block_distribution(self.grid.nx, self.size, r) for r in range(self.size)]
+
+        def overlap(a, b):
+            low, high = max(a[0], b[0]), min(a[1], b[1])
+            return low, max(low, high)
+
+        sends = [overlap(mine, request) for request in wanted]
+        receives = [overlap((first, first + count), (start, stop)) for first, count in owners]
+        send_counts = [(high - low) * per_row for low, high in sends]
+        send_displacements = [(low - mine[0]) * per_row if high > low else 0 for low, high in sends]
+        receive_counts = [(high - low) * per_row for low, high in receives]
+        receive_displacements = np.concatenate([[0], np.cumsum(receive_counts)[:-1]]).astype(int).tolist()
+        received = np.empty((stop - start,) + trailing, dtype=local.dtype)
+        # bytes: any dtype (bool included) travels the same way
+        size = local.itemsize
+        comm.Alltoallv([local.reshape(-1).view(np.uint8),
+                        ([c * size for c in send_counts], [d * size for d in send_displacements])],
+                       [received.reshape(-1).view(np.uint8),
+                        ([c * size for c in receive_counts], [d * size for d in receive_displacements])])
+        return received
+
     def local_x(self):
         """x of the locally owned patch centres, shape ``(row_count,)``."""
         return self.grid.x[self.rows]

@@ -13,6 +13,7 @@ Plain Python and numpy: no PETSc.
 """
 from dataclasses import dataclass, field
 
+import numpy as np
 from scipy.fft import next_fast_len
 
 from .errors import SceneError
@@ -251,16 +252,18 @@ def _first_reason(conditions):
     return next((reason for condition, reason in conditions if condition), None)
 
 
-def trim_box(possible, margin=TRIM_MARGIN, worth=TRIM_WORTH):
-    """``(i0, i1, j0, j1)`` of the rows and columns where ``possible`` holds, with a margin, or None.
+def trim_box(possible_rows, possible_columns, margin=TRIM_MARGIN, worth=TRIM_WORTH):
+    """``(i0, i1, j0, j1)`` of the rows and columns where contact is possible, with a margin, or None.
 
-    Each side's count is made FFT-friendly (:func:`_fast_count`), so that
-    the part's padded transforms are fast and the constrained CG can start
-    from its nested half-grid solution; None when nothing is possible or the
-    part is not under ``worth`` of the blanket.
+    ``possible_rows`` (length ``nx``) and ``possible_columns`` (length
+    ``ny``) say whether contact is possible anywhere on that x-row or
+    y-column.  Each side's count is made FFT-friendly (:func:`_fast_count`),
+    so that the part's padded transforms are fast and the constrained CG can
+    start from its nested half-grid solution; None when nothing is possible
+    or the part is not under ``worth`` of the blanket.
     """
-    nx, ny = possible.shape
-    rows, columns = possible.any(axis=1).nonzero()[0], possible.any(axis=0).nonzero()[0]
+    nx, ny = len(possible_rows), len(possible_columns)
+    rows, columns = np.flatnonzero(possible_rows), np.flatnonzero(possible_columns)
     if rows.size == 0:
         return None
     i0, i1 = _fast_span(max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, nx), nx)

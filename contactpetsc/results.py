@@ -10,8 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from mpi4py import MPI
 
-from .boundary import contact_boundary
+from .boundary import boundary_from_points, points_along_x, points_along_y
 from .geometry import QuadraticGap
+from .influence.transpose import Transpose
 from .materials import contact_modulus, elastic_constant_k2
 from .reference import hertz_elliptic
 
@@ -211,15 +212,30 @@ def summarize(result, gap_scale):
 
 
 def boundary_summary(result):
-    """Fit the contact boundary (eqs. (31)-(32)) on rank 0; the points go to ``result.boundary_points``. Collective."""
+    """Fit the contact boundary (eqs. (31)-(32)); the points go to ``result.boundary_points``. Collective.
+
+    Each rank fits the lines along y through its own x-rows and the lines
+    along x through its columns of the transposed pressure; only the points
+    travel to rank 0, which fits the ellipse.
+    """
     geometry = result.scene.geometry
     along_x = not getattr(geometry, "physical_edges_x", False)
     along_y = not getattr(geometry, "physical_edges_y", False)
-    pressure = result.gather("pressure")
+    comm, grid, layout = result.comm, result.grid, result.layout
     fitted = None
-    if pressure is not None and (along_x or along_y):
-        fitted = contact_boundary(result.grid, pressure, along_x, along_y)
-    fitted = result.comm.bcast(fitted, root=0)
+    if along_x or along_y:
+        rows = np.ascontiguousarray(result.fields["pressure"], dtype=float).reshape(layout.local_shape)
+        empty = np.empty((0, 2))
+        from_y = points_along_y(grid, rows, layout.row_start) if along_y else empty
+        from_x = empty
+        if along_x:
+            transpose = Transpose(comm, grid.shape, dtype=np.float64)
+            columns = transpose.rows_to_columns(rows, np.empty((grid.nx, transpose.col_count)))
+            from_x = points_along_x(grid, columns, transpose.col_start)
+        from_x, from_y = comm.gather(from_x, root=0), comm.gather(from_y, root=0)
+        if comm.Get_rank() == 0:
+            fitted = boundary_from_points(np.concatenate(from_x), np.concatenate(from_y), along_x, along_y)
+        fitted = comm.bcast(fitted, root=0)
     if fitted is None:
         result.boundary_points = np.empty((0, 2))
         return None

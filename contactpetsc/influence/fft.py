@@ -22,10 +22,15 @@ import numpy as np
 import scipy.fft
 
 from .operator import InfluenceOperator
-from .transpose import Transpose
+from .transpose import StreamedTranspose
 
-# rows per block of the y-transforms (bounds their temporary arrays)
-ROW_BLOCK = 256
+# bytes of a block of rows of the y-transforms (bounds their temporary arrays, independent of the grid)
+BLOCK_BYTES = 1 << 21
+
+
+def row_block(ny):
+    """Rows per block of the y-transforms of rows of ``ny`` values (padded to ``2 ny``, complex out)."""
+    return max(1, BLOCK_BYTES // (16 * (ny + 1)))
 
 
 def _padded_offsets(count, spacing):
@@ -46,7 +51,9 @@ class FFTInfluence(InfluenceOperator):
     Collective on ``comm`` at construction and in :meth:`apply`.  Memory per
     rank: the kernel spectrum ``2 nx * (ny + 1) / P`` values (real when the
     kernel is even in x and y, as the frictionless one is; complex with
-    friction, which adds no transform) and two work arrays of that size.
+    friction, which adds no transform) and the padded work array of that
+    size; the transposes between ranks stream blocks of rows
+    (:class:`~contactpetsc.influence.transpose.StreamedTranspose`).
     """
 
     name = "fft"
@@ -55,10 +62,10 @@ class FFTInfluence(InfluenceOperator):
         super().__init__(grid, comm, kernel)
         nx, ny = grid.shape
         self._n_freq_y = ny + 1
-        self._data = Transpose(comm, (nx, self._n_freq_y))
+        self._data = StreamedTranspose(comm, (nx, self._n_freq_y), row_block(ny))
         layout = self.layout
         if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
-            raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
+            raise RuntimeError("the transpose's row distribution differs from the layout's")
         # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
         # either is stored as one real array
         self._imaginary = kernel.is_odd
@@ -66,51 +73,46 @@ class FFTInfluence(InfluenceOperator):
         self._serial = comm.Get_size() == 1
         other = share_buffers_with
         if other is not None and other.grid == grid and other.comm is comm:
-            # products of two operators on one grid never overlap: one set of work buffers
+            # products of two operators on one grid never overlap: one work buffer
             self._padded = other._padded
-            if not self._serial:
-                self._rows_hat, self._cols_hat = other._rows_hat, other._cols_hat
             return
-        cols = self._data.col_count
-        # the x-transform works in place in one padded buffer; on one rank the
-        # transposes are the identity and no slab buffers are needed
-        self._padded = np.empty((2 * nx, cols), dtype=complex)
-        if not self._serial:
-            self._rows_hat = np.empty((layout.row_count, self._n_freq_y), dtype=complex)
-            self._cols_hat = np.empty((nx, cols), dtype=complex)
+        # the x-transform works in place in one padded buffer, whose first half the
+        # transposes fill (and read) a block of rows at a time
+        self._padded = np.empty((2 * nx, self._data.col_count), dtype=complex)
 
     def _kernel_spectrum(self):
         """2-D spectrum of the padded kernel, x-aligned columns of this rank.
 
-        Each rank builds its slab of rows of the ``2nx * 2ny`` padded kernel,
-        transforms along y, transposes and transforms along x.  Collective.
+        Each rank builds its slab of rows of the ``2nx * 2ny`` padded kernel
+        a block at a time, transforms it along y and sends it on (the
+        transpose); then the columns are transformed along x.  Collective.
         """
         grid = self.grid
         nx, ny = grid.shape
-        padded = Transpose(self.comm, (2 * nx, self._n_freq_y))
+        padded = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
         if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
             raise RuntimeError("kernel and data spectra are distributed differently")
         offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
         offsets_y = _padded_offsets(ny, grid.patch_size_y)
+
         # the field point is at padded index 0 and the source at m: the
         # circular convolution u_i = sum_j k[i - j] p_j takes offset -(m)
-        # in blocks of rows: the kernel's evaluation makes several temporaries of its block's size
-        rows_hat = np.empty((len(offsets_x), self._n_freq_y), dtype=complex)
-        for start in range(0, len(offsets_x), ROW_BLOCK):
-            rows = slice(start, min(start + ROW_BLOCK, len(offsets_x)))
-            block = self.kernel(-offsets_x[rows, None], -offsets_y[None, :], grid.half_x, grid.half_y)
+        def rows_hat(lo, hi):
+            block = self.kernel(-offsets_x[lo:hi, None], -offsets_y[None, :], grid.half_x, grid.half_y)
             if self._imaginary:
                 # the padded indices nx (x) and ny (y) are their own mirror images and never reached by
                 # a linear convolution: 0 there makes the table exactly odd, its spectrum imaginary
                 block[:, ny] = 0.0
-                block[padded.row_start + start + np.arange(block.shape[0]) == nx, :] = 0.0
-            rows_hat[rows] = scipy.fft.rfft(block, axis=1)
+                block[padded.row_start + lo + np.arange(block.shape[0]) == nx, :] = 0.0
+            return scipy.fft.rfft(block, axis=1)
+
+        cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
         if self.comm.Get_size() == 1:
-            cols_hat = rows_hat
+            for lo in range(0, len(offsets_x), row_block(ny)):
+                hi = min(lo + row_block(ny), len(offsets_x))
+                cols_hat[lo:hi] = rows_hat(lo, hi)
         else:
-            cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
-            padded.rows_to_columns(rows_hat, cols_hat)
-        del rows_hat
+            padded.forward(rows_hat, cols_hat)
         self._fft_in_place(cols_hat)
         # an even kernel has a real spectrum, an odd one an imaginary one: keep one real array (half the
         # memory and a cheaper product)
@@ -141,14 +143,17 @@ class FFTInfluence(InfluenceOperator):
         """
         nx, ny = self.grid.shape
         padded = self._padded
+
         # the y-transforms go in blocks of rows, so that their temporaries stay small
-        target = padded if self._serial else self._rows_hat
-        for start in range(0, field.shape[0], ROW_BLOCK):
-            rows = slice(start, min(start + ROW_BLOCK, field.shape[0]))
-            target[rows] = scipy.fft.rfft(field[rows], n=2 * ny, axis=1)
-        if not self._serial:
-            self._data.rows_to_columns(self._rows_hat, self._cols_hat)
-            padded[:nx] = self._cols_hat
+        def rows_hat(lo, hi):
+            return scipy.fft.rfft(field[lo:hi], n=2 * ny, axis=1)
+
+        if self._serial:
+            for lo in range(0, field.shape[0], row_block(ny)):
+                hi = min(lo + row_block(ny), field.shape[0])
+                padded[lo:hi] = rows_hat(lo, hi)
+        else:
+            self._data.forward(rows_hat, padded[:nx])
         padded[nx:] = 0.0
         self._fft_in_place(padded)
         return padded
@@ -162,15 +167,16 @@ class FFTInfluence(InfluenceOperator):
         columns = padded[:nx]
         np.conjugate(columns, out=columns)
         columns *= 1.0 / (2 * nx)
+
+        def rows(lo, hi, block):
+            out[lo:hi] = scipy.fft.irfft(block, n=2 * ny, axis=1)[:, :ny]
+
         if self._serial:
-            rows_hat = columns
+            for lo in range(0, out.shape[0], row_block(ny)):
+                hi = min(lo + row_block(ny), out.shape[0])
+                rows(lo, hi, columns[lo:hi])
         else:
-            self._cols_hat[...] = columns
-            self._data.columns_to_rows(self._cols_hat, self._rows_hat)
-            rows_hat = self._rows_hat
-        for start in range(0, out.shape[0], ROW_BLOCK):
-            rows = slice(start, min(start + ROW_BLOCK, out.shape[0]))
-            out[rows] = scipy.fft.irfft(rows_hat[rows], n=2 * ny, axis=1)[:, :ny]
+            self._data.backward(columns, rows)
 
     @staticmethod
     def _fft_in_place(buffer):

@@ -40,3 +40,83 @@ class Transpose:
         else:
             self._transfer.backward(col_slab, row_slab)
         return row_slab
+
+
+class StreamedTranspose:
+    """Row slabs -> column slabs (and back) of an ``(nrows, ncols)`` array, a block of rows at a time.
+
+    The row slab is never stored: :meth:`forward` asks ``produce(lo, hi)`` for
+    this rank's local rows ``lo .. hi - 1`` (e.g. their transforms along the
+    row) and sends each block on at once; :meth:`backward` hands each block
+    of rows to ``consume(lo, hi, block)``.  So a transform needs the column
+    slab and one block of rows, not a row slab beside it (which is half the
+    padded transform's size) nor MPI's packing buffers for strided types:
+    each step is one ``Alltoallv`` of contiguous pieces, received straight
+    into (or sent straight from) the column slab.  Rows and columns are
+    block-distributed (:func:`~contactpetsc.grid.block_distribution`).
+    Collective in both transfers: every rank takes the same number of steps.
+    """
+
+    def __init__(self, comm, shape, block_rows, dtype=np.complex128):
+        from ..grid import block_distribution
+
+        self.comm = comm
+        self.shape = tuple(shape)
+        self.dtype = np.dtype(dtype)
+        size, rank = comm.Get_size(), comm.Get_rank()
+        self.rows = [block_distribution(shape[0], size, r) for r in range(size)]
+        self.cols = [block_distribution(shape[1], size, r) for r in range(size)]
+        self.row_start, self.row_count = self.rows[rank]
+        self.col_start, self.col_count = self.cols[rank]
+        self.block = max(1, int(block_rows))
+        self.steps = -(-max(count for _, count in self.rows) // self.block)
+
+    def _step_rows(self, step):
+        """For each rank, its local rows ``(lo, hi)`` of this step (possibly empty)."""
+        return [(min(step * self.block, count), min((step + 1) * self.block, count)) for _, count in self.rows]
+
+    def _exchange(self, send, send_counts, send_offsets, receive, receive_counts, receive_offsets):
+        size = self.dtype.itemsize
+        self.comm.Alltoallv([send.reshape(-1).view(np.uint8),
+                             ([c * size for c in send_counts], [d * size for d in send_offsets])],
+                            [receive.reshape(-1).view(np.uint8),
+                             ([c * size for c in receive_counts], [d * size for d in receive_offsets])])
+
+    def forward(self, produce, col_slab):
+        """``col_slab`` (``(nrows, col_count)``, C-contiguous) from the row blocks ``produce`` returns."""
+        if col_slab.shape != (self.shape[0], self.col_count) or not col_slab.flags.c_contiguous:
+            raise ValueError("the column slab must be a C-contiguous (nrows, col_count) array")
+        rank = self.comm.Get_rank()
+        for step in range(self.steps):
+            spans = self._step_rows(step)
+            lo, hi = spans[rank]
+            block = produce(lo, hi) if hi > lo else np.empty((0, self.shape[1]), self.dtype)
+            # pack the block by destination: its columns of each rank, one after the other
+            send = np.concatenate([np.ascontiguousarray(block[:, c0:c0 + cn], dtype=self.dtype).ravel()
+                                   for c0, cn in self.cols])
+            send_counts = [(hi - lo) * cn for _, cn in self.cols]
+            send_offsets = np.concatenate([[0], np.cumsum(send_counts)[:-1]]).astype(int).tolist()
+            receive_counts = [(b - a) * self.col_count for a, b in spans]
+            receive_offsets = [(first + a) * self.col_count for (first, _), (a, _) in zip(self.rows, spans)]
+            self._exchange(send, send_counts, send_offsets, col_slab, receive_counts, receive_offsets)
+        return col_slab
+
+    def backward(self, col_slab, consume):
+        """Hand this rank's rows of the array whose column slab is ``col_slab`` to ``consume``, a block at a time."""
+        if col_slab.shape != (self.shape[0], self.col_count) or not col_slab.flags.c_contiguous:
+            raise ValueError("the column slab must be a C-contiguous (nrows, col_count) array")
+        rank = self.comm.Get_rank()
+        for step in range(self.steps):
+            spans = self._step_rows(step)
+            lo, hi = spans[rank]
+            send_counts = [(b - a) * self.col_count for a, b in spans]
+            send_offsets = [(first + a) * self.col_count for (first, _), (a, _) in zip(self.rows, spans)]
+            receive = np.empty((hi - lo) * self.shape[1], self.dtype)
+            receive_counts = [(hi - lo) * cn for _, cn in self.cols]
+            receive_offsets = np.concatenate([[0], np.cumsum(receive_counts)[:-1]]).astype(int).tolist()
+            self._exchange(col_slab, send_counts, send_offsets, receive, receive_counts, receive_offsets)
+            if hi > lo:
+                block = np.empty((hi - lo, self.shape[1]), self.dtype)
+                for (c0, cn), offset in zip(self.cols, receive_offsets):
+                    block[:, c0:c0 + cn] = receive[offset:offset + (hi - lo) * cn].reshape(hi - lo, cn)
+                consume(lo, hi, block)

@@ -71,23 +71,34 @@ def nested_start(layout, comm, gap, solve_coarse):
     if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * COARSEST):
         return None
     coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
-    fine_gap = layout.allgather(comm, gap.reshape(layout.local_shape))
-    coarse_gap = fine_gap.reshape(coarse_grid.nx, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
     coarse_layout = RowLayout.for_comm(coarse_grid, comm)
-    coarse_pressure = solve_coarse(coarse_grid, coarse_gap[coarse_layout.rows])
-    coarse_pressure = coarse_layout.allgather(comm, coarse_pressure.reshape(coarse_layout.local_shape))
-    fine = np.repeat(np.repeat(coarse_pressure, 2, axis=0), 2, axis=1)
-    return np.ascontiguousarray(fine[layout.rows]).ravel()
+    # restriction: each rank fetches the fine rows under its coarse rows (no rank holds the whole gap)
+    first, count = coarse_layout.row_start, coarse_layout.row_count
+    fine_rows = layout.fetch_rows(comm, gap.reshape(layout.local_shape), 2 * first, 2 * (first + count))
+    coarse_gap = fine_rows.reshape(count, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
+    coarse_pressure = solve_coarse(coarse_grid, coarse_gap).reshape(coarse_layout.local_shape)
+    # prolongation: each rank fetches the coarse rows over its fine rows
+    start, stop = layout.row_start, layout.row_start + layout.row_count
+    parents = coarse_layout.fetch_rows(comm, coarse_pressure, start // 2, (stop + 1) // 2)
+    fine = np.repeat(np.repeat(parents, 2, axis=0), 2, axis=1)
+    return np.ascontiguousarray(fine[start - 2 * (start // 2):][:layout.row_count]).ravel()
 
 
 class _Work:
-    """The solve's work arrays, allocated once: eight fields of the local rows."""
+    """The solve's work arrays, allocated once: six fields of the local rows (with the gap, seven).
+
+    ``z`` (the preconditioned residual, dead once it is in the direction)
+    and ``trial`` (the next pressure) share one array.
+    """
 
     def __init__(self, pressure, displacement=None):
         self.pressure = pressure
         self.displacement = np.empty_like(pressure) if displacement is None else displacement
-        self.direction, self.product, self.residual, self.z, self.trial = (np.zeros_like(pressure)
-                                                                           for _ in range(5))
+        self.direction, self.product, self.residual, self.trial = (np.zeros_like(pressure) for _ in range(4))
+
+    @property
+    def z(self):
+        return self.trial
 
 
 class ConstrainedCG:
@@ -164,11 +175,8 @@ class ConstrainedCG:
         hardly grows with the grid.
         """
         grid = self.operator.grid
-        uniform = np.full(self.gap.shape, self.normal_force / (self.area * grid.size))
-        if not self.nested:
-            return uniform
-        fine = nested_start(self.operator.layout, self.comm, self.gap, self._solve_coarse)
-        return uniform if fine is None else fine
+        fine = nested_start(self.operator.layout, self.comm, self.gap, self._solve_coarse) if self.nested else None
+        return np.full(self.gap.shape, self.normal_force / (self.area * grid.size)) if fine is None else fine
 
     def _solve_coarse(self, coarse_grid, coarse_gap):
         coarse_operator = FFTInfluence(coarse_grid, self.comm, self.operator.kernel)
@@ -200,12 +208,11 @@ class ConstrainedCG:
 
     def _precondition(self, state, work):
         """``work.z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
-        contact, z, scratch = state.contact, work.z, work.trial
-        np.multiply(work.residual, contact, out=scratch)
-        if self.inverse is None:
-            z[...] = scratch
-        else:
-            self.inverse.apply(scratch, out=z.reshape(self.operator.layout.local_shape))
+        contact, z = state.contact, work.z
+        np.multiply(work.residual, contact, out=z)
+        if self.inverse is not None:
+            # in place: the transform reads its input whole before it writes the output
+            self.inverse.apply(z, out=z.reshape(self.operator.layout.local_shape))
         z *= contact
         z_sum = self._sums(z.sum())[0]
         z -= z_sum / state.count
@@ -274,7 +281,7 @@ class ConstrainedCG:
 
     # -- the iteration --------------------------------------------------
     def solve(self):
-        """Iterate to convergence; the work arrays are allocated once (8 fields). Collective."""
+        """Iterate to convergence; the work arrays are allocated once (six fields). Collective."""
         warm = self.start is not None
         if not warm:
             work = _Work(self._initial_pressure())
@@ -306,7 +313,7 @@ class ConstrainedCG:
                 f"on the contact {outcome.steps[-1].residual:.2e} relative; raise solver.max_cg_iterations "
                 f"or loosen solver.rtol)", outcome.steps)
         pressure, displacement = work.pressure, work.displacement
-        del work  # the six other work arrays go before the final product
+        del work  # the other work arrays go before the final product
         self.operator.apply(pressure, out=displacement.reshape(self.operator.layout.local_shape))
         outcome.pressure, outcome.displacement, outcome.active = pressure, displacement, pressure > 0.0
         outcome.approach = state.approach

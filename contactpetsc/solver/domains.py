@@ -240,8 +240,13 @@ class TrimmedPart:
             cerruti = make_operator("fft", coarse_grid, comm, plan.kernel.cerruti_part()).apply(coarse.unknown)
             lift = max(0.0, comm.allreduce(-float(np.min(cerruti, initial=0.0)), op=MPI.MAX))
         bound = TRIM_SAFETY * (coarse.approach + lift)
-        # every rank evaluates the whole (analytic) gap: the box is the same everywhere
-        box = trim_box(gap_on_layout(scene.geometry, RowLayout(grid, 0, 1)) < bound)
+        # each rank its own rows; the rows and columns where contact is possible, reduced
+        layout = RowLayout.for_comm(grid, comm)
+        possible = gap_on_layout(scene.geometry, layout) < bound
+        rows = layout.allgather(comm, possible.any(axis=1).astype(np.uint8))
+        columns = np.empty(grid.ny, dtype=np.uint8)
+        comm.Allreduce(possible.any(axis=0).astype(np.uint8), columns, op=MPI.MAX)
+        box = trim_box(rows.astype(bool), columns.astype(bool))
         return None if box is None else cls(scene, plan, comm, box, float(bound))
 
     def solve(self, monitor=None):
@@ -261,21 +266,31 @@ class TrimmedPart:
         return part
 
     def _embed(self, part_layout, part):
-        """The part's pressures and contact on the whole blanket; displacements by one full product."""
+        """The part's pressures and contact on the whole blanket; displacements by one full product.
+
+        Each rank fetches the part's rows that fall in its own rows.
+        """
         grid, comm = self.scene.grid, self.comm
         i0, i1, j0, j1 = self.box
         layout = RowLayout.for_comm(grid, comm)
-        whole = np.zeros(grid.shape)
-        whole[i0:i1, j0:j1] = part_layout.allgather(comm, part.unknown)
-        contact = np.zeros(grid.shape, dtype=bool)
-        contact[i0:i1, j0:j1] = part_layout.allgather(comm, part.contact)
-        pressure = np.ascontiguousarray(whole[layout.rows])
-        del whole
+        first, last = layout.row_start, layout.row_start + layout.row_count
+        low, high = max(first, i0), min(last, i1)
+        # the part's rows among this rank's rows (none: an empty request)
+        wanted = (low - i0, high - i0) if high > low else (0, 0)
+
+        def embedded(values, dtype):
+            rows = part_layout.fetch_rows(comm, np.asarray(values).reshape(part_layout.local_shape), *wanted)
+            whole = np.zeros(layout.local_shape, dtype=dtype)
+            if rows.shape[0]:
+                whole[low - first:high - first, j0:j1] = rows
+            return whole
+
+        pressure = embedded(part.unknown, float)
+        contact = embedded(part.contact, bool)
         operator = make_operator("fft", grid, comm, self.plan.kernel, split=self.plan.split_operator)
         displacement = operator.apply(pressure)
         del operator
-        return pressure, displacement, np.ascontiguousarray(contact[layout.rows]), \
-            gap_on_layout(self.scene.geometry, layout)
+        return pressure, displacement, contact, gap_on_layout(self.scene.geometry, layout)
 
     def _penetrates(self, part):
         """Whether the embedded coupled state penetrates anywhere (beyond the solver's gap tolerance). Collective."""

@@ -1,0 +1,141 @@
+#!/usr/bin/env python
+"""Benchmark: strong and weak scaling under mpiexec, with every rank's peak memory.
+
+    python scripts/bench_scaling.py [--strong 2048 4096] [--weak 1024] [--ranks 1 2 4] [--repeat 3]
+                                    [--launcher mpiexec] [--markdown FILE] [--json FILE]
+
+The paper's Hertz scene (frictionless, FFT operator, constrained CG from its
+nested start, summary only), each case in its own ``mpiexec -n P`` with one
+BLAS thread per rank.  Strong scaling: the same ``n x n`` blanket on 1, 2,
+4 ranks; weak scaling: ``n^2 / P`` patches per rank fixed (``n sqrt(P)``
+rounded to a multiple of 16).  Reported: wall time of the solve (median of
+``--repeat``; every run listed), parallel efficiency against one rank
+(strong: ``T1 / (P TP)``, weak: ``T1 / TP``), and the largest and smallest
+per-rank peak resident memory (``getrusage``: what GNU ``time -f %M`` prints
+for each process), with its ratio to the one-rank peak.  On a machine with
+fewer cores than ranks the runs are oversubscribed: the table says so.
+"""
+import argparse
+import json
+import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def case(n, output):
+    sys.path.insert(0, ROOT)
+    from mpi4py import MPI
+
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.solver import solve
+
+    comm = MPI.COMM_WORLD
+    scene = build(hertz(n, solver={"operator": "fft", "method": "cg"}, output=output))
+    comm.Barrier()
+    started = time.perf_counter()
+    result = solve(scene, comm=comm)
+    elapsed = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
+    written = 0.0
+    if output:
+        from contactpetsc.io import write_outputs
+
+        comm.Barrier()
+        began = time.perf_counter()
+        write_outputs(result, scene)
+        written = comm.allreduce(time.perf_counter() - began, op=MPI.MAX)
+    memory = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, root=0)
+    if comm.Get_rank() == 0:
+        summary = result.summary
+        print(json.dumps({"n": n, "ranks": comm.Get_size(), "time": elapsed, "write_time": written,
+                          "iterations": summary["iterations"], "max_pressure": summary["max_pressure"],
+                          "approach": summary["approach"], "peak_memory_mb": memory}))
+
+
+def run(n, ranks, launcher, output=None):
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    command = [launcher, "-n", str(ranks), sys.executable, os.path.abspath(__file__), "--case", str(n)]
+    if output:
+        command += ["--output", output]
+    completed = subprocess.run(command, capture_output=True, text=True, env=env)
+    if completed.returncode != 0:
+        raise RuntimeError(completed.stderr[-3000:])
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+def measure(n, ranks, args):
+    rows = [run(n, ranks, args.launcher) for _ in range(args.repeat)]
+    times = [r["time"] for r in rows]
+    return {"n": n, "ranks": ranks, "time": statistics.median(times), "runs": times,
+            "iterations": rows[0]["iterations"], "max_pressure": rows[0]["max_pressure"],
+            "peak_max": max(max(r["peak_memory_mb"]) for r in rows),
+            "peak_min": min(min(r["peak_memory_mb"]) for r in rows)}
+
+
+def table(title, rows, weak):
+    lines = [f"### {title}", "",
+             "| n x n | ranks | patches a rank | solve s (median) | runs | efficiency | CG iterations | "
+             "peak MB a rank (max, min) | max / one-rank peak |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    base = {}
+    for row in rows:
+        key = None if weak else row["n"]
+        if row["ranks"] == 1:
+            base[key] = row
+        one = base.get(key)
+        if one is None:
+            efficiency = memory = ""
+        else:
+            speedup = one["time"] / row["time"]
+            efficiency = f"{speedup if weak else speedup / row['ranks']:.2f}"
+            memory = f"{row['peak_max'] / one['peak_max']:.2f}"
+        lines.append(f"| {row['n']} | {row['ranks']} | {row['n'] ** 2 // row['ranks']} | {row['time']:.2f} | "
+                     f"{', '.join(f'{t:.2f}' for t in row['runs'])} | {efficiency} | {row['iterations']} | "
+                     f"{row['peak_max']:.0f}, {row['peak_min']:.0f} | {memory} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--case", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--output", help=argparse.SUPPRESS)
+    parser.add_argument("--strong", type=int, nargs="*", default=[2048, 4096])
+    parser.add_argument("--weak", type=int, nargs="*", default=[1024], help="n on one rank")
+    parser.add_argument("--ranks", type=int, nargs="+", default=[1, 2, 4])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--launcher", default="mpiexec")
+    parser.add_argument("--markdown")
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    if args.case:
+        return case(args.case, args.output)
+    cores = os.cpu_count()
+    lines = [f"Machine: {cores} cores; one BLAS thread per rank (`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`); "
+             f"runs with more ranks than cores are oversubscribed. Medians of {args.repeat}.", ""]
+    results = {"strong": [], "weak": []}
+    for n in args.strong:
+        rows = [measure(n, ranks, args) for ranks in args.ranks]
+        results["strong"] += rows
+        lines += table(f"Strong scaling, {n} x {n}", rows, weak=False) + [""]
+    for n in args.weak:
+        rows = [measure(16 * round(n * math.sqrt(ranks) / 16), ranks, args) for ranks in args.ranks]
+        results["weak"] += rows
+        lines += table(f"Weak scaling, {n ** 2} patches a rank", rows, weak=True) + [""]
+    text = "\n".join(lines)
+    if args.markdown:
+        with open(args.markdown, "w") as handle:
+            handle.write(text)
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(results, handle, indent=1)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -4,6 +4,8 @@ The suite runs this file serially and under ``mpiexec -n 2`` and ``-n 4``
 (tests/test_mpi.py).  Distributed answers are compared with the same
 computation on ``COMM_SELF`` in the same process.
 """
+import os
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -242,3 +244,108 @@ def test_fast_singular_operator_equals_the_table_operators(shape, size_x):
     whole = random_pressure(grid, seed=5)
     assert_allclose(fast.apply(whole[layout.rows]), alone.apply(whole)[layout.rows], rtol=1e-13, atol=0)
 
+
+
+class _GlobalArrayWatch:
+    """Records every whole field of a distributed grid that a contactpetsc function holds.
+
+    The grids are those laid out over the ranks during the watch (every
+    ``RowLayout.for_comm`` on more than one rank: the blanket, the trimmed
+    part, the nested coarse grids).  A profile hook looks, at each return
+    from a function of the package, at its local variables and return value:
+    an array is a whole field of a grid ``nx x ny`` when its leading axes
+    are ``(nx, ny)`` (flat arrays are not judged by their size: on 4 ranks a
+    rank's flat field has as many entries as the whole coarse grid; the row
+    gathers, which make the whole fields, are watched separately).  The
+    padded FFT buffers and spectra (``2 nx`` rows, ``(ny + 1) / P`` columns a
+    rank) are not whole fields: they shrink as 1/P.
+    """
+
+    def __init__(self):
+        import contactpetsc
+
+        self.package = os.path.dirname(contactpetsc.__file__)
+        self.grids = set()
+        self.found = []
+
+    def _check(self, value, where):
+        if isinstance(value, np.ndarray):
+            for nx, ny in self.grids:
+                if value.shape[:2] == (nx, ny):
+                    self.found.append((where, value.shape, (nx, ny)))
+        elif isinstance(value, (tuple, list)) and len(value) < 16:
+            for item in value:
+                self._check(item, where)
+
+    def _profile(self, frame, event, arg):
+        if event == "return" and frame.f_code.co_filename.startswith(self.package):
+            where = f"{os.path.relpath(frame.f_code.co_filename, self.package)}:{frame.f_code.co_name}"
+            for value in list(frame.f_locals.values()) + [arg]:
+                self._check(value, where)
+
+    def watch_layouts(self, monkeypatch):
+        original = RowLayout.for_comm.__func__
+        grids = self.grids
+
+        def for_comm(cls, grid, comm):
+            if comm.Get_size() > 1:
+                grids.add((grid.nx, grid.ny))
+            return original(cls, grid, comm)
+
+        monkeypatch.setattr(RowLayout, "for_comm", classmethod(for_comm))
+
+    def __enter__(self):
+        import sys
+
+        sys.setprofile(self._profile)
+        return self
+
+    def __exit__(self, *exc):
+        import sys
+
+        sys.setprofile(None)
+
+
+def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_friction(monkeypatch):
+    """Issue 12: a sliding contact (fixed point with nested CG inner solves) on an oversized blanket
+    (trimmed; the part has a nested start), with the frictionless comparison, solved without any rank
+    holding an array of the whole blanket; the answer equals one rank's."""
+    from contactpetsc.builders import RIGID, build, hertz
+
+    if WORLD.Get_size() == 1:
+        pytest.skip("on one rank every field is global")
+    scene = build(hertz(384, size=20.0, body2=RIGID, solver={"operator": "fft"},
+                        friction={"coefficient": 0.5, "sliding_direction": 30.0}))
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    watch = _GlobalArrayWatch()
+    watch.watch_layouts(monkeypatch)
+    gathered = []
+    for name in ("allgather", "gather"):
+        original = getattr(RowLayout, name)
+
+        def watched(self, comm, local, *args, _original=original, **kwargs):
+            whole = _original(self, comm, local, *args, **kwargs)
+            if whole is not None and whole.shape[:2] == self.grid.shape:
+                gathered.append(whole.shape)
+            return whole
+
+        monkeypatch.setattr(RowLayout, name, watched)
+    with watch:
+        distributed = solve(scene, comm=WORLD)
+    monkeypatch.undo()
+    found = WORLD.allgather(watch.found[:5] + [("gather", shape, "") for shape in gathered[:5]])
+    assert not any(found), f"whole fields per rank: {found}"
+    assert scene.grid.shape in watch.grids and len(watch.grids) >= 3, watch.grids  # blanket, part, coarse
+    # the watch sees a whole field when there is one (the gap, evaluated on this process)
+    from contactpetsc.symmetry import global_gap
+
+    with watch:
+        global_gap(scene.geometry, scene.grid)
+    assert watch.found and watch.found[0][1] == scene.grid.shape, watch.found
+    summary = distributed.summary
+    assert summary["trim"] is not None and summary["method"] == "fixed-point", summary["plan"]
+    assert summary["coarse_iterations"], "the nested start did not run"
+    assert "frictionless_approach" in summary["friction"], "the frictionless comparison did not run"
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
+    assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)

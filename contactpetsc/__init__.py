@@ -12,6 +12,8 @@ with its options first.
 """
 # first, before numpy loads its BLAS: one BLAS thread per rank under mpirun (see threads.py)
 from . import threads  # noqa: F401  isort: skip
+# large arrays are returned to the system when freed (see allocator.py)
+from . import allocator  # noqa: F401  isort: skip
 from ._version import __version__
 from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
                      EnvironmentCheckError, SceneError)

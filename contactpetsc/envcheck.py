@@ -9,6 +9,7 @@ import os
 import re
 
 from .errors import EnvironmentCheckError
+from .allocator import DECISION as ALLOCATOR
 from .threads import DECISION as BLAS_THREADS
 
 # the core library of MPICH (libmpich.so), Open MPI (libmpi.so) and vendors
@@ -63,6 +64,7 @@ def environment_report():
         "mpi_library_version": MPI.Get_library_version().strip().splitlines()[0],
         "mpi_ranks": MPI.COMM_WORLD.Get_size(),
         "blas_threads": BLAS_THREADS,
+        "allocator": ALLOCATOR,
     }
     try:
         import mpi4py_fft

@@ -6,8 +6,26 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import ellipk, elliprd
+
+
+def _bisect(function, low, high):
+    """The root of ``function`` in ``[low, high]`` (a sign change) by bisection to adjacent doubles.
+
+    (Not scipy.optimize: importing it, with scipy.sparse and scipy.linalg,
+    adds 15 MB to every process.)
+    """
+    low_positive = function(low) > 0.0
+    if (function(high) > 0.0) == low_positive:
+        raise ValueError("no sign change of the function on the interval")
+    while True:
+        middle = 0.5 * (low + high)
+        if not low < middle < high:
+            return middle
+        if (function(middle) > 0.0) == low_positive:
+            low = middle
+        else:
+            high = middle
 
 
 @dataclass(frozen=True)
@@ -75,8 +93,7 @@ def hertz_elliptic(curvature_x, curvature_y, normal_force, contact_modulus):
     if ratio == 1.0:
         m = 0.0
     else:
-        m = brentq(lambda m: curvature_ratio(m) - ratio, 0.0, 1.0 - 1e-15,
-                   xtol=1e-300, rtol=1e-15, maxiter=500)
+        m = _bisect(lambda m: curvature_ratio(m) - ratio, 0.0, 1.0 - 1e-15)
     major = (normal_force * elliprd(0.0, 1.0 - m, 1.0)
              / (2.0 * math.pi * contact_modulus * small)) ** (1.0 / 3.0)
     minor = major * math.sqrt(1.0 - m)

@@ -8,9 +8,16 @@ libraries mapped into this process after importing all of them.
 import os
 import re
 
-from .errors import EnvironmentCheckError
 from .allocator import DECISION as ALLOCATOR
+from .errors import EnvironmentCheckError
 from .threads import DECISION as BLAS_THREADS
+
+
+def _output_mode():
+    from .io.xdmf import output_mode
+
+    return output_mode()
+
 
 # the core library of MPICH (libmpich.so), Open MPI (libmpi.so) and vendors
 # built on them (Intel MPI, Cray MPICH: libmpi*.so)
@@ -65,6 +72,7 @@ def environment_report():
         "mpi_ranks": MPI.COMM_WORLD.Get_size(),
         "blas_threads": BLAS_THREADS,
         "allocator": ALLOCATOR,
+        "parallel_output": _output_mode(),
     }
     try:
         import mpi4py_fft

@@ -40,8 +40,10 @@ def test_run_paper_hertz_scene(tmp_path, ranks):
     assert summary["symmetry"] == {"axes": ["x", "y"], "unknowns": 100, "patches": 400}
     # progress is printed once, by rank 0
     assert completed.stdout.count("max pressure") == 1
-    for name in ("contact.xdmf", "contact.h5", "contact.vtu"):
-        assert (tmp_path / name).exists()
+    # several ranks write the parallel VTK form: a .pvtu and one piece a rank
+    vtk = ["contact.vtu"] if ranks is None else ["contact.pvtu"] + [f"contact_{r}.vtu" for r in range(ranks)]
+    for name in ["contact.xdmf", "contact.h5"] + vtk:
+        assert (tmp_path / name).exists(), name
 
 
 def test_petsc_options_reach_the_contact_ksp(tmp_path):

@@ -1,11 +1,14 @@
 """Output writers behind a small registry keyed by format name.
 
-Under MPI the requested fields are gathered on rank 0, which writes every
-file (one writer); the outcome is broadcast so that a failed write raises on
-every rank.
+Under MPI each rank writes its own rows of the field files (no rank holds a
+whole field: :mod:`.xdmf`, :mod:`.vtk`); rank 0 writes the summary and the
+boundary points.  Every rank learns of any rank's failure, so that a failed
+write raises on every rank.
 """
 import os
 import time
+
+from mpi4py import MPI
 
 from ..errors import ContactPetscError
 from ..results import FIELD_UNITS
@@ -52,32 +55,38 @@ def write_result(result, settings=None):
     settings = settings or result.scene.output
     comm = result.comm
     field_formats = [name for name in settings.formats if name in FIELD_WRITERS]
-    fields = {}
-    if field_formats:
-        # "traction" exists only with friction; the others always
-        for name in settings.fields:
-            if name in result.fields:
-                fields[name] = result.gather(name)
-    status = None
+    # "traction" exists only with friction; the others always
+    fields = {name: result.fields[name] for name in settings.fields if name in result.fields}
+    error = None
     if comm.Get_rank() == 0:
-        started = time.perf_counter()
         try:
             os.makedirs(settings.directory, exist_ok=True)
-            paths = []
-            for name in field_formats:
-                paths += FIELD_WRITERS[name](settings.directory, settings.basename, result.grid,
-                                             fields, title=result.scene.title)
-            write_time = time.perf_counter() - started
+        except OSError as failure:
+            error = str(failure)
+    error = comm.bcast(error, root=0)
+    paths = []
+    started = time.perf_counter()
+    for name in field_formats:
+        if error is not None:
+            break
+        written, failure = FIELD_WRITERS[name](settings.directory, settings.basename, result.grid, result.layout,
+                                               comm, fields, title=result.scene.title)
+        paths += written
+        failures = [message for message in comm.allgather(failure) if message]
+        error = failures[0] if failures else None
+    write_time = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
+    # on every rank: the versions import PETSc, whose initialisation is collective
+    document = summary_document(result) if "summary" in settings.formats else None
+    if comm.Get_rank() == 0 and error is None:
+        try:
             if "boundary" in settings.formats and result.boundary_points is not None:
                 paths += write_boundary(settings.directory, settings.basename, result.boundary_points)
-            if "summary" in settings.formats:
-                document = summary_document(result)
+            if document is not None:
                 document["write_time"] = write_time
                 paths += write_summary(settings.directory, document)
-            status = ("ok", paths)
-        except OSError as error:
-            status = ("error", f"cannot write the output to {settings.directory!r}: {error}")
-    status = comm.bcast(status, root=0)
-    if status[0] == "error":
-        raise OutputError(status[1])
-    return status[1]
+        except OSError as failure:
+            error = str(failure)
+    error, paths = comm.bcast((error, paths), root=0)
+    if error is not None:
+        raise OutputError(f"cannot write the output to {settings.directory!r}: {error}")
+    return paths

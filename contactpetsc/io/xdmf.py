@@ -2,6 +2,13 @@
 
 Heavy data go to ``<basename>.h5``; ``<basename>.xdmf`` describes them.
 Opens in ParaView ("Xdmf3ReaderS"/"XDMF Reader") and reads with meshio.
+
+Each rank writes its own x-rows of every dataset (the cells of its rows,
+their corner points), so that no rank holds a whole field: with an h5py
+built on MPI (``h5py.get_config().mpi``) all ranks write one file at once
+through the ``mpio`` driver; otherwise they take turns (rank 0 creates the
+datasets, then each rank in turn opens the file and writes its rows).  The
+file is the same either way, and the same as one rank's.
 """
 import os
 
@@ -29,9 +36,21 @@ _TEMPLATE = """<?xml version="1.0"?>
 """
 
 
-def _data_item(h5_name, path, array, indent=8):
-    kind, precision = _NUMBER_TYPE[array.dtype]
-    dims = " ".join(str(d) for d in array.shape)
+def parallel_hdf5():
+    """Whether h5py can write one file from all ranks at once (the ``mpio`` driver)."""
+    return bool(h5py.get_config().mpi)
+
+
+def output_mode():
+    """How a multi-rank run writes its HDF5 file (for ``contactpetsc info``)."""
+    if parallel_hdf5():
+        return "parallel HDF5: every rank writes its rows of one file at once (h5py with MPI)"
+    return "ranks take turns: each writes its rows of one file (h5py without MPI)"
+
+
+def _data_item(h5_name, path, dtype, shape, indent=8):
+    kind, precision = _NUMBER_TYPE[np.dtype(dtype)]
+    dims = " ".join(str(d) for d in shape)
     pad = " " * indent
     return (f'{pad}<DataItem DataType="{kind}" Dimensions="{dims}" Format="HDF" '
             f'Precision="{precision}">{h5_name}:{path}</DataItem>')
@@ -42,32 +61,80 @@ def _xml_escape(text):
             .replace('"', "&quot;"))
 
 
-def write_xdmf(directory, basename, grid, fields, title="contact"):
-    """Write ``fields`` (name -> global ``(nx, ny)`` array) on one process.
+class _Pieces:
+    """This rank's rows of every dataset: ``path -> (global shape, dtype, first row, local rows)``."""
 
-    Returns the paths written.  Not collective.
+    def __init__(self, grid, layout, fields):
+        rows = layout.rows
+        # the corner rows of the local cells; the next rank writes the shared row again (the same values)
+        self.datasets = {
+            "mesh/points": (((grid.nx + 1) * (grid.ny + 1), 3), np.float64, layout.row_start * (grid.ny + 1),
+                            blanket_points(grid, rows) if layout.row_count else np.empty((0, 3))),
+            "mesh/quads": ((grid.size, 4), np.int64, layout.row_start * grid.ny, blanket_quads(grid, rows)),
+        }
+        cells = layout.local_size
+        for name, values in fields.items():
+            data = cell_array(values, cells)
+            self.datasets[f"fields/{name}"] = ((grid.size,) + data.shape[1:], np.float64,
+                                               layout.row_start * grid.ny, data)
+
+    def create(self, h5):
+        return {path: h5.create_dataset(path, shape, dtype=dtype)
+                for path, (shape, dtype, _, _) in self.datasets.items()}
+
+    def write(self, datasets):
+        for path, (_, _, first, data) in self.datasets.items():
+            if len(data):
+                datasets[path][first:first + len(data)] = data
+
+
+def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact"):
+    """Write ``fields`` (name -> this rank's rows ``(row_count, ny[, k])``). Collective.
+
+    Returns ``(paths, error)``: the paths written, and this rank's OSError
+    message or None (every rank takes part in every step even after an
+    error, so that none waits for ever).
     """
     h5_name = f"{basename}.h5"
     h5_path = os.path.join(directory, h5_name)
     xdmf_path = os.path.join(directory, f"{basename}.xdmf")
-    points = blanket_points(grid)
-    quads = blanket_quads(grid)
-    with h5py.File(h5_path, "w") as h5:
-        h5.create_dataset("mesh/points", data=points)
-        h5.create_dataset("mesh/quads", data=quads)
+    pieces = _Pieces(grid, layout, fields)
+    error = None
+    if comm.Get_size() > 1 and parallel_hdf5():
+        try:
+            with h5py.File(h5_path, "w", driver="mpio", comm=comm) as h5:
+                pieces.write(pieces.create(h5))
+        except OSError as failure:
+            error = str(failure)
+    else:
+        for turn in range(comm.Get_size()):
+            if turn == comm.Get_rank() and error is None:
+                try:
+                    with h5py.File(h5_path, "w" if turn == 0 else "r+") as h5:
+                        datasets = pieces.create(h5) if turn == 0 else {path: h5[path] for path in pieces.datasets}
+                        pieces.write(datasets)
+                except (OSError, KeyError) as failure:
+                    error = str(failure)
+            # the next rank opens the file only after this one closed it (and hears of a failure)
+            error = comm.bcast(error, root=turn) or error
+    if comm.Get_rank() == 0 and error is None:
         attributes = []
-        for name, values in fields.items():
-            data = cell_array(grid, values)
-            path = f"fields/{name}"
-            h5.create_dataset(path, data=data)
-            kind = "Scalar" if data.ndim == 1 else "Vector"
+        for path, (shape, dtype, _, _) in pieces.datasets.items():
+            if not path.startswith("fields/"):
+                continue
+            name = path[len("fields/"):]
+            kind = "Scalar" if len(shape) == 1 else "Vector"
             attributes.append(
                 f'      <Attribute Name="{_xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
-                f"{_data_item(h5_name, '/' + path, data)}\n      </Attribute>")
-    text = _TEMPLATE.format(title=_xml_escape(title), cells=len(quads),
-                            topology=_data_item(h5_name, "/mesh/quads", quads),
-                            geometry=_data_item(h5_name, "/mesh/points", points),
-                            attributes="\n".join(attributes))
-    with open(xdmf_path, "w") as stream:
-        stream.write(text)
-    return [xdmf_path, h5_path]
+                f"{_data_item(h5_name, '/' + path, dtype, shape)}\n      </Attribute>")
+        points, quads = pieces.datasets["mesh/points"], pieces.datasets["mesh/quads"]
+        text = _TEMPLATE.format(title=_xml_escape(title), cells=grid.size,
+                                topology=_data_item(h5_name, "/mesh/quads", quads[1], quads[0]),
+                                geometry=_data_item(h5_name, "/mesh/points", points[1], points[0]),
+                                attributes="\n".join(attributes))
+        try:
+            with open(xdmf_path, "w") as stream:
+                stream.write(text)
+        except OSError as failure:
+            error = str(failure)
+    return [xdmf_path, h5_path], error

@@ -349,3 +349,63 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
     error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
+
+
+def _vtk_cells(path):
+    """Points, cells and cell arrays of a .vtu/.pvtu/.xdmf file read by VTK's own readers."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    reader = {".vtu": vtk.vtkXMLUnstructuredGridReader, ".pvtu": vtk.vtkXMLPUnstructuredGridReader,
+              ".xdmf": vtk.vtkXdmfReader}[os.path.splitext(path)[1]]()
+    reader.SetFileName(path)
+    reader.Update()
+    output = reader.GetOutputDataObject(0)
+    if output.IsA("vtkMultiBlockDataSet"):
+        output = output.GetBlock(0)
+    data = output.GetCellData()
+    arrays = {data.GetArrayName(k): vtk_to_numpy(data.GetArray(k)) for k in range(data.GetNumberOfArrays())}
+    centres = vtk.vtkCellCenters()
+    centres.SetInputData(output)
+    centres.Update()
+    return vtk_to_numpy(centres.GetOutput().GetPoints().GetData()), arrays
+
+
+def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
+    """Issue 12: each rank writes its rows of the XDMF/HDF5 file and its VTK piece; read back with
+    meshio and VTK's readers, the fields equal, bit for bit, the files one rank writes of the same result."""
+    import dataclasses
+
+    import meshio
+
+    from contactpetsc.builders import RIGID, build, hertz
+    from contactpetsc.io import write_result
+
+    root = tmp_path_factory.mktemp("parallel_output") if WORLD.Get_rank() == 0 else None
+    root = WORLD.bcast(str(root) if root else None, root=0)
+    scene = build(hertz(36, 29, body2=RIGID, solver={"operator": "fft"}, output={"directory": os.path.join(root, "many")},
+                        friction={"coefficient": 0.3, "sliding_direction": 40.0, "compare_frictionless": False}))
+    distributed = solve(scene, comm=WORLD)
+    many = write_result(distributed)
+    names = list(scene.output.fields)
+    whole = {name: distributed.allgather(name) for name in names if name in distributed.fields}
+    if WORLD.Get_rank() != 0:
+        return
+    assert "traction" in whole  # a vector field too
+    alone = dataclasses.replace(distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole)
+    one = write_result(alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one")))
+    vtk_many = "contact.vtu" if WORLD.Get_size() == 1 else "contact.pvtu"
+    assert os.path.join(root, "many", vtk_many) in many and os.path.join(root, "one", "contact.vtu") in one
+    first, second = (meshio.read(os.path.join(root, kind, "contact.xdmf")) for kind in ("many", "one"))
+    assert_allclose(first.points, second.points, rtol=0, atol=0)
+    assert all((a.data == b.data).all() for a, b in zip(first.cells, second.cells))
+    assert sorted(first.cell_data) == sorted(second.cell_data) == sorted(whole)
+    for name in whole:
+        assert_allclose(np.concatenate(first.cell_data[name]), np.concatenate(second.cell_data[name]),
+                        rtol=0, atol=0, err_msg=name)
+    for pair in (("many/contact.xdmf", "one/contact.xdmf"), (f"many/{vtk_many}", "one/contact.vtu")):
+        (centres, arrays), (centres_one, arrays_one) = (_vtk_cells(os.path.join(root, path)) for path in pair)
+        assert_allclose(centres, centres_one, rtol=0, atol=0, err_msg=pair[0])
+        assert sorted(arrays) == sorted(arrays_one) and len(arrays) >= len(whole), (pair, sorted(arrays))
+        for name in arrays:
+            assert_allclose(arrays[name], arrays_one[name], rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")

@@ -71,9 +71,19 @@ class StreamedTranspose:
         self.block = max(1, int(block_rows))
         self.steps = -(-max(count for _, count in self.rows) // self.block)
 
-    def _step_rows(self, step):
-        """For each rank, its local rows ``(lo, hi)`` of this step (possibly empty)."""
-        return [(min(step * self.block, count), min((step + 1) * self.block, count)) for _, count in self.rows]
+    def _step(self, step, col_slab):
+        """One step's layout: this rank's rows ``(lo, hi)``, and the counts and offsets of the packed
+        row block (by column owner) and of the column slab (by row owner)."""
+        if col_slab.shape != (self.shape[0], self.col_count) or not col_slab.flags.c_contiguous:
+            raise ValueError("the column slab must be a C-contiguous (nrows, col_count) array")
+        # each rank's local rows of this step (possibly none)
+        spans = [(min(step * self.block, count), min((step + 1) * self.block, count)) for _, count in self.rows]
+        lo, hi = spans[self.comm.Get_rank()]
+        block_counts = [(hi - lo) * cn for _, cn in self.cols]
+        block_offsets = np.concatenate([[0], np.cumsum(block_counts)[:-1]]).astype(int).tolist()
+        slab_counts = [(b - a) * self.col_count for a, b in spans]
+        slab_offsets = [(first + a) * self.col_count for (first, _), (a, _) in zip(self.rows, spans)]
+        return (lo, hi), (block_counts, block_offsets), (slab_counts, slab_offsets)
 
     def _exchange(self, send, send_counts, send_offsets, receive, receive_counts, receive_offsets):
         size = self.dtype.itemsize
@@ -84,39 +94,23 @@ class StreamedTranspose:
 
     def forward(self, produce, col_slab):
         """``col_slab`` (``(nrows, col_count)``, C-contiguous) from the row blocks ``produce`` returns."""
-        if col_slab.shape != (self.shape[0], self.col_count) or not col_slab.flags.c_contiguous:
-            raise ValueError("the column slab must be a C-contiguous (nrows, col_count) array")
-        rank = self.comm.Get_rank()
         for step in range(self.steps):
-            spans = self._step_rows(step)
-            lo, hi = spans[rank]
+            (lo, hi), packed, slab = self._step(step, col_slab)
             block = produce(lo, hi) if hi > lo else np.empty((0, self.shape[1]), self.dtype)
             # pack the block by destination: its columns of each rank, one after the other
             send = np.concatenate([np.ascontiguousarray(block[:, c0:c0 + cn], dtype=self.dtype).ravel()
                                    for c0, cn in self.cols])
-            send_counts = [(hi - lo) * cn for _, cn in self.cols]
-            send_offsets = np.concatenate([[0], np.cumsum(send_counts)[:-1]]).astype(int).tolist()
-            receive_counts = [(b - a) * self.col_count for a, b in spans]
-            receive_offsets = [(first + a) * self.col_count for (first, _), (a, _) in zip(self.rows, spans)]
-            self._exchange(send, send_counts, send_offsets, col_slab, receive_counts, receive_offsets)
+            self._exchange(send, *packed, col_slab, *slab)
         return col_slab
 
     def backward(self, col_slab, consume):
         """Hand this rank's rows of the array whose column slab is ``col_slab`` to ``consume``, a block at a time."""
-        if col_slab.shape != (self.shape[0], self.col_count) or not col_slab.flags.c_contiguous:
-            raise ValueError("the column slab must be a C-contiguous (nrows, col_count) array")
-        rank = self.comm.Get_rank()
         for step in range(self.steps):
-            spans = self._step_rows(step)
-            lo, hi = spans[rank]
-            send_counts = [(b - a) * self.col_count for a, b in spans]
-            send_offsets = [(first + a) * self.col_count for (first, _), (a, _) in zip(self.rows, spans)]
+            (lo, hi), packed, slab = self._step(step, col_slab)
             receive = np.empty((hi - lo) * self.shape[1], self.dtype)
-            receive_counts = [(hi - lo) * cn for _, cn in self.cols]
-            receive_offsets = np.concatenate([[0], np.cumsum(receive_counts)[:-1]]).astype(int).tolist()
-            self._exchange(col_slab, send_counts, send_offsets, receive, receive_counts, receive_offsets)
+            self._exchange(col_slab, *slab, receive, *packed)
             if hi > lo:
                 block = np.empty((hi - lo, self.shape[1]), self.dtype)
-                for (c0, cn), offset in zip(self.cols, receive_offsets):
+                for (c0, cn), offset in zip(self.cols, packed[1]):
                     block[:, c0:c0 + cn] = receive[offset:offset + (hi - lo) * cn].reshape(hi - lo, cn)
                 consume(lo, hi, block)

@@ -37,6 +37,7 @@ import scipy.fft
 from .fft import FFTInfluence
 from .operator import InfluenceOperator
 from .singular import EdgeElementFactors, FrequencySlabs, singular_coefficients, strip_integral
+from .transpose import Transpose
 
 # Gauss points of the far part (in y) and of the end columns (in u); half-width of the exact
 # band in y (patches) and its reach in x (patches, at least as far as the band in y in mm);
@@ -128,8 +129,10 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         self._set_up_far()
 
     # -- set-up ---------------------------------------------------------
-    def _exact_slot(self, slot, valid):
-        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m`` and lower row ``i``, shape ``(nx, ceil(ny / 2))``.
+    def _exact_slot(self, slot, valid, rows):
+        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m`` and the lower rows ``i`` in ``rows``.
+
+        Shape ``(nx, len(rows))``.
 
         Tanh-sinh (the table's rule) in the band at x-offsets up to the
         reach; Gauss in the angle ``u`` (``w d eta = l du``) for the end
@@ -138,10 +141,9 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         """
         grid, weight = self.grid, self.weight
         nx, ny = grid.shape
-        lower = _lower_rows(ny)
-        index_i, index_j = np.arange(lower), self.columns[:lower, slot]
-        valid = valid[:lower]
-        entries = np.zeros((nx, lower))
+        index_i, index_j = rows, self.columns[rows, slot]
+        valid = valid[rows]
+        entries = np.zeros((nx, len(rows)))
         band = np.flatnonzero((np.abs(index_i - index_j) <= self.band) & valid[:, slot])
         entries[:self.reach + 1, band] = singular_coefficients(grid, weight, range(self.reach + 1),
                                                                index_i[band], index_j[band])
@@ -161,26 +163,35 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
     def _set_up_near(self, valid):
         """The x-spectrum of the exact part on this rank's x-frequencies (real: the sequence is even in x).
 
-        One slot at a time: only the spectrum, ``(nx + 1) ceil(ny / 2)``
-        reals a slot (the lower rows; the upper ones are their mirror
-        images), is kept.
+        One slot at a time: only the spectrum, ``(nx + 1) ceil(ny / 2) / P``
+        reals a slot and rank (the lower rows; the upper ones are their
+        mirror images), is kept.  Each rank computes the coefficients of its
+        share of the rows for every x-offset, transforms them along x and
+        sends them to the owners of the frequencies: no rank evaluates (or
+        holds) the whole slot.
         """
         nx, ny = self.grid.shape
         lower = _lower_rows(ny)
         self._slabs = FrequencySlabs(self.comm, self.layout)
+        split = Transpose(self.comm, (nx + 1, lower), dtype=np.float64)
+        start, count = self._slabs.row_start, self._slabs.row_count
+        if (split.row_start, split.row_count) != (start, count):
+            raise RuntimeError("the near part's frequencies are distributed differently from the slabs'")
+        mine = np.arange(split.col_start, split.col_start + split.col_count)
         m = np.arange(2 * nx)
         wrapped = np.minimum(m, 2 * nx - m)
-        start, count = self._slabs.row_start, self._slabs.row_count
         self.near_spectrum = np.empty((self.columns.shape[1], count, lower))
-        diagonal = np.minimum(np.arange(lower), self.band)  # the slot of j = i
-        self_values = np.zeros(lower)
+        diagonal = np.minimum(mine, self.band)  # the slot of j = i
+        # each lower row stands for itself and its mirror row (the middle row of an odd count for itself)
+        multiplicity = np.where(mine == ny - 1 - mine, 1.0, 2.0)
+        self_sum = 0.0
         for slot in range(self.columns.shape[1]):
-            exact = self._exact_slot(slot, valid)
-            self_values[diagonal == slot] = exact[0, diagonal == slot]
+            exact = self._exact_slot(slot, valid, mine)
+            self_sum += float(np.sum((exact[0] * multiplicity)[diagonal == slot]))
             circular = np.where((wrapped < nx)[:, None], exact[np.minimum(wrapped, nx - 1)], 0.0)
-            self.near_spectrum[slot] = scipy.fft.rfft(circular, axis=0).real[start:start + count]
-        rows = np.arange(ny)
-        self._self_influence = float(np.mean(self_values[np.minimum(rows, ny - 1 - rows)]))
+            spectrum = np.ascontiguousarray(scipy.fft.rfft(circular, axis=0).real)
+            split.columns_to_rows(spectrum, self.near_spectrum[slot])
+        self._self_influence = self.comm.allreduce(self_sum) / ny
 
     def _set_up_far(self):
         """The far Gauss nodes' spectra and input factors ``B lambda_g w(y_j + B t_g)``.

@@ -36,25 +36,31 @@ def case(n, output):
     from contactpetsc.solver import solve
 
     comm = MPI.COMM_WORLD
-    scene = build(hertz(n, solver={"operator": "fft", "method": "cg"}, output=output))
+    scene = build(hertz(n, solver={"operator": "fft", "method": "cg"},
+                        output={"directory": output} if output else None))
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)
     elapsed = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
     written = 0.0
     if output:
-        from contactpetsc.io import write_outputs
+        from contactpetsc.io import write_result
 
+        memory_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         comm.Barrier()
         began = time.perf_counter()
-        write_outputs(result, scene)
+        write_result(result)
         written = comm.allreduce(time.perf_counter() - began, op=MPI.MAX)
+    else:
+        memory_before = None
     memory = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, root=0)
+    before = comm.gather(memory_before, root=0)
     if comm.Get_rank() == 0:
         summary = result.summary
         print(json.dumps({"n": n, "ranks": comm.Get_size(), "time": elapsed, "write_time": written,
                           "iterations": summary["iterations"], "max_pressure": summary["max_pressure"],
-                          "approach": summary["approach"], "peak_memory_mb": memory}))
+                          "approach": summary["approach"], "peak_memory_mb": memory,
+                          "peak_before_writing_mb": before}))
 
 
 def run(n, ranks, launcher, output=None):

@@ -22,7 +22,7 @@ below ``2 rtol`` of that scale and the answer is the coupled one.  On grids
 from 128 patches a side it starts from the coupled solution on the half
 grid (nested, as the frictionless CG), so the fine grid needs few outer
 iterations.  Memory: the two kernel spectra (one real array each, one set of
-FFT buffers), the CG's eight fields and two more (``f + w`` and ``f``), plus
+FFT buffers), the CG's six work fields and two more (``f + w`` and ``f``), plus
 ``2 depth + 2`` with Anderson mixing.
 
 When the map does not contract (``mu |beta|`` near 1 or beyond, or a

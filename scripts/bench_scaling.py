@@ -2,7 +2,7 @@
 """Benchmark: strong and weak scaling under mpiexec, with every rank's peak memory.
 
     python scripts/bench_scaling.py [--strong 2048 4096] [--weak 1024] [--ranks 1 2 4] [--repeat 3]
-                                    [--launcher mpiexec] [--markdown FILE] [--json FILE]
+                                    [--launcher mpiexec] [--markdown FILE] [--json FILE] [--plot FILE]
 
 The paper's Hertz scene (frictionless, FFT operator, constrained CG from its
 nested start, summary only), each case in its own ``mpiexec -n P`` with one
@@ -118,6 +118,7 @@ def main():
     parser.add_argument("--launcher", default="mpiexec")
     parser.add_argument("--markdown")
     parser.add_argument("--json")
+    parser.add_argument("--plot", help="PNG: time and peak memory a rank against the ranks")
     args = parser.parse_args()
     if args.case:
         return case(args.case, args.output)
@@ -140,7 +141,40 @@ def main():
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(results, handle, indent=1)
+    if args.plot:
+        plot(results, args.plot, cores)
     print(text)
+
+
+def plot(results, path, cores):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, (times, memory) = plt.subplots(1, 2, figsize=(10, 4))
+    series = [(f"strong {n}²", [r for r in results["strong"] if r["n"] == n])
+              for n in sorted({r["n"] for r in results["strong"]})]
+    series.append(("weak", results["weak"]))
+    for label, rows in series:
+        if not rows:
+            continue
+        ranks = [r["ranks"] for r in rows]
+        times.plot(ranks, [r["time"] for r in rows], "o-", label=label)
+        memory.plot(ranks, [r["peak_max"] / rows[0]["peak_max"] for r in rows], "o-", label=label)
+    ranks = sorted({r["ranks"] for rows in (results["strong"], results["weak"]) for r in rows})
+    memory.plot(ranks, [1.0 / p for p in ranks], "k:", label="1/P")
+    for axis in (times, memory):
+        axis.set_xscale("log", base=2)
+        axis.set_xticks(ranks, [str(p) for p in ranks])
+        axis.set_xlabel(f"ranks ({cores} cores: beyond that oversubscribed)")
+        axis.grid(True, alpha=0.3)
+        axis.legend()
+    times.set_yscale("log")
+    times.set_ylabel("solve time, s (median)")
+    memory.set_ylabel("peak memory a rank / one rank's")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
 
 
 if __name__ == "__main__":

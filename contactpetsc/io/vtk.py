@@ -10,6 +10,7 @@ import os
 
 import meshio
 
+from ..grid import RowLayout
 from .mesh import blanket_points, blanket_quads, cell_array
 
 _PVTU = """<?xml version="1.0"?>
@@ -46,22 +47,20 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
             return [path], None
         except OSError as failure:
             return [path], str(failure)
-    pieces = [f"{basename}_{r}.vtu" for r in range(size)]
+    # the ranks that own rows write a piece each
+    pieces = [f"{basename}_{r}.vtu" for r in range(size) if RowLayout(grid, r, size).row_count]
     error = None
     try:
         if layout.row_count:
-            _piece(os.path.join(directory, pieces[rank]), grid, layout, fields)
+            _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields)
         if rank == 0:
             arrays = "\n".join(
                 f'      <PDataArray type="Float64" Name="{name}"'
                 + (f' NumberOfComponents="{values.shape[-1]}"' if values.ndim > 2 else "") + "/>"
                 for name, values in fields.items())
-            listed = "\n".join(f'    <Piece Source="{piece}"/>' for piece, r in zip(pieces, range(size))
-                               if layout.__class__(grid, r, size).row_count)
+            listed = "\n".join(f'    <Piece Source="{piece}"/>' for piece in pieces)
             with open(os.path.join(directory, f"{basename}.pvtu"), "w") as stream:
                 stream.write(_PVTU.format(arrays=arrays, pieces=listed))
     except OSError as failure:
         error = str(failure)
-    written = [f"{basename}.pvtu"] + [piece for piece, r in zip(pieces, range(size))
-                                      if layout.__class__(grid, r, size).row_count]
-    return [os.path.join(directory, name) for name in written], error
+    return [os.path.join(directory, name) for name in [f"{basename}.pvtu"] + pieces], error

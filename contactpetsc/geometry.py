@@ -107,19 +107,22 @@ class FlatPunchGap:
 
 @dataclass(frozen=True)
 class HeightMapGap:
-    """A gap given as values at the patch centres of the blanket.
+    """A gap given as values at the patch centres of the blanket, times ``scale``.
 
     ``values`` has shape ``(nx, ny)`` (axis 0 along x); it is read from a
     file by the scene and its shape is checked against the blanket there.
+    A ``.npy`` file is a read-only memory map: each rank reads only the
+    blocks it asks for, so that no rank holds the whole map.
     """
 
     values: np.ndarray
+    scale: float = 1.0
 
 
 def gap_on_block(geometry, grid, rows, columns):
     """The initial gap on the patches ``[rows, columns]`` (two slices) of ``grid``. Not collective."""
     if isinstance(geometry, HeightMapGap):
-        return np.asarray(geometry.values[rows, columns], dtype=float)
+        return geometry.scale * np.asarray(geometry.values[rows, columns], dtype=float)
     return geometry.gap(grid.x[rows][:, None], grid.y[columns][None, :])
 
 

@@ -287,9 +287,9 @@ def _read_geometry(table, grid, base_dir, comm):
     table.finish()
     if values.shape != grid.shape:
         raise SceneError(key, f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}")
-    if not np.all(np.isfinite(values)):
+    if not _all_finite(values, comm):
         raise SceneError(key, "contains NaN or infinite values")
-    return HeightMapGap(scale * values)
+    return HeightMapGap(values, scale)
 
 
 def _inline_heights(key, raw):
@@ -326,28 +326,58 @@ def _read_cylinder(table, grid):
 
 
 def _read_height_map(key, path, comm):
-    """Rank 0 reads the array and broadcasts it (or the reason it could not)."""
+    """The array of a height-map file, checked to be 2-D.
+
+    A ``.npy`` file is opened as a memory map on every rank (each rank later
+    reads only its own rows); a text file is parsed on rank 0 and broadcast
+    whole (text maps are for small grids).  Every rank gets the same error.
+    """
     suffix = os.path.splitext(path)[1].lower()
     if suffix not in HEIGHT_MAP_SUFFIXES:
         raise SceneError(key, f"must end in one of {', '.join(HEIGHT_MAP_SUFFIXES)}, got {path!r}")
-    payload = None
-    if comm is None or comm.Get_rank() == 0:
-        try:
-            if suffix == ".npy":
-                values = np.load(path, allow_pickle=False)
-            else:
+    if suffix == ".npy":
+        status, content = _open_npy(path)
+        if comm is not None:  # one rank's failure is every rank's
+            failed = [message for message in comm.allgather(content if status == "error" else None) if message]
+            if failed:
+                status, content = "error", failed[0]
+    else:
+        payload = None
+        if comm is None or comm.Get_rank() == 0:
+            try:
                 values = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, ndmin=2)
-            payload = ("ok", np.asarray(values, dtype=float))
-        except (OSError, ValueError) as error:
-            payload = ("error", f"cannot read {path!r}: {error}")
-    if comm is not None:
-        payload = comm.bcast(payload, root=0)
-    status, content = payload
+                payload = ("ok", np.asarray(values, dtype=float))
+            except (OSError, ValueError) as error:
+                payload = ("error", f"cannot read {path!r}: {error}")
+        if comm is not None:
+            payload = comm.bcast(payload, root=0)
+        status, content = payload
     if status == "error":
         raise SceneError(key, content)
     if content.ndim != 2:
         raise SceneError(key, f"must hold a 2-D array, got {content.ndim} dimension(s)")
     return content
+
+
+def _open_npy(path):
+    """``("ok", memory map)`` or ``("error", message)``."""
+    try:
+        values = np.load(path, mmap_mode="r", allow_pickle=False)
+    except (OSError, ValueError) as error:
+        return "error", f"cannot read {path!r}: {error}"
+    if not np.issubdtype(values.dtype, np.floating) and not np.issubdtype(values.dtype, np.integer):
+        return "error", f"cannot read {path!r}: holds {values.dtype} values, not real numbers"
+    return "ok", values
+
+
+def _all_finite(values, comm, block_bytes=8 << 20):
+    """Whether every value is finite; each rank checks a share of the rows, a block at a time. Collective."""
+    rank, size = (0, 1) if comm is None else (comm.Get_rank(), comm.Get_size())
+    rows = values.shape[0]
+    start, stop = rank * rows // size, (rank + 1) * rows // size
+    step = max(1, block_bytes // max(1, values[0].nbytes))
+    finite = all(np.all(np.isfinite(values[first:min(first + step, stop)])) for first in range(start, stop, step))
+    return finite if comm is None else comm.allreduce(0 if finite else 1) == 0
 
 
 def _read_solver(table):

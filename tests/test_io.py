@@ -153,3 +153,39 @@ def test_traction_vectors_round_trip(tmp_path):
     with open(os.path.join(tmp_path, "summary.json")) as stream:
         friction = json.load(stream)["friction"]
     assert_allclose(friction["tangential_force_magnitude"], 0.5 * 88960.0, rtol=1e-8)
+
+
+def test_files_streamed_in_many_small_blocks_read_back_exactly(tmp_path, monkeypatch):
+    """The writers make their data a few rows at a time and VTK compresses it in fixed-size blocks:
+    with blocks far smaller than the fields (several per row, a partial last one), meshio and VTK's
+    readers still read back every point, cell and value (a vector field too)."""
+    from contactpetsc.io import mesh, vtk as vtk_writer
+    from contactpetsc.io.mesh import blanket_points, blanket_quads
+    from tests.helpers import small_scene_dict, to_toml
+    from contactpetsc.scene import scene_from_text
+
+    scene = small_scene_dict(output=str(tmp_path))
+    scene["materials"]["body1"] = {"rigid": True}
+    scene["friction"] = {"coefficient": 0.4, "sliding_direction": 20.0, "compare_frictionless": False}
+    result = solve(scene_from_text(to_toml(scene)), comm=MPI.COMM_SELF)
+    monkeypatch.setattr(mesh, "BLOCK_BYTES", 100)  # about one row of points, a few of cells
+    monkeypatch.setattr(vtk_writer, "ZLIB_BLOCK", 333)  # not a multiple of any item size
+    write_result(result)
+    grid = result.grid
+    expected = {name: np.asarray(values, dtype=float).reshape(grid.size, -1).squeeze()
+                for name, values in result.fields.items()}
+    assert "traction" in expected and grid.nx > 4
+    for name in ("contact.xdmf", "contact.vtu"):
+        read = meshio.read(os.path.join(tmp_path, name))
+        assert_array_equal(read.points, blanket_points(grid), err_msg=name)
+        assert_array_equal(np.concatenate([block.data for block in read.cells]), blanket_quads(grid), err_msg=name)
+        for field, values in expected.items():
+            assert_array_equal(np.concatenate(read.cell_data[field]).squeeze(), values, err_msg=f"{name}: {field}")
+    vtk = pytest.importorskip("vtk")
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(os.path.join(tmp_path, "contact.vtu"))
+    reader.Update()
+    assert reader.GetOutput().GetNumberOfCells() == grid.size
+    arrays = _vtk_cell_arrays(reader.GetOutput())
+    for field, values in expected.items():
+        assert_array_equal(arrays[field], values.ravel(), err_msg=field)

@@ -1,17 +1,51 @@
-"""VTK XML unstructured-grid writer (through meshio).
+"""VTK XML unstructured-grid writer, streamed.
 
 One rank writes ``<basename>.vtu``.  Several ranks write the parallel form:
 each rank its piece ``<basename>_<rank>.vtu`` (its cells and their corner
 points), rank 0 the ``<basename>.pvtu`` that lists them; ParaView and VTK's
-``vtkXMLPUnstructuredGridReader`` open it as one mesh.  Binary,
-zlib-compressed appended data.
+``vtkXMLPUnstructuredGridReader`` open it as one mesh.
+
+Binary appended data, zlib-compressed in blocks of ``ZLIB_BLOCK`` bytes
+(VTK's ``vtkZLibDataCompressor`` layout: a UInt64 header ``[blocks, block
+size, last block size, compressed sizes...]`` before each array).  Each
+array is made a bounded block of rows at a time (:mod:`.mesh`) and
+compressed as it goes, so that writing adds a few MiB to a rank's memory:
+the header's offsets and the block sizes are filled in once known (the
+offsets are padded to a fixed width, so the header keeps its length).
 """
 import os
+import zlib
 
-import meshio
+import numpy as np
 
 from ..grid import RowLayout
-from .mesh import blanket_points, blanket_quads, cell_array
+from .mesh import field_blocks, point_blocks, quad_blocks, row_blocks
+
+# uncompressed bytes per zlib block, and the compression level (1: several times faster than 6, within 6 %)
+ZLIB_BLOCK = 1 << 20
+ZLIB_LEVEL = 1
+VTK_QUAD = 9
+_OFFSET_WIDTH = 20
+
+_VTU_HEAD = """<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64" \
+compressor="vtkZLibDataCompressor">
+  <UnstructuredGrid>
+    <Piece NumberOfPoints="{points}" NumberOfCells="{cells}">
+      <Points>
+{points_array}
+      </Points>
+      <Cells>
+{cell_arrays}
+      </Cells>
+      <CellData>
+{data_arrays}
+      </CellData>
+    </Piece>
+  </UnstructuredGrid>
+  <AppendedData encoding="raw">
+   _"""
+_VTU_TAIL = b"\n  </AppendedData>\n</VTKFile>\n"
 
 _PVTU = """<?xml version="1.0"?>
 <VTKFile type="PUnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
@@ -27,14 +61,102 @@ _PVTU = """<?xml version="1.0"?>
 </VTKFile>
 """
 
+_VTK_TYPE = {np.dtype(np.float64): "Float64", np.dtype(np.int64): "Int64", np.dtype(np.uint8): "UInt8"}
+
+
+def _escape(text):
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+class _Array:
+    """One DataArray: its name, dtype, components, value count and a generator of its data blocks."""
+
+    def __init__(self, name, dtype, components, count, blocks):
+        self.name, self.dtype, self.components, self.count, self.blocks = name, np.dtype(dtype), components, count, blocks
+        self.offset = 0
+
+    @property
+    def nbytes(self):
+        return self.count * self.components * self.dtype.itemsize
+
+    def tag(self, indent=8):
+        components = f' NumberOfComponents="{self.components}"' if self.components > 1 else ""
+        offset = f'offset="{self.offset}"'.ljust(_OFFSET_WIDTH + 9)
+        return (f'{" " * indent}<DataArray type="{_VTK_TYPE[self.dtype]}" Name="{_escape(self.name)}"{components} '
+                f'format="appended" {offset}/>')
+
+    def write(self, stream):
+        """Compress the blocks into ``stream`` after a header whose sizes are filled in at the end."""
+        total = self.nbytes
+        count = -(-total // ZLIB_BLOCK)
+        header_at = stream.tell()
+        stream.write(bytes(8 * (3 + count)))
+        sizes, buffer, seen = [], bytearray(), 0
+        for data in self.blocks():
+            data = np.ascontiguousarray(data, dtype=self.dtype)
+            seen += data.nbytes
+            buffer += memoryview(data).cast("B")
+            while len(buffer) >= ZLIB_BLOCK:
+                sizes.append(stream.write(zlib.compress(buffer[:ZLIB_BLOCK], ZLIB_LEVEL)))
+                del buffer[:ZLIB_BLOCK]
+        if buffer:
+            sizes.append(stream.write(zlib.compress(buffer, ZLIB_LEVEL)))
+        if seen != total or len(sizes) != count:
+            raise RuntimeError(f"VTK array {self.name!r}: {seen} bytes made, {total} expected")
+        last = total - (count - 1) * ZLIB_BLOCK if count else 0
+        end = stream.tell()
+        stream.seek(header_at)
+        stream.write(np.array([count, ZLIB_BLOCK, last] + sizes, dtype="<u8").tobytes())
+        stream.seek(end)
+
+
+def _cell_arrays(grid, start, stop):
+    """Connectivity, offsets and types of cell rows ``start .. stop - 1`` (point indices local to the piece)."""
+    cells = (stop - start) * grid.ny
+    first_point = start * (grid.ny + 1)
+
+    def connectivity():
+        return (quads.ravel() for _, quads in quad_blocks(grid, start, stop, first_point))
+
+    def offsets():
+        for first, last in row_blocks(0, cells, 8):
+            yield 4 * np.arange(first + 1, last + 1, dtype=np.int64)
+
+    def types():
+        for first, last in row_blocks(0, cells, 1):
+            yield np.full(last - first, VTK_QUAD, dtype=np.uint8)
+
+    return [_Array("connectivity", np.int64, 1, 4 * cells, connectivity),
+            _Array("offsets", np.int64, 1, cells, offsets),
+            _Array("types", np.uint8, 1, cells, types)]
+
 
 def _piece(path, grid, layout, fields):
-    rows = layout.rows
-    cells = layout.local_size
-    cell_data = {name: [cell_array(values, cells)] for name, values in fields.items()}
-    mesh = meshio.Mesh(blanket_points(grid, rows), [("quad", blanket_quads(grid, rows, layout.row_start * (grid.ny + 1)))],
-                       cell_data=cell_data)
-    meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
+    """Write the cells of this rank's rows and their corner points to ``path``."""
+    start, stop = layout.row_start, layout.row_start + layout.row_count
+    points = _Array("Points", np.float64, 3, (stop - start + 1) * (grid.ny + 1),
+                    lambda: (block for _, block in point_blocks(grid, start, stop + 1)))
+    cells = _cell_arrays(grid, start, stop)
+    data = [_Array(name, np.float64, int(np.prod(np.shape(values)[2:], dtype=int)), layout.local_size,
+                   lambda values=values: (block for _, block in field_blocks(values, start, grid.ny)))
+            for name, values in fields.items()]
+
+    def head():
+        return _VTU_HEAD.format(points=points.count, cells=layout.local_size, points_array=points.tag(),
+                                cell_arrays="\n".join(array.tag() for array in cells),
+                                data_arrays="\n".join(array.tag() for array in data)).encode("ascii")
+
+    with open(path, "wb") as stream:
+        stream.write(head())
+        appended = stream.tell()
+        for array in [points] + cells + data:
+            array.offset = stream.tell() - appended
+            array.write(stream)
+        stream.write(_VTU_TAIL)
+        stream.seek(0)
+        stream.write(head())  # the same length: the offsets are padded
+        if stream.tell() != appended:
+            raise RuntimeError("VTK header changed length")
 
 
 def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
@@ -55,7 +177,7 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
             _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields)
         if rank == 0:
             arrays = "\n".join(
-                f'      <PDataArray type="Float64" Name="{name}"'
+                f'      <PDataArray type="Float64" Name="{_escape(name)}"'
                 + (f' NumberOfComponents="{values.shape[-1]}"' if values.ndim > 2 else "") + "/>"
                 for name, values in fields.items())
             listed = "\n".join(f'    <Piece Source="{piece}"/>' for piece in pieces)

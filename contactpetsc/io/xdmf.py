@@ -4,7 +4,8 @@ Heavy data go to ``<basename>.h5``; ``<basename>.xdmf`` describes them.
 Opens in ParaView ("Xdmf3ReaderS"/"XDMF Reader") and reads with meshio.
 
 Each rank writes its own x-rows of every dataset (the cells of its rows,
-their corner points), so that no rank holds a whole field: with an h5py
+their corner points), a bounded block at a time, so that no rank holds a
+whole field and writing adds only a few MiB to a rank's memory: with an h5py
 built on MPI (``h5py.get_config().mpi``) all ranks write one file at once
 through the ``mpio`` driver; otherwise they take turns (rank 0 creates the
 datasets, then each rank in turn opens the file and writes its rows).  The
@@ -15,7 +16,7 @@ import os
 import h5py
 import numpy as np
 
-from .mesh import blanket_points, blanket_quads, cell_array
+from .mesh import field_blocks, point_blocks, quad_blocks
 
 _NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8)}
 
@@ -62,30 +63,38 @@ def _xml_escape(text):
 
 
 class _Pieces:
-    """This rank's rows of every dataset: ``path -> (global shape, dtype, first row, local rows)``."""
+    """This rank's rows of every dataset, made a bounded block at a time (no copy of a field).
+
+    ``shapes``: ``path -> (global shape, dtype)``; :meth:`blocks` yields the
+    ``(first global row, data)`` of a dataset's local part.
+    """
 
     def __init__(self, grid, layout, fields):
-        rows = layout.rows
-        # the corner rows of the local cells; the next rank writes the shared row again (the same values)
-        self.datasets = {
-            "mesh/points": (((grid.nx + 1) * (grid.ny + 1), 3), np.float64, layout.row_start * (grid.ny + 1),
-                            blanket_points(grid, rows) if layout.row_count else np.empty((0, 3))),
-            "mesh/quads": ((grid.size, 4), np.int64, layout.row_start * grid.ny, blanket_quads(grid, rows)),
-        }
-        cells = layout.local_size
+        self.grid, self.layout, self.fields = grid, layout, fields
+        self.shapes = {"mesh/points": (((grid.nx + 1) * (grid.ny + 1), 3), np.float64),
+                       "mesh/quads": ((grid.size, 4), np.int64)}
         for name, values in fields.items():
-            data = cell_array(values, cells)
-            self.datasets[f"fields/{name}"] = ((grid.size,) + data.shape[1:], np.float64,
-                                               layout.row_start * grid.ny, data)
+            self.shapes[f"fields/{name}"] = ((grid.size,) + np.shape(values)[2:], np.float64)
+
+    def blocks(self, path):
+        grid, layout = self.grid, self.layout
+        if not layout.row_count:
+            return iter(())
+        start, stop = layout.row_start, layout.row_start + layout.row_count
+        if path == "mesh/points":
+            # the corner rows of the local cells; the next rank writes the shared row again (the same values)
+            return point_blocks(grid, start, stop + 1)
+        if path == "mesh/quads":
+            return quad_blocks(grid, start, stop)
+        return field_blocks(self.fields[path[len("fields/"):]], start, grid.ny)
 
     def create(self, h5):
-        return {path: h5.create_dataset(path, shape, dtype=dtype)
-                for path, (shape, dtype, _, _) in self.datasets.items()}
+        return {path: h5.create_dataset(path, shape, dtype=dtype) for path, (shape, dtype) in self.shapes.items()}
 
     def write(self, datasets):
-        for path, (_, _, first, data) in self.datasets.items():
-            if len(data):
-                datasets[path][first:first + len(data)] = data
+        for path, dataset in datasets.items():
+            for first, data in self.blocks(path):
+                dataset[first:first + len(data)] = data
 
 
 def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact"):
@@ -111,7 +120,7 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             if turn == comm.Get_rank() and error is None:
                 try:
                     with h5py.File(h5_path, "w" if turn == 0 else "r+") as h5:
-                        datasets = pieces.create(h5) if turn == 0 else {path: h5[path] for path in pieces.datasets}
+                        datasets = pieces.create(h5) if turn == 0 else {path: h5[path] for path in pieces.shapes}
                         pieces.write(datasets)
                 except (OSError, KeyError) as failure:
                     error = str(failure)
@@ -119,7 +128,7 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             error = comm.bcast(error, root=turn) or error
     if comm.Get_rank() == 0 and error is None:
         attributes = []
-        for path, (shape, dtype, _, _) in pieces.datasets.items():
+        for path, (shape, dtype) in pieces.shapes.items():
             if not path.startswith("fields/"):
                 continue
             name = path[len("fields/"):]
@@ -127,7 +136,7 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             attributes.append(
                 f'      <Attribute Name="{_xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
                 f"{_data_item(h5_name, '/' + path, dtype, shape)}\n      </Attribute>")
-        points, quads = pieces.datasets["mesh/points"], pieces.datasets["mesh/quads"]
+        points, quads = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
         text = _TEMPLATE.format(title=_xml_escape(title), cells=grid.size,
                                 topology=_data_item(h5_name, "/mesh/quads", quads[1], quads[0]),
                                 geometry=_data_item(h5_name, "/mesh/points", points[1], points[0]),

@@ -409,3 +409,35 @@ def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
         assert sorted(arrays) == sorted(arrays_one) and len(arrays) >= len(whole), (pair, sorted(arrays))
         for name in arrays:
             assert_allclose(arrays[name], arrays_one[name], rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")
+        # and the same as the fields the ranks held (not only consistent between writers)
+        for name in whole:
+            assert_allclose(arrays[name].ravel(), whole[name].ravel(), rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")
+
+
+def test_height_map_file_is_read_by_every_rank_in_part_and_solves_as_one_rank(tmp_path_factory):
+    """Issue 12: a ``.npy`` height map is opened as a memory map on every rank (no rank loads it whole);
+    the solve equals one rank's solve of the same heights given inline, and a NaN in the last rows (another
+    rank's share of the finiteness check) is an error naming the field on every rank."""
+    from contactpetsc.builders import RIGID, build, rough_surface
+    from contactpetsc.errors import SceneError
+
+    root = tmp_path_factory.mktemp("height_map") if WORLD.Get_rank() == 0 else None
+    root = WORLD.bcast(str(root) if root else None, root=0)
+    inline = rough_surface(40, 2e-4, ny=33, body2=RIGID, solver={"operator": "fft"}, seed=5)
+    heights = np.asarray(inline["geometry"]["heights"])
+    if WORLD.Get_rank() == 0:
+        np.save(os.path.join(root, "surface.npy"), heights)
+        poisoned = heights.copy()
+        poisoned[-1, 3] = np.nan
+        np.save(os.path.join(root, "poisoned.npy"), poisoned)
+    WORLD.Barrier()
+    from_file = dict(inline, geometry={"type": "height_map", "file": "surface.npy", "scale": 1.5})
+    scene = build(from_file, base_dir=root, comm=WORLD)
+    assert isinstance(scene.geometry.values, np.memmap)
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(build(dict(inline, geometry={"type": "height_map", "heights": 1.5 * heights})), comm=MPI.COMM_SELF)
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
+    with pytest.raises(SceneError) as failure:
+        build(dict(inline, geometry={"type": "height_map", "file": "poisoned.npy"}), base_dir=root, comm=WORLD)
+    assert failure.value.key == "geometry.file" and "NaN" in str(failure.value)

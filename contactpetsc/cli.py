@@ -147,7 +147,7 @@ def _run(args, comm):
         for skipped in plan.skipped:
             say(f"  plan: skipped {skipped}")
     result = solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
-    paths = write_result(result)
+    paths = write_result(result, progress=say)
     say(_summary_table(result.summary))
     for warning in result.summary.get("warnings", []):
         say(f"  warning: {warning}")

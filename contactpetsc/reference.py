@@ -173,3 +173,22 @@ def sliding_cylinder_plane(line_load, radius, contact_modulus, kappa):
     x_right = (0.5 - gamma) * width
     amplitude = contact_modulus / (2.0 * radius) * math.cos(math.pi * gamma)
     return SlidingCylinderSolution(x_left, x_right, gamma, amplitude, line_load)
+
+
+def hertz_sphere_axis_stresses(z, a, p0, nu):
+    """Stresses on the axis below a Hertz circular contact (Huber 1904; Johnson eq. (3.45)).
+
+    ``z``: depths (mm); ``a``: contact radius; ``p0``: maximum pressure;
+    ``nu``: Poisson's ratio of the body.  Returns ``(sigma_z, sigma_r,
+    tau)``, ``tau = (sigma_r - sigma_z) / 2`` the maximum shear (sigma_r =
+    sigma_theta on the axis), MPa, tension positive::
+
+        sigma_z = -p0 / (1 + z^2/a^2)
+        sigma_r = -p0 [(1 + nu) (1 - (z/a) atan(a/z)) - 1 / (2 (1 + z^2/a^2))]
+    """
+    ratio = np.asarray(z, dtype=float) / a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        term = np.where(ratio > 0.0, ratio * np.arctan2(1.0, ratio), 0.0)
+    sigma_z = -p0 / (1.0 + ratio ** 2)
+    sigma_r = -p0 * ((1.0 + nu) * (1.0 - term) - 0.5 / (1.0 + ratio ** 2))
+    return sigma_z, sigma_r, 0.5 * (sigma_r - sigma_z)

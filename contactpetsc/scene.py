@@ -30,6 +30,8 @@ EDGE_POLICIES = ("error", "warn")
 FORMATS = ("xdmf", "vtk", "summary", "boundary")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
+SUBSURFACE_FIELDS = ("von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear", "stress")
+SUBSURFACE_SPACINGS = ("uniform", "geometric")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,17 @@ class Analysis:
 
 
 @dataclass(frozen=True)
+class Subsurface:
+    """The stresses under the surface (``[subsurface]``; README, "Stresses under the surface")."""
+
+    depth: float
+    layers: int = 32
+    spacing: str = "uniform"
+    fields: tuple = SUBSURFACE_FIELDS
+    body: int = 2
+
+
+@dataclass(frozen=True)
 class OutputSettings:
     """What to write and where."""
 
@@ -109,6 +122,7 @@ class Scene:
     friction: Friction = Friction()
     edge_elements: str = "constant"
     analysis: Analysis = Analysis()
+    subsurface: Subsurface = None
 
     @property
     def singular_edges(self):
@@ -496,11 +510,38 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
+    subsurface = _read_subsurface(top.table("subsurface", required=False), grid, body1, body2)
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
     _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
-                 edge_elements, analysis)
+                 edge_elements, analysis, subsurface)
+
+
+def _read_subsurface(table, grid, body1, body2):
+    if table is None:
+        return None
+    default_body = 1 if body2.is_rigid else 2
+    settings = Subsurface(
+        depth=table.number("depth", required=True, positive=True),
+        layers=table.integer("layers", default=32, minimum=2),
+        spacing=table.string("spacing", default="uniform", choices=SUBSURFACE_SPACINGS),
+        fields=table.string_list("fields", SUBSURFACE_FIELDS, SUBSURFACE_FIELDS),
+        body=table.integer("body", default=default_body, minimum=1),
+    )
+    table.finish()
+    if settings.body not in (1, 2):
+        raise SceneError(table.key("body"), f"must be 1 or 2 (the body whose stresses are computed), "
+                                            f"got {settings.body}")
+    if (body1, body2)[settings.body - 1].is_rigid:
+        raise SceneError(table.key("body"), f"body {settings.body} is rigid: it has no stress field; "
+                                            f"choose the elastic body ({default_body})")
+    if settings.spacing == "geometric" and settings.layers < 3:
+        raise SceneError(table.key("layers"), f"must be at least 3 with spacing = 'geometric', got {settings.layers}")
+    if not grid.is_uniform:
+        raise SceneError("subsurface", "needs a uniform blanket (blanket.spacing_x and blanket.spacing_y = "
+                                       "'uniform'): the stresses are convolutions by FFT")
+    return settings
 
 
 def _read_materials(materials):

@@ -66,11 +66,13 @@ class FFTInfluence(InfluenceOperator):
         layout = self.layout
         if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
             raise RuntimeError("the transpose's row distribution differs from the layout's")
-        # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
-        # either is stored as one real array
-        self._imaginary = kernel.is_odd
-        self.spectrum = self._kernel_spectrum()
         self._serial = comm.Get_size() == 1
+        self._kernel_rows = None
+        # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
+        # either is stored as one real array.  Without a kernel (kernel=None) the operator is a padded
+        # transform pair for callers that bring their own tables (kernel_transform)
+        self._imaginary = kernel is not None and kernel.is_odd
+        self.spectrum = self._kernel_spectrum() if kernel is not None else None
         other = share_buffers_with
         if other is not None and other.grid == grid and other.comm is comm:
             # products of two operators on one grid never overlap: one work buffer
@@ -81,44 +83,68 @@ class FFTInfluence(InfluenceOperator):
         self._padded = np.empty((2 * nx, self._data.col_count), dtype=complex)
 
     def _kernel_spectrum(self):
-        """2-D spectrum of the padded kernel, x-aligned columns of this rank.
+        """2-D spectrum of the padded kernel, x-aligned columns of this rank. Collective.
 
-        Each rank builds its slab of rows of the ``2nx * 2ny`` padded kernel
-        a block at a time, transforms it along y and sends it on (the
-        transpose); then the columns are transformed along x.  Collective.
+        Real when the kernel is even, the imaginary part alone when it is odd
+        (half the memory and a cheaper product), else complex.
         """
         grid = self.grid
         nx, ny = grid.shape
-        padded = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
-        if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
-            raise RuntimeError("kernel and data spectra are distributed differently")
-        offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
         offsets_y = _padded_offsets(ny, grid.patch_size_y)
 
         # the field point is at padded index 0 and the source at m: the
         # circular convolution u_i = sum_j k[i - j] p_j takes offset -(m)
-        def rows_hat(lo, hi):
-            block = self.kernel(-offsets_x[lo:hi, None], -offsets_y[None, :], grid.half_x, grid.half_y)
+        def rows(first, offsets_x):
+            block = self.kernel(-offsets_x[:, None], -offsets_y[None, :], grid.half_x, grid.half_y)
             if self._imaginary:
                 # the padded indices nx (x) and ny (y) are their own mirror images and never reached by
                 # a linear convolution: 0 there makes the table exactly odd, its spectrum imaginary
                 block[:, ny] = 0.0
-                block[padded.row_start + lo + np.arange(block.shape[0]) == nx, :] = 0.0
-            return scipy.fft.rfft(block, axis=1)
+                block[first + np.arange(block.shape[0]) == nx, :] = 0.0
+            return block
 
-        cols_hat = np.empty((2 * nx, padded.col_count), dtype=complex)
-        if self.comm.Get_size() == 1:
-            for lo in range(0, len(offsets_x), row_block(ny)):
-                hi = min(lo + row_block(ny), len(offsets_x))
-                cols_hat[lo:hi] = rows_hat(lo, hi)
-        else:
-            padded.forward(rows_hat, cols_hat)
-        self._fft_in_place(cols_hat)
-        # an even kernel has a real spectrum, an odd one an imaginary one: keep one real array (half the
-        # memory and a cheaper product)
+        cols_hat = np.empty((2 * nx, self._data.col_count), dtype=complex)
+        self.kernel_transform(rows, cols_hat)
+        self._kernel_rows = None  # built again only by a caller with tables of its own
         if self.kernel.is_even:
             return np.ascontiguousarray(cols_hat.real)
         return np.ascontiguousarray(cols_hat.imag) if self._imaginary else cols_hat
+
+    def kernel_transform(self, rows, out):
+        """``out`` = the 2-D transform of a padded table, x-aligned columns of this rank. Collective.
+
+        ``rows(first, offsets_x)`` returns the real rows ``first ..`` of the
+        ``2 nx x 2 ny`` padded table whose x-offsets are ``offsets_x`` (the
+        circular layout, :func:`_padded_offsets`); each rank makes its own
+        rows a block at a time, transforms them along y and sends them on.
+        ``out``, complex ``(2 nx, col_count)``, may be the work buffer
+        (:attr:`work`): the subsurface stresses transform each kernel there
+        and multiply by the spectrum of the traction in place.
+        """
+        grid = self.grid
+        nx, ny = grid.shape
+        if self._kernel_rows is None:
+            self._kernel_rows = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
+        padded = self._kernel_rows
+        if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
+            raise RuntimeError("kernel and data spectra are distributed differently")
+        offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
+
+        def rows_hat(lo, hi):
+            return scipy.fft.rfft(rows(padded.row_start + lo, offsets_x[lo:hi]), axis=1)
+
+        if self.comm.Get_size() == 1:
+            for lo in range(0, len(offsets_x), row_block(ny)):
+                hi = min(lo + row_block(ny), len(offsets_x))
+                out[lo:hi] = rows_hat(lo, hi)
+        else:
+            padded.forward(rows_hat, out)
+        self._fft_in_place(out)
+
+    @property
+    def work(self):
+        """The padded work buffer, complex ``(2 nx, col_count)`` (overwritten by every product)."""
+        return self._padded
 
     def _apply(self, pressure, out):
         self._convolve(pressure, out, self.spectrum)

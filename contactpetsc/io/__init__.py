@@ -47,9 +47,31 @@ def summary_document(result):
     return document
 
 
-def write_result(result, settings=None):
+def _write_subsurface(result, settings, progress):
+    """The subsurface block, and its volume file when XDMF is written. Collective; ``(paths, error)``."""
+    from ..subsurface import add_subsurface, layer_depths, output_arrays
+    from .volume import VolumeWriter
+
+    writer = None
+    subsurface = result.scene.subsurface
+    if "xdmf" in settings.formats:
+        writer = VolumeWriter(settings.directory, settings.basename, result.grid, result.layout, result.comm,
+                              layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
+                              title=f"{result.scene.title}: subsurface stresses")
+        writer.open()
+    add_subsurface(result, writer, progress)
+    if writer is None:
+        return [], None
+    return writer.paths, writer.close()
+
+
+def write_result(result, settings=None, progress=None):
     """Write the outputs that the scene asks for. Collective.
 
+    With a ``[subsurface]`` table the stresses under the surface are
+    computed here (unless ``result.summary`` has them already), streamed a
+    layer at a time into ``<basename>_subsurface.xdmf/.h5`` when the
+    formats include XDMF; ``progress`` gets a line per few layers.
     Returns the list of paths written (the same on every rank).
     """
     settings = settings or result.scene.output
@@ -74,6 +96,9 @@ def write_result(result, settings=None):
         paths += written
         failures = [message for message in comm.allgather(failure) if message]
         error = failures[0] if failures else None
+    if result.scene.subsurface is not None and "subsurface" not in result.summary and error is None:
+        paths_volume, error = _write_subsurface(result, settings, progress)
+        paths += paths_volume
     write_time = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
     # on every rank: the versions import PETSc, whose initialisation is collective
     document = summary_document(result) if "summary" in settings.formats else None

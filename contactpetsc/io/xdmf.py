@@ -18,7 +18,7 @@ import numpy as np
 
 from .mesh import field_blocks, point_blocks, quad_blocks
 
-_NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8)}
+_NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8), np.dtype(np.int32): ("Int", 4)}
 
 _TEMPLATE = """<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">

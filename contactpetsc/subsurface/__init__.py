@@ -1,0 +1,24 @@
+"""Stresses under the surface: the volume below the contact from the converged surface tractions.
+
+:func:`add_subsurface` computes what the scene's ``[subsurface]`` table
+asks for (nothing without one): the summary block ``subsurface`` (maxima
+with their locations, depths, time) and, with a writer, the volume file a
+layer at a time.  :func:`contactpetsc.io.write_result` calls it with the
+XDMF writer when the scene writes XDMF.
+"""
+from .volume import compute_subsurface, layer_depths, output_arrays
+
+
+def add_subsurface(result, writer=None, progress=None):
+    """Add ``summary["subsurface"]`` to ``result`` (and write the layers to ``writer``). Collective.
+
+    Returns the block, or None when the scene has no ``[subsurface]`` table.
+    """
+    if result.scene.subsurface is None:
+        return None
+    block = compute_subsurface(result.scene, result.layout, result.comm, result.fields["pressure"], writer, progress)
+    result.summary["subsurface"] = block
+    return block
+
+
+__all__ = ["add_subsurface", "compute_subsurface", "layer_depths", "output_arrays"]

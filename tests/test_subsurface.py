@@ -1,0 +1,218 @@
+"""Subsurface stresses (issue 13): the patch coefficients against numerical integration of the point loads."""
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from contactpetsc.subsurface.kernels import patch_stresses
+
+
+def point_load_displacement(x, y, z, nu, load):
+    """Boussinesq (normal P, into the body) plus Cerruti (tangential Q_x, Q_y) displacements, times 4 pi G.
+
+    The classical point-load solutions (Johnson, Contact Mechanics, eqs. (3.19), (3.34)); the Q_y field
+    is the Q_x field with x and y exchanged.  Works for complex arguments (complex-step derivatives).
+    """
+    P, Qx, Qy = load
+    rho = np.sqrt(x * x + y * y + z * z)
+    rz = rho + z
+    c = 1.0 - 2.0 * nu
+
+    def cerruti(a, b):  # along a, the other in-plane coordinate b
+        ua = 1 / rho + a * a / rho ** 3 + c * (1 / rz - a * a / (rho * rz ** 2))
+        ub = a * b / rho ** 3 - c * a * b / (rho * rz ** 2)
+        uz = a * z / rho ** 3 + c * a / (rho * rz)
+        return ua, ub, uz
+
+    ux = P * (x * z / rho ** 3 - c * x / (rho * rz))
+    uy = P * (y * z / rho ** 3 - c * y / (rho * rz))
+    uz = P * (z * z / rho ** 3 + 2 * (1 - nu) / rho)
+    a, b, w = cerruti(x, y)
+    ux, uy, uz = ux + Qx * a, uy + Qx * b, uz + Qx * w
+    a, b, w = cerruti(y, x)
+    return ux + Qy * b, uy + Qy * a, uz + Qy * w
+
+
+def point_load_stress(x, y, z, nu, load):
+    """Stress (order xx, yy, zz, xy, xz, yz) of a unit point load: Hooke's law on complex-step gradients."""
+    step = 1e-30
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    gradient = np.empty((3, 3) + x.shape)  # gradient[i, j] = d u_i / d x_j
+    for j in range(3):
+        shifted = [np.asarray(v, dtype=complex) for v in (x, y, z)]
+        shifted[j] = shifted[j] + 1j * step
+        for i, u in enumerate(point_load_displacement(*shifted, nu, load)):
+            gradient[i, j] = u.imag / step
+    gradient /= 4 * np.pi  # G = 1
+    lam = 2 * nu / (1 - 2 * nu)
+    trace = gradient[0, 0] + gradient[1, 1] + gradient[2, 2]
+    strain = 0.5 * (gradient + np.swapaxes(gradient, 0, 1))
+    s = 2 * strain
+    return np.array([s[0, 0] + lam * trace, s[1, 1] + lam * trace, s[2, 2] + lam * trace, s[0, 1], s[0, 2], s[1, 2]])
+
+
+def _panels(lo, hi, centre, depth, order=24):
+    """Gauss-Legendre nodes and weights on [lo, hi], panels graded geometrically towards ``centre``."""
+    breaks = {lo, hi}
+    if lo < centre < hi:
+        breaks.add(centre)
+    for side in (-1, 1):
+        width = depth / 4
+        while width < hi - lo:
+            point = centre + side * width
+            if lo < point < hi:
+                breaks.add(point)
+            width *= 2
+    breaks = np.array(sorted(breaks))
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    a, b = breaks[:-1, None], breaks[1:, None]
+    return (0.5 * (b - a) * nodes + 0.5 * (a + b)).ravel(), (0.5 * (b - a) * weights).ravel()
+
+
+def integrated_point_loads(x, y, z, half_x, half_y, nu, load):
+    """The stress at (x, y, z) of the load spread uniformly on the patch, by quadrature of the point load."""
+    xi, wx = _panels(-half_x, half_x, x, z)
+    eta, wy = _panels(-half_y, half_y, y, z)
+    values = point_load_stress(x - xi[:, None], y - eta[None, :], z, nu, load)
+    return np.einsum("cij,i,j->c", values, wx, wy)
+
+
+def test_point_load_stress_is_the_textbook_boussinesq_field():
+    """The quadrature's integrand is right: Boussinesq's sigma_z = -3 P z^3 / (2 pi rho^5), tau_rz likewise,
+    and the traction-free surface away from the load."""
+    x, y, z = 0.3, -0.7, 0.45
+    rho = np.sqrt(x * x + y * y + z * z)
+    s = point_load_stress(np.array(x), np.array(y), np.array(z), 0.3, (1.0, 0.0, 0.0))
+    assert_allclose(s[2], -3 * z ** 3 / (2 * np.pi * rho ** 5), rtol=1e-12)
+    assert_allclose(s[4], -3 * x * z ** 2 / (2 * np.pi * rho ** 5), rtol=1e-12)
+    cerruti = point_load_stress(np.array(x), np.array(y), np.array(z), 0.3, (0.0, 1.0, 0.0))
+    assert_allclose(cerruti[2], -3 * x * z ** 2 / (2 * np.pi * rho ** 5), rtol=1e-12)
+    assert_allclose(cerruti[4], -3 * x * x * z / (2 * np.pi * rho ** 5), rtol=1e-12)
+    surface = point_load_stress(np.array(x), np.array(y), np.array(1e-12), 0.3, (1.0, 0.5, -0.2))
+    assert_allclose(surface[[2, 4, 5]], 0.0, atol=1e-9)
+
+
+CASES = [((0.5, 0.5), (0.13, -0.29)), ((0.5, 0.5), (2.3, 0.9)), ((2.0, 0.25), (-0.4, 0.11)), ((0.25, 3.0), (1.7, -2.6))]
+
+
+@pytest.mark.parametrize("half, offset", CASES)
+@pytest.mark.parametrize("depth_in_patches", [0.1, 0.7, 3.0, 20.0, 100.0])
+@pytest.mark.parametrize("load", [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], ids=["p", "qx", "qy"])
+def test_patch_stresses_equal_integrated_point_loads(half, offset, depth_in_patches, load):
+    """Acceptance 1 of issue 13: every component, relative 1e-8 of the largest, for square and elongated
+    patches, normal and both tangential loads, field points inside and outside the patch, depths from 0.1
+    to 100 patch sizes (the patch size is the smaller side)."""
+    half_x, half_y = half
+    nu = 0.3
+    z = depth_in_patches * 2 * min(half_x, half_y)
+    x, y = offset[0] * min(half_x, half_y) * (1 + depth_in_patches / 10), offset[1] * min(half_x, half_y)
+    exact = integrated_point_loads(x, y, z, half_x, half_y, nu, load)
+    closed = patch_stresses(x, y, z, half_x, half_y, nu, load)
+    scale = np.max(np.abs(exact))
+    assert scale > 0
+    assert_allclose(closed, exact, rtol=0, atol=1e-8 * scale)
+
+
+def test_surface_values_under_the_patch_are_the_applied_tractions():
+    """Just below the loaded surface: s_zz = -p, s_xz = -q_x, s_yz = -q_y (traction equilibrium)."""
+    s = patch_stresses(0.1, -0.2, 1e-10, 0.5, 0.8, 0.25, (2.0, 0.3, -0.7))
+    assert_allclose(s[[2, 4, 5]], [-2.0, -0.3, 0.7], rtol=1e-8)
+
+
+def _direct_layer(grid, pressure, z, nu, shear):
+    """The six components at every patch centre by direct summation of the patch coefficients."""
+    x, y = grid.x, grid.y
+    dx = x[:, None, None, None] - x[None, None, :, None]
+    dy = y[None, :, None, None] - y[None, None, None, :]
+    coefficients = patch_stresses(dx, dy, z, grid.half_x, grid.half_y, nu, (1.0,) + tuple(shear))
+    return np.einsum("cijkl,kl->cij", coefficients, pressure)
+
+
+@pytest.mark.parametrize("shear", [(0.0, 0.0), (0.25, -0.4)])
+@pytest.mark.parametrize("z", [0.0, 0.07, 1.3])
+def test_fft_layers_equal_direct_summation(shear, z):
+    """The padded-FFT convolution of the lattice-differenced tables equals the direct sum over patches
+    (rectangular patches, odd and even counts, the surface layer too), relative 1e-12."""
+    from mpi4py import MPI
+
+    from contactpetsc.grid import Grid
+    from contactpetsc.subsurface.volume import StressLayers
+
+    grid = Grid(9, 6, 1.8, 0.9)
+    pressure = np.random.default_rng(1).uniform(0.0, 100.0, grid.shape)
+    layers = StressLayers(grid, MPI.COMM_SELF, 0.27, pressure, shear)
+    computed = layers(z)
+    exact = _direct_layer(grid, pressure, z, 0.27, shear)
+    assert_allclose(computed, exact, rtol=0, atol=1e-12 * np.max(np.abs(exact)))
+
+
+def test_principal_stresses_and_von_mises_equal_the_eigenvalues():
+    from contactpetsc.subsurface import derived
+
+    rng = np.random.default_rng(4)
+    s = rng.normal(size=(6, 500)) * rng.uniform(0.1, 100.0, size=500)
+    s[:, :3] = [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [-3.0, -3.0, -3.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]  # equal roots
+    xx, yy, zz, xy, xz, yz = s
+    tensors = np.moveaxis(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), -1, 0)
+    eigen = np.linalg.eigvalsh(tensors)[:, ::-1]
+    scale = np.max(np.abs(eigen), axis=1)
+    assert_allclose(np.array(derived.principal(s)).T / scale[:, None], eigen / scale[:, None], atol=1e-9)
+    deviatoric = eigen - eigen.mean(axis=1, keepdims=True)
+    assert_allclose(derived.von_mises(s), np.sqrt(1.5 * np.sum(deviatoric ** 2, axis=1)), rtol=1e-12, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def hertz_sphere():
+    """A rigid sphere on steel (nu = 0.3), 127^2 patches (the contact radius about 44 patches)."""
+    from mpi4py import MPI
+
+    from contactpetsc.builders import RIGID, STEEL, build, hertz
+    from contactpetsc.materials import Material, contact_modulus
+    from contactpetsc.reference import hertz_elliptic
+    from contactpetsc.solver import solve
+
+    radius, force = 20.0, 2000.0
+    modulus = contact_modulus(Material.rigid(), Material(STEEL["young_modulus"], STEEL["poisson_ratio"]))
+    exact = hertz_elliptic(0.5 / radius, 0.5 / radius, force, modulus)
+    a = exact.semi_axis_x
+    data = hertz(127, size=2.9 * a, radius_x=radius, radius_y=radius, force=force, body1=RIGID, body2=STEEL,
+                 solver={"operator": "fft"})
+    data["subsurface"] = {"depth": 1.2 * a, "layers": 121, "fields": ["max_shear", "von_mises", "stress"]}
+    scene = build(data)
+    result = solve(scene, comm=MPI.COMM_SELF)
+    return scene, result, exact
+
+
+def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
+    """Acceptance 2 of issue 13: the maximum shear 0.310 p0 at z = 0.481 a (nu = 0.3) within 1 % in value and
+    2 % in depth, with 127^2 patches over 2.9 a and layers 0.01 a apart; and the axis profiles of sigma_z,
+    sigma_r and the maximum shear within 1 % of p0 at every layer."""
+    from mpi4py import MPI
+
+    from contactpetsc.reference import hertz_sphere_axis_stresses
+    from contactpetsc.subsurface import add_subsurface
+    from contactpetsc.subsurface.volume import StressLayers, layer_depths
+
+    scene, result, exact = hertz_sphere
+    a, p0 = exact.semi_axis_x, exact.max_pressure
+    block = add_subsurface(result)
+    # the closed form's maximum, by dense sampling (and the textbook values)
+    depth = np.linspace(1e-6, 2.0, 200001) * a
+    tau = hertz_sphere_axis_stresses(depth, a, p0, 0.3)[2]
+    peak = int(np.argmax(tau))
+    assert abs(tau[peak] / p0 - 0.310) < 1e-3 and abs(depth[peak] / a - 0.481) < 2e-3
+    found = block["maxima"]["max_shear"]
+    assert abs(found["value"] - tau[peak]) < 0.01 * tau[peak], (found, tau[peak])
+    assert abs(found["location"][2] - depth[peak]) < 0.02 * depth[peak], (found, depth[peak])
+    assert np.hypot(*found["location"][:2]) < 0.02 * a  # on the axis
+    # the axis: the patch at the centre of the odd blanket
+    grid = scene.grid
+    centre = grid.nx // 2
+    assert abs(grid.x[centre]) < 1e-12 and abs(grid.y[centre]) < 1e-12
+    layers = StressLayers(grid, MPI.COMM_SELF, 0.3, result.fields["pressure"])
+    zs = layer_depths(scene.subsurface)
+    computed = np.array([layers(z)[:, centre, centre] for z in zs])
+    sigma_z, sigma_r, tau_axis = hertz_sphere_axis_stresses(zs, a, p0, 0.3)
+    assert np.max(np.abs(computed[:, 2] - sigma_z)) < 0.01 * p0
+    assert np.max(np.abs(computed[:, 0] - sigma_r)) < 0.01 * p0
+    assert np.max(np.abs(computed[:, 1] - sigma_r)) < 0.01 * p0
+    assert np.max(np.abs(0.5 * (computed[:, 0] - computed[:, 2]) - tau_axis)) < 0.01 * p0

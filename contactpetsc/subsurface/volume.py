@@ -115,7 +115,8 @@ class _Maxima:
         ny = self.y.size
         high = np.max(shear_xz, axis=0) if shear_xz.size else np.full(ny, -np.inf)
         low = np.min(shear_xz, axis=0) if shear_xz.size else np.full(ny, np.inf)
-        high, low = comm.allreduce(high, op=MPI.MAX), comm.allreduce(low, op=MPI.MIN)
+        comm.Allreduce(MPI.IN_PLACE, high, op=MPI.MAX)
+        comm.Allreduce(MPI.IN_PLACE, low, op=MPI.MIN)
         spread = high - low
         j = int(np.argmax(spread))
         if self.range is None or spread[j] > self.range[0]:

@@ -441,3 +441,72 @@ def test_height_map_file_is_read_by_every_rank_in_part_and_solves_as_one_rank(tm
     with pytest.raises(SceneError) as failure:
         build(dict(inline, geometry={"type": "height_map", "file": "poisoned.npy"}), base_dir=root, comm=WORLD)
     assert failure.value.key == "geometry.file" and "NaN" in str(failure.value)
+
+
+def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
+    """Issue 13, acceptance 4: the sliding Hertz volume computed and written by 1, 2 and 4 ranks is the same to
+    1e-10 (relative to the largest value of each field), and the file reads with meshio and VTK's XDMF reader
+    with the field names and values written."""
+    import dataclasses
+    import json
+
+    import meshio
+
+    from contactpetsc.builders import RIGID, build, hertz
+    from contactpetsc.io import write_result
+    from contactpetsc.subsurface.volume import layer_depths
+
+    root = tmp_path_factory.mktemp("subsurface") if WORLD.Get_rank() == 0 else None
+    root = WORLD.bcast(str(root) if root else None, root=0)
+    data = hertz(30, 27, body2=RIGID, solver={"operator": "fft"},
+                 output={"directory": os.path.join(root, "many"), "formats": ["xdmf", "summary"]},
+                 friction={"coefficient": 0.3, "sliding_direction": 25.0, "compare_frictionless": False})
+    data["subsurface"] = {"depth": 2.5, "layers": 6, "spacing": "geometric"}
+    scene = build(data)
+    distributed = solve(scene, comm=WORLD)
+    whole = {name: distributed.allgather(name) for name in distributed.fields}
+    write_result(distributed)
+    if WORLD.Get_rank() != 0:
+        return
+    alone = dataclasses.replace(distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole,
+                                summary={key: value for key, value in distributed.summary.items() if key != "subsurface"})
+    write_result(alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one")))
+    many, one = (meshio.read(os.path.join(root, kind, "contact_subsurface.xdmf")) for kind in ("many", "one"))
+    grid, depths = scene.grid, layer_depths(scene.subsurface)
+    assert many.points.shape == (len(depths) * grid.size, 3)
+    assert_allclose(many.points, one.points, rtol=0, atol=0)
+    # body 2 is rigid: the stresses are body 1's, above the surface
+    assert scene.subsurface.body == 1
+    assert_allclose(np.unique(many.points[:, 2]), depths, rtol=0, atol=1e-15)
+    assert (many.cells[0].data == one.cells[0].data).all() and many.cells[0].type == "hexahedron"
+    names = ["von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear_xz",
+             "orthogonal_shear_yz", "stress"]
+    assert sorted(many.point_data) == sorted(one.point_data) == sorted(names)
+    for name in names:
+        scale = np.max(np.abs(one.point_data[name]))
+        assert scale > 0, name
+        assert_allclose(many.point_data[name], one.point_data[name], rtol=0, atol=1e-10 * scale, err_msg=name)
+    # the maxima of the summaries agree too
+    blocks = [json.load(open(os.path.join(root, kind, "summary.json")))["subsurface"] for kind in ("many", "one")]
+    for name, entry in blocks[1]["maxima"].items():
+        assert abs(blocks[0]["maxima"][name]["value"] - entry["value"]) <= 1e-10 * abs(entry["value"]), name
+    # VTK's own reader: the names and the values written
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    reader = vtk.vtkXdmfReader()
+    reader.SetFileName(os.path.join(root, "many", "contact_subsurface.xdmf"))
+    reader.Update()
+    output = reader.GetOutputDataObject(0)
+    if output.IsA("vtkMultiBlockDataSet"):
+        output = output.GetBlock(0)
+    assert output.GetNumberOfPoints() == len(many.points)
+    assert output.GetNumberOfCells() == (len(depths) - 1) * (grid.nx - 1) * (grid.ny - 1)
+    point_data = output.GetPointData()
+    read = {point_data.GetArrayName(k): vtk_to_numpy(point_data.GetArray(k)) for k in range(point_data.GetNumberOfArrays())}
+    assert sorted(read) == sorted(names)
+    for name in names:
+        expected = many.point_data[name]
+        if name == "stress" and read[name].shape[-1] == 9:  # VTK expands "Tensor6" (xx xy xz yy yz zz) to 3 x 3
+            expected = expected[:, [0, 1, 2, 1, 3, 4, 2, 4, 5]]
+        assert_allclose(read[name].reshape(expected.shape), expected, rtol=0, atol=0, err_msg=name)

@@ -216,3 +216,118 @@ def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
     assert np.max(np.abs(computed[:, 0] - sigma_r)) < 0.01 * p0
     assert np.max(np.abs(computed[:, 1] - sigma_r)) < 0.01 * p0
     assert np.max(np.abs(0.5 * (computed[:, 0] - computed[:, 2]) - tau_axis)) < 0.01 * p0
+
+
+def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
+    """Stress at (x0, y0, z) of the Hertz pressure p0 sqrt(1 - r^2/a^2) and the shear mu p along +x, by quadrature
+    of the point-load fields (the exact field of Hamilton's (1983) closed form, computed independently of the
+    patch coefficients): polar coordinates about the field point's projection (inside the contact), Gauss
+    panels graded geometrically towards it (width of the point-load kernel: z) and a square-root substitution
+    at the contact's edge, the trapezoidal rule in the angle (smooth and periodic)."""
+    psi = (np.arange(angles) + 0.5) * 2 * np.pi / angles
+    cos_p, sin_p = np.cos(psi), np.sin(psi)
+    toward = x0 * cos_p + y0 * sin_p
+    reach = -toward + np.sqrt(toward ** 2 - (x0 * x0 + y0 * y0 - a * a))  # the ray's exit from the contact
+    assert x0 * x0 + y0 * y0 < a * a, "the oracle integrates about a point inside the contact"
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    z_scale = max(z, 1e-7 * a)
+    s_parts, w_parts = [], []
+    for k in range(angles):
+        s_hi = reach[k]
+        breaks = [0.0]
+        width = z_scale / 4
+        while width < s_hi / 2:
+            breaks.append(width)
+            width *= 2
+        breaks.append(s_hi / 2)
+        lo, hi = np.array(breaks[:-1])[:, None], np.array(breaks[1:])[:, None]
+        s = (0.5 * (hi - lo) * nodes + 0.5 * (hi + lo)).ravel()
+        w = (0.5 * (hi - lo) * weights).ravel()
+        # the last half: s = s_hi - (s_hi / 2) u^2, u in [0, 1] (removes the square root of p)
+        u = 0.5 * (nodes + 1.0)
+        s = np.concatenate([s, s_hi - 0.5 * s_hi * u * u])
+        w = np.concatenate([w, 0.5 * weights * s_hi * u])
+        s_parts.append(s)
+        w_parts.append(w)
+    total = np.zeros(6)
+    for k in range(angles):
+        s, w = s_parts[k], w_parts[k]
+        xi, eta = x0 + s * cos_p[k], y0 + s * sin_p[k]
+        pressure = p0 * np.sqrt(np.clip(1.0 - (xi * xi + eta * eta) / (a * a), 0.0, None))
+        kernel = point_load_stress(x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0))
+        total += kernel @ (pressure * w * s)
+    return total * (2 * np.pi / angles)
+
+
+def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
+    """Steel on steel (K2 = 0: the pressure is Hertz's), sliding along +x with friction mu; its volume's block."""
+    from mpi4py import MPI
+
+    from contactpetsc.builders import STEEL, build, hertz
+    from contactpetsc.materials import Material, contact_modulus
+    from contactpetsc.reference import hertz_elliptic
+    from contactpetsc.solver import solve
+    from contactpetsc.subsurface import add_subsurface
+
+    steel = Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
+    radius, force = 20.0, 2000.0
+    exact = hertz_elliptic(0.5 / radius, 0.5 / radius, force, contact_modulus(steel, steel))
+    a = exact.semi_axis_x
+    data = hertz(n, size=size_in_a * a, radius_x=radius, radius_y=radius, force=force, body1=STEEL, body2=STEEL,
+                 solver={"operator": "fft"}, friction={"coefficient": mu, "compare_frictionless": False})
+    data["subsurface"] = {"depth": depth_in_a * a, "layers": layers, "fields": ["von_mises"]}
+    result = solve(build(data), comm=MPI.COMM_SELF)
+    return add_subsurface(result), a, exact.max_pressure
+
+
+def _oracle_maximum(start, a, p0, mu, steps=(0.04, 0.01, 0.0025)):
+    """The largest von Mises stress of the exact field on the plane y = 0 near ``start`` (x, z), by grid refinement."""
+    from contactpetsc.subsurface.derived import von_mises
+
+    def value(x, z):
+        return von_mises(hertz_traction_stress(x, 0.0, z, a, p0, mu, 0.3, angles=96, order=16))
+
+    best = (value(*start),) + tuple(start)
+    for step in steps:
+        centre = best[1:]
+        for i in (-2, -1, 0, 1, 2):
+            for k in (-2, -1, 0, 1, 2):
+                x = float(np.clip(centre[0] + i * step * a, -0.9999 * a, 0.9999 * a))
+                z = max(0.0, centre[1] + k * step * a)
+                candidate = value(x, z)
+                if candidate > best[0]:
+                    best = (candidate, x, z)
+    return best
+
+
+@pytest.mark.parametrize("mu", [0.2, 0.3])
+def test_sliding_sphere_von_mises_maximum_below_the_surface(mu):
+    """Acceptance 3 of issue 13 (mu = 0.2, and 0.3 at the transition): the maximum von Mises stress of the volume
+    against the exact field of the Hertz pressure with the shear mu p (Hamilton 1983's field, here by quadrature of
+    the point loads): value within 2 %, location within 2 % of a; it lies below the surface."""
+    block, a, p0 = _sliding_sphere(mu, 127, 1.0, 101)
+    found = block["maxima"]["von_mises"]
+    x, y, z = found["location"]
+    assert z > 0.3 * a and abs(y) < 0.02 * a, found
+    value, x_exact, z_exact = _oracle_maximum((x, z), a, p0, mu)
+    assert abs(found["value"] / value - 1) < 0.02, (found["value"], value)
+    assert np.hypot(x - x_exact, z - z_exact) < 0.02 * a, ((x, z), (x_exact, z_exact))
+
+
+def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
+    """Acceptance 3 of issue 13 (mu = 0.4): the maximum is on the surface, at the trailing edge (x = -a) of the
+    contact. There the exact field has a cusp (its maximum is the limit r -> a), which patch-centre sampling
+    approaches like the square root of the patch size (docs/subsurface.md: -3.8 %, -2.8 % at a / h = 88, 176), so
+    the value is checked against the exact field at the sample point found (2 %), and the location to 2 % of a in x."""
+    block, a, p0 = _sliding_sphere(0.4, 127, 1.0, 51)
+    assert block["maxima"]["von_mises"]["location"][2] == 0.0, block["maxima"]
+    surface, a, p0 = _sliding_sphere(0.4, 255, 0.001, 2)
+    found = surface["maxima"]["von_mises"]
+    x, y, z = found["location"]
+    assert z == 0.0 and abs(x + a) < 0.02 * a, found
+    from contactpetsc.subsurface.derived import von_mises
+
+    exact_here = von_mises(hertz_traction_stress(x, y, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
+    assert abs(found["value"] / exact_here - 1) < 0.02, (found["value"], exact_here)
+    edge = von_mises(hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
+    assert edge > exact_here  # the exact maximum is the edge's limit

@@ -83,8 +83,13 @@ def component_terms(component, z, nu, load):
 
 def _plus(a, rho, rest):
     """``a + rho`` without cancellation when ``a < 0`` (``rest = rho^2 - a^2``)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(a >= 0.0, a + rho, rest / (rho - a))
+    total = np.array(a + rho, dtype=float)
+    negative = np.broadcast_to(a < 0.0, total.shape)
+    if negative.any():
+        shape = total.shape
+        total[negative] = (np.broadcast_to(rest, shape)[negative]
+                           / (np.broadcast_to(rho, shape)[negative] - np.broadcast_to(a, shape)[negative]))
+    return total
 
 
 class CornerFunctions:
@@ -215,6 +220,11 @@ def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.
     return out / _TWO_PI
 
 
+def y_parity(derivative):
+    """+1 or -1: a patch's potentials are even in x and y, so a derivative has the parity of its count of y's."""
+    return -1.0 if derivative.split("_")[1].count("y") % 2 else 1.0
+
+
 def table_rows(terms, z, dx, ny, spacing_x, spacing_y):
     """Rows of the padded convolution table of one stress component (times 2 pi) at depth ``z``.
 
@@ -222,15 +232,15 @@ def table_rows(terms, z, dx, ny, spacing_x, spacing_y):
     step ``+-spacing_x``, as the FFT's circular layout gives them); the
     columns are the ``2 ny`` field-minus-source y-offsets of the circular
     layout (column ``n`` holds ``n`` patches for ``n < ny``, ``n - 2 ny``
-    beyond; column ``ny``, never reached by a linear convolution, ``-ny``).  The
-    corner functions are evaluated once per corner of the lattice of patch
-    corners and differenced (each corner is shared by four patches), not
-    four times per patch.  Shape ``(len(dx), 2 ny)``.
+    beyond; column ``ny``, never reached by a linear convolution, ``-ny``).
+    The corner functions are evaluated once per corner of the lattice of
+    patch corners and differenced (each corner is shared by four patches),
+    and only for the offsets ``dy >= 0``: the terms even and odd in y are
+    summed apart and mirrored.  Shape ``(len(dx), 2 ny)``.
     """
-    half_x, half_y = 0.5 * spacing_x, 0.5 * spacing_y
-    lattice_y = (np.arange(-ny, ny + 1) - 0.5) * spacing_y
-    k = np.arange(2 * ny)
-    columns = np.where(k < ny, ny + k, k - ny)  # padded column n <- index of its offset in the ascending lattice
+    half_x = 0.5 * spacing_x
+    lattice_y = (np.arange(ny + 2) - 0.5) * spacing_y  # the corners of the offsets 0 .. ny patches
+    groups = [{name: c for name, c in terms.items() if y_parity(name) == sign} for sign in (1.0, -1.0)]
     out = np.empty((len(dx), 2 * ny))
     start = 0
     while start < len(dx):
@@ -243,8 +253,20 @@ def table_rows(terms, z, dx, ny, spacing_x, spacing_y):
         count = stop - start
         first = dx[start] + (half_x if step < 0 else -half_x)
         lattice_x = first + step * np.arange(count + 1)
-        values = combined_corner_values(terms, lattice_x[:, None], lattice_y[None, :], z)
-        along_x = values[:-1] - values[1:] if step < 0 else values[1:] - values[:-1]
-        out[start:stop] = (along_x[:, 1:] - along_x[:, :-1])[:, columns]
+        functions = CornerFunctions(lattice_x[:, None], lattice_y[None, :], z)
+        halves = []
+        for group in groups:
+            values = 0.0
+            for name, coefficient in group.items():
+                values = values + coefficient * functions.value(name)
+            if np.ndim(values) == 0:
+                halves.append(np.zeros((count, ny + 1)))
+                continue
+            along_x = values[:-1] - values[1:] if step < 0 else values[1:] - values[:-1]
+            halves.append(along_x[:, 1:] - along_x[:, :-1])  # offsets 0 .. ny
+        even, odd = halves
+        out[start:stop, :ny + 1] = even + odd
+        out[start:stop, ny + 1:] = (even - odd)[:, ny - 1:0:-1]  # offsets -(ny - 1) .. -1
+        out[start:stop, ny] = (even - odd)[:, ny]  # never reached; the mirror keeps the table's parity
         start = stop
     return out

@@ -1,0 +1,121 @@
+"""Cost of the subsurface stresses (issue 13): time per layer against a bare padded FFT pair, and memory.
+
+Each case runs in its own process (threads pinned): the paper's Hertz case on
+an n x n blanket (FFT operator; with friction steel on steel, so K2 = 0 and the
+pressure stays Hertzian), solved, then its stress volume computed layer by
+layer without writing files.  Printed per case: the surface solve's time and
+peak memory, the volume's time per layer, that time as a multiple of one bare
+padded FFT pair (a forward and an inverse transform of a field, measured in the
+same process), the FFT part and the table part of a layer, and the peak memory
+after the volume (``getrusage``: what GNU ``time -f %M`` prints).
+
+    python scripts/bench_subsurface.py [--cases 512:64 2048:32] [--mu 0 0.3] [--markdown docs/bench_subsurface.md]
+"""
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def peak_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def case(n, layers, mu):
+    sys.path.insert(0, ROOT)
+    import numpy as np
+    from mpi4py import MPI
+
+    from contactpetsc.builders import STEEL, build, hertz
+    from contactpetsc.influence.fft import FFTInfluence
+    from contactpetsc.solver import solve
+    from contactpetsc.subsurface import add_subsurface
+    from contactpetsc.subsurface import volume
+
+    comm = MPI.COMM_WORLD
+    friction = {"coefficient": mu, "compare_frictionless": False} if mu else None
+    data = hertz(n, body1=STEEL, body2=STEEL, solver={"operator": "fft"}, friction=friction)
+    data["subsurface"] = {"depth": 3.0, "layers": layers, "fields": ["von_mises", "max_shear", "orthogonal_shear"]}
+    scene = build(data)
+    started = time.perf_counter()
+    result = solve(scene, comm=comm)
+    solve_time = time.perf_counter() - started
+    solve_peak = peak_mb()
+    # the bare pair on the same grid and ranks
+    operator = FFTInfluence(scene.grid, comm, None)
+    field, out = np.ones(result.layout.local_shape), np.empty(result.layout.local_shape)
+    pairs = []
+    for _ in range(5):
+        comm.Barrier()
+        began = time.perf_counter()
+        operator.transform_back(operator.transform(field), out)
+        pairs.append(time.perf_counter() - began)
+    pair = statistics.median(pairs)
+    del operator
+    # the table part of a layer: the tables alone, one per component
+    from contactpetsc.subsurface.kernels import COMPONENTS, component_terms, table_rows
+    from contactpetsc.influence.fft import _padded_offsets, row_block
+
+    grid = scene.grid
+    offsets = _padded_offsets(grid.nx, grid.patch_size_x)[:2 * grid.nx // comm.Get_size()]
+    began = time.perf_counter()
+    shear = (mu, 0.0)
+    for component in COMPONENTS:
+        terms = component_terms(component, 0.5, 0.3, (1.0,) + shear)
+        for lo in range(0, len(offsets), row_block(grid.ny)):
+            table_rows(terms, 0.5, offsets[lo:lo + row_block(grid.ny)], grid.ny, grid.patch_size_x, grid.patch_size_y)
+    table_time = time.perf_counter() - began
+    began = time.perf_counter()
+    block = add_subsurface(result)
+    volume_time = time.perf_counter() - began
+    if comm.Get_rank() == 0:
+        per_layer = volume_time / layers
+        print(json.dumps({"n": n, "layers": layers, "mu": mu, "ranks": comm.Get_size(), "solve_time": solve_time,
+                          "solve_peak_mb": solve_peak, "pair": pair, "per_layer": per_layer,
+                          "pairs_per_layer": per_layer / pair, "table_per_layer": table_time,
+                          "peak_mb": peak_mb(), "max_von_mises": block["maxima"]["von_mises"]["value"],
+                          "layer_mb": 6 * 8 * n * n / 2 ** 20}))
+    _ = volume
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--case", help=argparse.SUPPRESS)
+    parser.add_argument("--cases", nargs="+", default=["512:64", "2048:32"], help="n:layers")
+    parser.add_argument("--mu", type=float, nargs="+", default=[0.0, 0.3])
+    parser.add_argument("--markdown")
+    args = parser.parse_args()
+    if args.case:
+        n, layers, mu = args.case.split(":")
+        return case(int(n), int(layers), float(mu))
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    lines = ["| n x n x layers | mu | solve s | solve peak MB | layer s | bare FFT pair s | pairs a layer | "
+             "tables a layer s | peak MB after the volume | + MB (one layer = 6 fields) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for spec in args.cases:
+        for mu in args.mu:
+            command = [sys.executable, os.path.abspath(__file__), "--case", f"{spec}:{mu}"]
+            completed = subprocess.run(command, capture_output=True, text=True, env=env)
+            if completed.returncode:
+                raise RuntimeError(completed.stderr[-3000:])
+            row = json.loads(completed.stdout.strip().splitlines()[-1])
+            lines.append(f"| {row['n']} x {row['n']} x {row['layers']} | {mu:g} | {row['solve_time']:.2f} | "
+                         f"{row['solve_peak_mb']:.0f} | {row['per_layer']:.3f} | {row['pair']:.4f} | "
+                         f"{row['pairs_per_layer']:.1f} | {row['table_per_layer']:.3f} | {row['peak_mb']:.0f} | "
+                         f"{row['peak_mb'] - row['solve_peak_mb']:.0f} ({row['layer_mb']:.0f}) |")
+            print(lines[-1], flush=True)
+    text = "\n".join(lines) + "\n"
+    if args.markdown:
+        with open(args.markdown, "w") as handle:
+            handle.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -124,6 +124,21 @@ BAD_FIELDS = [
     ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                                               s["solver"].update(preconditioner="fourier")),
      "solver.preconditioner"),
+    ("subsurface without a depth", _set("subsurface", {"layers": 8}), "subsurface.depth"),
+    ("negative subsurface depth", _set("subsurface", {"depth": -1.0}), "subsurface.depth"),
+    ("one subsurface layer", _set("subsurface", {"depth": 1.0, "layers": 1}), "subsurface.layers"),
+    ("subsurface layers not an integer", _set("subsurface", {"depth": 1.0, "layers": 4.5}), "subsurface.layers"),
+    ("unknown subsurface field", _set("subsurface", {"depth": 1.0, "fields": ["von_mises", "sheer"]}),
+     "subsurface.fields"),
+    ("unknown subsurface spacing", _set("subsurface", {"depth": 1.0, "spacing": "log"}), "subsurface.spacing"),
+    ("geometric spacing with two layers", _set("subsurface", {"depth": 1.0, "layers": 2, "spacing": "geometric"}),
+     "subsurface.layers"),
+    ("subsurface of body 3", _set("subsurface", {"depth": 1.0, "body": 3}), "subsurface.body"),
+    ("subsurface of the rigid body", lambda s: (s["materials"].update(body1={"rigid": True}),
+                                                s.update(subsurface={"depth": 1.0, "body": 1})), "subsurface.body"),
+    ("subsurface on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
+                                                  s.update(subsurface={"depth": 1.0})), "subsurface"),
+    ("unknown subsurface key", _set("subsurface", {"depth": 1.0, "depths": 3.0}), "subsurface.depths"),
 ]
 
 

@@ -30,6 +30,8 @@ from .kernels import COMPONENTS, component_terms, table_rows
 GEOMETRIC_RATIO = 20.0
 # the order of XDMF's "Tensor6" attribute
 TENSOR6 = ("xx", "xy", "xz", "yy", "yz", "zz")
+# the largest block of a derived field made at a time
+BLOCK_BYTES = 4 << 20
 # the summary's maxima: field -> (sense, what)
 MAXIMA = {"max_shear": "max", "von_mises": "max", "tresca": "max", "hydrostatic": "min", "orthogonal_shear": "abs"}
 
@@ -136,29 +138,42 @@ class _Maxima:
 
 
 def layer_fields(stress, arrays):
-    """The output arrays of one layer (local rows) from its six components, and the derived scalars."""
-    xx, yy, zz, xy, xz, yz = stress
+    """The output arrays of one layer (local rows) from its six components, and the derived scalars.
+
+    Made a block of rows at a time (:data:`BLOCK_BYTES`), so that the
+    temporaries of the principal stresses stay small.
+    """
+    rows, ny = stress.shape[1:]
     values = {}
-    need_principal = any(name in arrays for name in ("principal", "tresca", "max_shear"))
-    principal = derived.principal(stress) if need_principal else None
     for name in arrays:
-        if name == "von_mises":
-            values[name] = derived.von_mises(stress)
-        elif name == "tresca":
-            values[name] = derived.tresca(principal)
-        elif name == "max_shear":
-            values[name] = 0.5 * derived.tresca(principal)
-        elif name == "hydrostatic":
-            values[name] = derived.hydrostatic(stress)
-        elif name == "principal":
-            values[name] = np.stack(principal, axis=-1)
-        elif name == "orthogonal_shear_xz":
-            values[name] = xz
+        if name == "orthogonal_shear_xz":
+            values[name] = stress[4]
         elif name == "orthogonal_shear_yz":
-            values[name] = yz
-        elif name == "stress":
-            by_name = dict(zip(COMPONENTS, stress))
-            values[name] = np.stack([by_name[c] for c in TENSOR6], axis=-1)
+            values[name] = stress[5]
+        else:
+            components = 3 if name == "principal" else 6 if name == "stress" else 1
+            values[name] = np.empty((rows, ny) if components == 1 else (rows, ny, components))
+    need_principal = any(name in arrays for name in ("principal", "tresca", "max_shear"))
+    step = max(1, BLOCK_BYTES // (8 * max(ny, 1)))
+    for first in range(0, rows, step):
+        block = stress[:, first:first + step]
+        principal = derived.principal(block) if need_principal else None
+        for name, out in values.items():
+            part = out[first:first + step]
+            if name == "von_mises":
+                part[...] = derived.von_mises(block)
+            elif name == "tresca":
+                part[...] = derived.tresca(principal)
+            elif name == "max_shear":
+                part[...] = 0.5 * derived.tresca(principal)
+            elif name == "hydrostatic":
+                part[...] = derived.hydrostatic(block)
+            elif name == "principal":
+                for k in range(3):
+                    part[..., k] = principal[k]
+            elif name == "stress":
+                for k, component in enumerate(TENSOR6):
+                    part[..., k] = block[COMPONENTS.index(component)]
     return values
 
 

@@ -84,3 +84,28 @@ def test_edge_contact_is_reported(tmp_path):
     completed = run(["run", str(path)])
     assert completed.returncode == 0
     assert "warning: the contact region reaches the edge" in completed.stdout
+
+
+@pytest.mark.parametrize("ranks", [None, 2])
+def test_run_subsurface_scene(tmp_path, ranks):
+    """configs/hertz_subsurface.toml end to end: progress lines, the volume file, the summary block and its lines;
+    the elliptic Hertz case's maximum shear below the centre (Thomas & Hoersch: about 0.3 p0 at depth of the
+    order of the smaller semi-axis)."""
+    import meshio
+
+    completed = run(["run", os.path.join(ROOT, "configs", "hertz_subsurface.toml"), "--output", str(tmp_path)],
+                    ranks=ranks)
+    assert completed.returncode == 0, completed.stderr
+    assert "subsurface: layer 48/48" in completed.stdout and "max von mises" in completed.stdout
+    with open(tmp_path / "summary.json") as stream:
+        summary = json.load(stream)
+    block = summary["subsurface"]
+    assert block["layers"] == 48 and block["body"] == 2 and len(block["depths"]) == 48
+    assert sorted(block["maxima"]) == ["hydrostatic", "max_shear", "orthogonal_shear", "tresca", "von_mises"]
+    p0, b = summary["max_pressure"], summary["reference"]["semi_axis_x"]
+    shear = block["maxima"]["max_shear"]
+    assert 0.28 * p0 < shear["value"] < 0.33 * p0 and 0.5 * b < shear["location"][2] < 1.0 * b, (shear, p0, b)
+    assert abs(block["maxima"]["hydrostatic"]["location"][2]) == 0.0  # most compressive at the surface
+    mesh = meshio.read(tmp_path / "contact_subsurface.xdmf")
+    assert len(mesh.points) == 48 * 128 * 128 and "von_mises" in mesh.point_data
+    assert abs(mesh.point_data["von_mises"].max() - block["maxima"]["von_mises"]["value"]) < 1e-9 * p0

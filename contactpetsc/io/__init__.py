@@ -58,6 +58,8 @@ def _write_subsurface(result, settings, progress):
         writer = VolumeWriter(settings.directory, settings.basename, result.grid, result.layout, result.comm,
                               layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
                               title=f"{result.scene.title}: subsurface stresses")
+        if progress is not None:
+            progress(f"  subsurface: writing {writer.h5_path} ({writer.nbytes / 2 ** 30:.2f} GiB)")
         writer.open()
     add_subsurface(result, writer, progress)
     if writer is None:

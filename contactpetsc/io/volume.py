@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 from .mesh import row_blocks
-from .xdmf import _data_item, _xml_escape, parallel_hdf5
+from .xdmf import data_item, xml_escape, parallel_hdf5
 
 _TEMPLATE = """<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
@@ -61,6 +61,11 @@ class VolumeWriter:
             self.shapes[f"fields/{name}"] = (shape, np.float64)
         self.error = None
         self._h5 = None
+
+    @property
+    def nbytes(self):
+        """The size of the HDF5 datasets, bytes."""
+        return sum(int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in self.shapes.values())
 
     @property
     def paths(self):
@@ -160,12 +165,12 @@ class VolumeWriter:
             for name, components in self.arrays.items():
                 shape, dtype = self.shapes[f"fields/{name}"]
                 attributes.append(
-                    f'      <Attribute Name="{_xml_escape(name)}" AttributeType="{_KIND[components]}" Center="Node">\n'
-                    f"{_data_item(self.h5_name, '/fields/' + name, dtype, shape)}\n      </Attribute>")
+                    f'      <Attribute Name="{xml_escape(name)}" AttributeType="{_KIND[components]}" Center="Node">\n'
+                    f"{data_item(self.h5_name, '/fields/' + name, dtype, shape)}\n      </Attribute>")
             text = _TEMPLATE.format(
-                title=_xml_escape(self.title), cells=self.cells,
-                topology=_data_item(self.h5_name, "/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
-                geometry=_data_item(self.h5_name, "/mesh/points", np.float64, self.shapes["mesh/points"][0]),
+                title=xml_escape(self.title), cells=self.cells,
+                topology=data_item(self.h5_name, "/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
+                geometry=data_item(self.h5_name, "/mesh/points", np.float64, self.shapes["mesh/points"][0]),
                 attributes="\n".join(attributes))
             try:
                 with open(self.xdmf_path, "w") as stream:

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..grid import RowLayout
 from .mesh import field_blocks, point_blocks, quad_blocks, row_blocks
+from .xdmf import xml_escape
 
 # uncompressed bytes per zlib block, and the compression level (1: several times faster than 6, within 6 %)
 ZLIB_BLOCK = 1 << 20
@@ -64,10 +65,6 @@ _PVTU = """<?xml version="1.0"?>
 _VTK_TYPE = {np.dtype(np.float64): "Float64", np.dtype(np.int64): "Int64", np.dtype(np.uint8): "UInt8"}
 
 
-def _escape(text):
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
-
-
 class _Array:
     """One DataArray: its name, dtype, components, value count and a generator of its data blocks."""
 
@@ -82,7 +79,7 @@ class _Array:
     def tag(self, indent=8):
         components = f' NumberOfComponents="{self.components}"' if self.components > 1 else ""
         offset = f'offset="{self.offset}"'.ljust(_OFFSET_WIDTH + 9)
-        return (f'{" " * indent}<DataArray type="{_VTK_TYPE[self.dtype]}" Name="{_escape(self.name)}"{components} '
+        return (f'{" " * indent}<DataArray type="{_VTK_TYPE[self.dtype]}" Name="{xml_escape(self.name)}"{components} '
                 f'format="appended" {offset}/>')
 
     def write(self, stream):
@@ -177,7 +174,7 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
             _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields)
         if rank == 0:
             arrays = "\n".join(
-                f'      <PDataArray type="Float64" Name="{_escape(name)}"'
+                f'      <PDataArray type="Float64" Name="{xml_escape(name)}"'
                 + (f' NumberOfComponents="{values.shape[-1]}"' if values.ndim > 2 else "") + "/>"
                 for name, values in fields.items())
             listed = "\n".join(f'    <Piece Source="{piece}"/>' for piece in pieces)

@@ -49,7 +49,7 @@ def output_mode():
     return "ranks take turns: each writes its rows of one file (h5py without MPI)"
 
 
-def _data_item(h5_name, path, dtype, shape, indent=8):
+def data_item(h5_name, path, dtype, shape, indent=8):
     kind, precision = _NUMBER_TYPE[np.dtype(dtype)]
     dims = " ".join(str(d) for d in shape)
     pad = " " * indent
@@ -57,7 +57,7 @@ def _data_item(h5_name, path, dtype, shape, indent=8):
             f'Precision="{precision}">{h5_name}:{path}</DataItem>')
 
 
-def _xml_escape(text):
+def xml_escape(text):
     return (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
             .replace('"', "&quot;"))
 
@@ -134,12 +134,12 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             name = path[len("fields/"):]
             kind = "Scalar" if len(shape) == 1 else "Vector"
             attributes.append(
-                f'      <Attribute Name="{_xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
-                f"{_data_item(h5_name, '/' + path, dtype, shape)}\n      </Attribute>")
+                f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
+                f"{data_item(h5_name, '/' + path, dtype, shape)}\n      </Attribute>")
         points, quads = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
-        text = _TEMPLATE.format(title=_xml_escape(title), cells=grid.size,
-                                topology=_data_item(h5_name, "/mesh/quads", quads[1], quads[0]),
-                                geometry=_data_item(h5_name, "/mesh/points", points[1], points[0]),
+        text = _TEMPLATE.format(title=xml_escape(title), cells=grid.size,
+                                topology=data_item(h5_name, "/mesh/quads", quads[1], quads[0]),
+                                geometry=data_item(h5_name, "/mesh/points", points[1], points[0]),
                                 attributes="\n".join(attributes))
         try:
             with open(xdmf_path, "w") as stream:

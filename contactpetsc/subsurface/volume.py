@@ -197,6 +197,13 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
     tracked = [name for name in MAXIMA if name in settings.fields]
     maxima = _Maxima(layout, scene.grid, tracked)
     report = max(1, len(depths) // 8)
+    if progress is not None:
+        grid = scene.grid
+        # a rank: the traction's spectrum and the work buffer (complex, padded), one layer of six components
+        spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / comm.Get_size()
+        progress(f"  subsurface: body {settings.body}, {len(depths)} layers to {settings.depth:g} mm on "
+                 f"{grid.nx} x {grid.ny} points, about {(spectra + 6 * 8 * layout.local_size) / 2 ** 20:.0f} MiB "
+                 f"a rank")
     for k, z in enumerate(depths):
         stress = layers(float(z))
         values = layer_fields(stress, set(arrays) | set(name for name in tracked if name != "orthogonal_shear"))

@@ -27,11 +27,15 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     return _solve(scene, comm=comm, monitor=monitor, progress=progress, plan=plan)
 
 
-def write_result(result, settings=None):
-    """Write the outputs of ``result`` (see :func:`contactpetsc.io.write_result`). Collective."""
+def write_result(result, settings=None, progress=None):
+    """Write the outputs of ``result`` (see :func:`contactpetsc.io.write_result`). Collective.
+
+    With a ``[subsurface]`` table this computes the stresses under the surface
+    too, a layer at a time into the volume file.
+    """
     from .io import write_result as _write
 
-    return _write(result, settings)
+    return _write(result, settings, progress)
 
 
 __all__ = ["__version__", "load_scene", "scene_from_text", "scene_from_dict", "solve", "write_result",

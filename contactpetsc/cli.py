@@ -72,6 +72,20 @@ def _counter(value):
     return f"{value:.3e}" if isinstance(value, float) else str(value)
 
 
+def _subsurface_rows(subsurface):
+    if not subsurface:
+        return []
+    rows = []
+    for name, entry in subsurface["maxima"].items():
+        x, y, z = entry["location"]
+        label = "min hydrostatic" if name == "hydrostatic" else f"max {name.replace('_', ' ')}"
+        rows.append((label, f"{entry['value']:.6g} MPa at ({x:.4g}, {y:.4g}) mm, depth {z:.4g} mm (body "
+                            f"{subsurface['body']})"))
+    rows.append(("subsurface", f"{subsurface['layers']} layers to {subsurface['depths'][-1]:.4g} mm in "
+                               f"{subsurface['time']:.3f} s ({subsurface['time_per_layer']:.3f} s a layer)"))
+    return rows
+
+
 def _summary_table(summary):
     rows = [
         ("max pressure", f"{summary['max_pressure']:.6g} MPa at "
@@ -115,15 +129,7 @@ def _summary_table(summary):
     if slope:
         rows.append(("critical slope", f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "
                                        f"{slope['bracket'][1]:.6g}, {len(slope['trials'])} solves)"))
-    subsurface = summary.get("subsurface")
-    if subsurface:
-        for name, entry in subsurface["maxima"].items():
-            x, y, z = entry["location"]
-            label = "min hydrostatic" if name == "hydrostatic" else f"max {name.replace('_', ' ')}"
-            rows.append((label, f"{entry['value']:.6g} MPa at ({x:.4g}, {y:.4g}) mm, depth {z:.4g} mm (body "
-                                f"{subsurface['body']})"))
-        rows.append(("subsurface", f"{subsurface['layers']} layers to {subsurface['depths'][-1]:.4g} mm in "
-                                   f"{subsurface['time']:.3f} s ({subsurface['time_per_layer']:.3f} s a layer)"))
+    rows += _subsurface_rows(summary.get("subsurface"))
     reference = summary.get("reference")
     if reference:
         rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "

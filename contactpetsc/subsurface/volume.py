@@ -23,7 +23,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ..influence.fft import FFTInfluence
-from . import derived
+from .derived import hydrostatic, principal, tresca, von_mises
 from .kernels import COMPONENTS, component_terms, table_rows
 
 # geometric layers: the last spacing is this many times the first
@@ -157,20 +157,20 @@ def layer_fields(stress, arrays):
     step = max(1, BLOCK_BYTES // (8 * max(ny, 1)))
     for first in range(0, rows, step):
         block = stress[:, first:first + step]
-        principal = derived.principal(block) if need_principal else None
+        principal_stresses = principal(block) if need_principal else None
         for name, out in values.items():
             part = out[first:first + step]
             if name == "von_mises":
-                part[...] = derived.von_mises(block)
+                part[...] = von_mises(block)
             elif name == "tresca":
-                part[...] = derived.tresca(principal)
+                part[...] = tresca(principal_stresses)
             elif name == "max_shear":
-                part[...] = 0.5 * derived.tresca(principal)
+                part[...] = 0.5 * tresca(principal_stresses)
             elif name == "hydrostatic":
-                part[...] = derived.hydrostatic(block)
+                part[...] = hydrostatic(block)
             elif name == "principal":
                 for k in range(3):
-                    part[..., k] = principal[k]
+                    part[..., k] = principal_stresses[k]
             elif name == "stress":
                 for k, component in enumerate(TENSOR6):
                     part[..., k] = block[COMPONENTS.index(component)]

@@ -22,6 +22,7 @@ sys.path.insert(0, ROOT)
 def volume_plane(scene, result, depths, axis, index):
     """von Mises on the plane through patch row (axis "x": x-row ``index``) or column (axis "y") at ``depths``."""
     from contactpetsc.subsurface.derived import von_mises
+    from contactpetsc.subsurface import surface_pressure
     from contactpetsc.subsurface.volume import StressLayers
 
     settings = scene.subsurface
@@ -31,7 +32,7 @@ def volume_plane(scene, result, depths, axis, index):
         cos_t, sin_t = scene.friction.direction_vector
         sign = 1.0 if settings.body == 2 else -1.0
         shear = (sign * scene.friction.coefficient * cos_t, sign * scene.friction.coefficient * sin_t)
-    layers = StressLayers(scene.grid, result.comm, body.poisson_ratio, result.fields["pressure"], shear)
+    layers = StressLayers(scene.grid, result.comm, body.poisson_ratio, surface_pressure(result), shear)
     rows = []
     for z in depths:
         field = von_mises(layers(float(z)))

@@ -331,3 +331,21 @@ def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
     assert abs(found["value"] / exact_here - 1) < 0.02, (found["value"], exact_here)
     edge = von_mises(hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
     assert edge > exact_here  # the exact maximum is the edge's limit
+
+
+def test_singular_edge_patches_load_the_volume_with_their_whole_load():
+    """With singular edge elements the volume's pressure is each patch's mean (p' times the weight's mean): it
+    carries the solved load exactly, which the centre values p' w(y_c) do not (they miss part of the end
+    patches' load)."""
+    from mpi4py import MPI
+
+    from contactpetsc.builders import build, roller
+    from contactpetsc.solver import solve
+    from contactpetsc.subsurface import surface_pressure
+
+    result = solve(build(roller(16, 32, edge_elements="singular", solver={"operator": "fft"})), comm=MPI.COMM_SELF)
+    areas = result.grid.areas(result.layout.rows)
+    mean = surface_pressure(result)
+    load = result.summary["total_load"]
+    assert abs(np.sum(mean * areas) - load) < 1e-12 * load
+    assert np.sum(result.fields["pressure"] * areas) < (1 - 1e-3) * load  # the centre values lose load

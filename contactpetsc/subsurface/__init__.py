@@ -9,6 +9,19 @@ XDMF writer when the scene writes XDMF.
 from .volume import compute_subsurface, layer_depths, output_arrays
 
 
+def surface_pressure(result):
+    """The pressure the volume is loaded with, piecewise constant: each patch's mean (its force over its area).
+
+    The centre values with constant elements; with singular edge elements
+    ``p'`` times the weight's mean over the patch (eq. (29)), so that every
+    patch keeps its load (the centre value of the square-root weight would
+    lose part of the load of the end patches).  Local rows, MPa.
+    """
+    if result.load_factors is None:
+        return result.fields["pressure"]
+    return result.unknown * result.load_factors / result.grid.areas(result.layout.rows)
+
+
 def add_subsurface(result, writer=None, progress=None):
     """Add ``summary["subsurface"]`` to ``result`` (and write the layers to ``writer``). Collective.
 
@@ -16,9 +29,9 @@ def add_subsurface(result, writer=None, progress=None):
     """
     if result.scene.subsurface is None:
         return None
-    block = compute_subsurface(result.scene, result.layout, result.comm, result.fields["pressure"], writer, progress)
+    block = compute_subsurface(result.scene, result.layout, result.comm, surface_pressure(result), writer, progress)
     result.summary["subsurface"] = block
     return block
 
 
-__all__ = ["add_subsurface", "compute_subsurface", "layer_depths", "output_arrays"]
+__all__ = ["add_subsurface", "surface_pressure", "compute_subsurface", "layer_depths", "output_arrays"]

@@ -232,6 +232,7 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
         "time": elapsed,
         "time_per_layer": elapsed / len(depths),
         "transforms_per_layer": 6,
-        "pressure_model": ("piecewise constant at the patch-centre values (with singular edge elements an "
-                           "approximation of the square-root pressure near the ends)"),
+        "pressure_model": ("piecewise constant: each patch's mean pressure (with singular edge elements p' times "
+                           "the weight's mean over the patch, an approximation of the square-root pressure "
+                           "within a few patches of the ends: docs/subsurface_edge.md)"),
     }

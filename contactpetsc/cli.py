@@ -29,6 +29,16 @@ def _parser():
     noise = run.add_mutually_exclusive_group()
     noise.add_argument("--quiet", action="store_true", help="print errors only")
     noise.add_argument("--verbose", action="store_true", help="print KSP details per step")
+    study = commands.add_parser("converge", help="solve a scene on refined blankets: observed order, "
+                                                 "Richardson extrapolation and GCI of every quantity",
+                                allow_abbrev=False)
+    study.add_argument("scene", help="scene file (TOML)")
+    study.add_argument("--levels", type=int, default=3, help="number of grids (default 3, at least 3)")
+    study.add_argument("--ratio", type=float, default=2.0, help="refinement ratio between levels (default 2)")
+    study.add_argument("--axis", choices=("x", "y", "both"), default="both", help="refine along (default both)")
+    study.add_argument("--coarsest", help="patches of the coarsest level, NX or NXxNY (default the scene's)")
+    study.add_argument("--output", help="folder of convergence.json/.md/.png (default output.directory)")
+    study.add_argument("--quiet", action="store_true", help="print errors only")
     info = commands.add_parser("info", help="report versions and check the MPI set-up")
     info.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser
@@ -171,6 +181,52 @@ def _run(args, comm):
     return 0
 
 
+def _coarsest(text):
+    """``NX`` or ``NXxNY`` -> ``(nx, ny)``, or a UsageError."""
+    from .errors import UsageError
+
+    parts = text.lower().split("x")
+    try:
+        counts = [int(part) for part in parts]
+    except ValueError:
+        counts = []
+    if len(counts) not in (1, 2) or min(counts) < 2:
+        raise UsageError(f"--coarsest must be NX or NXxNY with counts >= 2, got {text!r}")
+    return (counts[0], counts[-1])
+
+
+def _converge(args, comm):
+    from . import load_scene
+    from .errors import UsageError
+    from .studies import converge, write_study
+
+    if args.levels < 3:
+        raise UsageError(f"--levels must be at least 3 (an observed order needs three grids), got {args.levels}")
+    if not args.ratio > 1.0:
+        raise UsageError(f"--ratio must be > 1, got {args.ratio:g}")
+    say = _Printer(comm, args.quiet)
+    scene = load_scene(args.scene, comm=comm, output_directory=args.output)
+    coarsest = _coarsest(args.coarsest) if args.coarsest else None
+    document = converge(scene, comm, args.levels, args.ratio, args.axis, coarsest, progress=say)
+    paths = write_study(document, scene.output.directory, comm)
+    say(_study_table(document))
+    for path in paths:
+        say(f"  wrote {path}")
+    return 0
+
+
+def _study_table(document):
+    rows = []
+    for name, entry in document["quantities"].items():
+        if entry["observed_order"] is None:
+            rows.append((name, f"{entry['values'][-1]:.8g} ({entry['reason']})"))
+            continue
+        rows.append((name, f"{entry['values'][-1]:.8g}, order {entry['observed_order']:.2f}, extrapolated "
+                           f"{entry['extrapolated']:.8g}, GCI {entry['gci_fine']:.1e}"))
+    width = max((len(name) for name, _ in rows), default=0)
+    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+
+
 def _info(args, comm):
     from .envcheck import check_environment, environment_report
 
@@ -225,6 +281,8 @@ def main(argv=None):
     try:
         if args.command == "run":
             return _run(args, comm)
+        if args.command == "converge":
+            return _converge(args, comm)
         return _info(args, comm)
     except ContactPetscError as error:
         return _agree_and_exit(comm, error.exit_code, str(error))

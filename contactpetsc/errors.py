@@ -67,3 +67,9 @@ class EnvironmentCheckError(ContactPetscError):
     """The software environment is inconsistent (e.g. two MPI libraries)."""
 
     exit_code = 5
+
+
+class UsageError(ContactPetscError):
+    """A command-line option has a value that is not allowed (the message names it)."""
+
+    exit_code = 2

@@ -1,0 +1,118 @@
+"""Convergence studies (issue 14): the GCI arithmetic, and `contactpetsc converge` on the Hertz case."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from mpi4py import MPI
+
+from contactpetsc.convergence import study, triplet
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.mark.parametrize("order, sizes", [(2.0, (0.4, 0.2, 0.1)), (1.5, (0.3, 0.2, 0.12)), (0.8, (1.0, 0.5, 0.25))])
+def test_triplet_recovers_order_and_limit_of_a_power_law(order, sizes):
+    """f(h) = f0 + C h^p on three grids (equal and unequal ratios): the observed order is p and the extrapolated
+    value f0, to round-off; the GCI band holds the fine grid's error with Roache's factor."""
+    f0, c = 3.25, -0.7
+    values = [f0 + c * h ** order for h in sizes]
+    entry = triplet(*values, *sizes)
+    assert entry["asymptotic"] and abs(entry["observed_order"] - order) < 1e-9
+    assert abs(entry["extrapolated"] - f0) < 1e-12
+    assert entry["safety_factor"] == (1.25 if abs(order - 2.0) <= 0.2 else 3.0)
+    assert abs(values[-1] - f0) / abs(values[-1]) <= entry["gci_fine"]
+
+
+def test_triplet_says_when_it_is_not_in_the_asymptotic_range():
+    assert triplet(1.0, 1.2, 1.1, 0.4, 0.2, 0.1)["reason"].startswith("the differences oscillate")
+    assert not triplet(1.0, 1.01, 1.05, 0.4, 0.2, 0.1)["asymptotic"]  # growing differences
+    flat = triplet(2.0, 2.0, 2.0, 0.4, 0.2, 0.1)
+    assert flat["extrapolated"] is None and "do not change" in flat["reason"]
+    entry = study([1.0, 1.5, 1.75, 1.875], [0.8, 0.4, 0.2, 0.1])
+    assert len(entry["triplets"]) == 2 and abs(entry["observed_order"] - 1.0) < 1e-12
+
+
+def _run(args, ranks=None):
+    command = [sys.executable, "-m", "contactpetsc", *args]
+    if ranks:
+        command = ["mpiexec", "-n", str(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=600)
+
+
+def test_converge_hertz_four_levels(tmp_path):
+    """Acceptance 1 of issue 14: configs/hertz.toml, 20^2 to 160^2: the observed orders of the maximum pressure
+    and the approach from the three finest grids in [1.5, 2.5], every triplet reported (the approach's first
+    is non-monotone), the extrapolated values within 2e-5 of Hertz's, and the finest grid's exact error inside
+    its GCI band."""
+    completed = _run(["converge", os.path.join(ROOT, "configs", "hertz.toml"), "--levels", "4", "--output",
+                      str(tmp_path)])
+    assert completed.returncode == 0, completed.stderr
+    assert "level 3: 160 x 160 patches" in completed.stdout
+    with open(tmp_path / "convergence.json") as stream:
+        document = json.load(stream)
+    assert [run["patches_x"] for run in document["runs"]] == [20, 40, 80, 160]
+    for name in ("max_pressure", "approach"):
+        entry = document["quantities"][name]
+        assert len(entry["triplets"]) == 2 and 1.5 <= entry["observed_order"] <= 2.5, entry
+        assert abs(entry["extrapolated_error"]) < 2e-5, entry
+        assert abs(entry["errors"][-1]) <= entry["gci_fine"], entry
+    assert not document["quantities"]["approach"]["triplets"][0]["asymptotic"]
+    assert os.path.getsize(tmp_path / "convergence.png") > 1000
+    assert "| max_pressure |" in (tmp_path / "convergence.md").read_text()
+
+
+def test_converge_under_mpi_equals_one_rank(tmp_path):
+    """Acceptance 3 of issue 14 (3 levels, 24^2 to 96^2, FFT): the JSON of 2 ranks equals one rank's to 1e-10."""
+    scene = tmp_path / "scene.toml"
+    text = open(os.path.join(ROOT, "configs", "hertz.toml")).read().replace('operator = "dense"', 'operator = "fft"')
+    scene.write_text(text.replace("patches_x = 20", "patches_x = 24").replace("patches_y = 20", "patches_y = 24"))
+    documents = []
+    for ranks, folder in ((None, "one"), (2, "two")):
+        completed = _run(["converge", str(scene), "--levels", "3", "--output", str(tmp_path / folder), "--quiet"],
+                         ranks)
+        assert completed.returncode == 0, completed.stderr
+        documents.append(json.loads((tmp_path / folder / "convergence.json").read_text()))
+
+    def numbers(value, path=""):
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if key != "time":
+                    yield from numbers(item, f"{path}.{key}")
+        elif isinstance(value, list):
+            for k, item in enumerate(value):
+                yield from numbers(item, f"{path}[{k}]")
+        elif isinstance(value, float):
+            yield path, value
+
+    one, two = (dict(numbers(document)) for document in documents)
+    assert sorted(one) == sorted(two)
+    for key, value in one.items():
+        assert abs(two[key] - value) <= 1e-10 * max(1.0, abs(value)), (key, value, two[key])
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--levels", "2"], "--levels must be at least 3"),
+    (["--ratio", "1"], "--ratio must be > 1"),
+    (["--coarsest", "10y5"], "--coarsest must be NX or NXxNY"),
+])
+def test_bad_options_are_clear_errors_before_any_solve(tmp_path, args, expected):
+    completed = _run(["converge", os.path.join(ROOT, "configs", "hertz.toml"), "--output", str(tmp_path), *args])
+    assert completed.returncode == 2 and expected in completed.stderr and "Traceback" not in completed.stderr
+    assert not os.path.exists(tmp_path / "convergence.json")
+
+
+def test_a_study_that_would_not_fit_in_memory_is_refused(monkeypatch):
+    """The finest level's memory is estimated before any solve; a study that would not fit names the blanket."""
+    from contactpetsc import studies
+    from contactpetsc.errors import SceneError
+    from contactpetsc.scene import load_scene
+
+    scene = load_scene(os.path.join(ROOT, "configs", "hertz.toml"))
+    solved = []
+    monkeypatch.setattr(studies, "available_bytes", lambda: 50 * 2 ** 20)
+    monkeypatch.setattr("contactpetsc.solver.solve", lambda *a, **k: solved.append(1))
+    with pytest.raises(SceneError) as failure:
+        studies.converge(scene, MPI.COMM_SELF, levels=4)
+    assert failure.value.key == "blanket" and "GiB" in str(failure.value) and not solved

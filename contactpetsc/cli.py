@@ -39,6 +39,12 @@ def _parser():
     study.add_argument("--coarsest", help="patches of the coarsest level, NX or NXxNY (default the scene's)")
     study.add_argument("--output", help="folder of convergence.json/.md/.png (default output.directory)")
     study.add_argument("--quiet", action="store_true", help="print errors only")
+    sweep = commands.add_parser("sweep", help="solve a scene over a grid of parameter values", allow_abbrev=False)
+    sweep.add_argument("scene", help="scene file (TOML)")
+    sweep.add_argument("--set", dest="settings", action="append", required=True, metavar="KEY=V1,V2,...",
+                       help="a scene field and its values (repeat for a grid), e.g. geometry.slope=0,0.003")
+    sweep.add_argument("--output", help="folder of sweep.json/.md/.png (default output.directory)")
+    sweep.add_argument("--quiet", action="store_true", help="print errors only")
     info = commands.add_parser("info", help="report versions and check the MPI set-up")
     info.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser
@@ -215,6 +221,17 @@ def _converge(args, comm):
     return 0
 
 
+def _sweep(args, comm):
+    from .studies import parse_setting, sweep, write_sweep
+
+    settings = [parse_setting(text) for text in args.settings]
+    say = _Printer(comm, args.quiet)
+    document, directory = sweep(args.scene, settings, comm, output_directory=args.output, progress=say)
+    for path in write_sweep(document, directory, comm):
+        say(f"  wrote {path}")
+    return 0
+
+
 def _study_table(document):
     rows = []
     for name, entry in document["quantities"].items():
@@ -283,6 +300,8 @@ def main(argv=None):
             return _run(args, comm)
         if args.command == "converge":
             return _converge(args, comm)
+        if args.command == "sweep":
+            return _sweep(args, comm)
         return _info(args, comm)
     except ContactPetscError as error:
         return _agree_and_exit(comm, error.exit_code, str(error))

@@ -37,10 +37,11 @@ COMM = MPI.COMM_WORLD
 DEFAULT_OUT = os.path.join(ROOT, "docs", "figures")
 NUMBERS_START, NUMBERS_END = "<!-- numbers:start", "<!-- numbers:end -->"
 ROOT_RANK = COMM.Get_rank() == 0
+CONFIGS = os.path.join(ROOT, "configs")
 
 
 def config(name):
-    return load_scene(os.path.join(ROOT, "configs", name), comm=COMM)
+    return load_scene(os.path.join(CONFIGS, name), comm=COMM)
 
 
 def centre_index(coordinates, value=0.0):
@@ -205,16 +206,24 @@ def fig06b_roller_crowned(out):
 
 
 def fig06c_crowning_sweep(out):
-    scene = config("fig06a_roller_singular.toml")
+    """The crowning sweep as `contactpetsc sweep` builds it (studies.sweep_scenes), with the centre-line p'."""
+    import tomllib
+
+    from contactpetsc.studies import shown, sweep_scenes
+
+    path = os.path.join(CONFIGS, "fig06a_roller_singular.toml")
+    with open(path, "rb") as stream:
+        data = tomllib.load(stream)
+    settings = [("geometry.crown_radius", [math.inf, 5080.0, 2540.0, 1270.0, 762.0])]
     fig, ax = plt.subplots(figsize=(7, 4.8))
     edge_values = {}
-    for crown in (math.inf, 5080.0, 2540.0, 1270.0, 762.0):
-        crowned = dataclasses.replace(scene, geometry=dataclasses.replace(scene.geometry, crown_radius=crown))
+    for values, crowned in sweep_scenes(data, settings, CONFIGS, path, COMM):
         result = solve(crowned, comm=COMM)
         grid = result.grid
         i = centre_index(grid.x)
         line = result.allgather("pressure_coefficient")[i, :]
-        label = "Ry = inf" if math.isinf(crown) else f"Ry = {crown:g} mm"
+        crown = values["geometry.crown_radius"]
+        label = "Ry = inf" if math.isinf(crown) else f"Ry = {shown(crown)} mm"
         ax.plot(grid.y, line, "-", label=label)
         edge_values[label] = result.summary["stress_intensity"]["max_upper"]
     ax.set_xlabel("y (mm)")
@@ -222,7 +231,9 @@ def fig06c_crowning_sweep(out):
     ax.set_title("Fig. 6c: centre-line p' for crown radii Ry > 0")
     ax.legend()
     save(fig, out, "fig06c_crowning_sweep")
-    return {"title": "Centre-line p' against crowning (Fig. 6c)", "edge_stress_intensity": edge_values}
+    return {"title": "Centre-line p' against crowning (Fig. 6c)", "edge_stress_intensity": edge_values,
+            "command": "contactpetsc sweep configs/fig06a_roller_singular.toml "
+                       "--set geometry.crown_radius=inf,5080,2540,1270,762"}
 
 
 def fig07_rubber(out):

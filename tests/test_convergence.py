@@ -116,3 +116,66 @@ def test_a_study_that_would_not_fit_in_memory_is_refused(monkeypatch):
     with pytest.raises(SceneError) as failure:
         studies.converge(scene, MPI.COMM_SELF, levels=4)
     assert failure.value.key == "blanket" and "GiB" in str(failure.value) and not solved
+
+
+def test_sweep_over_two_parameters(tmp_path):
+    """`contactpetsc sweep` over a grid (load x friction): every combination solved once, its quantities in the
+    JSON; Hertz's maximum pressure grows as the load's cube root (within the 12^2 grid's discretisation)."""
+    from tests.helpers import small_scene_dict, to_toml
+
+    scene = tmp_path / "scene.toml"
+    data = small_scene_dict(output=str(tmp_path / "out"))
+    data["materials"]["body1"] = {"rigid": True}
+    data["blanket"].update(patches_x=12, patches_y=12)
+    scene.write_text(to_toml(data))
+    completed = _run(["sweep", str(scene), "--set", "load.normal_force=44480,88960,177920",
+                      "--set", "friction.coefficient=0,0.3", "--output", str(tmp_path / "sweep")])
+    assert completed.returncode == 0, completed.stderr
+    assert "run 6/6" in completed.stdout
+    document = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
+    assert document["parameters"] == ["load.normal_force", "friction.coefficient"] and len(document["runs"]) == 6
+    frictionless = [run for run in document["runs"] if run["values"]["friction.coefficient"] == 0]
+    pressures = [run["quantities"]["max_pressure"] for run in frictionless]
+    for low, high in zip(pressures, pressures[1:]):
+        assert abs(high / low - 2 ** (1 / 3)) < 0.02, pressures
+    sliding = [run for run in document["runs"] if run["values"]["friction.coefficient"] == 0.3]
+    assert all("friction_pressure_centre_shift_x" in run["quantities"] for run in sliding)
+    assert os.path.getsize(tmp_path / "sweep" / "sweep.png") > 1000
+
+
+@pytest.mark.parametrize("setting, key", [
+    ("geometry.radius_z=1,2", "geometry.radius_z"),
+    ("load.normal_force=100,abc", "load.normal_force"),
+    ("load.normal_force=100,-5", "load.normal_force"),
+    ("friction.coefficient=0.2,true", "friction.coefficient"),
+])
+def test_sweep_bad_values_are_named_before_any_solve(tmp_path, setting, key):
+    completed = _run(["sweep", os.path.join(ROOT, "configs", "hertz.toml"), "--set", setting, "--output",
+                      str(tmp_path)])
+    assert completed.returncode == 2, completed.stderr
+    assert key in completed.stderr and "Traceback" not in completed.stderr and "run 1/" not in completed.stdout
+    assert not os.path.exists(tmp_path / "sweep.json")
+
+
+def test_sweep_malformed_setting_is_a_usage_error(tmp_path):
+    completed = _run(["sweep", os.path.join(ROOT, "configs", "hertz.toml"), "--set", "slope", "--output",
+                      str(tmp_path)])
+    assert completed.returncode == 2 and "--set must be KEY=V1,V2" in completed.stderr
+
+
+def test_roller_stress_intensity_extrapolates_consistently():
+    """Acceptance 2 of issue 14: the aligned roller with singular edges refined along y: the extrapolated stress
+    intensity factor from ny 64..512 agrees with the one from ny 128..1024 within 0.2 % (measured: 0.07 %)."""
+    from contactpetsc import studies
+    from contactpetsc.scene import load_scene
+
+    scene = load_scene(os.path.join(ROOT, "configs", "fig06a_roller_singular.toml"))
+    extrapolated = []
+    for coarsest in ((40, 64), (40, 128)):
+        document = studies.converge(scene, MPI.COMM_SELF, levels=4, axis="y", coarsest=coarsest)
+        entry = document["quantities"]["stress_intensity_max_lower"]
+        assert entry["asymptotic"] and entry["extrapolated"] is not None, entry
+        extrapolated.append(entry["extrapolated"])
+    assert abs(extrapolated[1] / extrapolated[0] - 1) < 2e-3, extrapolated
+    # the maximum pressure at a singular end is not a converging quantity, and the study says so
+    assert not document["quantities"]["max_pressure"]["asymptotic"]

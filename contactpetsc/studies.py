@@ -17,12 +17,8 @@ import time
 from .convergence import FORMAL_ORDER, quantities, study
 from .errors import SceneError
 from .geometry import HeightMapGap
+from .memory import check_fits
 from .plan import make_plan
-
-# bytes a patch of the blanket, by method (measured: docs/benchmarks.md; the active set keeps its Krylov basis)
-BYTES_A_PATCH = {"cg": 140.0, "fixed-point": 260.0}
-PROCESS_BYTES = 80 * 2 ** 20
-
 
 def level_counts(grid, levels, ratio, axis, coarsest=None):
     """The ``(nx, ny)`` of each level, coarse to fine."""
@@ -41,45 +37,14 @@ def refined(scene, nx, ny):
     return dataclasses.replace(scene, grid=dataclasses.replace(scene.grid, nx=nx, ny=ny))
 
 
-def estimated_bytes(scene, plan, ranks):
-    """A rank's memory for a solve of ``scene`` with ``plan`` (an estimate from measured rates), bytes."""
-    patches = scene.grid.size
-    if plan.operator == "dense":
-        # the (folded) matrix and a factor or work copy of it
-        reduced = patches / 2 ** len(plan.symmetry)
-        return PROCESS_BYTES + 2.0 * 8.0 * reduced * reduced / ranks
-    rate = BYTES_A_PATCH.get(plan.method, 8.0 * (scene.solver.gmres_restart + 40))
-    return PROCESS_BYTES + rate * patches / ranks
-
-
-def available_bytes():
-    """Available memory of this node (``MemAvailable``), bytes, or None where unknown."""
-    try:
-        with open("/proc/meminfo") as stream:
-            for line in stream:
-                if line.startswith("MemAvailable:"):
-                    return 1024.0 * float(line.split()[1])
-    except OSError:
-        pass
-    return None
-
-
 def check_study(scene, counts, comm):
     """Errors before any solve: a refinable geometry, and the finest level's memory. Collective."""
-    if isinstance(scene.geometry, HeightMapGap):
+    if isinstance(scene.geometry, HeightMapGap) and len(counts) > 1:
         raise SceneError("geometry.type", "converge refines the blanket, so the gap must be a formula: a height "
                                           "map is tied to its grid")
     finest = refined(scene, *counts[-1])
-    plan = make_plan(finest, comm)
-    need = estimated_bytes(finest, plan, comm.Get_size())
-    available = available_bytes()
-    ranks_here = comm.Get_size()  # ranks on this node, at most: conservative
-    if available is not None and need * ranks_here > 0.9 * available:
-        raise SceneError("blanket", f"the finest level ({counts[-1][0]} x {counts[-1][1]} patches, {plan.operator} "
-                                    f"operator, {plan.method}) needs about {need / 2 ** 30:.2f} GiB a rank, "
-                                    f"{available / 2 ** 30:.2f} GiB are available here: use fewer levels, a smaller "
-                                    f"ratio or a coarser --coarsest")
-    return need
+    return check_fits(finest.grid, make_plan(finest, comm), comm,
+                      f"the finest level's {counts[-1][0]} x {counts[-1][1]} patches")
 
 
 def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progress=None):

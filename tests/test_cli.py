@@ -109,3 +109,18 @@ def test_run_subsurface_scene(tmp_path, ranks):
     mesh = meshio.read(tmp_path / "contact_subsurface.xdmf")
     assert len(mesh.points) == 48 * 128 * 128 and "von_mises" in mesh.point_data
     assert abs(mesh.point_data["von_mises"].max() - block["maxima"]["von_mises"]["value"]) < 1e-9 * p0
+
+
+@pytest.mark.parametrize("ranks", [None, 2])
+def test_a_blanket_that_cannot_fit_is_refused_before_allocating(tmp_path, ranks):
+    """Issue 15's first item: 100000 x 100000 patches end with the estimate and what the node has (exit 2), on
+    every rank, no traceback, nothing written."""
+    data = small_scene_dict(output=str(tmp_path / "out"))
+    data["blanket"].update(patches_x=100000, patches_y=100000)
+    data["solver"] = {"operator": "fft"}
+    path = tmp_path / "huge.toml"
+    path.write_text(to_toml(data))
+    completed = run(["run", str(path)], ranks=ranks, timeout=120)
+    assert completed.returncode == 2, completed.stderr
+    assert "scene field 'blanket'" in completed.stderr and "GiB" in completed.stderr
+    assert "Traceback" not in completed.stderr and not (tmp_path / "out").exists()

@@ -111,7 +111,7 @@ def test_a_study_that_would_not_fit_in_memory_is_refused(monkeypatch):
 
     scene = load_scene(os.path.join(ROOT, "configs", "hertz.toml"))
     solved = []
-    monkeypatch.setattr(studies, "available_bytes", lambda: 50 * 2 ** 20)
+    monkeypatch.setattr("contactpetsc.memory.available_bytes", lambda: 50 * 2 ** 20)
     monkeypatch.setattr("contactpetsc.solver.solve", lambda *a, **k: solved.append(1))
     with pytest.raises(SceneError) as failure:
         studies.converge(scene, MPI.COMM_SELF, levels=4)

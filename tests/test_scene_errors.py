@@ -48,6 +48,14 @@ def _height_map(shape, name="surface.npy", poison=False):
     return change
 
 
+def _height_file(name, make):
+    """A height-map file ``name`` written by ``make(path)``, and the scene pointing at it."""
+    def change(scene, directory):
+        make(os.path.join(directory, name))
+        scene["geometry"] = {"type": "height_map", "file": name}
+    return change
+
+
 def _roller(scene):
     scene["geometry"] = {"type": "cylinder", "radius": 50.8, "length": 10.16}
     scene["materials"]["body1"] = {"rigid": True}
@@ -124,6 +132,13 @@ BAD_FIELDS = [
     ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                                               s["solver"].update(preconditioner="fourier")),
      "solver.preconditioner"),
+    ("complex height map", _height_file("complex.npy", lambda path: np.save(path, np.zeros((8, 8)) + 1j)),
+     "geometry.file"),
+    ("3-D height map", _height_file("cube.npy", lambda path: np.save(path, np.zeros((8, 8, 2)))), "geometry.file"),
+    ("object height map", _height_file("objects.npy", lambda path: np.save(path, np.array([[None] * 8] * 8),
+                                                                           allow_pickle=True)), "geometry.file"),
+    ("text height map that does not parse", _height_file("bad.txt", lambda path: open(path, "w").write("1 2\nx y\n")),
+     "geometry.file"),
     ("subsurface without a depth", _set("subsurface", {"layers": 8}), "subsurface.depth"),
     ("negative subsurface depth", _set("subsurface", {"depth": -1.0}), "subsurface.depth"),
     ("one subsurface layer", _set("subsurface", {"depth": 1.0, "layers": 1}), "subsurface.layers"),

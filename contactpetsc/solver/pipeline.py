@@ -17,6 +17,7 @@ from mpi4py import MPI
 
 from ..grid import RowLayout
 from ..influence import ContactKernel
+from ..memory import check_fits
 from ..plan import make_plan
 from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
 from ..scene import Analysis
@@ -57,6 +58,7 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     """
     comm = MPI.COMM_WORLD if comm is None else comm
     plan = make_plan(scene, comm) if plan is None else plan
+    check_fits(scene.grid, plan, comm)  # before anything of the blanket's size is allocated
     if progress is not None and plan.singular_edges:
         grid = scene.grid
         progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "

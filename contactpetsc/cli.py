@@ -167,6 +167,7 @@ def _run(args, comm):
     say = _Printer(comm, args.quiet, args.verbose)
     scene = load_scene(args.scene, comm=comm, output_directory=args.output)
     plan = make_plan(scene, comm)
+    _check_command_line_options(args.petsc_args, plan)
     grid = scene.grid
     say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
         f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
@@ -199,6 +200,21 @@ def _coarsest(text):
     if len(counts) not in (1, 2) or min(counts) < 2:
         raise UsageError(f"--coarsest must be NX or NXxNY with counts >= 2, got {text!r}")
     return (counts[0], counts[-1])
+
+
+def _check_command_line_options(petsc_args, plan):
+    """Before the solve: a ``--flag`` is not ours nor PETSc's; ``-cs_`` options need a KSP to read them."""
+    from .errors import UsageError
+
+    flags = [arg for arg in petsc_args if arg.startswith("--")]
+    if flags:
+        raise UsageError(f"unknown option {flags[0]} (see contactpetsc run --help; PETSc options start with one "
+                         f"dash)")
+    contact = [arg for arg in petsc_args if arg.startswith("-cs_")]
+    if contact and plan.method != "active-set":
+        raise UsageError(f"{contact[0]}: the -cs_ options configure the contact KSP of the active-set method, and "
+                         f"this scene is solved by '{plan.method}', which has none (set solver.method = "
+                         f"'active-set' to use them)")
 
 
 def _converge(args, comm):
@@ -287,6 +303,7 @@ def _agree_and_exit(comm, code, message, trace=None):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args, petsc_args = _split_petsc_options(argv)
+    args.petsc_args = petsc_args
     import petsc4py
 
     petsc4py.init([sys.argv[0]] + petsc_args)

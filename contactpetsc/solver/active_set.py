@@ -17,7 +17,7 @@ import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from ..errors import ConvergenceError, SceneError
+from ..errors import ConvergenceError, SceneError, UsageError
 from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
 from .petsc_options import PREFIX, ScopedOptions, unused_options
@@ -106,19 +106,20 @@ class ActiveSetSolver:
         return 0 if self.inverse is None else self.inverse.count
 
     def _check_options_used(self):
-        """Raise if PETSc ignored a scene option (after the first solve, when
-        the KSP has read all of them, ``-ksp_view`` included)."""
-        if not self.settings.petsc_options:
-            return
+        """Raise if PETSc ignored a contact-KSP option of the scene or of the command line (after the first solve,
+        when the KSP has read all of them, ``-ksp_view`` included)."""
         left = unused_options() or []
-        names = sorted(name[len(PREFIX):] for name in left
-                       if name[len(PREFIX):] in self.settings.petsc_options)
+        names = sorted(name[len(PREFIX):] for name in left if name.startswith(PREFIX))
         # every rank read the same options, but agree anyway before raising
         names = self.comm.bcast(names, root=0)
-        if names:
-            raise SceneError(f"solver.petsc_options.{names[0]}",
+        scene_names = [name for name in names if name in self.settings.petsc_options]
+        if scene_names:
+            raise SceneError(f"solver.petsc_options.{scene_names[0]}",
                              "unknown solver option: PETSc did not use it for the contact KSP "
                              "(check the name against the KSP/PC manual pages)")
+        if names:
+            raise UsageError(f"unknown PETSc option -{PREFIX}{names[0]}: PETSc did not use it for the contact KSP "
+                             f"(check the name against the KSP/PC manual pages)")
 
     def _create_vectors(self):
         sizes = system_sizes(self.operator)

@@ -555,10 +555,11 @@ def _read_materials(materials):
 
 def _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver):
     """Fields that are valid alone but not together."""
-    if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not (body1.is_rigid or body2.is_rigid):
-        raise SceneError("materials", "a roller or punch with sharp ends must be rigid (set rigid = true for "
-                                      "it): the half-space solution cannot describe the edge of an elastic "
-                                      "body (the paper's remark; that needs a quarter-space solution)")
+    if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not body1.is_rigid:
+        raise SceneError("materials.body1", "a roller or punch (body 1) has sharp ends and must be rigid (set "
+                                            "rigid = true for it): the half-space solution cannot describe the edge "
+                                            "of an elastic body (the paper's remark; that needs a quarter-space "
+                                            "solution); body 2 is the elastic half-space")
     if solver.linear_solver == "direct" and resolve_operator(solver, grid)[0] != "dense":
         raise SceneError("solver.linear_solver",
                          f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "

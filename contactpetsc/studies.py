@@ -49,8 +49,6 @@ def check_study(scene, counts, comm):
 
 def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progress=None):
     """Solve the levels and analyse every quantity. Collective; returns the study's document (a dict)."""
-    from .solver import solve
-
     counts = level_counts(scene.grid, levels, ratio, axis, coarsest)
     need = check_study(scene, counts, comm)
     if progress:
@@ -59,14 +57,8 @@ def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progr
                  f"{need / 2 ** 20:.0f} MiB a rank)")
     runs = []
     for k, (nx, ny) in enumerate(counts):
-        started = time.perf_counter()
         level_scene = refined(scene, nx, ny)
-        result = solve(level_scene, comm=comm)
-        if level_scene.subsurface is not None:
-            from .subsurface import add_subsurface
-
-            add_subsurface(result)
-        elapsed = comm.allreduce(time.perf_counter() - started, op=_max())
+        result, elapsed = _solved(level_scene, comm)
         found = quantities(result.summary)
         runs.append({"level": k, "patches_x": nx, "patches_y": ny, "patch_size": _patch_size(level_scene.grid, axis),
                      "time": elapsed, "method": result.summary["method"], "quantities": found,
@@ -77,10 +69,17 @@ def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progr
     return _document(scene, runs, levels, ratio, axis)
 
 
-def _max():
+def _solved(scene, comm):
+    """One run of a study: the solve, with its subsurface block when the scene asks; ``(result, seconds)``."""
     from mpi4py import MPI
 
-    return MPI.MAX
+    from .solver import solve
+    from .subsurface import add_subsurface
+
+    started = time.perf_counter()
+    result = solve(scene, comm=comm)
+    add_subsurface(result)  # nothing without a [subsurface] table
+    return result, comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
 
 
 def _patch_size(grid, axis):
@@ -113,7 +112,12 @@ def _document(scene, runs, levels, ratio, axis):
 
 def write_study(document, directory, comm):
     """``convergence.json``, ``.md`` and ``.png`` in ``directory`` (rank 0). Collective; returns the paths."""
-    paths = [os.path.join(directory, name) for name in ("convergence.json", "convergence.md", "convergence.png")]
+    return _write_files(document, directory, comm, "convergence", markdown, _plot, "study")
+
+
+def _write_files(document, directory, comm, stem, to_markdown, plot, what):
+    """``<stem>.json``, ``.md`` (``to_markdown``) and ``.png`` (``plot``) on rank 0; errors raised on every rank."""
+    paths = [os.path.join(directory, f"{stem}.{suffix}") for suffix in ("json", "md", "png")]
     error = None
     if comm.Get_rank() == 0:
         try:
@@ -121,15 +125,15 @@ def write_study(document, directory, comm):
             with open(paths[0], "w") as stream:
                 json.dump(document, stream, indent=1)
             with open(paths[1], "w") as stream:
-                stream.write(markdown(document))
-            _plot(document, paths[2])
+                stream.write(to_markdown(document))
+            plot(document, paths[2])
         except OSError as failure:
             error = str(failure)
     error = comm.bcast(error, root=0)
     if error:
         from .io import OutputError
 
-        raise OutputError(f"cannot write the study to {directory!r}: {error}")
+        raise OutputError(f"cannot write the {what} to {directory!r}: {error}")
     return paths
 
 
@@ -256,7 +260,6 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
     import tomllib
 
     from .scene import load_scene
-    from .solver import solve
 
     scene = load_scene(path, comm=comm, output_directory=output_directory)  # the file itself is valid
     with open(path, "rb") as stream:
@@ -269,13 +272,7 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
                  + ", ".join(f"{key} ({len(values)})" for key, values in settings))
     runs = []
     for k, (values, candidate) in enumerate(scenes):
-        started = time.perf_counter()
-        result = solve(candidate, comm=comm)
-        if candidate.subsurface is not None:
-            from .subsurface import add_subsurface
-
-            add_subsurface(result)
-        elapsed = comm.allreduce(time.perf_counter() - started, op=_max())
+        result, elapsed = _solved(candidate, comm)
         runs.append({"values": values, "time": elapsed, "quantities": quantities(result.summary)})
         if progress:
             text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
@@ -286,24 +283,7 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
 
 def write_sweep(document, directory, comm):
     """``sweep.json``, ``sweep.md`` and ``sweep.png`` in ``directory`` (rank 0). Collective; returns the paths."""
-    paths = [os.path.join(directory, name) for name in ("sweep.json", "sweep.md", "sweep.png")]
-    error = None
-    if comm.Get_rank() == 0:
-        try:
-            os.makedirs(directory, exist_ok=True)
-            with open(paths[0], "w") as stream:
-                json.dump(document, stream, indent=1)
-            with open(paths[1], "w") as stream:
-                stream.write(sweep_markdown(document))
-            _plot_sweep(document, paths[2])
-        except OSError as failure:
-            error = str(failure)
-    error = comm.bcast(error, root=0)
-    if error:
-        from .io import OutputError
-
-        raise OutputError(f"cannot write the sweep to {directory!r}: {error}")
-    return paths
+    return _write_files(document, directory, comm, "sweep", sweep_markdown, _plot_sweep, "sweep")
 
 
 def _names(document):

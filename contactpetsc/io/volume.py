@@ -18,23 +18,8 @@ import h5py
 import numpy as np
 
 from .mesh import row_blocks
-from .xdmf import data_item, xml_escape, parallel_hdf5
+from .xdmf import parallel_hdf5, xdmf_document
 
-_TEMPLATE = """<?xml version="1.0"?>
-<Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
-  <Domain>
-    <Grid Name="{title}" GridType="Uniform">
-      <Topology TopologyType="Hexahedron" NumberOfElements="{cells}" NodesPerElement="8">
-{topology}
-      </Topology>
-      <Geometry GeometryType="XYZ">
-{geometry}
-      </Geometry>
-{attributes}
-    </Grid>
-  </Domain>
-</Xdmf>
-"""
 _KIND = {1: "Scalar", 3: "Vector", 6: "Tensor6"}
 
 
@@ -161,17 +146,11 @@ class VolumeWriter:
                 self.error = self.error or str(failure)
             self._h5 = None
         if self.comm.Get_rank() == 0 and self.error is None:
-            attributes = []
-            for name, components in self.arrays.items():
-                shape, dtype = self.shapes[f"fields/{name}"]
-                attributes.append(
-                    f'      <Attribute Name="{xml_escape(name)}" AttributeType="{_KIND[components]}" Center="Node">\n'
-                    f"{data_item(self.h5_name, '/fields/' + name, dtype, shape)}\n      </Attribute>")
-            text = _TEMPLATE.format(
-                title=xml_escape(self.title), cells=self.cells,
-                topology=data_item(self.h5_name, "/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
-                geometry=data_item(self.h5_name, "/mesh/points", np.float64, self.shapes["mesh/points"][0]),
-                attributes="\n".join(attributes))
+            fields = [(name, _KIND[components], f"/fields/{name}") + self.shapes[f"fields/{name}"][::-1]
+                      for name, components in self.arrays.items()]
+            text = xdmf_document(self.h5_name, self.title, "Hexahedron", 8,
+                                 ("/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
+                                 ("/mesh/points", np.float64, self.shapes["mesh/points"][0]), fields, "Node")
             try:
                 with open(self.xdmf_path, "w") as stream:
                     stream.write(text)

@@ -24,7 +24,7 @@ _TEMPLATE = """<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
   <Domain>
     <Grid Name="{title}" GridType="Uniform">
-      <Topology TopologyType="Quadrilateral" NumberOfElements="{cells}" NodesPerElement="4">
+      <Topology TopologyType="{topology_type}" NumberOfElements="{cells}" NodesPerElement="{nodes}">
 {topology}
       </Topology>
       <Geometry GeometryType="XYZ">
@@ -35,6 +35,22 @@ _TEMPLATE = """<?xml version="1.0"?>
   </Domain>
 </Xdmf>
 """
+
+
+def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fields, center):
+    """The XDMF text of one uniform grid whose heavy data are in ``h5_name``.
+
+    ``topology`` and ``geometry``: ``(dataset path, dtype, shape)``;
+    ``fields``: ``[(name, attribute type, dataset path, dtype, shape)]``,
+    centred at ``center`` ("Cell" or "Node").
+    """
+    attributes = "\n".join(
+        f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="{center}">\n'
+        f"{data_item(h5_name, path, dtype, shape)}\n      </Attribute>"
+        for name, kind, path, dtype, shape in fields)
+    return _TEMPLATE.format(title=xml_escape(title), topology_type=topology_type, nodes=nodes,
+                            cells=topology[2][0], topology=data_item(h5_name, *topology),
+                            geometry=data_item(h5_name, *geometry), attributes=attributes)
 
 
 def parallel_hdf5():
@@ -127,20 +143,11 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             # the next rank opens the file only after this one closed it (and hears of a failure)
             error = comm.bcast(error, root=turn) or error
     if comm.Get_rank() == 0 and error is None:
-        attributes = []
-        for path, (shape, dtype) in pieces.shapes.items():
-            if not path.startswith("fields/"):
-                continue
-            name = path[len("fields/"):]
-            kind = "Scalar" if len(shape) == 1 else "Vector"
-            attributes.append(
-                f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="Cell">\n'
-                f"{data_item(h5_name, '/' + path, dtype, shape)}\n      </Attribute>")
-        points, quads = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
-        text = _TEMPLATE.format(title=xml_escape(title), cells=grid.size,
-                                topology=data_item(h5_name, "/mesh/quads", quads[1], quads[0]),
-                                geometry=data_item(h5_name, "/mesh/points", points[1], points[0]),
-                                attributes="\n".join(attributes))
+        fields = [(path[len("fields/"):], "Scalar" if len(shape) == 1 else "Vector", "/" + path, dtype, shape)
+                  for path, (shape, dtype) in pieces.shapes.items() if path.startswith("fields/")]
+        (points, point_type), (quads, quad_type) = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
+        text = xdmf_document(h5_name, title, "Quadrilateral", 4, ("/mesh/quads", quad_type, quads),
+                             ("/mesh/points", point_type, points), fields, "Cell")
         try:
             with open(xdmf_path, "w") as stream:
                 stream.write(text)

@@ -36,7 +36,6 @@ def case(n, layers, mu):
     from contactpetsc.influence.fft import FFTInfluence
     from contactpetsc.solver import solve
     from contactpetsc.subsurface import add_subsurface
-    from contactpetsc.subsurface import volume
 
     comm = MPI.COMM_WORLD
     friction = {"coefficient": mu, "compare_frictionless": False} if mu else None
@@ -81,7 +80,6 @@ def case(n, layers, mu):
                           "pairs_per_layer": per_layer / pair, "table_per_layer": table_time,
                           "peak_mb": peak_mb(), "max_von_mises": block["maxima"]["von_mises"]["value"],
                           "layer_mb": 6 * 8 * n * n / 2 ** 20}))
-    _ = volume
 
 
 def main():

@@ -75,7 +75,6 @@ class StressLayers:
         self.layout = self.operator.layout
         # the traction's spectrum, once for all layers and components
         self.load_hat = np.array(self.operator.transform(np.ascontiguousarray(pressure, dtype=float)))
-        self.transforms = 0
 
     def __call__(self, z):
         """``(6, row_count, ny)``: the components of :data:`~contactpetsc.subsurface.kernels.COMPONENTS`, MPa."""
@@ -89,7 +88,6 @@ class StressLayers:
                                                     grid.patch_size_y), work)
             work *= self.load_hat
             operator.transform_back(work, out[k])
-            self.transforms += 1
         out *= 1.0 / (2.0 * math.pi)
         return out
 

@@ -46,39 +46,45 @@ def case(n, layers, mu):
     result = solve(scene, comm=comm)
     solve_time = time.perf_counter() - started
     solve_peak = peak_mb()
-    # the bare pair on the same grid and ranks
-    operator = FFTInfluence(scene.grid, comm, None)
+    # the bare pair on the same grid and ranks (its operator freed before the volume: not in its peak)
     field, out = np.ones(result.layout.local_shape), np.empty(result.layout.local_shape)
     pairs = []
-    for _ in range(5):
-        comm.Barrier()
-        began = time.perf_counter()
-        operator.transform_back(operator.transform(field), out)
-        pairs.append(time.perf_counter() - began)
-    pair = statistics.median(pairs)
-    del operator
-    # the table part of a layer: the tables alone, one per component
-    from contactpetsc.subsurface.kernels import COMPONENTS, component_terms, table_rows
-    from contactpetsc.influence.fft import _padded_offsets, row_block
+
+    def time_pairs(count):
+        operator = FFTInfluence(scene.grid, comm, None)
+        for _ in range(count):
+            comm.Barrier()
+            began = time.perf_counter()
+            operator.transform_back(operator.transform(field), out)
+            pairs.append(time.perf_counter() - began)
+
+    time_pairs(5)
+    # the table part of a layer: the quarter tables of every component's parity classes, a block of rows at a time
+    from contactpetsc.subsurface.kernels import COMPONENTS, component_terms, parity_classes, quarter_tables
+    from contactpetsc.subsurface.volume import QUARTER_BLOCK_VALUES
 
     grid = scene.grid
-    offsets = _padded_offsets(grid.nx, grid.patch_size_x)[:2 * grid.nx // comm.Get_size()]
+    groups = [group for component in COMPONENTS
+              for group in parity_classes(component_terms(component, 0.5, 0.3, (1.0, mu, 0.0))).values()]
+    step = max(1, QUARTER_BLOCK_VALUES // (grid.ny + 2))
+    rows = -(-(grid.nx + 1) // comm.Get_size())
     began = time.perf_counter()
-    shear = (mu, 0.0)
-    for component in COMPONENTS:
-        terms = component_terms(component, 0.5, 0.3, (1.0,) + shear)
-        for lo in range(0, len(offsets), row_block(grid.ny)):
-            table_rows(terms, 0.5, offsets[lo:lo + row_block(grid.ny)], grid.ny, grid.patch_size_x, grid.patch_size_y)
+    for lo in range(0, rows, step):
+        quarter_tables(groups, 0.5, lo, min(step, rows - lo), grid.ny, grid.patch_size_x, grid.patch_size_y)
     table_time = time.perf_counter() - began
     began = time.perf_counter()
     block = add_subsurface(result)
     volume_time = time.perf_counter() - began
+    volume_peak = peak_mb()
+    # the machine's speed drifts: the pair is the median of five before and five after the volume
+    time_pairs(5)
+    pair = statistics.median(pairs)
     if comm.Get_rank() == 0:
         per_layer = volume_time / layers
         print(json.dumps({"n": n, "layers": layers, "mu": mu, "ranks": comm.Get_size(), "solve_time": solve_time,
                           "solve_peak_mb": solve_peak, "pair": pair, "per_layer": per_layer,
                           "pairs_per_layer": per_layer / pair, "table_per_layer": table_time,
-                          "peak_mb": peak_mb(), "max_von_mises": block["maxima"]["von_mises"]["value"],
+                          "peak_mb": volume_peak, "max_von_mises": block["maxima"]["von_mises"]["value"],
                           "layer_mb": 6 * 8 * n * n / 2 ** 20}))
 
 

@@ -127,17 +127,19 @@ def _direct_layer(grid, pressure, z, nu, shear):
     return np.einsum("cijkl,kl->cij", coefficients, pressure)
 
 
-@pytest.mark.parametrize("shear", [(0.0, 0.0), (0.25, -0.4)])
+@pytest.mark.parametrize("shape", [(9, 6), (6, 7), (2, 3)])
+@pytest.mark.parametrize("shear", [(0.0, 0.0), (0.3, 0.0), (0.0, -0.2), (0.25, -0.4)])
 @pytest.mark.parametrize("z", [0.0, 0.07, 1.3])
-def test_fft_layers_equal_direct_summation(shear, z):
-    """The padded-FFT convolution of the lattice-differenced tables equals the direct sum over patches
-    (rectangular patches, odd and even counts, the surface layer too), relative 1e-12."""
+def test_fft_layers_equal_direct_summation(shape, shear, z):
+    """The padded-FFT convolution of the quarter tables' sine and cosine transforms equals the direct sum over
+    patches (rectangular patches, odd and even counts; one parity class a component without shear, two with
+    a shear along x or y, three oblique; the surface layer too), relative 1e-12."""
     from mpi4py import MPI
 
     from contactpetsc.grid import Grid
     from contactpetsc.subsurface.volume import StressLayers
 
-    grid = Grid(9, 6, 1.8, 0.9)
+    grid = Grid(*shape, 1.8, 0.9)
     pressure = np.random.default_rng(1).uniform(0.0, 100.0, grid.shape)
     layers = StressLayers(grid, MPI.COMM_SELF, 0.27, pressure, shear)
     computed = layers(z)
@@ -156,6 +158,9 @@ def test_principal_stresses_and_von_mises_equal_the_eigenvalues():
     eigen = np.linalg.eigvalsh(tensors)[:, ::-1]
     scale = np.max(np.abs(eigen), axis=1)
     assert_allclose(np.array(derived.principal(s)).T / scale[:, None], eigen / scale[:, None], atol=1e-9)
+    assert_allclose(derived.tresca(s) / scale, (eigen[:, 0] - eigen[:, 2]) / scale, rtol=0, atol=1e-9)
+    invariants = derived.Deviator(s)
+    assert np.all(np.abs(invariants.mean - eigen.mean(axis=1)) <= 1e-12 * scale)
     deviatoric = eigen - eigen.mean(axis=1, keepdims=True)
     assert_allclose(derived.von_mises(s), np.sqrt(1.5 * np.sum(deviatoric ** 2, axis=1)), rtol=1e-12, atol=1e-12)
 

@@ -184,11 +184,16 @@ class FFTInfluence(InfluenceOperator):
         self._fft_in_place(padded)
         return padded
 
-    def transform_back(self, padded, out):
-        """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten). Collective."""
+    def transform_back(self, padded, out, conjugated=False):
+        """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten). Collective.
+
+        ``conjugated``: ``padded`` holds the complex conjugate of the spectrum
+        (a caller that forms it as a product saves a pass over it).
+        """
         nx, ny = self.grid.shape
         # the inverse transform as conj(FFT(conj(.))) / (2 nx): in place too
-        np.conjugate(padded, out=padded)
+        if not conjugated:
+            np.conjugate(padded, out=padded)
         self._fft_in_place(padded)
         columns = padded[:nx]
         np.conjugate(columns, out=columns)

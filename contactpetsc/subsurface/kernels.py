@@ -82,13 +82,29 @@ def component_terms(component, z, nu, load):
 
 
 def _plus(a, rho, rest):
-    """``a + rho`` without cancellation when ``a < 0`` (``rest = rho^2 - a^2``)."""
+    """``a + rho`` without cancellation when ``a < 0`` (``rest = rho^2 - a^2``).
+
+    ``a`` may be a broadcast row or column (the lattice's offsets): then only
+    its negative entries' rows or columns are computed again.
+    """
     total = np.array(a + rho, dtype=float)
-    negative = np.broadcast_to(a < 0.0, total.shape)
-    if negative.any():
-        shape = total.shape
-        total[negative] = (np.broadcast_to(rest, shape)[negative]
-                           / (np.broadcast_to(rho, shape)[negative] - np.broadcast_to(a, shape)[negative]))
+    a = np.asarray(a, dtype=float)
+    negative = a < 0.0
+    if not negative.any():
+        return total
+    shape = total.shape
+    long_axes = [k for k, size in enumerate(a.shape) if size != 1]
+    if a.ndim == total.ndim and len(long_axes) == 1:
+        index = [slice(None)] * total.ndim
+        index[long_axes[0]] = np.flatnonzero(negative)
+        index = tuple(index)
+    else:
+        index = np.broadcast_to(negative, shape)
+
+    def pick(array):
+        return np.broadcast_to(array, shape)[index]
+
+    total[index] = pick(rest) / (pick(rho) - pick(a))
     return total
 
 
@@ -126,6 +142,22 @@ class CornerFunctions:
     def rho_z(self):
         return self._get("rho_z", lambda: self.rho + self.z)
 
+    @property
+    def xy(self):  # X Y (an outer product on the lattice)
+        return self._get("xy", lambda: self.X * self.Y)
+
+    @property
+    def inv_rho_y(self):  # 1 / (rho (Y + rho))
+        return self._get("inv_rho_y", lambda: 1.0 / (self.rho * self.y_rho))
+
+    @property
+    def inv_rho_x(self):  # 1 / (rho (X + rho))
+        return self._get("inv_rho_x", lambda: 1.0 / (self.rho * self.x_rho))
+
+    @property
+    def inv_rho_rho_z(self):  # 1 / (rho (rho + z))
+        return self._get("inv_rho_rho_z", lambda: 1.0 / (self.rho * self.rho_z))
+
     def value(self, name):
         if name in ("Psi_yyy", "Omega_yyy"):
             if self._swapped is None:
@@ -140,33 +172,35 @@ class CornerFunctions:
         return np.log(self.x_rho)
 
     def _Phi_z(self):
-        return -np.arctan2(self.X * self.Y, self.z * self.rho)
+        return np.arctan2(-self.X * self.Y, self.z * self.rho)
 
     def _Phi_xx(self):
-        return self.X / (self.rho * self.y_rho)
+        return self.X * self.inv_rho_y
 
     def _Phi_yy(self):
-        return self.Y / (self.rho * self.x_rho)
+        return self.Y * self.inv_rho_x
 
     def _Phi_xy(self):
         return 1.0 / self.rho
 
     def _Phi_xz(self):
-        return self.z / (self.rho * self.y_rho)
+        return self.z * self.inv_rho_y
 
     def _Phi_yz(self):
-        return self.z / (self.rho * self.x_rho)
+        return self.z * self.inv_rho_x
 
-    def _rho_minus_z(self):
-        return (self.X * self.X + self.Y * self.Y) / self.rho_z
+    def _xy_rho_minus_z(self):  # X Y (rho - z)
+        return self._get("xy_rho_minus_z", lambda: self.xy * ((self.X * self.X + self.Y * self.Y) / self.rho_z))
 
     def _Psi_xx(self):
         X, Y, z = self.X, self.Y, self.z
-        return np.arctan2(X * Y * self._rho_minus_z(), X * X * self.rho + z * Y * Y)
+        return np.arctan2(self._xy_rho_minus_z(), X * X * self.rho + z * Y * Y)
 
     def _Psi_yy(self):
-        X, Y, z = self.X, self.Y, self.z
-        return np.arctan2(X * Y * self._rho_minus_z(), Y * Y * self.rho + z * X * X)
+        # Psi is harmonic and Psi_zz = Phi_z: Psi_yy = -Phi_z - Psi_xx, up to terms that the corner
+        # differences cancel (one arctangent less than its own closed form)
+        total = np.add(self.value("Phi_z"), self.value("Psi_xx"))
+        return np.negative(total, out=total) if isinstance(total, np.ndarray) else -total
 
     def _Psi_xy(self):
         return np.log(self.rho_z)
@@ -176,10 +210,10 @@ class CornerFunctions:
         return -Y * (X * X - z * self.rho) / (self.rho * self.rho_z * (X * X + z * z))
 
     def _Psi_xyy(self):
-        return self.Y / (self.rho * self.rho_z)
+        return self.Y * self.inv_rho_rho_z
 
     def _Psi_xxy(self):
-        return self.X / (self.rho * self.rho_z)
+        return self.X * self.inv_rho_rho_z
 
     def _Omega_xyy(self):
         return -self.Y / self.rho_z
@@ -188,16 +222,7 @@ class CornerFunctions:
         return -self.X / self.rho_z
 
     def _Omega_xxx(self):
-        return -self.value("Phi_x") - self.X * self.X / (self.rho * self.y_rho) + self.z * self.value("Psi_xxx")
-
-
-def combined_corner_values(terms, X, Y, z):
-    """``sum coefficient * corner function`` of ``terms`` at the corner offsets ``(X, Y)`` (broadcast)."""
-    functions = CornerFunctions(X, Y, z)
-    total = 0.0
-    for name, coefficient in terms.items():
-        total = total + coefficient * functions.value(name)
-    return total
+        return -self.value("Phi_x") - self.X * self.X * self.inv_rho_y + self.z * self.value("Psi_xxx")
 
 
 def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.0)):
@@ -220,53 +245,44 @@ def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.
     return out / _TWO_PI
 
 
-def y_parity(derivative):
-    """+1 or -1: a patch's potentials are even in x and y, so a derivative has the parity of its count of y's."""
-    return -1.0 if derivative.split("_")[1].count("y") % 2 else 1.0
+def parity(derivative):
+    """``(x, y)`` parities (+1 even, -1 odd) in the field-minus-source offset of a derivative of a patch's
+    potentials: the potentials are even in x and y, so each is that of the derivative's count of x's or y's."""
+    counts = derivative.split("_")[1]
+    return tuple(-1 if counts.count(axis) % 2 else 1 for axis in "xy")
 
 
-def table_rows(terms, z, dx, ny, spacing_x, spacing_y):
-    """Rows of the padded convolution table of one stress component (times 2 pi) at depth ``z``.
+def parity_classes(terms):
+    """``{(x parity, y parity): {derivative: coefficient}}``: the terms of a component split by parity."""
+    classes = {}
+    for name, coefficient in terms.items():
+        classes.setdefault(parity(name), {})[name] = coefficient
+    return classes
 
-    ``dx``: the field-minus-source x-offsets of the rows (runs of constant
-    step ``+-spacing_x``, as the FFT's circular layout gives them); the
-    columns are the ``2 ny`` field-minus-source y-offsets of the circular
-    layout (column ``n`` holds ``n`` patches for ``n < ny``, ``n - 2 ny``
-    beyond; column ``ny``, never reached by a linear convolution, ``-ny``).
-    The corner functions are evaluated once per corner of the lattice of
-    patch corners and differenced (each corner is shared by four patches),
-    and only for the offsets ``dy >= 0``: the terms even and odd in y are
-    summed apart and mirrored.  Shape ``(len(dx), 2 ny)``.
+
+def quarter_tables(groups, z, first, count, ny, spacing_x, spacing_y, out=None):
+    """The tables (times 2 pi) of several groups of terms at the offsets ``i = first .. first + count - 1``
+    patches along x and ``j = 0 .. ny`` along y (field minus source, both >= 0). Shape ``(count, ny + 1)``.
+
+    Each group is ``{derivative: coefficient}`` (one parity class of a
+    component, :func:`parity_classes`); its table over all offsets is the
+    quarter mirrored with the class's parities.  The corner functions are
+    evaluated once per corner of the lattice of patch corners for all groups
+    (each corner is shared by four patches and the functions by the
+    components) and differenced.  ``out``: arrays to write the tables into.
     """
-    half_x = 0.5 * spacing_x
-    lattice_y = (np.arange(ny + 2) - 0.5) * spacing_y  # the corners of the offsets 0 .. ny patches
-    groups = [{name: c for name, c in terms.items() if y_parity(name) == sign} for sign in (1.0, -1.0)]
-    out = np.empty((len(dx), 2 * ny))
-    start = 0
-    while start < len(dx):
-        stop = start + 1
-        step = dx[stop] - dx[start] if stop < len(dx) else -spacing_x
-        if abs(abs(step) - spacing_x) > 1e-9 * spacing_x:  # a lone row (the circular layout's jump)
-            step = -spacing_x
-        while stop < len(dx) and abs(dx[stop] - dx[stop - 1] - step) <= 1e-9 * spacing_x:
-            stop += 1
-        count = stop - start
-        first = dx[start] + (half_x if step < 0 else -half_x)
-        lattice_x = first + step * np.arange(count + 1)
-        functions = CornerFunctions(lattice_x[:, None], lattice_y[None, :], z)
-        halves = []
-        for group in groups:
-            values = 0.0
-            for name, coefficient in group.items():
-                values = values + coefficient * functions.value(name)
-            if np.ndim(values) == 0:
-                halves.append(np.zeros((count, ny + 1)))
-                continue
-            along_x = values[:-1] - values[1:] if step < 0 else values[1:] - values[:-1]
-            halves.append(along_x[:, 1:] - along_x[:, :-1])  # offsets 0 .. ny
-        even, odd = halves
-        out[start:stop, :ny + 1] = even + odd
-        out[start:stop, ny + 1:] = (even - odd)[:, ny - 1:0:-1]  # offsets -(ny - 1) .. -1
-        out[start:stop, ny] = (even - odd)[:, ny]  # never reached; the mirror keeps the table's parity
-        start = stop
-    return out
+    lattice_x = (np.arange(first, first + count + 1) - 0.5) * spacing_x
+    lattice_y = (np.arange(ny + 2) - 0.5) * spacing_y
+    functions = CornerFunctions(lattice_x[:, None], lattice_y[None, :], z)
+    tables = [np.empty((count, ny + 1)) for _ in groups] if out is None else out
+    for group, table in zip(groups, tables):
+        values = None
+        for name, coefficient in group.items():
+            term = coefficient * functions.value(name)
+            values = term if values is None else np.add(values, term, out=term)
+        if values is None or np.ndim(values) < 2:
+            table[...] = 0.0
+            continue
+        along_x = values[1:] - values[:-1]
+        np.subtract(along_x[:, 1:], along_x[:, :-1], out=table)
+    return tables

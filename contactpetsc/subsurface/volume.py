@@ -20,19 +20,26 @@ import math
 import time
 
 import numpy as np
+import scipy.fft
 from mpi4py import MPI
 
-from ..influence.fft import FFTInfluence
-from .derived import hydrostatic, principal, tresca, von_mises
-from .kernels import COMPONENTS, component_terms, table_rows
+from ..influence.fft import FFTInfluence, row_block
+from ..influence.transpose import StreamedTranspose
+from .derived import Deviator, hydrostatic, principal, tresca, von_mises
+from .kernels import COMPONENTS, component_terms, parity_classes, quarter_tables
 
 # geometric layers: the last spacing is this many times the first
 GEOMETRIC_RATIO = 20.0
 # the order of XDMF's "Tensor6" attribute
 TENSOR6 = ("xx", "xy", "xz", "yy", "yz", "zz")
 # the largest block of a derived field made at a time
-BLOCK_BYTES = 4 << 20
+BLOCK_BYTES = 1 << 18
 # the summary's maxima: field -> (sense, what)
+# corner lattice values per block of quarter-table rows (a few arrays of them stay in cache)
+QUARTER_BLOCK_VALUES = 1 << 16
+# the most quarter tables (each (nx + 1) x (ny + 1) values / ranks) one pass over the corner lattice makes:
+# six, a layer's worth (one class a component without friction, so one pass; two or three with)
+TABLES_PER_PASS = 6
 MAXIMA = {"max_shear": "max", "von_mises": "max", "tresca": "max", "hydrostatic": "min", "orthogonal_shear": "abs"}
 
 
@@ -67,29 +74,148 @@ class StressLayers:
 
     ``pressure``: the local rows of ``p`` (MPa, into the body); ``shear``:
     the shear traction on the body per unit pressure, ``(q_x / p, q_y / p)``.
+
+    Per layer and component the table of the combined normal + tangential
+    kernel is made for the offsets ``dx, dy >= 0`` only, split by parity in
+    x and y (:func:`~contactpetsc.subsurface.kernels.parity_classes`: one
+    class without friction, two with a shear along x or y): the padded
+    table is each class's quarter mirrored, so its transform is a cosine or
+    sine transform (DCT-I, DST-I) of the quarter, real, in place: along y on
+    this rank's rows of the quarter, then (the quarters sent to x-aligned
+    columns, the FFT operator's distribution) along x.  The corner functions
+    are evaluated once a block of rows for several components (a pass holds
+    at most :data:`TABLES_PER_PASS` quarters).
     """
 
     def __init__(self, grid, comm, poisson_ratio, pressure, shear=(0.0, 0.0)):
-        self.grid, self.nu, self.shear = grid, poisson_ratio, tuple(float(value) for value in shear)
+        self.grid, self.comm, self.nu = grid, comm, poisson_ratio
+        self.shear = tuple(float(value) for value in shear)
         self.operator = FFTInfluence(grid, comm, None)
         self.layout = self.operator.layout
-        # the traction's spectrum, once for all layers and components
-        self.load_hat = np.array(self.operator.transform(np.ascontiguousarray(pressure, dtype=float)))
+        # the conjugate of the traction's spectrum, once for all layers and components (the products are
+        # formed conjugated, which saves the inverse transform a pass)
+        spectrum = self.operator.transform(np.ascontiguousarray(pressure, dtype=float))
+        self.load_conj = np.conjugate(spectrum)
+        nx, ny = grid.shape
+        self._quarter = StreamedTranspose(comm, (nx + 1, ny + 1), row_block(ny), dtype=float)
+        if self._quarter.col_count != self.load_conj.shape[1]:
+            raise RuntimeError("the quarter tables' columns are distributed unlike the traction's spectrum")
 
     def __call__(self, z):
         """``(6, row_count, ny)``: the components of :data:`~contactpetsc.subsurface.kernels.COMPONENTS`, MPa."""
-        grid, operator = self.grid, self.operator
         out = np.empty((6,) + self.layout.local_shape)
-        for k, component in enumerate(COMPONENTS):
-            terms = component_terms(component, z, self.nu, (1.0,) + self.shear)
-            work = operator.work
-            operator.kernel_transform(
-                lambda first, offsets_x: table_rows(terms, z, offsets_x, grid.ny, grid.patch_size_x,
-                                                    grid.patch_size_y), work)
-            work *= self.load_hat
-            operator.transform_back(work, out[k])
-        out *= 1.0 / (2.0 * math.pi)
+        # the tables are linear in the coefficients: the 1 / (2 pi) of the stresses goes there
+        classes = [parity_classes({name: coefficient / (2.0 * math.pi) for name, coefficient
+                                   in component_terms(component, z, self.nu, (1.0,) + self.shear).items()})
+                   for component in COMPONENTS]
+        for group in _passes([len(component) for component in classes]):
+            rows = self._quarter_rows(z, {k: classes[k] for k in group})
+            for k in group:
+                self._product({key: self._columns(rows.pop((k, key))) for key in classes[k]})
+                self.operator.transform_back(self.operator.work, out[k], conjugated=True)
         return out
+
+    def _quarter_rows(self, z, classes):
+        """``{(component, parity): this rank's quarter rows, transformed along y}``."""
+        grid, quarter = self.grid, self._quarter
+        ny = grid.ny
+        keys = [(k, key) for k, component in classes.items() for key in component]
+        groups = [classes[k][key] for k, key in keys]
+        rows = {k_key: np.empty((quarter.row_count, ny + 1)) for k_key in keys}
+        step = max(1, QUARTER_BLOCK_VALUES // (ny + 2))
+        for lo in range(0, quarter.row_count, step):
+            count = min(step, quarter.row_count - lo)
+            blocks = [rows[k_key][lo:lo + count] for k_key in keys]
+            quarter_tables(groups, z, quarter.row_start + lo, count, ny, grid.patch_size_x, grid.patch_size_y,
+                           out=blocks)
+            for (k, (px, py)), block in zip(keys, blocks):
+                _sine_or_cosine(block, py, axis=1)
+        return rows
+
+    def _columns(self, rows):
+        """The quarter's x-aligned columns of this rank, ``(nx + 1, col_count)``. Collective."""
+        if self.comm.Get_size() == 1:
+            return rows
+        columns = np.empty((self.grid.nx + 1, self._quarter.col_count))
+        return self._quarter.forward(lambda lo, hi: rows[lo:hi], columns)
+
+    def _product(self, columns):
+        """``operator.work`` = the conjugate of (the component's padded spectrum times the traction's).
+
+        From the columns of the component's parity classes ``(px, py)``: with
+        ``S`` a class's sine/cosine transform along x, the spectrum at the
+        x-frequencies ``m = 0 .. nx`` is ``sum phase * S`` (``phase =
+        (-i)^(number of odd parities)``) and at ``2 nx - m`` ``sum phase * px * S``.
+        """
+        nx = self.grid.nx
+        work, load = self.operator.work, self.load_conj
+        parts = [(_sine_or_cosine(values, px, axis=0), np.conjugate((-1j) ** ((px < 0) + (py < 0))), px)
+                 for (px, py), values in columns.items()]
+        if len(parts) == 1:
+            (spectrum, phase, px), = parts
+            _times(work[:nx + 1], load[:nx + 1], spectrum, phase)
+            _times(work[nx + 1:], load[nx + 1:], spectrum[nx - 1:0:-1], phase * px)
+            return
+        work[...] = 0.0
+        for spectrum, phase, px in parts:
+            _add(work[:nx + 1], spectrum, phase)
+            _add(work[nx + 1:], spectrum[nx - 1:0:-1], phase * px)
+        work *= load
+
+
+def _passes(counts):
+    """Groups of consecutive components whose tables are made in one pass, at most
+    :data:`TABLES_PER_PASS` quarters each (``counts``: each component's number of parity classes)."""
+    passes, current, held = [], [], 0
+    for k, count in enumerate(counts):
+        if current and held + count > TABLES_PER_PASS:
+            passes.append(current)
+            current, held = [], 0
+        current.append(k)
+        held += count
+    return passes + [current]
+
+
+def _sine_or_cosine(values, parity, axis):
+    """In place along ``axis``: the transform of the padded table mirrored with ``parity`` from its offsets
+    ``0 .. n``, a DCT-I (even: the real rFFT) or a DST-I (odd: minus the imaginary part; 0 at 0 and n)."""
+    n = values.shape[axis] - 1
+
+    def along(index):
+        return tuple(index if k == axis else slice(None) for k in range(values.ndim))
+
+    if parity > 0:
+        target, result = values, scipy.fft.dct(values, type=1, axis=axis, overwrite_x=True)
+    else:
+        values[along([0, n])] = 0.0
+        if n < 2:
+            return values
+        target = values[along(slice(1, n))]
+        result = scipy.fft.dst(target, type=1, axis=axis, overwrite_x=True)
+    if not np.shares_memory(result, target):
+        target[...] = result
+    return values
+
+
+def _times(out, load, values, phase):
+    """``out = phase * values * load`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i."""
+    if phase.imag == 0.0:
+        np.multiply(load, values if phase.real > 0 else -values, out=out)
+        return
+    # i (a + i b) = -b + i a
+    sign = 1.0 if phase.imag > 0 else -1.0
+    np.multiply(load.imag, -sign * values, out=out.real)
+    np.multiply(load.real, sign * values, out=out.imag)
+
+
+def _add(out, values, phase):
+    """``out += phase * values`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i."""
+    part = out.real if phase.imag == 0.0 else out.imag
+    sign = phase.real if phase.imag == 0.0 else phase.imag
+    if sign > 0:
+        np.add(part, values, out=part)
+    else:
+        np.subtract(part, values, out=part)
 
 
 class _Maxima:
@@ -139,7 +265,7 @@ def layer_fields(stress, arrays):
     """The output arrays of one layer (local rows) from its six components, and the derived scalars.
 
     Made a block of rows at a time (:data:`BLOCK_BYTES`), so that the
-    temporaries of the principal stresses stay small.
+    temporaries of the invariants stay small (and in cache).
     """
     rows, ny = stress.shape[1:]
     values = {}
@@ -151,21 +277,24 @@ def layer_fields(stress, arrays):
         else:
             components = 3 if name == "principal" else 6 if name == "stress" else 1
             values[name] = np.empty((rows, ny) if components == 1 else (rows, ny, components))
-    need_principal = any(name in arrays for name in ("principal", "tresca", "max_shear"))
+    need_angle = any(name in arrays for name in ("principal", "tresca", "max_shear"))
+    need_size = need_angle or "von_mises" in arrays
     step = max(1, BLOCK_BYTES // (8 * max(ny, 1)))
     for first in range(0, rows, step):
         block = stress[:, first:first + step]
-        principal_stresses = principal(block) if need_principal else None
+        invariants = Deviator(block, angle=need_angle) if need_size else None
+        principal_stresses = principal(block, invariants) if "principal" in arrays else None
+        difference = tresca(block, invariants) if "tresca" in arrays or "max_shear" in arrays else None
         for name, out in values.items():
             part = out[first:first + step]
             if name == "von_mises":
-                part[...] = von_mises(block)
+                part[...] = von_mises(block, invariants)
             elif name == "tresca":
-                part[...] = tresca(principal_stresses)
+                part[...] = difference
             elif name == "max_shear":
-                part[...] = 0.5 * tresca(principal_stresses)
+                np.multiply(difference, 0.5, out=part)
             elif name == "hydrostatic":
-                part[...] = hydrostatic(block)
+                part[...] = hydrostatic(block, invariants)
             elif name == "principal":
                 for k in range(3):
                     part[..., k] = principal_stresses[k]

@@ -187,7 +187,15 @@ def test_trimmed_solve_matches_one_rank():
     scene = hertz_scene(n=128, size=24.0, operator="fft", method="cg")
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
-    assert distributed.summary["trim"] == alone.summary["trim"] and alone.summary["trim"] is not None
+    trimmed, reference = distributed.summary["trim"], alone.summary["trim"]
+    assert reference is not None and trimmed.keys() == reference.keys()
+    for key, value in reference.items():
+        # the same window and patches exactly; the approach bound (a coarse solve's) to round-off, which
+        # depends on the alignment of the arrays a process's heap gives (numpy's vectorised sums)
+        if isinstance(value, float):
+            assert trimmed[key] == pytest.approx(value, rel=1e-12, abs=0.0), key
+        else:
+            assert trimmed[key] == value, key
     pressure = distributed.allgather("pressure")
     error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
     assert error < 1e-10, f"trimmed on {WORLD.Get_size()} ranks vs 1: {error:.2e}"

@@ -176,6 +176,7 @@ def _method_summary(result):
         "matvecs": timings.get("matvecs"),
         "preconditioner_applications": timings.get("preconditioner_applications", 0),
         "coarse_iterations": timings.get("coarse_iterations", []),
+        "start": timings.get("start"),
         "inner_iterations": timings.get("inner_iterations"),
         "fallback": timings.get("fallback"),
         "symmetry": timings.get("symmetry"),

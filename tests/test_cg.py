@@ -75,3 +75,115 @@ def test_auto_uses_cg_where_it_applies():
     # a symmetric dense scene: the reduced (folded) problem, by the active set
     symmetric = solve(hertz_scene(n=16, method="auto"), comm=SELF).summary
     assert symmetric["method"] == "active-set" and symmetric["symmetry"]["unknowns"] == 64
+
+
+def _hertz_in_units(unit, n=128, offset=0.0):
+    """The paper's Hertz case with lengths in units of ``unit`` mm (forces in N, so moduli in N per unit^2),
+    the gap as a height map with ``offset`` (in the unit) added: absolute heights."""
+    from contactpetsc.builders import STEEL, build, hertz
+
+    material = dict(STEEL, young_modulus=STEEL["young_modulus"] * unit ** 2)
+    data = hertz(n, size=10.16 / unit, radius_x=50.8 / unit, radius_y=101.6 / unit, body1=material,
+                 body2=material, solver={"method": "cg", "operator": "fft"})
+    scene = build(data)
+    if offset:
+        grid = scene.grid
+        heights = scene.geometry.gap(grid.x[:, None], grid.y[None, :]) + offset
+        scene = dataclasses.replace(scene, geometry=HeightMapGap(heights))
+    return scene
+
+
+@pytest.mark.parametrize("unit", [1000.0, 1e-3], ids=["m", "um"])
+def test_cg_takes_the_same_path_in_any_unit_of_length(unit):
+    """Issue 15: the same scene in mm, m and µm takes the same iterations (nested start, Fourier
+    preconditioner, re-entries) to the same field: every tolerance and step is relative."""
+    mm, other = (solve(_hertz_in_units(u), comm=SELF) for u in (1.0, unit))
+    assert other.summary["iterations"] == mm.summary["iterations"]
+    assert other.summary["coarse_iterations"] == mm.summary["coarse_iterations"]
+    # pressures in N per unit^2, displacements in the unit
+    assert_allclose(other.pressure / unit ** 2, mm.pressure, rtol=0, atol=1e-10 * mm.pressure.max())
+    assert_allclose(other.approach * unit, mm.approach, rtol=1e-10)
+    np.testing.assert_array_equal(other.contact, mm.contact)
+
+
+def test_cg_does_not_depend_on_a_constant_offset_of_the_heights():
+    """Issue 15: a height map given as absolute heights (10 mm offset, µm deformations) takes the same
+    iterations to the same pressure, and the approach shifts by the offset."""
+    plain, offset = (solve(_hertz_in_units(1.0, offset=value), comm=SELF) for value in (1e-12, 10.0))
+    assert offset.summary["iterations"] == plain.summary["iterations"]
+    assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-9 * plain.pressure.max())
+    assert_allclose(offset.approach - 10.0, plain.approach, rtol=0, atol=1e-9 * abs(plain.approach))
+
+
+def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step():
+    """Issue 15: re-entry gives a penetrating point outside the contact set the pressure that closes its gap
+    alone, -g / K_ii (never -tau g: a gap in a pressure's place with the preconditioner, negative for tau < 0),
+    and the iterate stays non-negative and carries the load."""
+    from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
+    from contactpetsc.influence import make_operator
+    from contactpetsc.materials import elastic_constant_k1
+
+    scene = hertz_scene(n=16, operator="dense", method="cg")
+    operator = make_operator("dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2))
+    gap = scene.geometry.gap(scene.grid.x[:, None], scene.grid.y[None, :]).ravel()
+    solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
+    pressure = np.where(np.arange(gap.size) % 3 == 0, 1.0, 0.0)
+    work = _Work(pressure.copy())
+    work.residual[:] = np.linspace(-1e-3, 1e-3, gap.size)
+    work.direction[:] = np.where(pressure > 0, 0.5, 0.0)
+    contact = pressure > 0.0
+    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0)
+    for tau in (-2.0, 3.0):
+        trial_work = _Work(pressure.copy())
+        trial_work.residual[:], trial_work.direction[:] = work.residual, work.direction
+        solver._advance(state, trial_work, tau, {"conjugate": True})
+        new = trial_work.pressure
+        assert np.all(new >= 0.0)
+        assert abs(new.sum() * operator.grid.patch_area - scene.normal_force) <= 1e-9 * scene.normal_force
+        entering = ~contact & (work.residual < 0.0)
+        assert entering.any()
+        ratio = new[entering] / (-work.residual[entering] / operator.self_influence)
+        assert_allclose(ratio, ratio[0], rtol=1e-12)  # all rescaled by the same load factor
+
+
+def test_the_search_direction_has_zero_mean_on_the_contact_set():
+    """Issue 15: the last direction masked to a changed contact set is projected to zero mean again, so that
+    the step's denominator is t K t > 0 for the SPD operator."""
+    from contactpetsc.influence import make_operator
+    from contactpetsc.materials import elastic_constant_k1
+    from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
+
+    scene = hertz_scene(n=12, operator="dense", method="cg")
+    operator = make_operator("dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2))
+    gap = scene.geometry.gap(scene.grid.x[:, None], scene.grid.y[None, :]).ravel()
+    solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
+    rng = np.random.default_rng(2)
+    contact = rng.uniform(size=gap.size) < 0.5
+    work = _Work(np.where(contact, 1.0, 0.0))
+    work.residual[:] = rng.normal(size=gap.size) * 1e-3
+    work.direction[:] = rng.uniform(1.0, 2.0, size=gap.size)  # the last direction: all of one sign
+    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0)
+    solver._search_direction(state, work, {"conjugate": True, "previous_g": 1e-9})
+    direction = work.direction
+    assert np.all(direction[~contact] == 0.0)
+    assert abs(direction.sum()) <= 1e-12 * np.abs(direction).sum()
+
+
+def test_a_failed_nested_start_falls_back_to_the_uniform_start(monkeypatch):
+    """Issue 15: a coarse grid that does not converge does not abort the fine solve: it starts uniform, says
+    so in the summary and converges to the same answer."""
+    from contactpetsc.errors import ConvergenceError
+    from contactpetsc.solver import cg
+
+    nested = solve(hertz_scene(n=128, operator="fft", method="cg"), comm=SELF)
+    assert nested.summary["start"] == "nested"
+
+    def fail(self, coarse_grid, coarse_gap):
+        raise ConvergenceError(f"constrained CG did not converge on {coarse_grid.nx} x {coarse_grid.ny}", [])
+
+    monkeypatch.setattr(cg.ConstrainedCG, "_solve_coarse", fail)
+    uniform = solve(hertz_scene(n=128, operator="fft", method="cg"), comm=SELF)
+    assert uniform.summary["start"].startswith("uniform (the nested start failed: constrained CG did not "
+                                               "converge on 64 x 64")
+    assert uniform.summary["coarse_iterations"] == []
+    assert_allclose(uniform.pressure, nested.pressure, rtol=0, atol=1e-8 * nested.pressure.max())

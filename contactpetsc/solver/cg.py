@@ -141,6 +141,7 @@ class ConstrainedCG:
                  start=None, inverse=None):
         self.nested = nested
         self.start = start
+        self.start_used = "warm" if start is not None else "uniform"
         self.coarse_iterations = []
         self.operator = operator
         self.comm = operator.comm
@@ -175,8 +176,20 @@ class ConstrainedCG:
         hardly grows with the grid.
         """
         grid = self.operator.grid
-        fine = nested_start(self.operator.layout, self.comm, self.gap, self._solve_coarse) if self.nested else None
-        return np.full(self.gap.shape, self.normal_force / (self.area * grid.size)) if fine is None else fine
+        fine = None
+        if self.nested:
+            try:
+                fine = nested_start(self.operator.layout, self.comm, self.gap, self._solve_coarse)
+            except ConvergenceError as error:
+                # a coarse grid that fails need not stop a fine solve that converges: start uniform
+                self.start_used = f"uniform (the nested start failed: {error})"
+                self.coarse_iterations = []
+            else:
+                self.start_used = "uniform" if fine is None else "nested"
+        return self._uniform() if fine is None else fine
+
+    def _uniform(self):
+        return np.full(self.gap.shape, self.normal_force / (self.area * self.operator.grid.size))
 
     def _solve_coarse(self, coarse_grid, coarse_gap):
         coarse_operator = FFTInfluence(coarse_grid, self.comm, self.operator.kernel)
@@ -195,7 +208,9 @@ class ConstrainedCG:
         count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(residual, where=contact))
         approach = deformed_sum / count
         residual -= approach
-        scale = max(abs(approach), self._max(float(np.max(np.abs(displacement), initial=0.0))))
+        # the largest displacement: a constant offset of the gap (absolute heights) shifts the approach,
+        # not the displacements, so the tolerances do not depend on it
+        scale = self._max(float(np.max(np.abs(displacement), initial=0.0)))
         worst_contact = self._max(max(float(np.max(residual, where=contact, initial=0.0)),
                                       -float(np.min(residual, where=contact, initial=0.0))))
         worst_penetration = self._max(-float(np.min(residual, where=~contact, initial=0.0)))
@@ -228,6 +243,11 @@ class ConstrainedCG:
         direction *= beta
         direction += z
         direction *= state.contact
+        if search["conjugate"]:
+            # the last direction, masked to this contact set, need not have zero mean there: projected
+            # again, so that t K t - (sum K t)(sum t) / count is t K t > 0 for an SPD operator
+            direction -= self._sums(direction.sum())[0] / state.count
+            direction *= state.contact
         search["previous_g"] = g_dot_z
 
     def _step_length(self, state, work, steps):
@@ -260,9 +280,16 @@ class ConstrainedCG:
         overlap = (trial == 0.0) & ~state.contact & (residual < 0.0)
         n_clipped, n_overlap = self._sums(n_clipped_local, np.count_nonzero(overlap))
         if n_overlap > 0:
-            trial[overlap] -= tau * residual[overlap]
+            # a penetrating point re-enters with the pressure that would close its gap alone (-g / K_ii,
+            # positive: a pressure whatever tau's units, which the preconditioner changes, or its sign)
+            trial[overlap] = -residual[overlap] / self.operator.self_influence
         search["conjugate"] = n_overlap == 0
-        factor = self.normal_force / (self._sums(trial.sum())[0] * self.area)
+        total = self._sums(trial.sum())[0] * self.area
+        if not total > 0.0:
+            # everything clipped: start again from the uniform pressure
+            trial[...] = self._uniform()
+            search["conjugate"], n_clipped, total = False, 1, self.normal_force
+        factor = self.normal_force / total
         trial *= factor
         if n_clipped == 0 and n_overlap == 0:
             # p_new = factor (p - tau t): K p_new follows from K t exactly
@@ -317,7 +344,7 @@ class ConstrainedCG:
         self.operator.apply(pressure, out=displacement.reshape(self.operator.layout.local_shape))
         outcome.pressure, outcome.displacement, outcome.active = pressure, displacement, pressure > 0.0
         outcome.approach = state.approach
-        outcome.counters = {"coarse_iterations": self.coarse_iterations,
+        outcome.counters = {"coarse_iterations": self.coarse_iterations, "start": self.start_used,
                             "preconditioner_applications": self.preconditioner_applications}
         return outcome
 

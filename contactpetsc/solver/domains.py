@@ -109,6 +109,7 @@ def solve_on(domain, monitor):
                  "matvecs": operator.matvec_count - products_before,
                  "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
                  "coarse_iterations": outcome.counters.get("coarse_iterations", []),
+                 "start": outcome.counters.get("start"),
                  "inner_iterations": outcome.counters.get("inner_iterations")},
         details=details)
     return surface

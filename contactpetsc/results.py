@@ -156,8 +156,12 @@ def _residual_summary(result, gap_scale, max_pressure):
     complementarity = comm.allreduce(max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))),
                                      op=MPI.MAX)
     del product
+    contact = result.fields["contact"].astype(bool)
+    contact_gap = comm.allreduce(float(np.max(np.abs(gap), where=contact, initial=0.0)), op=MPI.MAX)
     return {
         "min_pressure": comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN),
+        "max_contact_gap": contact_gap,
+        "relative_contact_gap": contact_gap / gap_scale if gap_scale > 0 else 0.0,
         "max_penetration": penetration,
         "relative_penetration": penetration / gap_scale if gap_scale > 0 else 0.0,
         "relative_complementarity": complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,

@@ -154,7 +154,8 @@ class ActiveSetSolver:
         return pressure, self.scale * t, reason
 
     def _gap_scale(self, approach, displacement):
-        return max(abs(approach), self._global_max(np.abs(displacement)))
+        # the largest displacement: a constant offset of the gap moves the approach, not the displacements
+        return self._global_max(np.abs(displacement))
 
     def _global_max(self, values):
         return self.comm.allreduce(float(np.max(values, initial=0.0)), op=MPI.MAX)

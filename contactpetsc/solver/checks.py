@@ -45,16 +45,57 @@ def check_edge(result, policy):
     warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
-def check_complementarity(result, tolerance):
-    """The final state must not penetrate beyond ``tolerance`` (relative). Not collective: uses the summary."""
-    summary = result.summary
-    if summary["relative_penetration"] > tolerance:
-        raise ConvergenceError(
-            f"the final state penetrates: max gap violation {summary['max_penetration']:.3e} mm "
-            f"(relative {summary['relative_penetration']:.2e} > {tolerance:.1e})", result.steps)
+# a converged state's load matches the normal force to this (relative; or 10 rtol, if larger), its smallest
+# pressure is at least -PRESSURE_ROUND_OFF times its largest
+LOAD_TOLERANCE = 1e-9
+PRESSURE_ROUND_OFF = 1e-12
+
+
+def final_checks(summary, settings, fallback_used):
+    """What a converged state must satisfy, from its summary: ``{name: {"value", "limit", "passed"}}``.
+
+    ``penetration`` (the largest gap violation outside the contact,
+    relative), ``contact_gap`` (the largest ``|gap|`` on the contact
+    patches, relative), ``load_error``, ``min_pressure`` (relative to the
+    largest) are errors when they fail; ``fallback_penetration`` (the active
+    set's drop-only fallback ended with penetrations above
+    ``gap_tolerance``) a warning.  Not collective: the summary is reduced.
+    """
+    max_pressure = summary["max_pressure"]
+    checks = {
+        "penetration": (summary["relative_penetration"], 10 * settings.gap_tolerance),
+        "contact_gap": (summary["relative_contact_gap"], 10 * max(settings.rtol, settings.gap_tolerance)),
+        "load_error": (summary["load_error"], max(LOAD_TOLERANCE, 10 * settings.rtol)),
+        "min_pressure": (-summary["min_pressure"] / max_pressure if max_pressure > 0 else 0.0,
+                         PRESSURE_ROUND_OFF),
+    }
+    if fallback_used:
+        checks["fallback_penetration"] = (summary["relative_penetration"], settings.gap_tolerance)
+    return {name: {"value": float(value), "limit": float(limit), "passed": bool(value <= limit)}
+            for name, (value, limit) in checks.items()}
+
+
+WHAT = {
+    "penetration": "the final state penetrates (the largest gap violation outside the contact, relative)",
+    "contact_gap": "the gap on the contact patches is not closed (the largest |gap| there, relative)",
+    "load_error": "the pressures do not carry the normal force (relative load error)",
+    "min_pressure": "a pressure is negative (the smallest, relative to the largest)",
+    "fallback_penetration": ("the active set cycled and its drop-only fallback ended with penetrations above "
+                             "solver.gap_tolerance (relative)"),
+}
 
 
 def check_final_state(result, settings):
-    """Every check of a solved result, in order. Collective."""
-    check_complementarity(result, 10 * settings.gap_tolerance)
+    """Every check of a solved result, in order; their values in ``summary["checks"]``. Collective."""
+    checks = final_checks(result.summary, settings, result.fallback_used)
+    result.summary["checks"] = checks
+    failed = [f"{WHAT[name]}: {check['value']:.2e} > {check['limit']:.1e}" for name, check in checks.items()
+              if not check["passed"] and name != "fallback_penetration"]
+    if failed:
+        raise ConvergenceError("the solved state fails its checks: " + "; ".join(failed), result.steps)
+    fallback = checks.get("fallback_penetration")
+    if fallback is not None and not fallback["passed"]:
+        message = f"{WHAT['fallback_penetration']}: {fallback['value']:.2e} > {fallback['limit']:.1e}"
+        result.summary.setdefault("warnings", []).append(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
     check_edge(result, settings.on_edge_contact)

@@ -123,7 +123,9 @@ def assemble_result(scene, plan, comm, surface):
     result = Result(scene, layout, comm, fields, surface.approach, surface.steps, timings, surface.operator_name,
                     surface.fallback_used, load_factors=surface.load_factors, method=surface.method)
     largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
-    result.summary = summarize(result, max(abs(surface.approach), comm.allreduce(largest, op=MPI.MAX)))
+    # gap residuals relative to the largest displacement (not the approach: a constant offset of the heights
+    # would loosen every check by the offset over the deformation)
+    result.summary = summarize(result, comm.allreduce(largest, op=MPI.MAX))
     result.summary["plan"] = plan.summary()
     if plan.singular_edges:
         add_edge_intensity(result, scene.geometry.half_length)

@@ -1,0 +1,49 @@
+"""The checks of a solved state (issue 15): each reported in the summary, each failure an error naming it."""
+import pytest
+from mpi4py import MPI
+
+from contactpetsc.errors import ConvergenceError
+from contactpetsc.solver import solve
+from contactpetsc.solver.checks import check_final_state, final_checks
+from tests.helpers import hertz_scene
+
+GOOD = {"relative_penetration": 1e-13, "relative_contact_gap": 2e-13, "load_error": 1e-16, "min_pressure": 0.0,
+        "max_pressure": 3500.0}
+
+
+@pytest.mark.parametrize("method", ["cg", "active-set"])
+def test_every_check_is_in_the_summary_of_a_converged_solve(method):
+    result = solve(hertz_scene(n=32, operator="fft", method=method), comm=MPI.COMM_SELF)
+    checks = result.summary["checks"]
+    assert sorted(checks) == ["contact_gap", "load_error", "min_pressure", "penetration"]
+    assert all(check["passed"] and check["value"] <= check["limit"] for check in checks.values())
+    assert checks["contact_gap"]["value"] == result.summary["relative_contact_gap"]
+
+
+@pytest.mark.parametrize("name, key, value, words", [
+    ("penetration", "relative_penetration", 1e-6, "penetrates"),
+    ("contact_gap", "relative_contact_gap", 1e-6, "gap on the contact patches"),
+    ("load_error", "load_error", 1e-3, "do not carry the normal force"),
+    ("min_pressure", "min_pressure", -1.0, "a pressure is negative"),
+])
+def test_a_failed_check_is_an_error_naming_it(name, key, value, words):
+    settings = hertz_scene(n=8).solver
+    summary = dict(GOOD, **{key: value})
+    checks = final_checks(summary, settings, fallback_used=False)
+    assert [item for item, check in checks.items() if not check["passed"]] == [name]
+
+    class Solved:
+        pass
+
+    solved = Solved()
+    solved.summary, solved.fallback_used, solved.steps = summary, False, []
+    with pytest.raises(ConvergenceError, match=words):
+        check_final_state(solved, settings)
+
+
+def test_the_drop_only_fallback_above_the_tolerance_is_a_warning():
+    settings = hertz_scene(n=8).solver
+    summary = dict(GOOD, relative_penetration=5 * settings.gap_tolerance)
+    checks = final_checks(summary, settings, fallback_used=True)
+    assert checks["penetration"]["passed"] and not checks["fallback_penetration"]["passed"]
+    assert final_checks(dict(GOOD), settings, fallback_used=True)["fallback_penetration"]["passed"]

@@ -7,6 +7,7 @@ message and an exit code; progress and the summary are printed on rank 0.
 """
 import argparse
 import json
+import signal
 import sys
 import time
 import traceback
@@ -300,6 +301,26 @@ def _agree_and_exit(comm, code, message, trace=None):
     return code
 
 
+# the signals received (a PETSc callback that the interrupt stops reports it as its own error)
+INTERRUPTS = []
+
+
+def _interrupted(signum, frame):
+    name = signal.Signals(signum).name
+    INTERRUPTS.append(name)
+    raise KeyboardInterrupt(f"interrupted ({name})")
+
+
+def _stopped(comm):
+    """Exit 130 with a message on rank 0; no collective (a rank may be inside one)."""
+    if comm.Get_rank() == 0:
+        sys.stderr.write(f"contactpetsc: interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'}): "
+                         f"stopped; no half-written output is left (the files of a run are moved into the "
+                         f"output folder when all are complete)\n")
+        sys.stderr.flush()
+    return EXIT_INTERRUPTED
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args, petsc_args = _split_petsc_options(argv)
@@ -312,6 +333,9 @@ def main(argv=None):
     from .errors import ContactPetscError
 
     comm = MPI.COMM_WORLD
+    # Ctrl-C and a batch system's kill stop every rank (mpiexec forwards them) with a message
+    signal.signal(signal.SIGINT, _interrupted)
+    signal.signal(signal.SIGTERM, _interrupted)
     try:
         if args.command == "run":
             return _run(args, comm)
@@ -323,8 +347,10 @@ def main(argv=None):
     except ContactPetscError as error:
         return _agree_and_exit(comm, error.exit_code, str(error))
     except KeyboardInterrupt:
-        return EXIT_INTERRUPTED
+        return _stopped(comm)
     except Exception as error:  # a bug: show where, and never leave ranks hanging
+        if INTERRUPTS:  # the interrupt, raised inside a PETSc callback, came back as PETSc's error
+            return _stopped(comm)
         return _agree_and_exit(comm, 70, f"internal error: {error!r}", traceback.format_exc())
 
 

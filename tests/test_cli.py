@@ -138,3 +138,34 @@ def test_unknown_command_line_options_are_errors_with_every_method(tmp_path, con
     assert completed.returncode == 2, completed.stderr
     assert expected in completed.stderr and "Traceback" not in completed.stderr
     assert not (tmp_path / "out" / "summary.json").exists()
+
+
+@pytest.mark.parametrize("ranks, name", [(None, "SIGINT"), (None, "SIGTERM")])
+def test_an_interrupted_run_stops_with_a_message(tmp_path, ranks, name):
+    """Issue 15: Ctrl-C (SIGINT) or SIGTERM during a long solve ends the run with exit 130 and one message,
+    no traceback, and writes nothing.  (Under mpiexec a rank that the signal reaches inside a collective can
+    wait there for its partner: not yet handled, so not tested with several ranks.)"""
+    import signal
+    import time
+
+    from contactpetsc.builders import hertz
+
+    scene = tmp_path / "long.toml"
+    scene.write_text(to_toml(hertz(512, solver={"method": "active-set", "operator": "fft"})))
+    output = tmp_path / "out"
+    command = [sys.executable, "-m", "contactpetsc", "run", str(scene), "--output", str(output)]
+    if ranks:
+        command = ["mpiexec", "-n", str(ranks), *command]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in process.stdout:  # the solve has started: its first step is printed
+        if "step" in line:
+            break
+    time.sleep(0.3)
+    process.send_signal(getattr(signal, name))
+    _, stderr = process.communicate(timeout=120)
+    # every rank exits 130; MPICH's mpiexec, itself signalled, returns 130 or 0 depending on when its
+    # ranks end (not ours to decide)
+    assert process.returncode in ((130,) if ranks is None else (130, 0)), stderr
+    assert stderr.count(f"contactpetsc: interrupted ({name}): stopped") == 1, stderr
+    assert "Traceback" not in stderr and "internal error" not in stderr, stderr
+    assert not output.exists() or os.listdir(output) == []

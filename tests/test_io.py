@@ -189,3 +189,31 @@ def test_files_streamed_in_many_small_blocks_read_back_exactly(tmp_path, monkeyp
     arrays = _vtk_cell_arrays(reader.GetOutput())
     for field, values in expected.items():
         assert_array_equal(arrays[field], values.ravel(), err_msg=field)
+
+
+@pytest.mark.parametrize("failure", [OSError("disk full"), KeyboardInterrupt()], ids=["error", "interrupt"])
+def test_a_failed_or_interrupted_write_leaves_the_earlier_result(tmp_path, monkeypatch, failure):
+    """Issue 15: the files go to a staging folder and are moved into place only when all are complete; a
+    write that fails (or is interrupted) after some files removes its staging folder, leaves no partial
+    file, and the folder keeps the earlier run's files byte for byte."""
+    from dataclasses import replace
+
+    import contactpetsc.io as io
+
+    scene = hertz_scene(n=8, output=str(tmp_path))
+    result = solve(scene, comm=MPI.COMM_SELF)
+    settings = replace(scene.output, formats=("xdmf", "vtk", "summary"))
+    write_result(result, settings)
+    before = {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)}
+    assert sorted(before) == ["contact.h5", "contact.vtu", "contact.xdmf", "summary.json"]
+
+    def broken(directory, *args, **kwargs):
+        with open(os.path.join(directory, "contact.vtu"), "w") as stream:
+            stream.write("<VTKFile half written")
+        raise failure
+
+    monkeypatch.setitem(io.FIELD_WRITERS, "vtk", broken)
+    other = replace(result, summary=dict(result.summary, title="second run"))
+    with pytest.raises(type(failure)):
+        write_result(other, settings)
+    assert {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)} == before

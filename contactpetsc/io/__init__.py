@@ -5,7 +5,10 @@ whole field: :mod:`.xdmf`, :mod:`.vtk`); rank 0 writes the summary and the
 boundary points.  Every rank learns of any rank's failure, so that a failed
 write raises on every rank.
 """
+import dataclasses
 import os
+import shutil
+import tempfile
 import time
 
 from mpi4py import MPI
@@ -17,6 +20,8 @@ from .vtk import write_vtk
 from .xdmf import write_xdmf
 
 FIELD_WRITERS = {"xdmf": write_xdmf, "vtk": write_vtk}
+# the staging folder's name in the output folder, while a run writes (removed when it ends)
+STAGING_PREFIX = ".contactpetsc-writing-"
 
 
 class OutputError(ContactPetscError):
@@ -59,7 +64,7 @@ def _write_subsurface(result, settings, progress):
                               layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
                               title=f"{result.scene.title}: subsurface stresses")
         if progress is not None:
-            progress(f"  subsurface: writing {writer.h5_path} ({writer.nbytes / 2 ** 30:.2f} GiB)")
+            progress(f"  subsurface: writing {writer.h5_name} ({writer.nbytes / 2 ** 30:.2f} GiB)")
         writer.open()
     add_subsurface(result, writer, progress)
     if writer is None:
@@ -75,19 +80,62 @@ def write_result(result, settings=None, progress=None):
     layer at a time into ``<basename>_subsurface.xdmf/.h5`` when the
     formats include XDMF; ``progress`` gets a line per few layers.
     Returns the list of paths written (the same on every rank).
+
+    The files are written into a staging folder inside the output folder
+    and moved into place (``os.replace``, one file at a time) only when
+    all of them are complete: a run that fails or is interrupted while
+    writing leaves no half-written file and does not touch the results of
+    an earlier run in the folder (the staging folder is removed).
     """
     settings = settings or result.scene.output
+    comm = result.comm
+    staging = _staging_folder(settings.directory, comm)
+    try:
+        staged = _write_staged(result, dataclasses.replace(settings, directory=staging), progress)
+        return _publish(staged, staging, settings.directory, comm)
+    finally:
+        if comm.Get_rank() == 0:
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def _staging_folder(directory, comm):
+    """Make the output folder and a fresh staging folder in it (rank 0); its path on every rank. Collective."""
+    error, staging = None, None
+    if comm.Get_rank() == 0:
+        try:
+            os.makedirs(directory, exist_ok=True)
+            staging = tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=directory)
+        except OSError as failure:
+            error = str(failure)
+    error, staging = comm.bcast((error, staging), root=0)
+    if error is not None:
+        raise OutputError(f"cannot write the output to {directory!r}: {error}")
+    return staging
+
+
+def _publish(staged, staging, directory, comm):
+    """Move the complete staged files into ``directory`` (rank 0); their final paths. Collective."""
+    comm.Barrier()  # every rank has closed its files
+    error, paths = None, [os.path.join(directory, os.path.relpath(path, staging)) for path in staged]
+    if comm.Get_rank() == 0:
+        try:
+            for source, target in zip(staged, paths):
+                os.replace(source, target)
+        except OSError as failure:
+            error = str(failure)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise OutputError(f"cannot move the output into {directory!r}: {error}")
+    return paths
+
+
+def _write_staged(result, settings, progress):
+    """Every output file into ``settings.directory`` (the staging folder); their paths. Collective."""
     comm = result.comm
     field_formats = [name for name in settings.formats if name in FIELD_WRITERS]
     # "traction" exists only with friction; the others always
     fields = {name: result.fields[name] for name in settings.fields if name in result.fields}
     error = None
-    if comm.Get_rank() == 0:
-        try:
-            os.makedirs(settings.directory, exist_ok=True)
-        except OSError as failure:
-            error = str(failure)
-    error = comm.bcast(error, root=0)
     paths = []
     started = time.perf_counter()
     for name in field_formats:
@@ -115,5 +163,5 @@ def write_result(result, settings=None, progress=None):
             error = str(failure)
     error, paths = comm.bcast((error, paths), root=0)
     if error is not None:
-        raise OutputError(f"cannot write the output to {settings.directory!r}: {error}")
+        raise OutputError(f"cannot write the output to {os.path.dirname(settings.directory)!r}: {error}")
     return paths

@@ -191,6 +191,17 @@ def case_skips(n):
             started = time.perf_counter()
             paths = write_result(result, settings)
             rows[label] = {"time": time.perf_counter() - started, "files": len(paths)}
+    # the subsurface volume: nothing without a [subsurface] table, a few layers with one
+    from contactpetsc.scene import Subsurface
+    from contactpetsc.subsurface import add_subsurface
+
+    for label, settings in (("subsurface: no [subsurface] table", None),
+                            ("subsurface: 4 layers to 1 mm", Subsurface(depth=1.0, layers=4))):
+        asked = dataclasses.replace(result, scene=dataclasses.replace(result.scene, subsurface=settings),
+                                    summary=dict(result.summary))
+        started = time.perf_counter()
+        block = add_subsurface(asked)
+        rows[label] = {"time": time.perf_counter() - started, "layers": 0 if block is None else block["layers"]}
     return {"n": n, "skips": rows}
 
 
@@ -369,7 +380,6 @@ def main(argv=None):
             print(f"# skip: {label}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in item.items()),
                   flush=True)
-        print("# skip: subsurface stresses are not implemented yet: nothing is computed for them", flush=True)
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows, "fft": list(pairs.values()),

@@ -116,8 +116,9 @@ def test_cg_does_not_depend_on_a_constant_offset_of_the_heights():
 
 
 def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step():
-    """Issue 15: re-entry gives a penetrating point outside the contact set the pressure that closes its gap
-    alone, -g / K_ii (never -tau g: a gap in a pressure's place with the preconditioner, negative for tau < 0),
+    """Issue 15: re-entry gives a penetrating point outside the contact set the pressure -g / lambda (lambda
+    the operator's Rayleigh quotient along the direction: a pressure with or without the preconditioner,
+    positive; never -tau g, a gap in a pressure's place with the preconditioner and negative for tau < 0),
     and the iterate stays non-negative and carries the load."""
     from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
     from contactpetsc.influence import make_operator
@@ -136,7 +137,7 @@ def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step
     for tau in (-2.0, 3.0):
         trial_work = _Work(pressure.copy())
         trial_work.residual[:], trial_work.direction[:] = work.residual, work.direction
-        solver._advance(state, trial_work, tau, {"conjugate": True})
+        solver._advance(state, trial_work, tau, {"conjugate": True}, 0.1 / operator.self_influence)
         new = trial_work.pressure
         assert np.all(new >= 0.0)
         assert abs(new.sum() * operator.grid.patch_area - scene.normal_force) <= 1e-9 * scene.normal_force

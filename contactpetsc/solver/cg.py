@@ -44,6 +44,8 @@ from .records import IterationRecord, MethodOutcome
 # the tolerance of the coarse solves
 COARSEST = 64
 COARSE_RTOL = 1e-6
+# the rounding of a gap residual g + u - delta, relative to the largest |g| (a few ulps of each term)
+ROUNDING = 16 * np.finfo(float).eps
 
 
 @dataclass
@@ -146,6 +148,7 @@ class ConstrainedCG:
         self.operator = operator
         self.comm = operator.comm
         self.gap = np.asarray(gap, dtype=float).ravel()
+        self.gap_magnitude = self._max(float(np.max(np.abs(self.gap), initial=0.0)))
         self.normal_force = float(normal_force)
         self.settings = settings
         self.preconditioner = preconditioner
@@ -218,8 +221,12 @@ class ConstrainedCG:
 
     def _converged(self, state, left, entered):
         settings = self.settings
-        return (state.worst_contact <= settings.rtol * state.scale
-                and state.worst_penetration <= settings.gap_tolerance * state.scale and (left, entered) == (0, 0))
+        # below the rounding of g + u - delta no residual can be measured: with heights far larger than the
+        # deformation (absolute heights) that floor, not rtol, is the tolerance
+        floor = ROUNDING * (self.gap_magnitude + state.scale)
+        return (state.worst_contact <= max(settings.rtol * state.scale, floor)
+                and state.worst_penetration <= max(settings.gap_tolerance * state.scale, floor)
+                and (left, entered) == (0, 0))
 
     def _precondition(self, state, work):
         """``work.z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
@@ -251,27 +258,30 @@ class ConstrainedCG:
         search["previous_g"] = g_dot_z
 
     def _step_length(self, state, work, steps):
-        """``tau`` along the direction, from one operator product (into ``work.product``)."""
+        """``tau`` along the direction and the re-entry factor, from one operator product (into ``work.product``)."""
         contact, direction, product = state.contact, work.direction, work.product
         self.operator.apply(direction, out=product.reshape(self.operator.layout.local_shape))
         # the projected product (K t minus its mean on the contact) enters only through its
         # dot with t, which is 0 off the contact
-        product_sum, direction_sum, numerator, raw = self._sums(
+        product_sum, direction_sum, numerator, raw, length = self._sums(
             np.sum(product, where=contact), direction.sum(), np.dot(work.residual, direction),
-            np.dot(product, direction))
+            np.dot(product, direction), np.dot(direction, direction))
         denominator = raw - product_sum / state.count * direction_sum
         if numerator == 0.0 and denominator == 0.0:
             # the contact set is solved exactly (one patch, or a zero residual) but points outside
             # it penetrate: no CG step; they re-enter with the pressure that would close their gap
             # alone (p = -g / K_ii)
-            return 1.0 / self.operator.self_influence
+            return 0.0, 1.0 / self.operator.self_influence
         if not denominator > 0.0:
             raise ConvergenceError("constrained CG broke down (the operator is not positive definite on the "
                                    "contact set); use solver.method = 'active-set'", steps)
-        return numerator / denominator
+        # a penetrating point re-enters with -g / lambda, lambda = t K t / t t the operator's Rayleigh
+        # quotient along the direction (MPa per mm): Polonsky & Keer's -tau g when t is the residual, and
+        # a pressure whatever the preconditioner makes of tau's units
+        return numerator / denominator, length / denominator
 
-    def _advance(self, state, work, tau, search):
-        """The next pressure: step, clip, re-enter, rescale to the load; its displacement."""
+    def _advance(self, state, work, tau, search, entry):
+        """The next pressure: step, clip, re-enter (``-entry * g``), rescale to the load; its displacement."""
         trial, residual, product, displacement = work.trial, work.residual, work.product, work.displacement
         np.multiply(work.direction, -tau, out=trial)
         trial += work.pressure
@@ -280,9 +290,8 @@ class ConstrainedCG:
         overlap = (trial == 0.0) & ~state.contact & (residual < 0.0)
         n_clipped, n_overlap = self._sums(n_clipped_local, np.count_nonzero(overlap))
         if n_overlap > 0:
-            # a penetrating point re-enters with the pressure that would close its gap alone (-g / K_ii,
-            # positive: a pressure whatever tau's units, which the preconditioner changes, or its sign)
-            trial[overlap] = -residual[overlap] / self.operator.self_influence
+            # positive whatever tau's sign (entry > 0)
+            trial[overlap] = -entry * residual[overlap]
         search["conjugate"] = n_overlap == 0
         total = self._sums(trial.sum())[0] * self.area
         if not total > 0.0:
@@ -331,8 +340,8 @@ class ConstrainedCG:
                 break
             previous_contact = state.contact
             self._search_direction(state, work, search)
-            tau = self._step_length(state, work, outcome.steps)
-            self._advance(state, work, tau, search)
+            tau, entry = self._step_length(state, work, outcome.steps)
+            self._advance(state, work, tau, search, entry)
             self._report(record, started, outcome)
         if not outcome.converged:
             raise ConvergenceError(

@@ -17,19 +17,28 @@ the grid is refined, next to the error against Hertz on the same grids.
 ``scripts/stress.py`` runs it (``--markdown docs/stability.md``);
 ``tests/test_stress.py`` runs the reduced suite.
 """
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
 from mpi4py import MPI
 
-from .builders import RIGID, build, hertz, rough_surface
+from .builders import RIGID, build, flat_punch, hertz, roller, rough_heights, rough_surface
 from .errors import BlanketTooSmallError
+from .geometry import HeightMapGap, QuadraticGap
 from .grid import Grid
 from .influence.kernels import ContactKernel
 from .solver import solve
 
 COMM = MPI.COMM_SELF
 NOMINAL = 88960.0
+# the launcher of the two-rank cases (the MPI of this environment)
+MPIEXEC = os.environ.get("CONTACTPETSC_MPIEXEC", "mpiexec")
 
 
 def scene(n=16, ny=None, size_x=10.16, size_y=None, radius_x=50.8, radius_y=101.6, force=NOMINAL,
@@ -114,7 +123,10 @@ def _against_hertz(case_scene, label=""):
 
 
 def case_poisson(nu):
-    return f"nu = {nu:g}", lambda: _against_hertz(scene(n=32, nu=nu))
+    # the blanket follows the contact's size (E* = E / (2 (1 - nu^2)), a ~ E*^(-1/3)), so that every nu has
+    # the same patches across the contact: nu = -0.9 makes the bodies five times stiffer
+    size = 10.16 * ((1.0 - nu * nu) / (1.0 - 0.3 * 0.3)) ** (1.0 / 3.0)
+    return f"nu = {nu:g}", lambda: _against_hertz(scene(n=32, size_x=size, nu=nu))
 
 
 def case_load(factor):
@@ -213,22 +225,206 @@ def case_units(scale):
     return f"lengths x {scale:g}", run
 
 
+def _replace_solver(case_scene, **changes):
+    return dataclasses.replace(case_scene, solver=dataclasses.replace(case_scene.solver, **changes))
+
+
+def case_offset(offset, method):
+    """Absolute heights: the gap as a height map with a constant ``offset`` (mm) added takes the same path to
+    the same pressure, the approach shifted by the offset.  Far above the deformation double precision itself
+    limits the gap residual (``eps * offset / max u``: 1e-11 for 1 m of heights against 20 um); the pressures
+    are compared to 1e5 times that (1e-9 at least), the iterations only where it is 1000 times below ``rtol``."""
+    def run():
+        base = scene(n=48, method=method)
+        grid = base.grid
+        heights = base.geometry.gap(grid.x[:, None], grid.y[None, :])
+        plain, shifted = (solve(dataclasses.replace(base, geometry=HeightMapGap(heights + value)), comm=COMM)
+                          for value in (0.0, offset))
+        precision = np.finfo(float).eps * offset / float(np.max(np.abs(plain.fields["displacement"])))
+        tolerance = max(1e-9, 1e5 * precision)
+        problems = residual_checks(shifted) + compare(shifted, plain, tolerance, f"offset {offset:g} mm")
+        shift = abs(shifted.approach - offset - plain.approach) / abs(plain.approach)
+        if not shift < 10 * tolerance:
+            problems.append(f"approach - offset differs by {shift:.1e}")
+        # the last iteration's test is within the rounding of the threshold unless that is far below rtol
+        if 1e3 * precision < base.solver.rtol and shifted.summary["iterations"] != plain.summary["iterations"]:
+            problems.append(f"iterations {shifted.summary['iterations']} != {plain.summary['iterations']}")
+        return shifted, f"rounding {precision:.0e}, pressures to {tolerance:.0e}", problems
+    return f"heights + {offset:g} mm, {method}", run
+
+
+def case_swapped(nx, ny, method):
+    """The axes exchanged (patches, sizes, radii): the transposed pressure."""
+    def run():
+        first = solve(scene(n=nx, ny=ny, size_x=10.16, size_y=12.0, radius_x=50.8, radius_y=101.6,
+                            method=method), comm=COMM)
+        second = solve(scene(n=ny, ny=nx, size_x=12.0, size_y=10.16, radius_x=101.6, radius_y=50.8,
+                             method=method), comm=COMM)
+        problems = residual_checks(second)
+        difference = relative_difference(second.pressure, first.pressure.T)
+        if not difference < 1e-9:
+            problems.append(f"swapped axes: pressures differ by {difference:.1e}")
+        return second, f"transposed pressures differ by {difference:.1e}", problems
+    return f"axes swapped {nx}x{ny}, {method}", run
+
+
+def case_symmetry(n, rigid2):
+    """The symmetry-reduced dense solve against the whole blanket's."""
+    def run():
+        base = scene(n=n, method="active-set", operator="dense", rigid2=rigid2)
+        reduced = solve(base, comm=COMM)
+        whole = solve(_replace_solver(base, symmetry="none"), comm=COMM)
+        problems = residual_checks(reduced) + compare(reduced, whole, 1e-10, "symmetry reduced vs whole")
+        unknowns = (reduced.summary["symmetry"] or {}).get("unknowns", n * n)
+        return reduced, f"{unknowns} unknowns of {n * n}", problems
+    return f"symmetry {n}x{n}{', rigid body 2' if rigid2 else ''}", run
+
+
+def case_trimmed(n, size):
+    """The solve trimmed to where contact is possible against the whole blanket's."""
+    def run():
+        base = scene(n=n, size_x=size)
+        trimmed = solve(base, comm=COMM)
+        whole = solve(_replace_solver(base, trim="none"), comm=COMM)
+        problems = residual_checks(trimmed) + compare(trimmed, whole, 1e-9, "trimmed vs whole")
+        patches = (trimmed.summary["trim"] or {}).get("patches", n * n)
+        return trimmed, f"{patches} of {n * n} patches solved", problems
+    return f"trimmed {n}x{n} on {size:g} mm", run
+
+
+def case_rough_spectrum(rms, exponent, seed):
+    """A multiscale rough surface (self-affine spectrum |k|^-exponent): CG against the active set."""
+    def run():
+        def rough(method):
+            # 500 mm radii: the rough contact stays inside the blanket for every spectrum and seed
+            data = rough_surface(64, rms, radius_x=500.0, radius_y=500.0, force=2000.0, seed=seed,
+                                 solver={"method": method}, title="stress")
+            grid = build(data).grid
+            smooth = QuadraticGap(500.0, 500.0).gap(grid.x[:, None], grid.y[None, :])
+            data["geometry"]["heights"] = smooth + rough_heights(64, 64, rms, exponent=exponent, seed=seed)
+            return build(data)
+
+        cg = solve(rough("auto"), comm=COMM)
+        problems = residual_checks(cg) + compare(cg, solve(rough("active-set"), comm=COMM), 1e-8,
+                                                 "CG vs active set")
+        return cg, f"{cg.summary['contact_patches']} patches in contact", problems
+    return f"rough rms {rms * 1e3:g} um, exponent {exponent:g}, seed {seed}", run
+
+
+def case_unit_system(unit):
+    """The same scene in another unit of length (moduli in N per unit^2): the same iterations and pressures."""
+    def run():
+        base = solve(scene(n=48), comm=COMM)
+        other = solve(scene(n=48, size_x=10.16 / unit, radius_x=50.8 / unit, radius_y=101.6 / unit,
+                            modulus=2.099e5 * unit ** 2), comm=COMM)
+        problems = residual_checks(other)
+        difference = relative_difference(other.pressure / unit ** 2, base.pressure)
+        if not difference < 1e-9:
+            problems.append(f"pressures differ by {difference:.1e}")
+        if other.summary["iterations"] != base.summary["iterations"]:
+            problems.append(f"iterations {other.summary['iterations']} != {base.summary['iterations']}")
+        return other, f"pressures / unit^2 differ by {difference:.1e}", problems
+    return f"unit of length {unit:g} mm", run
+
+
+def case_full_contact(nx, ny):
+    """A flat punch whose face is the blanket: every patch in contact; dense against FFT."""
+    def run():
+        def punch(operator):
+            return build(flat_punch(nx, ny, length=4.0, width=4.0 * ny / nx, edge_elements="constant",
+                                    solver={"method": "active-set", "operator": operator}))
+
+        dense = solve(punch("dense"), comm=COMM)
+        problems = residual_checks(dense) + compare(dense, solve(punch("fft"), comm=COMM), 1e-10, "dense vs FFT")
+        if dense.summary["contact_patches"] != nx * ny:
+            problems.append(f"{dense.summary['contact_patches']} of {nx * ny} patches in contact")
+        return dense, f"{dense.summary['contact_patches']} of {nx * ny} patches in contact", problems
+    return f"full contact: flat punch {nx}x{ny}", run
+
+
+def case_roller_edges(slope, crown_radius):
+    """A finite roller with singular edge elements (tilted, crowned): dense against FFT."""
+    def run():
+        def one(operator):
+            return build(roller(16, 48, edge_elements="singular", slope=slope, crown_radius=crown_radius,
+                                solver={"method": "active-set", "operator": operator}))
+
+        dense = solve(one("dense"), comm=COMM)
+        problems = residual_checks(dense) + compare(dense, solve(one("fft"), comm=COMM), 1e-9, "dense vs FFT")
+        return dense, f"{dense.summary['contact_patches']} patches in contact", problems
+    crown = "" if math.isinf(crown_radius) else f", crown {crown_radius:g} mm"
+    return f"roller singular ends, slope {slope:g}{crown}", run
+
+
+def case_two_ranks(kind):
+    """The same scene on two ranks (mpiexec) against one: max pressure, approach and contact to 1e-10."""
+    def run():
+        alone = solve(TWO_RANK_SCENES[kind](), comm=COMM).summary
+        command = [MPIEXEC, "-n", "2", sys.executable, "-m", "contactpetsc.stability", kind]
+        completed = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        if completed.returncode:
+            return None, "", [f"two ranks failed: {completed.stderr[-300:]}"]
+        many = json.loads(completed.stdout.strip().splitlines()[-1])
+        problems = []
+        for key in ("max_pressure", "approach", "total_load"):
+            difference = abs(many[key] - alone[key]) / abs(alone[key])
+            if not difference < 1e-10:
+                problems.append(f"{key} on 2 ranks differs by {difference:.1e}")
+        if many["contact_patches"] != alone["contact_patches"]:
+            problems.append("the contact differs on 2 ranks")
+        return None, f"2 ranks: max pressure {many['max_pressure']:.6g} MPa", problems
+    return f"2 ranks: {kind}", run
+
+
+TWO_RANK_SCENES = {
+    "hertz cg 64": lambda: scene(n=64, method="cg", operator="fft"),
+    "hertz active set 48x31": lambda: scene(n=48, ny=31, method="active-set", operator="fft"),
+    "sliding mu 0.5 at 120 deg": lambda: scene(n=32, rigid2=True, friction={
+        "coefficient": 0.5, "sliding_direction": 120.0, "compare_frictionless": False}),
+    "rough 64": lambda: build(rough_surface(64, 2e-3, radius_x=2000.0, radius_y=2000.0, force=2000.0,
+                                            title="stress")),
+    "roller singular 16x48": lambda: build(roller(16, 48, edge_elements="singular", solver={"operator": "fft"})),
+    "nu -0.5": lambda: scene(n=48, nu=-0.5),
+}
+
+
 def cases(reduced):
     if reduced:
-        grids, aspects, nus, loads = (4, 8, 32), (0.1, 10.0), (0.0, 0.4999), (1e-6, 1e-3, 10.0)
+        grids, aspects, nus, loads = (4, 8, 32), (0.1, 10.0), (-0.9, 0.0, 0.4999), (1e-6, 1e-3, 10.0)
         mus, radii, rough_sizes, scales = (0.0, 1.0), (5.08, 5080.0), (64,), (1e-3, 1e3)
         sliding = ((0.5, 0.3, 120.0), (1.0, 0.0, 210.0), (2.0, 0.0, 300.0))
+        offsets, swapped, symmetric, trimmed = ((10.0, "cg"),), ((24, 17, "cg"),), ((15, True),), ()
+        spectra, units, full, rollers, ranks = (), (1000.0,), ((8, 8),), ((0.0003, math.inf),), ()
     else:
-        grids, aspects, nus, loads = (4, 8, 16, 32, 64, 128, 256, 512, 1024), (0.1, 0.25, 1.0, 4.0, 10.0), \
-            (0.0, 0.25, 0.4, 0.49, 0.4999), (1e-6, 1e-4, 1e-2, 1.0, 10.0, 100.0)
-        mus, radii, rough_sizes, scales = (0.0, 0.25, 0.5, 1.0), (0.508, 5.08, 508.0, 50800.0), (64, 256), \
-            (1e-3, 1e3)
-        sliding = tuple((mu, nu, direction) for mu in (0.1, 0.5, 1.0, 2.0) for nu in (0.3, 0.0)
-                        for direction in (30.0, 120.0, 210.0, 300.0))
+        grids = (4, 8, 12, 16, 24, 32, 48, 64, 96, 128, 256, 512, 1024)
+        aspects = (0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 4.0, 5.0, 10.0)
+        nus = (-0.9, -0.5, 0.0, 0.25, 0.4, 0.49, 0.4999)
+        loads = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0)
+        mus, radii, rough_sizes = (0.0, 0.25, 0.5, 1.0), (0.0508, 0.508, 5.08, 50.8, 508.0, 5080.0, 50800.0), (64, 256)
+        scales = (1e-3, 1e-2, 1e2, 1e3)
+        sliding = tuple((mu, nu, direction) for mu in (0.1, 0.25, 0.5, 1.0, 2.0) for nu in (0.3, 0.0)
+                        for direction in (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0))
+        offsets = tuple((offset, method) for offset in (1e-3, 1.0, 10.0, 100.0, 1e3) for method in ("cg", "active-set"))
+        swapped = tuple((nx, ny, method) for nx, ny in ((32, 24), (40, 17), (17, 40), (64, 48), (33, 20), (48, 31),
+                                                        (20, 33))
+                        for method in ("cg", "active-set"))
+        symmetric = tuple((n, rigid2) for n in (16, 24, 31) for rigid2 in (False, True))
+        trimmed = ((128, 24.0), (256, 30.0), (192, 40.0), (512, 20.0))
+        spectra = tuple((rms, exponent, seed) for rms in (1e-3, 2e-3, 5e-3) for exponent in (1.2, 1.6, 2.0)
+                        for seed in (1, 2))
+        units, full = (1000.0, 1e-3), ((8, 8), (12, 6))
+        rollers = ((0.0, math.inf), (0.0003, math.inf), (0.0006, math.inf), (0.001, math.inf), (0.0, 500.0),
+                   (0.0003, 500.0), (0.0006, 500.0))
+        ranks = tuple(TWO_RANK_SCENES)
     return ([case_grid(n) for n in grids] + [case_aspect(r) for r in aspects] + [case_poisson(v) for v in nus]
-            + [case_load(f) for f in loads] + [case_edge()] + [case_friction(m) for m in mus]
-            + [case_curvature(r) for r in radii] + [case_rough(n) for n in rough_sizes]
-            + [case_units(s) for s in scales] + [case_sliding(*case) for case in sliding])
+            + [case_load(f) for f in loads] + [case_edge()] + [case_full_contact(*shape) for shape in full]
+            + [case_friction(m) for m in mus] + [case_curvature(r) for r in radii]
+            + [case_rough(n) for n in rough_sizes] + [case_rough_spectrum(*spectrum) for spectrum in spectra]
+            + [case_units(s) for s in scales] + [case_unit_system(unit) for unit in units]
+            + [case_offset(*offset) for offset in offsets] + [case_swapped(*case) for case in swapped]
+            + [case_symmetry(*case) for case in symmetric] + [case_trimmed(*case) for case in trimmed]
+            + [case_roller_edges(*case) for case in rollers] + [case_sliding(*case) for case in sliding]
+            + [case_two_ranks(kind) for kind in ranks])
 
 
 def run_all(reduced=True, report=print):
@@ -238,9 +434,11 @@ def run_all(reduced=True, report=print):
         try:
             result, note, problems = run()
             status = "pass" if not problems else "FAIL"
-        except Exception as error:  # anything else is a failure of the suite
+            silent = bool(problems)  # the solve returned, and its answer is wrong
+        except Exception as error:  # anything else is a failure of the suite (a loud one)
             result, note, problems, status = None, "", [f"{type(error).__name__}: {error}"], "FAIL"
-        row = {"case": name, "status": status, "note": note, "problems": problems,
+            silent = False
+        row = {"case": name, "status": status, "note": note, "problems": problems, "silent": silent,
                "time": time.perf_counter() - started}
         if result is not None:
             s = result.summary
@@ -271,11 +469,14 @@ def condition_numbers(sizes):
 
 def markdown(rows, conditions, reduced):
     lines = ["# Numerical stability: the stress suite (generated by `scripts/stress.py`; cases in "
-             "`contactpetsc/stability.py`)", "",
-             f"{'Reduced' if reduced else 'Full'} suite, one process. Each case passes when its answer meets "
+             "`contactpetsc/stability.py`)", "", f"**{tally_line(rows)}.**", "",
+             f"{'Reduced' if reduced else 'Full'} suite, one process (the two-rank cases under mpiexec). Each case passes when its answer meets "
              "its checks (load error < 1e-10, p >= 0, relative penetration and p·gap < 1e-8, and its "
              "comparison: CG against active set to 1e-8, dense against FFT to 1e-10, rescaled lengths "
-             "to 1e-9, or Hertz), or when it raises the clear error that is the right answer.", "",
+             "or another unit of length to 1e-9, the symmetry-reduced or trimmed solve against the whole "
+             "blanket's, the axes swapped, absolute heights against relative ones, two ranks against one, "
+             "or Hertz), or when it raises the clear error that is the right answer. A silent wrong answer "
+             "is a failed check of a solve that returned.", "",
              "| case | status | method | iterations | load error | penetration | p·gap | note |",
              "|---|---|---|---|---|---|---|---|"]
     for row in rows:
@@ -294,3 +495,27 @@ def markdown(rows, conditions, reduced):
         lines.append(f"| {row['n']} | {row['condition']:.3g} | {row['error_max_pressure']:.2e} | "
                      f"{row['error_pressure_l2']:.2e} | {row['load_error']:.1e} | {row['penetration']:.1e} |")
     return "\n".join(lines) + "\n"
+
+
+def tally(rows):
+    """``(cases, passed, failed, silent)``: silent wrong answers are failures where the solve returned."""
+    failed = [row for row in rows if row["status"] != "pass"]
+    return len(rows), len(rows) - len(failed), len(failed), sum(1 for row in failed if row["silent"])
+
+
+def tally_line(rows):
+    cases, passed, failed, silent = tally(rows)
+    return f"{cases} cases: {passed} pass, {failed} fail; silent wrong answers: {silent}"
+
+
+def _two_ranks_main(kind):
+    """One of :data:`TWO_RANK_SCENES` on this job's ranks; rank 0 prints its summary scalars (JSON)."""
+    comm = MPI.COMM_WORLD
+    summary = solve(TWO_RANK_SCENES[kind](), comm=comm).summary
+    if comm.Get_rank() == 0:
+        print(json.dumps({key: summary[key] for key in ("max_pressure", "approach", "total_load",
+                                                         "contact_patches")}))
+
+
+if __name__ == "__main__":
+    _two_ranks_main(sys.argv[1])

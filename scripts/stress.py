@@ -25,9 +25,8 @@ def main(argv=None):
     if args.markdown:
         with open(args.markdown, "w") as stream:
             stream.write(stability.markdown(rows, conditions, args.reduced))
-    failures = [row for row in rows if row["status"] != "pass"]
-    print(f"{len(rows) - len(failures)} of {len(rows)} cases pass")
-    return 1 if failures else 0
+    print(stability.tally_line(rows))
+    return 1 if stability.tally(rows)[2] else 0
 
 
 if __name__ == "__main__":

@@ -35,3 +35,23 @@ def test_accuracy_does_not_degrade_with_the_condition_number():
     errors = [row["error_max_pressure"] for row in rows]
     assert all(b < a for a, b in zip(errors, errors[1:])), errors  # while the error keeps falling
     assert all(row["load_error"] < 1e-10 and row["penetration"] < 1e-8 for row in rows)
+
+
+def test_the_suite_counts_silent_wrong_answers_apart():
+    """A case whose solve returns a wrong answer is a silent failure; one that raises is a loud one; the full
+    suite has at least 200 cases (issue 15)."""
+    def wrong():
+        return None, "", ["pressures differ by 1e-3"]
+
+    def loud():
+        raise RuntimeError("boom")
+
+    original = stability.cases
+    try:
+        stability.cases = lambda reduced: [("right", lambda: (None, "", [])), ("wrong", wrong), ("loud", loud)]
+        rows = stability.run_all(report=lambda line: None)
+    finally:
+        stability.cases = original
+    assert stability.tally(rows) == (3, 1, 2, 1)
+    assert stability.tally_line(rows) == "3 cases: 1 pass, 2 fail; silent wrong answers: 1"
+    assert len(stability.cases(False)) >= 200

@@ -188,3 +188,12 @@ def test_a_failed_nested_start_falls_back_to_the_uniform_start(monkeypatch):
                                                "converge on 64 x 64")
     assert uniform.summary["coarse_iterations"] == []
     assert_allclose(uniform.pressure, nested.pressure, rtol=0, atol=1e-8 * nested.pressure.max())
+
+
+def test_heights_far_above_the_deformation_converge_at_the_rounding_floor():
+    """Issue 15: with 1 m of absolute heights against ~0.1 mm of deformation no residual below eps * 1000 mm
+    can be measured; the CG stops at that floor (it ran 2000 iterations and failed) with the pressure to the
+    precision double precision allows."""
+    plain, offset = (solve(_hertz_in_units(1.0, n=48, offset=value), comm=SELF) for value in (1e-12, 1000.0))
+    assert offset.summary["iterations"] < 3 * plain.summary["iterations"]
+    assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-7 * plain.pressure.max())

@@ -281,13 +281,13 @@ def _info(args, comm):
     return 0 if ok else 5
 
 
-def _agree_and_exit(comm, code, message, trace=None):
+def _agree_and_exit(comm, code, message, trace=None, label="error"):
     """Exit cleanly if every rank failed, abort the job otherwise (never hang)."""
     request = comm.Ibarrier()
     deadline = time.monotonic() + ERROR_AGREEMENT_SECONDS
     while not request.Test():
         if time.monotonic() > deadline:
-            sys.stderr.write(f"contactpetsc: error on rank {comm.Get_rank()}: {message}\n")
+            sys.stderr.write(f"contactpetsc: {label} on rank {comm.Get_rank()}: {message}\n")
             if trace:
                 sys.stderr.write(trace)
             sys.stderr.flush()
@@ -296,7 +296,7 @@ def _agree_and_exit(comm, code, message, trace=None):
     if comm.Get_rank() == 0:
         if trace:
             sys.stderr.write(trace)
-        sys.stderr.write(f"contactpetsc: error: {message}\n")
+        sys.stderr.write(f"contactpetsc: {label}: {message}\n")
         sys.stderr.flush()
     return code
 
@@ -312,13 +312,11 @@ def _interrupted(signum, frame):
 
 
 def _stopped(comm):
-    """Exit 130 with a message on rank 0; no collective (a rank may be inside one)."""
-    if comm.Get_rank() == 0:
-        sys.stderr.write(f"contactpetsc: interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'}): "
-                         f"stopped; no half-written output is left (the files of a run are moved into the "
-                         f"output folder when all are complete)\n")
-        sys.stderr.flush()
-    return EXIT_INTERRUPTED
+    """Exit 130 with a message: cleanly when every rank was interrupted, else (a rank that the signal reached
+    inside a collective waits there) the job is aborted, never left hanging."""
+    return _agree_and_exit(comm, EXIT_INTERRUPTED, "stopped; no half-written output is left (the files of a "
+                           "run are moved into the output folder when all are complete)",
+                           label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})")
 
 
 def main(argv=None):

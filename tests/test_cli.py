@@ -140,11 +140,11 @@ def test_unknown_command_line_options_are_errors_with_every_method(tmp_path, con
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
-@pytest.mark.parametrize("ranks, name", [(None, "SIGINT"), (None, "SIGTERM")])
-def test_an_interrupted_run_stops_with_a_message(tmp_path, ranks, name):
-    """Issue 15: Ctrl-C (SIGINT) or SIGTERM during a long solve ends the run with exit 130 and one message,
-    no traceback, and writes nothing.  (Under mpiexec a rank that the signal reaches inside a collective can
-    wait there for its partner: not yet handled, so not tested with several ranks.)"""
+@pytest.mark.parametrize("ranks, name", [(None, "SIGINT"), (None, "SIGTERM"), (2, "SIGINT")])
+def test_an_interrupted_run_stops_every_rank_with_a_message(tmp_path, ranks, name):
+    """Issue 15: Ctrl-C (SIGINT, which mpiexec forwards to every rank) or SIGTERM during a long solve ends
+    the run with exit 130 and one message, no traceback, and writes nothing.  A rank that the signal reaches
+    inside a collective would wait there: the ranks agree within a deadline or the job is aborted."""
     import signal
     import time
 
@@ -166,6 +166,6 @@ def test_an_interrupted_run_stops_with_a_message(tmp_path, ranks, name):
     # every rank exits 130; MPICH's mpiexec, itself signalled, returns 130 or 0 depending on when its
     # ranks end (not ours to decide)
     assert process.returncode in ((130,) if ranks is None else (130, 0)), stderr
-    assert stderr.count(f"contactpetsc: interrupted ({name}): stopped") == 1, stderr
+    assert stderr.count(f"contactpetsc: interrupted ({name})") == 1, stderr
     assert "Traceback" not in stderr and "internal error" not in stderr, stderr
     assert not output.exists() or os.listdir(output) == []

@@ -126,17 +126,21 @@ def test_a_blanket_that_cannot_fit_is_refused_before_allocating(tmp_path, ranks)
     assert "Traceback" not in completed.stderr and not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("ranks", [None, 2])
 @pytest.mark.parametrize("config, extra, expected", [
     ("hertz_fine.toml", ["--frobnicate"], "unknown option --frobnicate"),
     ("hertz_fine.toml", ["-cs_ksp_typo", "gmres"], "solved by 'cg', which has none"),
     ("hertz.toml", ["-cs_ksp_typo", "gmres"], "unknown PETSc option -cs_ksp_typo"),
 ])
-def test_unknown_command_line_options_are_errors_with_every_method(tmp_path, config, extra, expected):
+def test_unknown_command_line_options_are_errors_with_every_method(tmp_path, config, extra, expected, ranks):
     """Issue 15: an unknown flag, or a contact-KSP option that nothing reads, is an error (exit 2) whatever the
-    method, and nothing is written; before, the constrained CG only let PETSc warn at exit and returned 0."""
-    completed = run(["run", os.path.join(ROOT, "configs", config), "--output", str(tmp_path / "out"), *extra])
+    method, on one rank and two (one message), and nothing is written; before, the constrained CG only let
+    PETSc warn at exit and returned 0."""
+    completed = run(["run", os.path.join(ROOT, "configs", config), "--output", str(tmp_path / "out"), *extra],
+                    ranks=ranks)
     assert completed.returncode == 2, completed.stderr
     assert expected in completed.stderr and "Traceback" not in completed.stderr
+    assert completed.stderr.count("contactpetsc: error") == 1, completed.stderr
     assert not (tmp_path / "out" / "summary.json").exists()
 
 

@@ -236,3 +236,26 @@ def test_missing_scene_file_and_bad_toml(tmp_path):
     completed = run_cli(["run", str(bad)])
     assert completed.returncode == 2 and "not valid TOML" in completed.stderr
     assert "Traceback" not in completed.stderr
+
+
+def test_an_integer_height_map_is_scaled_in_floating_point(tmp_path):
+    """Issue 15 (integer maps): heights stored as int16 or uint16 counts of 20 nm, up to 16 743 (scaled by
+    2e-5 mm), solve exactly like the same counts stored as floats: the counts become floats before any
+    arithmetic touches them."""
+    from contactpetsc import load_scene
+    from contactpetsc.builders import build, hertz
+    from tests.helpers import to_toml
+
+    grid = build(hertz(16)).grid
+    counts = np.round((grid.x[:, None] ** 2 / 101.6 + grid.y[None, :] ** 2 / 203.2) / 2e-5)
+    assert 16000 < counts.max() < 32767
+    pressures = []
+    for dtype in (np.int16, np.uint16, float):
+        np.save(tmp_path / "heights.npy", counts.astype(dtype))
+        data = hertz(16, output={"directory": str(tmp_path / "out")})
+        data["geometry"] = {"type": "height_map", "file": "heights.npy", "scale": 2e-5}
+        (tmp_path / "scene.toml").write_text(to_toml(data))
+        pressures.append(solve(load_scene(str(tmp_path / "scene.toml"), comm=MPI.COMM_SELF),
+                               comm=MPI.COMM_SELF).pressure)
+    np.testing.assert_array_equal(pressures[0], pressures[2])
+    np.testing.assert_array_equal(pressures[1], pressures[2])

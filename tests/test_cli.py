@@ -160,13 +160,20 @@ def test_an_interrupted_run_stops_every_rank_with_a_message(tmp_path, ranks, nam
     command = [sys.executable, "-m", "contactpetsc", "run", str(scene), "--output", str(output)]
     if ranks:
         command = ["mpiexec", "-n", str(ranks), *command]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    for line in process.stdout:  # the solve has started: its first step is printed
-        if "step" in line:
-            break
-    time.sleep(0.3)
-    process.send_signal(getattr(signal, name))
-    _, stderr = process.communicate(timeout=120)
+    # in a session of its own, so that nothing of it outlives a failed test
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    try:
+        for line in process.stdout:  # the solve has started: its first step is printed
+            if "step" in line:
+                break
+        time.sleep(0.3)
+        process.send_signal(getattr(signal, name))
+        _, stderr = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
     # every rank exits 130; MPICH's mpiexec, itself signalled, returns 130 or 0 depending on when its
     # ranks end (not ours to decide)
     assert process.returncode in ((130,) if ranks is None else (130, 0)), stderr

@@ -67,10 +67,9 @@ class FFTInfluence(InfluenceOperator):
         if (self._data.row_start, self._data.row_count) != (layout.row_start, layout.row_count):
             raise RuntimeError("the transpose's row distribution differs from the layout's")
         self._serial = comm.Get_size() == 1
-        self._kernel_rows = None
         # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
         # either is stored as one real array.  Without a kernel (kernel=None) the operator is a padded
-        # transform pair for callers that bring their own tables (kernel_transform)
+        # transform pair (transform, transform_back, work) for callers with spectra of their own
         self._imaginary = kernel is not None and kernel.is_odd
         self.spectrum = self._kernel_spectrum() if kernel is not None else None
         other = share_buffers_with
@@ -104,28 +103,22 @@ class FFTInfluence(InfluenceOperator):
             return block
 
         cols_hat = np.empty((2 * nx, self._data.col_count), dtype=complex)
-        self.kernel_transform(rows, cols_hat)
-        self._kernel_rows = None  # built again only by a caller with tables of its own
+        self._table_transform(rows, cols_hat)
         if self.kernel.is_even:
             return np.ascontiguousarray(cols_hat.real)
         return np.ascontiguousarray(cols_hat.imag) if self._imaginary else cols_hat
 
-    def kernel_transform(self, rows, out):
+    def _table_transform(self, rows, out):
         """``out`` = the 2-D transform of a padded table, x-aligned columns of this rank. Collective.
 
         ``rows(first, offsets_x)`` returns the real rows ``first ..`` of the
         ``2 nx x 2 ny`` padded table whose x-offsets are ``offsets_x`` (the
         circular layout, :func:`_padded_offsets`); each rank makes its own
         rows a block at a time, transforms them along y and sends them on.
-        ``out``, complex ``(2 nx, col_count)``, may be the work buffer
-        (:attr:`work`): the subsurface stresses transform each kernel there
-        and multiply by the spectrum of the traction in place.
         """
         grid = self.grid
         nx, ny = grid.shape
-        if self._kernel_rows is None:
-            self._kernel_rows = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
-        padded = self._kernel_rows
+        padded = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
         if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
             raise RuntimeError("kernel and data spectra are distributed differently")
         offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]

@@ -128,7 +128,7 @@ class StressLayers:
             blocks = [rows[k_key][lo:lo + count] for k_key in keys]
             quarter_tables(groups, z, quarter.row_start + lo, count, ny, grid.patch_size_x, grid.patch_size_y,
                            out=blocks)
-            for (k, (px, py)), block in zip(keys, blocks):
+            for (_, (_, py)), block in zip(keys, blocks):
                 _sine_or_cosine(block, py, axis=1)
         return rows
 

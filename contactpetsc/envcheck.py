@@ -7,6 +7,7 @@ libraries mapped into this process after importing all of them.
 """
 import os
 import re
+import shutil
 
 from .allocator import DECISION as ALLOCATOR
 from .errors import EnvironmentCheckError
@@ -45,6 +46,29 @@ def loaded_mpi_libraries(maps="/proc/self/maps"):
     return loaded_libraries(_MPI_LIBRARY, maps)
 
 
+# each MPI's own launcher before the plain ``mpiexec``, which Debian's alternatives switch to whichever MPI
+# was installed last (installing Open MPI's packages points it away from a source stack's MPICH)
+LAUNCHERS = (("Open MPI", ("mpiexec.openmpi", "mpirun.openmpi")), ("MPICH", ("mpiexec.mpich", "mpiexec.hydra")))
+
+
+def mpi_launcher(library_version=None, environ=os.environ, which=shutil.which):
+    """The ``mpiexec`` of the MPI this process uses: ``CONTACTPETSC_MPIEXEC`` if set, else that MPI's own
+    launcher (:data:`LAUNCHERS`, found on ``PATH``), else ``mpiexec``."""
+    if environ.get("CONTACTPETSC_MPIEXEC"):
+        return environ["CONTACTPETSC_MPIEXEC"]
+    if library_version is None:
+        from mpi4py import MPI
+
+        library_version = MPI.Get_library_version()
+    for vendor, names in LAUNCHERS:
+        if vendor in library_version:
+            for name in names:
+                path = which(name)
+                if path:
+                    return path
+    return which("mpiexec") or "mpiexec"
+
+
 def environment_report():
     """Versions and the MPI check as a dict. Imports the whole stack."""
     import h5py
@@ -69,6 +93,7 @@ def environment_report():
         "petsc4py": petsc4py.__version__,
         "petsc": "{}.{}.{}".format(*PETSc.Sys.getVersion()),
         "mpi_library_version": MPI.Get_library_version().strip().splitlines()[0],
+        "mpi_launcher": mpi_launcher(MPI.Get_library_version()),
         "mpi_ranks": MPI.COMM_WORLD.Get_size(),
         "blas_threads": BLAS_THREADS,
         "allocator": ALLOCATOR,

@@ -20,7 +20,6 @@ the grid is refined, next to the error against Hertz on the same grids.
 import dataclasses
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -29,6 +28,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .builders import RIGID, build, flat_punch, hertz, roller, rough_heights, rough_surface
+from .envcheck import mpi_launcher
 from .errors import BlanketTooSmallError
 from .geometry import HeightMapGap, QuadraticGap
 from .grid import Grid
@@ -37,8 +37,6 @@ from .solver import solve
 
 COMM = MPI.COMM_SELF
 NOMINAL = 88960.0
-# the launcher of the two-rank cases (the MPI of this environment)
-MPIEXEC = os.environ.get("CONTACTPETSC_MPIEXEC", "mpiexec")
 
 
 def scene(n=16, ny=None, size_x=10.16, size_y=None, radius_x=50.8, radius_y=101.6, force=NOMINAL,
@@ -360,7 +358,7 @@ def case_two_ranks(kind):
     """The same scene on two ranks (mpiexec) against one: max pressure, approach and contact to 1e-10."""
     def run():
         alone = solve(TWO_RANK_SCENES[kind](), comm=COMM).summary
-        command = [MPIEXEC, "-n", "2", sys.executable, "-m", "contactpetsc.stability", kind]
+        command = [mpi_launcher(), "-n", "2", sys.executable, "-m", "contactpetsc.stability", kind]
         completed = subprocess.run(command, capture_output=True, text=True, timeout=600)
         if completed.returncode:
             return None, "", [f"two ranks failed: {completed.stderr[-300:]}"]

@@ -5,6 +5,11 @@ import numpy as np
 from mpi4py import MPI
 
 from contactpetsc import builders
+from contactpetsc.envcheck import mpi_launcher
+
+# the launcher of this environment's MPI for the tests that start jobs (not the plain mpiexec, which another
+# MPI's packages may have taken over)
+MPIEXEC = mpi_launcher()
 
 
 def _solver_table(extra_solver, **settings):

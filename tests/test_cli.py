@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from tests.helpers import small_scene_dict, to_toml
+from tests.helpers import MPIEXEC, small_scene_dict, to_toml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -14,7 +14,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def run(args, ranks=None, timeout=300):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
-        command = ["mpiexec", "-n", str(ranks), *command]
+        command = [MPIEXEC, "-n", str(ranks), *command]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
@@ -159,7 +159,7 @@ def test_an_interrupted_run_stops_every_rank_with_a_message(tmp_path, ranks, nam
     output = tmp_path / "out"
     command = [sys.executable, "-m", "contactpetsc", "run", str(scene), "--output", str(output)]
     if ranks:
-        command = ["mpiexec", "-n", str(ranks), *command]
+        command = [MPIEXEC, "-n", str(ranks), *command]
     # in a session of its own, so that nothing of it outlives a failed test
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)

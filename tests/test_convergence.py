@@ -8,6 +8,7 @@ import pytest
 from mpi4py import MPI
 
 from contactpetsc.convergence import study, triplet
+from tests.helpers import MPIEXEC
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -37,7 +38,7 @@ def test_triplet_says_when_it_is_not_in_the_asymptotic_range():
 def _run(args, ranks=None):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
-        command = ["mpiexec", "-n", str(ranks), *command]
+        command = [MPIEXEC, "-n", str(ranks), *command]
     return subprocess.run(command, capture_output=True, text=True, timeout=600)
 
 

@@ -55,3 +55,18 @@ def test_the_suite_counts_silent_wrong_answers_apart():
     assert stability.tally(rows) == (3, 1, 2, 1)
     assert stability.tally_line(rows) == "3 cases: 1 pass, 2 fail; silent wrong answers: 1"
     assert len(stability.cases(False)) >= 200
+
+
+def test_the_launcher_is_the_one_of_this_processs_mpi():
+    """The tests and the two-rank cases start jobs with the launcher of the MPI in use, not the plain mpiexec
+    that Debian's alternatives hand to whichever MPI was installed last (issue 16's trap)."""
+    from contactpetsc.envcheck import mpi_launcher
+
+    found = {"mpiexec.mpich": "/usr/bin/mpiexec.mpich", "mpiexec.openmpi": "/usr/bin/mpiexec.openmpi",
+             "mpiexec": "/usr/bin/mpiexec"}
+    which = found.get
+    assert mpi_launcher("MPICH Version: 4.0.2", {}, which) == "/usr/bin/mpiexec.mpich"
+    assert mpi_launcher("Open MPI v4.1.4, package: Debian", {}, which) == "/usr/bin/mpiexec.openmpi"
+    assert mpi_launcher("Intel(R) MPI Library 2021", {}, which) == "/usr/bin/mpiexec"
+    assert mpi_launcher("MPICH Version: 4.0.2", {"CONTACTPETSC_MPIEXEC": "/opt/x/mpiexec"}, which) == "/opt/x/mpiexec"
+    assert mpi_launcher("MPICH Version: 4.0.2", {}, {"mpiexec.hydra": "/h"}.get) == "/h"

@@ -325,15 +325,18 @@ def case_unit_system(unit):
     return f"unit of length {unit:g} mm", run
 
 
+def _dense_against_fft(make, tolerance):
+    """Solve ``make(operator)`` with the dense and the FFT operator: the dense result and the comparison."""
+    dense = solve(make("dense"), comm=COMM)
+    return dense, residual_checks(dense) + compare(dense, solve(make("fft"), comm=COMM), tolerance, "dense vs FFT")
+
+
 def case_full_contact(nx, ny):
     """A flat punch whose face is the blanket: every patch in contact; dense against FFT."""
     def run():
-        def punch(operator):
-            return build(flat_punch(nx, ny, length=4.0, width=4.0 * ny / nx, edge_elements="constant",
-                                    solver={"method": "active-set", "operator": operator}))
-
-        dense = solve(punch("dense"), comm=COMM)
-        problems = residual_checks(dense) + compare(dense, solve(punch("fft"), comm=COMM), 1e-10, "dense vs FFT")
+        dense, problems = _dense_against_fft(
+            lambda operator: build(flat_punch(nx, ny, length=4.0, width=4.0 * ny / nx, edge_elements="constant",
+                                              solver={"method": "active-set", "operator": operator})), 1e-10)
         if dense.summary["contact_patches"] != nx * ny:
             problems.append(f"{dense.summary['contact_patches']} of {nx * ny} patches in contact")
         return dense, f"{dense.summary['contact_patches']} of {nx * ny} patches in contact", problems
@@ -343,12 +346,9 @@ def case_full_contact(nx, ny):
 def case_roller_edges(slope, crown_radius):
     """A finite roller with singular edge elements (tilted, crowned): dense against FFT."""
     def run():
-        def one(operator):
-            return build(roller(16, 48, edge_elements="singular", slope=slope, crown_radius=crown_radius,
-                                solver={"method": "active-set", "operator": operator}))
-
-        dense = solve(one("dense"), comm=COMM)
-        problems = residual_checks(dense) + compare(dense, solve(one("fft"), comm=COMM), 1e-9, "dense vs FFT")
+        dense, problems = _dense_against_fft(
+            lambda operator: build(roller(16, 48, edge_elements="singular", slope=slope, crown_radius=crown_radius,
+                                          solver={"method": "active-set", "operator": operator})), 1e-9)
         return dense, f"{dense.summary['contact_patches']} patches in contact", problems
     crown = "" if math.isinf(crown_radius) else f", crown {crown_radius:g} mm"
     return f"roller singular ends, slope {slope:g}{crown}", run

@@ -304,6 +304,14 @@ def layer_fields(stress, arrays):
     return values
 
 
+def layer_bytes(grid, layout, comm):
+    """What a rank holds for the layers: the traction's spectrum and the work buffer (complex, padded), a
+    pass's quarter tables and one layer of six components."""
+    spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / comm.Get_size()
+    quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / comm.Get_size()
+    return spectra + quarters + 6 * 8 * layout.local_size
+
+
 def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None):
     """The subsurface summary block of ``scene.subsurface``; each layer's fields to ``writer``. Collective.
 
@@ -326,11 +334,8 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
     report = max(1, len(depths) // 8)
     if progress is not None:
         grid = scene.grid
-        # a rank: the traction's spectrum and the work buffer (complex, padded), one layer of six components
-        spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / comm.Get_size()
         progress(f"  subsurface: body {settings.body}, {len(depths)} layers to {settings.depth:g} mm on "
-                 f"{grid.nx} x {grid.ny} points, about {(spectra + 6 * 8 * layout.local_size) / 2 ** 20:.0f} MiB "
-                 f"a rank")
+                 f"{grid.nx} x {grid.ny} points, about {layer_bytes(grid, layout, comm) / 2 ** 20:.0f} MiB a rank")
     for k, z in enumerate(depths):
         stress = layers(float(z))
         values = layer_fields(stress, set(arrays) | set(name for name in tracked if name != "orthogonal_shear"))

@@ -266,13 +266,19 @@ def case_swapped(nx, ny, method):
     return f"axes swapped {nx}x{ny}, {method}", run
 
 
+def _reduced_against_whole(base, setting, tolerance, label):
+    """Solve ``base`` as the plan decides and with ``solver.<setting> = "none"``: the reduced result and the
+    comparison."""
+    reduced = solve(base, comm=COMM)
+    whole = solve(_replace_solver(base, **{setting: "none"}), comm=COMM)
+    return reduced, residual_checks(reduced) + compare(reduced, whole, tolerance, label)
+
+
 def case_symmetry(n, rigid2):
     """The symmetry-reduced dense solve against the whole blanket's."""
     def run():
         base = scene(n=n, method="active-set", operator="dense", rigid2=rigid2)
-        reduced = solve(base, comm=COMM)
-        whole = solve(_replace_solver(base, symmetry="none"), comm=COMM)
-        problems = residual_checks(reduced) + compare(reduced, whole, 1e-10, "symmetry reduced vs whole")
+        reduced, problems = _reduced_against_whole(base, "symmetry", 1e-10, "symmetry reduced vs whole")
         unknowns = (reduced.summary["symmetry"] or {}).get("unknowns", n * n)
         return reduced, f"{unknowns} unknowns of {n * n}", problems
     return f"symmetry {n}x{n}{', rigid body 2' if rigid2 else ''}", run
@@ -281,10 +287,7 @@ def case_symmetry(n, rigid2):
 def case_trimmed(n, size):
     """The solve trimmed to where contact is possible against the whole blanket's."""
     def run():
-        base = scene(n=n, size_x=size)
-        trimmed = solve(base, comm=COMM)
-        whole = solve(_replace_solver(base, trim="none"), comm=COMM)
-        problems = residual_checks(trimmed) + compare(trimmed, whole, 1e-9, "trimmed vs whole")
+        trimmed, problems = _reduced_against_whole(scene(n=n, size_x=size), "trim", 1e-9, "trimmed vs whole")
         patches = (trimmed.summary["trim"] or {}).get("patches", n * n)
         return trimmed, f"{patches} of {n * n} patches solved", problems
     return f"trimmed {n}x{n} on {size:g} mm", run

@@ -62,6 +62,12 @@ def output_mode():
     """How a multi-rank run writes its HDF5 file (for ``contactpetsc info``)."""
     if parallel_hdf5():
         return "parallel HDF5: every rank writes its rows of one file at once (h5py with MPI)"
+    import importlib.util
+
+    if importlib.util.find_spec("h5py._debian_h5py_mpi") is not None:
+        # Debian's h5py imports its MPI build only under a multi-rank launch
+        return ("this process: h5py's serial build; under a multi-rank launch Debian's h5py loads its MPI "
+                "build and every rank writes its rows of one file at once (parallel HDF5)")
     return "ranks take turns: each writes its rows of one file (h5py without MPI)"
 
 

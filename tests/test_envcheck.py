@@ -1,0 +1,86 @@
+"""The environment check (contactpetsc info): one MPI for every component, which stack, Open MPI as root."""
+import subprocess
+
+import pytest
+
+from contactpetsc import envcheck
+from contactpetsc.errors import EnvironmentCheckError
+
+OPEN_MPI_LDD = """\tlinux-vdso.so.1 (0x00007ffd)
+\tlibpetsc_real.so.3.18 => /opt/fake/lib/libpetsc_real.so.3.18 (0x00007f)
+\tlibmpi.so.40 => /opt/fake/lib/libmpi.so.40 (0x00007f)
+\tlibmpi_cxx.so.40 => /opt/fake/lib/libmpi_cxx.so.40 (0x00007f)
+\tlibmpi_mpifh.so.40 => /opt/fake/lib/libmpi_mpifh.so.40 (0x00007f)
+\tlibopen-pal.so.40 => /opt/fake/lib/libopen-pal.so.40 (0x00007f)
+"""
+MPICH_LDD = "\tlibmpich.so.12 => /opt/fake/lib/libmpich.so.12 (0x00007f)\n"
+
+
+def fake_ldd(stdout, returncode=0):
+    def run(command, **kwargs):
+        assert command[0] == "ldd"
+        return subprocess.CompletedProcess(command, returncode, stdout, "")
+    return run
+
+
+def test_open_mpi_bindings_are_not_a_second_mpi(tmp_path):
+    maps = tmp_path / "maps"
+    maps.write_text("".join(f"7f-7f r-xp 0 08:01 1 /usr/lib/x86_64-linux-gnu/{name}\n" for name in
+                            ("libmpi.so.40.30.4", "libmpi_cxx.so.40.30.1", "libmpi_mpifh.so.40.30.0",
+                             "libopen-pal.so.40")))
+    assert envcheck.loaded_mpi_libraries(str(maps)) == ["/usr/lib/x86_64-linux-gnu/libmpi.so.40.30.4"]
+    maps.write_text(maps.read_text() + "7f-7f r-xp 0 08:01 1 /opt/mpich/lib/libmpich.so.12\n")
+    assert len(envcheck.loaded_mpi_libraries(str(maps))) == 2
+
+
+def test_linked_mpi_is_read_from_ldd():
+    assert envcheck.linked_mpi_libraries("x.so", fake_ldd(OPEN_MPI_LDD)) == [
+        "/opt/fake/lib/libmpi.so.40"]
+    assert envcheck.linked_mpi_libraries("x.so", fake_ldd("\tlibc.so.6 => /lib/libc.so.6 (0x7f)\n")) == []
+    assert envcheck.linked_mpi_libraries("x.so", fake_ldd("", returncode=1)) is None
+
+    def missing(command, **kwargs):
+        raise FileNotFoundError("ldd")
+    assert envcheck.linked_mpi_libraries("x.so", missing) is None
+
+
+def test_components_on_two_mpis_fail_the_check_naming_each(monkeypatch):
+    report = {"mpi_of_mpi4py": "/usr/lib/x86_64-linux-gnu/libmpich.so.12",
+              "mpi_of_petsc": "/usr/lib/x86_64-linux-gnu/libmpi.so.40",
+              "mpi_of_h5py": "none (serial HDF5)", "mpi_of_mpi4py_fft": "through mpi4py",
+              "mpi_libraries_loaded": ["/usr/lib/x86_64-linux-gnu/libmpich.so.12"], "mpi4py_fft": "2.0.4"}
+    assert envcheck.distinct_mpis(report) == {"/usr/lib/x86_64-linux-gnu/libmpich.so.12": ["mpi4py"],
+                                              "/usr/lib/x86_64-linux-gnu/libmpi.so.40": ["petsc"]}
+    monkeypatch.setattr(envcheck, "environment_report", lambda: dict(report))
+    with pytest.raises(EnvironmentCheckError) as error:
+        envcheck.check_environment()
+    message = str(error.value)
+    assert "mpi4py -> /usr/lib/x86_64-linux-gnu/libmpich.so.12" in message
+    assert "petsc -> /usr/lib/x86_64-linux-gnu/libmpi.so.40" in message
+    report["mpi_of_petsc"] = report["mpi_of_mpi4py"]
+    assert envcheck.check_environment()["mpi_of_petsc"] == report["mpi_of_mpi4py"]
+
+
+def test_this_environment_links_one_mpi_and_names_its_stack():
+    report = envcheck.check_environment()
+    assert len(envcheck.distinct_mpis(report)) == 1, report
+    assert report["mpi_of_mpi4py"] == report["mpi_of_petsc"], report
+    assert report["stack"], report
+
+
+def test_open_mpi_as_root_says_whether_it_may_run():
+    version = "Open MPI v4.1.4, package: Debian OpenMPI"
+    allowed = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+    assert "are set" in envcheck.root_note(version, allowed, uid=0)
+    note = envcheck.root_note(version, {"OMPI_ALLOW_RUN_AS_ROOT": "1"}, uid=0)
+    assert "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM" in note and "refuses root" in note
+    assert envcheck.root_note(version, {}, uid=1000) is None
+    assert envcheck.root_note("MPICH Version: 4.0.2", {}, uid=0) is None
+
+
+def test_jobs_start_with_pythons_environment(monkeypatch):
+    monkeypatch.setenv("CONTACTPETSC_PROBE", "1")
+    environment = envcheck.launch_environment()
+    assert environment["CONTACTPETSC_PROBE"] == "1"
+    environment["CONTACTPETSC_PROBE"] = "2"  # a copy
+    assert envcheck.launch_environment()["CONTACTPETSC_PROBE"] == "1"

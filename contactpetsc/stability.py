@@ -28,7 +28,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .builders import RIGID, build, flat_punch, hertz, roller, rough_heights, rough_surface
-from .envcheck import mpi_launcher
+from .envcheck import launch_environment, mpi_launcher
 from .errors import BlanketTooSmallError
 from .geometry import HeightMapGap, QuadraticGap
 from .grid import Grid
@@ -362,7 +362,7 @@ def case_two_ranks(kind):
     def run():
         alone = solve(TWO_RANK_SCENES[kind](), comm=COMM).summary
         command = [mpi_launcher(), "-n", "2", sys.executable, "-m", "contactpetsc.stability", kind]
-        completed = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        completed = subprocess.run(command, capture_output=True, text=True, timeout=600, env=launch_environment())
         if completed.returncode:
             return None, "", [f"two ranks failed: {completed.stderr[-300:]}"]
         many = json.loads(completed.stdout.strip().splitlines()[-1])

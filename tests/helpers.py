@@ -5,11 +5,20 @@ import numpy as np
 from mpi4py import MPI
 
 from contactpetsc import builders
-from contactpetsc.envcheck import mpi_launcher
+from contactpetsc.envcheck import launch_environment, mpi_launcher
 
 # the launcher of this environment's MPI for the tests that start jobs (not the plain mpiexec, which another
 # MPI's packages may have taken over)
 MPIEXEC = mpi_launcher()
+# Open MPI's launcher starts no more ranks than there are cores unless told to (the 4-rank runs on 2 cores)
+OVERSUBSCRIBE = ["--oversubscribe"] if "Open MPI" in MPI.Get_library_version() else []
+# every job the tests start gets Python's environment, not what MPI_Init left in the C one (launch_environment)
+LAUNCH = {"env": launch_environment()}
+
+
+def mpiexec(ranks):
+    """The command prefix that starts ``ranks`` ranks of this environment's MPI."""
+    return [MPIEXEC, *OVERSUBSCRIBE, "-n", str(ranks)]
 
 
 def _solver_table(extra_solver, **settings):

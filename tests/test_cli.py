@@ -5,8 +5,9 @@ import subprocess
 import sys
 
 import pytest
+from mpi4py import MPI
 
-from tests.helpers import MPIEXEC, small_scene_dict, to_toml
+from tests.helpers import LAUNCH, mpiexec, small_scene_dict, to_toml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -14,8 +15,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def run(args, ranks=None, timeout=300):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
-        command = [MPIEXEC, "-n", str(ranks), *command]
-    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+        command = [*mpiexec(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, **LAUNCH)
 
 
 def test_info_reports_one_mpi_library():
@@ -159,24 +160,30 @@ def test_an_interrupted_run_stops_every_rank_with_a_message(tmp_path, ranks, nam
     output = tmp_path / "out"
     command = [sys.executable, "-m", "contactpetsc", "run", str(scene), "--output", str(output)]
     if ranks:
-        command = [MPIEXEC, "-n", str(ranks), *command]
+        command = [*mpiexec(ranks), *command]
+    open_mpi = bool(ranks) and "Open MPI" in MPI.Get_library_version()
     # in a session of its own, so that nothing of it outlives a failed test
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **LAUNCH,
                                start_new_session=True)
     try:
         for line in process.stdout:  # the solve has started: its first step is printed
             if "step" in line:
                 break
         time.sleep(0.3)
-        process.send_signal(getattr(signal, name))
+        if open_mpi:
+            # a terminal's Ctrl-C goes to the whole foreground group; Open MPI's mpiexec stops the job by
+            # sending its ranks SIGTERM (then SIGKILL after a second) and returns 1
+            os.killpg(process.pid, getattr(signal, name))
+        else:
+            process.send_signal(getattr(signal, name))
         _, stderr = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
     # every rank exits 130; MPICH's mpiexec, itself signalled, returns 130 or 0 depending on when its
-    # ranks end (not ours to decide)
-    assert process.returncode in ((130,) if ranks is None else (130, 0)), stderr
-    assert stderr.count(f"contactpetsc: interrupted ({name})") == 1, stderr
+    # ranks end (not ours to decide), Open MPI's 1
+    assert process.returncode in ((130,) if ranks is None else (1,) if open_mpi else (130, 0)), stderr
+    assert stderr.count(f"contactpetsc: interrupted ({'SIGTERM' if open_mpi else name})") == 1, stderr
     assert "Traceback" not in stderr and "internal error" not in stderr, stderr
     assert not output.exists() or os.listdir(output) == []

@@ -8,7 +8,7 @@ import pytest
 from mpi4py import MPI
 
 from contactpetsc.convergence import study, triplet
-from tests.helpers import MPIEXEC
+from tests.helpers import LAUNCH, mpiexec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -38,8 +38,8 @@ def test_triplet_says_when_it_is_not_in_the_asymptotic_range():
 def _run(args, ranks=None):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
-        command = [MPIEXEC, "-n", str(ranks), *command]
-    return subprocess.run(command, capture_output=True, text=True, timeout=600)
+        command = [*mpiexec(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=600, **LAUNCH)
 
 
 def test_converge_hertz_four_levels(tmp_path):

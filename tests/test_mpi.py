@@ -5,16 +5,16 @@ import sys
 
 import pytest
 
-from tests.helpers import MPIEXEC
+from tests.helpers import LAUNCH, mpiexec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.mark.parametrize("ranks", [2, 4])
 def test_mpi_suite(ranks):
-    command = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "pytest", "-q", "-x",
+    command = [*mpiexec(ranks), sys.executable, "-m", "pytest", "-q", "-x",
                "-p", "no:cacheprovider", os.path.join(ROOT, "tests", "mpi")]
-    completed = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    completed = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=ROOT, **LAUNCH)
     output = completed.stdout + completed.stderr
     assert completed.returncode == 0, output[-5000:]
     assert output.count(" passed") >= ranks, output[-2000:]
@@ -33,7 +33,7 @@ def test_one_blas_thread_per_rank_unless_the_user_says(user_setting):
                 "values = MPI.COMM_WORLD.gather(f\"{os.environ.get('OPENBLAS_NUM_THREADS')} "
                 "{os.environ.get('OMP_NUM_THREADS')}\"); "
                 "MPI.COMM_WORLD.Get_rank() == 0 and print('|'.join(values))")
-    completed = subprocess.run([MPIEXEC, "-n", "2", sys.executable, "-c", gathered], capture_output=True,
+    completed = subprocess.run([*mpiexec(2), sys.executable, "-c", gathered], capture_output=True,
                                text=True, timeout=120, cwd=ROOT, env=env)
     assert completed.returncode == 0, completed.stderr[-2000:]
     expected = "3 None" if user_setting else "1 1"

@@ -12,7 +12,7 @@ from mpi4py import MPI
 from contactpetsc.errors import SceneError
 from contactpetsc.scene import load_scene
 from contactpetsc.solver import solve
-from tests.helpers import MPIEXEC, small_scene_dict, to_toml
+from tests.helpers import LAUNCH, mpiexec, small_scene_dict, to_toml
 
 TIMEOUT = 120
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -180,8 +180,8 @@ def write_bad_scene(directory, change):
 def run_cli(args, ranks=None, cwd=None):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
-        command = [MPIEXEC, "-n", str(ranks), *command]
-    return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd)
+        command = [*mpiexec(ranks), *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd, **LAUNCH)
 
 
 def test_bad_fields_cover_every_table_of_the_scene_format():

@@ -41,7 +41,7 @@ def _petsc_library():
     """The PETSc library that petsc4py loaded (found in the process's maps)."""
     from ..envcheck import loaded_libraries
 
-    paths = loaded_libraries(r"^libpetsc\.(so|dylib)")
+    paths = loaded_libraries(r"^libpetsc(_[A-Za-z0-9]+)*\.(so|dylib)")  # Debian: libpetsc_real.so
     return ctypes.CDLL(paths[0]) if paths else None
 
 

@@ -90,15 +90,29 @@ class Result:
         return self.layout.allgather(self.comm, np.asarray(self.fields[name], dtype=float))
 
 
+# relative closeness to the largest value below which two values are a tie (_extreme_location)
+TIE = 1e-12
+
+
 def _extreme_location(comm, values, x, y):
-    """Largest value and its (x, y) over all ranks; ties go to the lowest rank."""
-    if values.size:
-        index = np.unravel_index(int(np.argmax(values)), values.shape)
-        local = (float(values[index]), -comm.Get_rank(), float(x[index[0]]), float(y[index[1]]))
-    else:
-        local = (-math.inf, -comm.Get_rank(), math.nan, math.nan)
-    best = max(comm.allgather(local))
-    return best[0], best[2], best[3]
+    """Largest value and its (x, y) over all ranks.
+
+    Values within :data:`TIE` (relative) of the largest are ties (the mirror
+    points of a symmetric scene, equal but for round-off): the first of them
+    in the global row-major order is taken, so that the location does not
+    depend on the last bits of the sums (another BLAS, FFT or rank count).
+    """
+    top = comm.allreduce(float(np.max(values, initial=-math.inf)), op=MPI.MAX)
+    location, size = None, comm.Get_size()
+    if values.size and math.isfinite(top):
+        candidates = np.flatnonzero(values >= top - TIE * abs(top))
+        if candidates.size:
+            index = np.unravel_index(int(candidates[0]), values.shape)
+            location = (float(x[index[0]]), float(y[index[1]]))
+    # the ranks hold consecutive rows: the lowest rank with a tie holds the first
+    rank = comm.allreduce(comm.Get_rank() if location is not None else size, op=MPI.MIN)
+    location = comm.bcast(location, root=rank if rank < size else 0) or (math.nan, math.nan)
+    return top, location[0], location[1]
 
 
 def _extent(comm, coordinates):

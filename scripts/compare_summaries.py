@@ -13,18 +13,41 @@ leaves (method names, flags) must be equal.  A leaf that only the new run has
 is listed, not a failure; one that it lacks is.  Exit 1 on any mismatch.
 Runs on one process (``MPI.COMM_SELF``) so that the numbers do not depend on
 the rank count; ``tests/mpi`` checks that.
+
+Between two stacks (``scripts/with-env``: the distribution's PETSc 3.18,
+numpy 1.24 and Open MPI against the source build; ``.ci/run`` compares them
+at ``--rtol 1e-10``) the last bits of every sum differ, so two kinds of leaf
+are compared for what they are:
+
+* relative errors against an exact solution (``error_*``: ``(v - exact) /
+  exact``, a difference of nearly equal numbers) match when they differ by
+  at most ``--rtol`` in absolute terms, which is what ``v`` agreeing to
+  ``--rtol`` relative means;
+* convergence diagnostics (:data:`DIAGNOSTICS`: iteration and matvec counts,
+  residuals below the solve's tolerance, the checks' measured values, the
+  stress intensity's extrapolation error estimate, a difference of grids)
+  say how far an iteration went, not what it found: their differences are
+  listed, not counted.  The checks' verdicts (``checks.*.passed``) are
+  compared like every other leaf.
 """
 import argparse
 import glob
 import json
 import math
 import os
+import re
 import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # leaves that are measurements of the run, not results
 SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "versions", "warnings")
+# leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
+DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate"
+                         r"|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)"
+                         r"|checks\.\w+\.value)(\[\d+\])*$")
+# relative errors against an exact solution: compared in absolute terms (module doc)
+RELATIVE_ERRORS = re.compile(r"(^|\.)error_\w+(\[\d+\])*$")
 
 
 def flatten(value, prefix=""):
@@ -62,7 +85,7 @@ def solve_configs(pattern, report):
     return summaries
 
 
-def matches(old, new, rtol, floor):
+def matches(old, new, rtol, floor, key=""):
     numbers = (int, float)
     if isinstance(old, bool) or isinstance(new, bool) or not (isinstance(old, numbers) and isinstance(new, numbers)):
         return old == new
@@ -70,12 +93,14 @@ def matches(old, new, rtol, floor):
         return math.isnan(old) and math.isnan(new)
     if abs(old) < floor and abs(new) < floor:
         return True
+    if RELATIVE_ERRORS.search(key):
+        return abs(old - new) <= rtol
     return abs(old - new) <= rtol * max(abs(old), abs(new))
 
 
 def compare(saved, current, rtol, floor, report):
     """Report every difference; returns the number of mismatches."""
-    mismatches = 0
+    mismatches, diagnostics = 0, 0
     for name in sorted(set(saved) | set(current)):
         if name not in current or name not in saved:
             report(f"{name}: only in the {'saved' if name in saved else 'current'} run")
@@ -87,17 +112,21 @@ def compare(saved, current, rtol, floor, report):
             if key not in new:
                 report(f"{name}: {key} is missing")
                 mismatches += 1
-            elif not matches(old[key], new[key], rtol, floor):
-                report(f"{name}: {key} was {old[key]!r}, now {new[key]!r}")
-                mismatches += 1
+            elif not matches(old[key], new[key], rtol, floor, key):
+                diagnostic = bool(DIAGNOSTICS.search(key))
+                report(f"{name}: {key} was {old[key]!r}, now {new[key]!r}" + (" (a diagnostic)" if diagnostic else ""))
+                mismatches += not diagnostic
+                diagnostics += diagnostic
             else:
                 compared += 1
                 size = max(abs(old[key]), abs(new[key])) if isinstance(old[key], float) else 0.0
-                if isinstance(new[key], float) and size >= floor:
+                if isinstance(new[key], float) and size >= floor and not RELATIVE_ERRORS.search(key):
                     worst = max(worst, abs(old[key] - new[key]) / size)
         added = sorted(set(new) - set(old))
         report(f"{name}: {compared} of {len(old)} values match (largest relative difference {worst:.1e})"
                + (f"; new: {', '.join(sorted({key.split('.')[0].split('[')[0] for key in added}))}" if added else ""))
+    if diagnostics:
+        report(f"{diagnostics} convergence diagnostics differ (listed, not mismatches)")
     return mismatches
 
 

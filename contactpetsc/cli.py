@@ -263,6 +263,7 @@ def _study_table(document):
 
 def _info(args, comm):
     from .envcheck import check_environment, environment_report
+    from .errors import EnvironmentCheckError
 
     try:
         report = check_environment()
@@ -278,7 +279,7 @@ def _info(args, comm):
             for key, value in report.items():
                 print(f"{key:22s} {value}")
             print("environment check: " + ("ok (one MPI library)" if ok else "FAILED"))
-    return 0 if ok else 5
+    return 0 if ok else EnvironmentCheckError.exit_code
 
 
 def _agree_and_exit(comm, code, message, trace=None, label="error"):
@@ -323,10 +324,30 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args, petsc_args = _split_petsc_options(argv)
     args.petsc_args = petsc_args
-    import petsc4py
+    if args.command == "info":
+        # before anything is loaded: a process with two MPIs may crash in PETSc's initialisation
+        from .envcheck import component_mpi, linked_check
+        from .errors import EnvironmentCheckError
 
-    petsc4py.init([sys.argv[0]] + petsc_args)
-    from mpi4py import MPI
+        linked = component_mpi()
+        message = linked_check(linked)
+        if message:
+            for key, value in linked.items():
+                print(f"{key:22s} {value}")
+            sys.stderr.write(f"contactpetsc: environment check FAILED: {message}\n")
+            return EnvironmentCheckError.exit_code
+    try:
+        import petsc4py
+
+        petsc4py.init([sys.argv[0]] + petsc_args)
+        from mpi4py import MPI
+    except Exception as error:  # a broken stack (another numpy's ABI, a missing library): no MPI to agree over
+        sys.stderr.write(f"contactpetsc: the PETSc stack does not load in {sys.prefix}: "
+                         f"{type(error).__name__}: {error}; rebuild it with scripts/with-env "
+                         f"(README, 'Installation')\n")
+        from .errors import EnvironmentCheckError
+
+        return EnvironmentCheckError.exit_code
 
     from .errors import ContactPetscError
 

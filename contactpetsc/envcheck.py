@@ -99,17 +99,19 @@ def _extension(package, pattern):
 
 def component_mpi(run=subprocess.run):
     """``{component: MPI library}`` of the stack's compiled parts: the real path of the MPI core library
-    each links, ``none`` (serial h5py), ``through mpi4py`` (mpi4py-fft), or ``unknown``."""
-    from mpi4py import MPI
-    from petsc4py import PETSc
+    each links, ``none`` (serial h5py), ``through mpi4py`` (mpi4py-fft), or ``unknown``.
 
+    Read from the extension modules' files without importing them: a process that loads two MPIs may
+    crash in PETSc's initialisation before any check could speak.
+    """
     def linked(path):
         libraries = linked_mpi_libraries(path, run) if path else None
         if libraries is None:
             return "unknown"
         return ", ".join(libraries) or "none"
 
-    report = {"mpi4py": linked(MPI.__file__), "petsc": linked(PETSc.__file__)}
+    report = {"mpi4py": linked(_extension("mpi4py", "MPI*.so")),
+              "petsc": linked(_extension("petsc4py", "lib/PETSc*.so") or _extension("petsc4py", "lib/*/PETSc*.so"))}
     # Debian's h5py holds a serial and an MPI build and imports the MPI one under a multi-rank launch
     # (its defs module declares all of HDF5: it links the HDF5 library, and that library the MPI)
     h5_mpi = _extension("h5py._debian_h5py_mpi", "defs*.so")
@@ -119,7 +121,18 @@ def component_mpi(run=subprocess.run):
         status = linked(_extension("h5py", "defs*.so"))
         report["h5py"] = "none (serial HDF5)" if status == "none" else status
     report["mpi4py_fft"] = "through mpi4py (its FFTW extension links no MPI)"
-    return report
+    return {f"mpi_of_{component}": library for component, library in report.items()}
+
+
+def linked_check(report):
+    """The message of components that link different MPI libraries (``report``: :func:`component_mpi`'s),
+    or None."""
+    linked = distinct_mpis(report)
+    if len(linked) < 2:
+        return None
+    return ("the components link different MPI libraries, two of which would be loaded in one process: "
+            + "; ".join(f"{', '.join(components)} -> {library}" for library, components in linked.items())
+            + "; use one stack's environment (scripts/with-env, CONTACTPETSC_STACK; README, 'Installation')")
 
 
 def stack():
@@ -222,8 +235,7 @@ def environment_report():
     note = root_note(MPI.Get_library_version())
     if note:
         report["mpi_root"] = note
-    for component, library in component_mpi().items():
-        report[f"mpi_of_{component}"] = library
+    report.update(component_mpi())
     report["mpi_libraries_loaded"] = loaded_mpi_libraries()
     return report
 
@@ -241,12 +253,9 @@ def distinct_mpis(report):
 def check_environment():
     """Raise :class:`EnvironmentCheckError` unless exactly one MPI library is loaded."""
     report = environment_report()
-    linked = distinct_mpis(report)
-    if len(linked) > 1:
-        raise EnvironmentCheckError(
-            "the components link different MPI libraries, two of which would be loaded in one process: "
-            + "; ".join(f"{', '.join(components)} -> {library}" for library, components in linked.items())
-            + "; use one stack's environment (scripts/with-env, CONTACTPETSC_STACK; README, 'Installation')")
+    message = linked_check(report)
+    if message:
+        raise EnvironmentCheckError(message)
     libraries = report["mpi_libraries_loaded"]
     if libraries is not None and len(libraries) != 1:
         raise EnvironmentCheckError(

@@ -84,3 +84,39 @@ def test_jobs_start_with_pythons_environment(monkeypatch):
     assert environment["CONTACTPETSC_PROBE"] == "1"
     environment["CONTACTPETSC_PROBE"] = "2"  # a copy
     assert envcheck.launch_environment()["CONTACTPETSC_PROBE"] == "1"
+
+
+def test_a_stack_that_does_not_load_is_one_clear_message(tmp_path):
+    """A petsc4py that fails to import (another numpy's ABI, say) is exit 5 with one line, no traceback."""
+    import os
+    import sys
+
+    package = tmp_path / "petsc4py"
+    package.mkdir()
+    (package / "__init__.py").write_text(
+        "raise ValueError('numpy.dtype size changed, may indicate binary incompatibility')\n")
+    environment = dict(os.environ, PYTHONPATH=str(tmp_path))
+    completed = subprocess.run([sys.executable, "-m", "contactpetsc", "info"], capture_output=True, text=True,
+                               timeout=120, env=environment)
+    assert completed.returncode == 5, completed.stderr
+    assert "Traceback" not in completed.stderr, completed.stderr
+    assert completed.stderr.count("contactpetsc: the PETSc stack does not load") == 1, completed.stderr
+    assert "numpy.dtype size changed" in completed.stderr and "scripts/with-env" in completed.stderr
+
+
+def test_info_refuses_two_mpis_before_loading_either(monkeypatch, capsys):
+    """Two MPIs in one process may crash PETSc's initialisation: info reads the links first and stops."""
+    from contactpetsc import cli
+
+    mixed = {"mpi_of_mpi4py": "/opt/mpich/lib/libmpich.so.12", "mpi_of_petsc": "/usr/lib/libmpi.so.40",
+             "mpi_of_h5py": "none (serial HDF5)", "mpi_of_mpi4py_fft": "through mpi4py"}
+    monkeypatch.setattr(envcheck, "component_mpi", lambda: dict(mixed))
+
+    def loaded(*args):
+        raise AssertionError("petsc4py.init must not be reached")
+    monkeypatch.setattr("petsc4py.init", loaded)
+    assert cli.main(["info"]) == 5
+    captured = capsys.readouterr()
+    assert "mpi4py -> /opt/mpich/lib/libmpich.so.12" in captured.err
+    assert "petsc -> /usr/lib/libmpi.so.40" in captured.err
+    assert "mpi_of_petsc" in captured.out

@@ -156,10 +156,15 @@ class StressLayers:
             _times(work[:nx + 1], load[:nx + 1], spectrum, phase)
             _times(work[nx + 1:], load[nx + 1:], spectrum[nx - 1:0:-1], phase * px)
             return
-        work[...] = 0.0
+        # each part (real, imaginary) is written by its first class and added to by the others: no zeroing
+        written = set()
         for spectrum, phase, px in parts:
-            _add(work[:nx + 1], spectrum, phase)
-            _add(work[nx + 1:], spectrum[nx - 1:0:-1], phase * px)
+            first = (phase.imag == 0.0) not in written
+            written.add(phase.imag == 0.0)
+            _add(work[:nx + 1], spectrum, phase, first)
+            _add(work[nx + 1:], spectrum[nx - 1:0:-1], phase * px, first)
+        for real in {True, False} - written:
+            (work.real if real else work.imag)[...] = 0.0
         work *= load
 
 
@@ -208,11 +213,14 @@ def _times(out, load, values, phase):
     np.multiply(load.real, sign * values, out=out.imag)
 
 
-def _add(out, values, phase):
-    """``out += phase * values`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i."""
+def _add(out, values, phase, first=False):
+    """``out += phase * values`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i; ``first``:
+    ``out``'s part that the phase names (real or imaginary) is set, not added to."""
     part = out.real if phase.imag == 0.0 else out.imag
     sign = phase.real if phase.imag == 0.0 else phase.imag
-    if sign > 0:
+    if first:
+        np.multiply(values, sign, out=part)
+    elif sign > 0:
         np.add(part, values, out=part)
     else:
         np.subtract(part, values, out=part)

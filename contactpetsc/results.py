@@ -90,29 +90,35 @@ class Result:
         return self.layout.allgather(self.comm, np.asarray(self.fields[name], dtype=float))
 
 
-# relative closeness to the largest value below which two values are a tie (_extreme_location)
-TIE = 1e-12
+# relative closeness to the largest value below which two values are a tie (_extreme_location): the mirror
+# points of a symmetric roller solved to rtol 1e-12 differed by more than 1e-12; 1e-9 is below any solve's accuracy
+TIE = 1e-9
 
 
-def _extreme_location(comm, values, x, y):
+def _extreme_location(comm, values, x, y, near=None):
     """Largest value and its (x, y) over all ranks.
 
     Values within :data:`TIE` (relative) of the largest are ties (the mirror
     points of a symmetric scene, equal but for round-off): the first of them
-    in the global row-major order is taken, so that the location does not
+    in the global row-major order is taken, or with ``near = (x, y)`` the one
+    nearest to that point (then the first), so that the location does not
     depend on the last bits of the sums (another BLAS, FFT or rank count).
     """
     top = comm.allreduce(float(np.max(values, initial=-math.inf)), op=MPI.MAX)
-    location, size = None, comm.Get_size()
+    best = (math.inf, comm.Get_size(), math.nan, math.nan)  # (distance, rank, x, y): the smallest wins
     if values.size and math.isfinite(top):
-        candidates = np.flatnonzero(values >= top - TIE * abs(top))
-        if candidates.size:
-            index = np.unravel_index(int(candidates[0]), values.shape)
-            location = (float(x[index[0]]), float(y[index[1]]))
-    # the ranks hold consecutive rows: the lowest rank with a tie holds the first
-    rank = comm.allreduce(comm.Get_rank() if location is not None else size, op=MPI.MIN)
-    location = comm.bcast(location, root=rank if rank < size else 0) or (math.nan, math.nan)
-    return top, location[0], location[1]
+        rows, cols = np.nonzero(values >= top - TIE * abs(top))
+        if rows.size:
+            k = 0
+            distance = 0.0
+            if near is not None:
+                squared = (x[rows] - near[0]) ** 2 + (y[cols] - near[1]) ** 2
+                k = int(np.argmin(squared))  # the first of the nearest (row-major order)
+                distance = float(squared[k])
+            best = (distance, comm.Get_rank(), float(x[rows[k]]), float(y[cols[k]]))
+    # the ranks hold consecutive rows: among equally near ties the lowest rank's is the first
+    best = min(comm.allgather(best))
+    return top, best[2], best[3]
 
 
 def _extent(comm, coordinates):
@@ -348,11 +354,21 @@ def add_friction(result, kernel, frictionless=None):
             "frictionless_max_pressure_location": reference["max_pressure_location"],
             "frictionless_pressure_centre": reference["pressure_centre"],
             "frictionless_approach": reference["approach"],
+            # from the frictionless maximum nearest to this one (a symmetric frictionless maximum is a tie
+            # of mirror points, and its reported location only the first of them)
             "max_pressure_shift": [a - b for a, b in zip(summary["max_pressure_location"],
-                                                          reference["max_pressure_location"])],
+                                                          _nearest_maximum(frictionless, summary))],
             "pressure_centre_shift": [a - b for a, b in zip(summary["pressure_centre"],
                                                              reference["pressure_centre"])],
         })
+
+
+def _nearest_maximum(frictionless, summary):
+    """The location of the frictionless result's largest pressure (of its ties) nearest to this summary's."""
+    _, x, y = _extreme_location(frictionless.comm, frictionless.fields["pressure"],
+                                frictionless.layout.local_x(), frictionless.grid.y,
+                                near=summary["max_pressure_location"])
+    return [x, y]
 
 
 def edge_intensity(unknown, y, half_length):

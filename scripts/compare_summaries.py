@@ -25,7 +25,8 @@ are compared for what they are:
   ``--rtol`` relative means;
 * convergence diagnostics (:data:`DIAGNOSTICS`: iteration and matvec counts,
   residuals below the solve's tolerance, the checks' measured values, the
-  stress intensity's extrapolation error estimate, a difference of grids)
+  stress intensity's extrapolation error estimate and observed order,
+  made of differences of grids)
   say how far an iteration went, not what it found: their differences are
   listed, not counted.  The checks' verdicts (``checks.*.passed``) are
   compared like every other leaf.
@@ -43,7 +44,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # leaves that are measurements of the run, not results
 SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "versions", "warnings")
 # leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
-DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate"
+DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate|observed_order\w*"
                          r"|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)"
                          r"|checks\.\w+\.value)(\[\d+\])*$")
 # relative errors against an exact solution: compared in absolute terms (module doc)
@@ -110,8 +111,10 @@ def compare(saved, current, rtol, floor, report):
         worst, compared = 0.0, 0
         for key in sorted(old):
             if key not in new:
-                report(f"{name}: {key} is missing")
-                mismatches += 1
+                diagnostic = bool(DIAGNOSTICS.search(key))
+                report(f"{name}: {key} is missing" + (" (a diagnostic)" if diagnostic else ""))
+                mismatches += not diagnostic
+                diagnostics += diagnostic
             elif not matches(old[key], new[key], rtol, floor, key):
                 diagnostic = bool(DIAGNOSTICS.search(key))
                 report(f"{name}: {key} was {old[key]!r}, now {new[key]!r}" + (" (a diagnostic)" if diagnostic else ""))

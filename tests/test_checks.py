@@ -1,4 +1,5 @@
 """The checks of a solved state (issue 15): each reported in the summary, each failure an error naming it."""
+import numpy as np
 import pytest
 from mpi4py import MPI
 
@@ -47,3 +48,22 @@ def test_the_drop_only_fallback_above_the_tolerance_is_a_warning():
     checks = final_checks(summary, settings, fallback_used=True)
     assert checks["penetration"]["passed"] and not checks["fallback_penetration"]["passed"]
     assert final_checks(dict(GOOD), settings, fallback_used=True)["fallback_penetration"]["passed"]
+
+
+def test_a_tied_maximum_is_located_by_a_rule_not_by_round_off():
+    """Mirror points equal but for round-off (a symmetric scene): the first in row-major order, whichever
+    is larger in the last bits; with ``near`` the tie nearest to that point; a real maximum wins."""
+    from mpi4py import MPI
+
+    from contactpetsc.results import TIE, _extreme_location
+
+    x, y = np.array([-1.5, -0.5, 0.5, 1.5]), np.array([-1.0, 0.0, 1.0])
+    for bump in (1.0, -1.0):
+        values = np.zeros((4, 3))
+        values[1, 0] = values[2, 2] = 100.0
+        values[2, 2] += bump * 1e-3 * TIE * 100.0  # either mirror point larger by round-off
+        top, at_x, at_y = _extreme_location(MPI.COMM_SELF, values, x, y)
+        assert (at_x, at_y) == (-0.5, -1.0) and top == values.max()
+        assert _extreme_location(MPI.COMM_SELF, values, x, y, near=(1.0, 1.0))[1:] == (0.5, 1.0)
+    values[2, 2] = 100.0 * (1.0 + 10.0 * TIE)  # larger than the tolerance: the maximum itself
+    assert _extreme_location(MPI.COMM_SELF, values, x, y)[1:] == (0.5, 1.0)

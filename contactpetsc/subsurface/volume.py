@@ -207,10 +207,11 @@ def _times(out, load, values, phase):
     if phase.imag == 0.0:
         np.multiply(load, values if phase.real > 0 else -values, out=out)
         return
-    # i (a + i b) = -b + i a
-    sign = 1.0 if phase.imag > 0 else -1.0
-    np.multiply(load.imag, -sign * values, out=out.real)
-    np.multiply(load.real, sign * values, out=out.imag)
+    # i (a + i b) = -b + i a, -i (a + i b) = b - i a: the products, then the sign of one part (no temporaries)
+    np.multiply(load.imag, values, out=out.real)
+    np.multiply(load.real, values, out=out.imag)
+    negated = out.real if phase.imag > 0 else out.imag
+    np.negative(negated, out=negated)
 
 
 def _add(out, values, phase, first=False):

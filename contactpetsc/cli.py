@@ -12,6 +12,8 @@ import sys
 import time
 import traceback
 
+from .errors import EnvironmentCheckError
+
 EXIT_INTERRUPTED = 130
 # how long ranks wait for each other in the error handler before aborting
 ERROR_AGREEMENT_SECONDS = 15.0
@@ -263,7 +265,6 @@ def _study_table(document):
 
 def _info(args, comm):
     from .envcheck import check_environment, environment_report
-    from .errors import EnvironmentCheckError
 
     try:
         report = check_environment()
@@ -320,22 +321,26 @@ def _stopped(comm):
                            label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})")
 
 
+def _two_mpis_linked():
+    """Whether the components link two MPIs (reported): checked before anything is loaded, since such a
+    process may crash in PETSc's initialisation."""
+    from .envcheck import component_mpi, linked_check
+
+    linked = component_mpi()
+    message = linked_check(linked)
+    if message:
+        for key, value in linked.items():
+            print(f"{key:22s} {value}")
+        sys.stderr.write(f"contactpetsc: environment check FAILED: {message}\n")
+    return message is not None
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args, petsc_args = _split_petsc_options(argv)
     args.petsc_args = petsc_args
-    if args.command == "info":
-        # before anything is loaded: a process with two MPIs may crash in PETSc's initialisation
-        from .envcheck import component_mpi, linked_check
-        from .errors import EnvironmentCheckError
-
-        linked = component_mpi()
-        message = linked_check(linked)
-        if message:
-            for key, value in linked.items():
-                print(f"{key:22s} {value}")
-            sys.stderr.write(f"contactpetsc: environment check FAILED: {message}\n")
-            return EnvironmentCheckError.exit_code
+    if args.command == "info" and _two_mpis_linked():
+        return EnvironmentCheckError.exit_code
     try:
         import petsc4py
 
@@ -345,8 +350,6 @@ def main(argv=None):
         sys.stderr.write(f"contactpetsc: the PETSc stack does not load in {sys.prefix}: "
                          f"{type(error).__name__}: {error}; rebuild it with scripts/with-env "
                          f"(README, 'Installation')\n")
-        from .errors import EnvironmentCheckError
-
         return EnvironmentCheckError.exit_code
 
     from .errors import ContactPetscError

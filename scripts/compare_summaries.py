@@ -110,14 +110,10 @@ def compare(saved, current, rtol, floor, report):
         old, new = saved[name], current[name]
         worst, compared = 0.0, 0
         for key in sorted(old):
-            if key not in new:
+            if key not in new or not matches(old[key], new[key], rtol, floor, key):
                 diagnostic = bool(DIAGNOSTICS.search(key))
-                report(f"{name}: {key} is missing" + (" (a diagnostic)" if diagnostic else ""))
-                mismatches += not diagnostic
-                diagnostics += diagnostic
-            elif not matches(old[key], new[key], rtol, floor, key):
-                diagnostic = bool(DIAGNOSTICS.search(key))
-                report(f"{name}: {key} was {old[key]!r}, now {new[key]!r}" + (" (a diagnostic)" if diagnostic else ""))
+                difference = "is missing" if key not in new else f"was {old[key]!r}, now {new[key]!r}"
+                report(f"{name}: {key} {difference}" + (" (a diagnostic)" if diagnostic else ""))
                 mismatches += not diagnostic
                 diagnostics += diagnostic
             else:

@@ -98,34 +98,40 @@ def write_result(result, settings=None, progress=None):
             shutil.rmtree(staging, ignore_errors=True)
 
 
-def _staging_folder(directory, comm):
-    """Make the output folder and a fresh staging folder in it (rank 0); its path on every rank. Collective."""
-    error, staging = None, None
+def _on_rank_zero(comm, action, what):
+    """``action()`` on rank 0, its value on every rank; an OSError there is an OutputError on every rank
+    (``what``: the message's start). Collective."""
+    error, value = None, None
     if comm.Get_rank() == 0:
         try:
-            os.makedirs(directory, exist_ok=True)
-            staging = tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=directory)
+            value = action()
         except OSError as failure:
             error = str(failure)
-    error, staging = comm.bcast((error, staging), root=0)
+    error, value = comm.bcast((error, value), root=0)
     if error is not None:
-        raise OutputError(f"cannot write the output to {directory!r}: {error}")
-    return staging
+        raise OutputError(f"{what}: {error}")
+    return value
+
+
+def _staging_folder(directory, comm):
+    """Make the output folder and a fresh staging folder in it (rank 0); its path on every rank. Collective."""
+    def make():
+        os.makedirs(directory, exist_ok=True)
+        return tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=directory)
+
+    return _on_rank_zero(comm, make, f"cannot write the output to {directory!r}")
 
 
 def _publish(staged, staging, directory, comm):
     """Move the complete staged files into ``directory`` (rank 0); their final paths. Collective."""
     comm.Barrier()  # every rank has closed its files
-    error, paths = None, [os.path.join(directory, os.path.relpath(path, staging)) for path in staged]
-    if comm.Get_rank() == 0:
-        try:
-            for source, target in zip(staged, paths):
-                os.replace(source, target)
-        except OSError as failure:
-            error = str(failure)
-    error = comm.bcast(error, root=0)
-    if error is not None:
-        raise OutputError(f"cannot move the output into {directory!r}: {error}")
+    paths = [os.path.join(directory, os.path.relpath(path, staging)) for path in staged]
+
+    def move():
+        for source, target in zip(staged, paths):
+            os.replace(source, target)
+
+    _on_rank_zero(comm, move, f"cannot move the output into {directory!r}")
     return paths
 
 

@@ -192,3 +192,90 @@ def hertz_sphere_axis_stresses(z, a, p0, nu):
     sigma_z = -p0 / (1.0 + ratio ** 2)
     sigma_r = -p0 * ((1.0 + nu) * (1.0 - term) - 0.5 / (1.0 + ratio ** 2))
     return sigma_z, sigma_r, 0.5 * (sigma_r - sigma_z)
+
+
+def point_load_displacement(x, y, z, nu, load):
+    """Boussinesq (normal P, into the body) plus Cerruti (tangential Q_x, Q_y) displacements, times 4 pi G.
+
+    The classical point-load solutions (Johnson, Contact Mechanics, eqs. (3.19), (3.34)); the Q_y field
+    is the Q_x field with x and y exchanged.  Works for complex arguments (complex-step derivatives).
+    """
+    P, Qx, Qy = load
+    rho = np.sqrt(x * x + y * y + z * z)
+    rz = rho + z
+    c = 1.0 - 2.0 * nu
+
+    def cerruti(a, b):  # along a, the other in-plane coordinate b
+        ua = 1 / rho + a * a / rho ** 3 + c * (1 / rz - a * a / (rho * rz ** 2))
+        ub = a * b / rho ** 3 - c * a * b / (rho * rz ** 2)
+        uz = a * z / rho ** 3 + c * a / (rho * rz)
+        return ua, ub, uz
+
+    ux = P * (x * z / rho ** 3 - c * x / (rho * rz))
+    uy = P * (y * z / rho ** 3 - c * y / (rho * rz))
+    uz = P * (z * z / rho ** 3 + 2 * (1 - nu) / rho)
+    a, b, w = cerruti(x, y)
+    ux, uy, uz = ux + Qx * a, uy + Qx * b, uz + Qx * w
+    a, b, w = cerruti(y, x)
+    return ux + Qy * b, uy + Qy * a, uz + Qy * w
+
+
+def point_load_stress(x, y, z, nu, load):
+    """Stress (order xx, yy, zz, xy, xz, yz) of a unit point load: Hooke's law on complex-step gradients."""
+    step = 1e-30
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    gradient = np.empty((3, 3) + x.shape)  # gradient[i, j] = d u_i / d x_j
+    for j in range(3):
+        shifted = [np.asarray(v, dtype=complex) for v in (x, y, z)]
+        shifted[j] = shifted[j] + 1j * step
+        for i, u in enumerate(point_load_displacement(*shifted, nu, load)):
+            gradient[i, j] = u.imag / step
+    gradient /= 4 * np.pi  # G = 1
+    lam = 2 * nu / (1 - 2 * nu)
+    trace = gradient[0, 0] + gradient[1, 1] + gradient[2, 2]
+    strain = 0.5 * (gradient + np.swapaxes(gradient, 0, 1))
+    s = 2 * strain
+    return np.array([s[0, 0] + lam * trace, s[1, 1] + lam * trace, s[2, 2] + lam * trace, s[0, 1], s[0, 2], s[1, 2]])
+
+
+def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
+    """Stress (the order of :func:`point_load_stress`, MPa) at (x0, y0, z), (x0, y0) inside the contact, of the
+    Hertz pressure p0 sqrt(1 - r^2/a^2) and the shear mu p along +x on the body's surface, by quadrature
+    of the point-load fields (the exact field of Hamilton's (1983) closed form, computed independently of the
+    patch coefficients): polar coordinates about the field point's projection (inside the contact), Gauss
+    panels graded geometrically towards it (width of the point-load kernel: z) and a square-root substitution
+    at the contact's edge, the trapezoidal rule in the angle (smooth and periodic)."""
+    if not x0 * x0 + y0 * y0 < a * a:
+        raise ValueError(f"the quadrature is about a point inside the contact: (x0, y0) = ({x0}, {y0}), a = {a}")
+    psi = (np.arange(angles) + 0.5) * 2 * np.pi / angles
+    cos_p, sin_p = np.cos(psi), np.sin(psi)
+    toward = x0 * cos_p + y0 * sin_p
+    reach = -toward + np.sqrt(toward ** 2 - (x0 * x0 + y0 * y0 - a * a))  # the ray's exit from the contact
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    z_scale = max(z, 1e-7 * a)
+    s_parts, w_parts = [], []
+    for k in range(angles):
+        s_hi = reach[k]
+        breaks = [0.0]
+        width = z_scale / 4
+        while width < s_hi / 2:
+            breaks.append(width)
+            width *= 2
+        breaks.append(s_hi / 2)
+        lo, hi = np.array(breaks[:-1])[:, None], np.array(breaks[1:])[:, None]
+        s = (0.5 * (hi - lo) * nodes + 0.5 * (hi + lo)).ravel()
+        w = (0.5 * (hi - lo) * weights).ravel()
+        # the last half: s = s_hi - (s_hi / 2) u^2, u in [0, 1] (removes the square root of p)
+        u = 0.5 * (nodes + 1.0)
+        s = np.concatenate([s, s_hi - 0.5 * s_hi * u * u])
+        w = np.concatenate([w, 0.5 * weights * s_hi * u])
+        s_parts.append(s)
+        w_parts.append(w)
+    total = np.zeros(6)
+    for k in range(angles):
+        s, w = s_parts[k], w_parts[k]
+        xi, eta = x0 + s * cos_p[k], y0 + s * sin_p[k]
+        pressure = p0 * np.sqrt(np.clip(1.0 - (xi * xi + eta * eta) / (a * a), 0.0, None))
+        kernel = point_load_stress(x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0))
+        total += kernel @ (pressure * w * s)
+    return total * (2 * np.pi / angles)

@@ -72,3 +72,29 @@ def test_hertz_paper_case_orientation_and_values():
     near = hertz_elliptic(0.01, 0.01 * (1 - 1e-9), 88960.0, E_STAR)
     circle = hertz_elliptic(0.01, 0.01, 88960.0, E_STAR)
     assert_allclose(near.max_pressure, circle.max_pressure, rtol=1e-8)
+
+
+def test_hertz_traction_stress_is_hubers_field_on_the_axis_and_johnsons_on_the_surface():
+    """The sliding sphere's oracle (quadrature of the point loads) without friction: on the axis Huber's closed form
+    (reference.hertz_sphere_axis_stresses), on the surface inside the contact Johnson's (3.41) radial and hoop
+    stresses (to 1e-6 of p0: the oracle takes the surface at a depth of 1e-7 a), on the axis to 1e-9; with friction
+    mu p, the surface tractions themselves: sigma_zz = -p, tau_xz = -mu p."""
+    from contactpetsc.reference import hertz_sphere_axis_stresses, hertz_traction_stress
+
+    a, p0, nu = 1.3, 2000.0, 0.3
+    for z in (0.05 * a, 0.48 * a, 1.7 * a):
+        s = hertz_traction_stress(0.0, 0.0, z, a, p0, 0.0, nu)
+        sigma_z, sigma_r, _ = hertz_sphere_axis_stresses(z, a, p0, nu)
+        assert_allclose(s[[0, 1, 2]], [sigma_r, sigma_r, sigma_z], rtol=0, atol=1e-9 * p0)
+        assert_allclose(s[3:], 0.0, atol=1e-9 * p0)
+    r = 0.6 * a
+    root = math.sqrt(1 - r * r / (a * a))
+    outer = (1 - 2 * nu) / 3 * (a * a / (r * r)) * (1 - root ** 3)
+    s = hertz_traction_stress(r, 0.0, 0.0, a, p0, 0.0, nu)
+    assert_allclose(s[[0, 1, 2]], [p0 * (outer - root), p0 * (-outer - 2 * nu * root), -p0 * root], rtol=0,
+                    atol=1e-6 * p0)
+    s = hertz_traction_stress(-r, 0.2 * a, 0.0, a, p0, 0.4, nu)
+    pressure = p0 * math.sqrt(1 - (r * r + 0.04 * a * a) / (a * a))
+    assert_allclose(s[[2, 4]], [-pressure, -0.4 * pressure], rtol=0, atol=1e-6 * p0)
+    with pytest.raises(ValueError, match="inside the contact"):
+        hertz_traction_stress(1.01 * a, 0.0, 0.0, a, p0, 0.0, nu)

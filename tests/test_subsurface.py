@@ -3,51 +3,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from contactpetsc.reference import hertz_traction_stress, point_load_stress
 from contactpetsc.subsurface.kernels import patch_stresses
-
-
-def point_load_displacement(x, y, z, nu, load):
-    """Boussinesq (normal P, into the body) plus Cerruti (tangential Q_x, Q_y) displacements, times 4 pi G.
-
-    The classical point-load solutions (Johnson, Contact Mechanics, eqs. (3.19), (3.34)); the Q_y field
-    is the Q_x field with x and y exchanged.  Works for complex arguments (complex-step derivatives).
-    """
-    P, Qx, Qy = load
-    rho = np.sqrt(x * x + y * y + z * z)
-    rz = rho + z
-    c = 1.0 - 2.0 * nu
-
-    def cerruti(a, b):  # along a, the other in-plane coordinate b
-        ua = 1 / rho + a * a / rho ** 3 + c * (1 / rz - a * a / (rho * rz ** 2))
-        ub = a * b / rho ** 3 - c * a * b / (rho * rz ** 2)
-        uz = a * z / rho ** 3 + c * a / (rho * rz)
-        return ua, ub, uz
-
-    ux = P * (x * z / rho ** 3 - c * x / (rho * rz))
-    uy = P * (y * z / rho ** 3 - c * y / (rho * rz))
-    uz = P * (z * z / rho ** 3 + 2 * (1 - nu) / rho)
-    a, b, w = cerruti(x, y)
-    ux, uy, uz = ux + Qx * a, uy + Qx * b, uz + Qx * w
-    a, b, w = cerruti(y, x)
-    return ux + Qy * b, uy + Qy * a, uz + Qy * w
-
-
-def point_load_stress(x, y, z, nu, load):
-    """Stress (order xx, yy, zz, xy, xz, yz) of a unit point load: Hooke's law on complex-step gradients."""
-    step = 1e-30
-    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
-    gradient = np.empty((3, 3) + x.shape)  # gradient[i, j] = d u_i / d x_j
-    for j in range(3):
-        shifted = [np.asarray(v, dtype=complex) for v in (x, y, z)]
-        shifted[j] = shifted[j] + 1j * step
-        for i, u in enumerate(point_load_displacement(*shifted, nu, load)):
-            gradient[i, j] = u.imag / step
-    gradient /= 4 * np.pi  # G = 1
-    lam = 2 * nu / (1 - 2 * nu)
-    trace = gradient[0, 0] + gradient[1, 1] + gradient[2, 2]
-    strain = 0.5 * (gradient + np.swapaxes(gradient, 0, 1))
-    s = 2 * strain
-    return np.array([s[0, 0] + lam * trace, s[1, 1] + lam * trace, s[2, 2] + lam * trace, s[0, 1], s[0, 2], s[1, 2]])
 
 
 def _panels(lo, hi, centre, depth, order=24):
@@ -223,47 +180,6 @@ def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
     assert np.max(np.abs(0.5 * (computed[:, 0] - computed[:, 2]) - tau_axis)) < 0.01 * p0
 
 
-def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
-    """Stress at (x0, y0, z) of the Hertz pressure p0 sqrt(1 - r^2/a^2) and the shear mu p along +x, by quadrature
-    of the point-load fields (the exact field of Hamilton's (1983) closed form, computed independently of the
-    patch coefficients): polar coordinates about the field point's projection (inside the contact), Gauss
-    panels graded geometrically towards it (width of the point-load kernel: z) and a square-root substitution
-    at the contact's edge, the trapezoidal rule in the angle (smooth and periodic)."""
-    psi = (np.arange(angles) + 0.5) * 2 * np.pi / angles
-    cos_p, sin_p = np.cos(psi), np.sin(psi)
-    toward = x0 * cos_p + y0 * sin_p
-    reach = -toward + np.sqrt(toward ** 2 - (x0 * x0 + y0 * y0 - a * a))  # the ray's exit from the contact
-    assert x0 * x0 + y0 * y0 < a * a, "the oracle integrates about a point inside the contact"
-    nodes, weights = np.polynomial.legendre.leggauss(order)
-    z_scale = max(z, 1e-7 * a)
-    s_parts, w_parts = [], []
-    for k in range(angles):
-        s_hi = reach[k]
-        breaks = [0.0]
-        width = z_scale / 4
-        while width < s_hi / 2:
-            breaks.append(width)
-            width *= 2
-        breaks.append(s_hi / 2)
-        lo, hi = np.array(breaks[:-1])[:, None], np.array(breaks[1:])[:, None]
-        s = (0.5 * (hi - lo) * nodes + 0.5 * (hi + lo)).ravel()
-        w = (0.5 * (hi - lo) * weights).ravel()
-        # the last half: s = s_hi - (s_hi / 2) u^2, u in [0, 1] (removes the square root of p)
-        u = 0.5 * (nodes + 1.0)
-        s = np.concatenate([s, s_hi - 0.5 * s_hi * u * u])
-        w = np.concatenate([w, 0.5 * weights * s_hi * u])
-        s_parts.append(s)
-        w_parts.append(w)
-    total = np.zeros(6)
-    for k in range(angles):
-        s, w = s_parts[k], w_parts[k]
-        xi, eta = x0 + s * cos_p[k], y0 + s * sin_p[k]
-        pressure = p0 * np.sqrt(np.clip(1.0 - (xi * xi + eta * eta) / (a * a), 0.0, None))
-        kernel = point_load_stress(x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0))
-        total += kernel @ (pressure * w * s)
-    return total * (2 * np.pi / angles)
-
-
 def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
     """Steel on steel (K2 = 0: the pressure is Hertz's), sliding along +x with friction mu; its volume's block."""
     from mpi4py import MPI
@@ -322,8 +238,9 @@ def test_sliding_sphere_von_mises_maximum_below_the_surface(mu):
 def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
     """Acceptance 3 of issue 13 (mu = 0.4): the maximum is on the surface, at the trailing edge (x = -a) of the
     contact. There the exact field has a cusp (its maximum is the limit r -> a), which patch-centre sampling
-    approaches like the square root of the patch size (docs/subsurface.md: -3.8 %, -2.8 % at a / h = 88, 176), so
-    the value is checked against the exact field at the sample point found (2 %), and the location to 2 % of a in x."""
+    approaches like the square root of the patch size (docs/subsurface_sliding.md: -4.1 % at a / h = 88, -1.6 %
+    at 706), so the value is checked against the exact field at the sample point found (2 %), and the location to
+    2 % of a in x."""
     block, a, p0 = _sliding_sphere(0.4, 127, 1.0, 51)
     assert block["maxima"]["von_mises"]["location"][2] == 0.0, block["maxima"]
     surface, a, p0 = _sliding_sphere(0.4, 255, 0.001, 2)

@@ -5,9 +5,13 @@ an n x n blanket (FFT operator; with friction steel on steel, so K2 = 0 and the
 pressure stays Hertzian), solved, then its stress volume computed layer by
 layer without writing files.  Printed per case: the surface solve's time and
 peak memory, the volume's time per layer, that time as a multiple of one bare
-padded FFT pair (a forward and an inverse transform of a field, measured in the
-same process), the FFT part and the table part of a layer, and the peak memory
-after the volume (``getrusage``: what GNU ``time -f %M`` prints).
+padded real FFT pair (``scipy.fft.rfft2`` + ``irfft2`` of the ``2n x 2n``
+array, the unit of ``docs/benchmarks.md`` and of ``scripts/bench_solvers.py``,
+whose ``case_fft`` measures it) and of one pruned pair of the FFT operator (its
+``transform`` + ``transform_back`` of a field, which skip the padded zeros: about
+half a bare pair), both measured in the same process, the table part of a layer,
+and the peak memory after the volume (``getrusage``: what GNU ``time -f %M``
+prints; the bare pair is timed after that).
 
     python scripts/bench_subsurface.py [--cases 512:64 2048:32] [--mu 0 0.3] [--markdown docs/bench_subsurface.md]
 """
@@ -36,6 +40,7 @@ def case(n, layers, mu):
     from contactpetsc.influence.fft import FFTInfluence
     from contactpetsc.solver import solve
     from contactpetsc.subsurface import add_subsurface
+    from bench_solvers import case_fft
 
     comm = MPI.COMM_WORLD
     friction = {"coefficient": mu, "compare_frictionless": False} if mu else None
@@ -46,7 +51,7 @@ def case(n, layers, mu):
     result = solve(scene, comm=comm)
     solve_time = time.perf_counter() - started
     solve_peak = peak_mb()
-    # the bare pair on the same grid and ranks (its operator freed before the volume: not in its peak)
+    # the operator's pruned pair on the same grid and ranks (its buffer freed before the volume: not in its peak)
     field, out = np.ones(result.layout.local_shape), np.empty(result.layout.local_shape)
     pairs = []
 
@@ -79,11 +84,14 @@ def case(n, layers, mu):
     # the machine's speed drifts: the pair is the median of five before and five after the volume
     time_pairs(5)
     pair = statistics.median(pairs)
+    # the bare pair allocates four padded arrays: timed after the volume's peak is read
+    bare = case_fft(n)["bare_fft_pair"] if comm.Get_size() == 1 else float("nan")
     if comm.Get_rank() == 0:
         per_layer = volume_time / layers
         print(json.dumps({"n": n, "layers": layers, "mu": mu, "ranks": comm.Get_size(), "solve_time": solve_time,
-                          "solve_peak_mb": solve_peak, "pair": pair, "per_layer": per_layer,
-                          "pairs_per_layer": per_layer / pair, "table_per_layer": table_time,
+                          "solve_peak_mb": solve_peak, "pair": pair, "bare_pair": bare, "per_layer": per_layer,
+                          "pairs_per_layer": per_layer / bare, "operator_pairs_per_layer": per_layer / pair,
+                          "table_per_layer": table_time,
                           "peak_mb": volume_peak, "max_von_mises": block["maxima"]["von_mises"]["value"],
                           "layer_mb": 6 * 8 * n * n / 2 ** 20}))
 
@@ -99,9 +107,10 @@ def main():
         n, layers, mu = args.case.split(":")
         return case(int(n), int(layers), float(mu))
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    lines = ["| n x n x layers | mu | solve s | solve peak MB | layer s | bare FFT pair s | pairs a layer | "
-             "tables a layer s | peak MB after the volume | + MB (one layer = 6 fields) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| n x n x layers | mu | solve s | solve peak MB | layer s | bare FFT pair s | bare pairs a layer | "
+             "operator pair s | operator pairs a layer | tables a layer s | peak MB after the volume | "
+             "+ MB (one layer = 6 fields) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for spec in args.cases:
         for mu in args.mu:
             command = [sys.executable, os.path.abspath(__file__), "--case", f"{spec}:{mu}"]
@@ -110,8 +119,9 @@ def main():
                 raise RuntimeError(completed.stderr[-3000:])
             row = json.loads(completed.stdout.strip().splitlines()[-1])
             lines.append(f"| {row['n']} x {row['n']} x {row['layers']} | {mu:g} | {row['solve_time']:.2f} | "
-                         f"{row['solve_peak_mb']:.0f} | {row['per_layer']:.3f} | {row['pair']:.4f} | "
-                         f"{row['pairs_per_layer']:.1f} | {row['table_per_layer']:.3f} | {row['peak_mb']:.0f} | "
+                         f"{row['solve_peak_mb']:.0f} | {row['per_layer']:.3f} | {row['bare_pair']:.4f} | "
+                         f"{row['pairs_per_layer']:.1f} | {row['pair']:.4f} | {row['operator_pairs_per_layer']:.1f} | "
+                         f"{row['table_per_layer']:.3f} | {row['peak_mb']:.0f} | "
                          f"{row['peak_mb'] - row['solve_peak_mb']:.0f} ({row['layer_mb']:.0f}) |")
             print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"

@@ -1,4 +1,6 @@
 """Subsurface stresses (issue 13): the patch coefficients against numerical integration of the point loads."""
+import math
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -253,6 +255,28 @@ def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
     assert abs(found["value"] / exact_here - 1) < 0.02, (found["value"], exact_here)
     edge = von_mises(hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
     assert edge > exact_here  # the exact maximum is the edge's limit
+
+
+def test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_over_h_706():
+    """Acceptance 3 of issue 13 (mu = 0.4) at the resolution where it holds (docs/subsurface_sliding.md): the
+    surface layer of the Hertz pressure (patch-centre values) with the shear mu p along +x on 2047^2 patches over
+    2.9 a (a / h = 706). Its largest von Mises sample is below the exact maximum, the cusp's limit at the trailing
+    edge (the exact field at x = -a (1 - eps), extrapolated in sqrt(eps)), by less than 2 %, within 0.02 a of it."""
+    from mpi4py import MPI
+
+    from contactpetsc.grid import Grid
+    from contactpetsc.subsurface.derived import von_mises
+    from contactpetsc.subsurface.volume import StressLayers
+
+    a, p0, mu, n = 1.0, 1000.0, 0.4, 2047
+    grid = Grid(n, n, 2.9 * a, 2.9 * a)
+    pressure = p0 * np.sqrt(np.clip(1.0 - (grid.x[:, None] ** 2 + grid.y[None, :] ** 2) / (a * a), 0.0, None))
+    surface = von_mises(StressLayers(grid, MPI.COMM_SELF, 0.3, pressure, (mu, 0.0))(0.0))
+    i, j = np.unravel_index(int(np.argmax(surface)), surface.shape)
+    near, nearer = (von_mises(hertz_traction_stress(-(1 - eps) * a, 0.0, 0.0, a, p0, mu, 0.3)) for eps in (1e-4, 1e-5))
+    limit = nearer + (nearer - near) * math.sqrt(1e-5) / (math.sqrt(1e-4) - math.sqrt(1e-5))
+    assert 0.98 * limit < surface[i, j] < limit, (surface[i, j] / p0, limit / p0)
+    assert math.hypot(grid.x[i] + a, grid.y[j]) < 0.02 * a, (grid.x[i], grid.y[j])
 
 
 def test_singular_edge_patches_load_the_volume_with_their_whole_load():

@@ -279,3 +279,19 @@ def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
         kernel = point_load_stress(x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0))
         total += kernel @ (pressure * w * s)
     return total * (2 * np.pi / angles)
+
+
+def sliding_sphere_edge_von_mises(a, p0, mu, nu, epsilons=(1e-4, 1e-5), angles=256):
+    """The limit r -> a at the trailing edge (x = -a, y = 0, on the surface) of the von Mises stress of
+    :func:`hertz_traction_stress`, and the values at ``x = -a (1 - eps)`` it is extrapolated from.
+
+    Near the edge the field goes like ``V0 - C sqrt(eps)``: the limit ``V0`` from the last two of ``epsilons``.
+    Above mu = 0.3 that limit is the field's largest von Mises stress (a cusp).
+    """
+    values = []
+    for eps in epsilons:
+        xx, yy, zz, xy, xz, yz = hertz_traction_stress(-(1.0 - eps) * a, 0.0, 0.0, a, p0, mu, nu, angles=angles)
+        values.append(math.sqrt(0.5 * ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2)
+                                + 3.0 * (xy * xy + xz * xz + yz * yz)))
+    far, near = math.sqrt(epsilons[-2]), math.sqrt(epsilons[-1])
+    return values[-1] + (values[-1] - values[-2]) * near / (far - near), values

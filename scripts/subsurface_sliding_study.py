@@ -10,7 +10,8 @@ blankets, computes the surface layer (and one at 0.001 a) and prints the
 largest von Mises sample and its location against
 
 * the limit: the exact field (:func:`contactpetsc.reference.hertz_traction_stress`)
-  at x = -a (1 - eps) for eps = 1e-3 .. 1e-5, extrapolated in sqrt(eps), and
+  at x = -a (1 - eps) for eps = 1e-3 .. 1e-5, extrapolated in sqrt(eps)
+  (:func:`contactpetsc.reference.sliding_sphere_edge_von_mises`), and
 * the exact field at the sample point found.
 
     python scripts/subsurface_sliding_study.py [--mu 0.4] [--sizes 255 511 1023 2047] [--markdown FILE]
@@ -18,7 +19,6 @@ largest von Mises sample and its location against
 One rank, threads pinned (``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``).
 """
 import argparse
-import math
 import os
 import sys
 import time
@@ -33,15 +33,6 @@ def exact_von_mises(x, y, a, p0, mu, angles=256):
     from contactpetsc.subsurface.derived import von_mises
 
     return float(von_mises(hertz_traction_stress(x, y, 0.0, a, p0, mu, 0.3, angles=angles)))
-
-
-def edge_limit(a, p0, mu, angles=256):
-    """The von Mises limit at the trailing edge (in p0) and the values it is extrapolated from."""
-    values = [exact_von_mises(-(1.0 - eps) * a, 0.0, a, p0, mu, angles) / p0 for eps in EPSILONS]
-    # V(eps) = V0 - C sqrt(eps) + O(eps): from the two closest to the edge
-    r1, r2 = math.sqrt(EPSILONS[-2]), math.sqrt(EPSILONS[-1])
-    limit = values[-1] + (values[-1] - values[-2]) * r2 / (r1 - r2)
-    return limit, values
 
 
 def case(n, mu):
@@ -80,8 +71,11 @@ def main():
     sys.path.insert(0, ROOT)
     rows = [case(n, args.mu) for n in args.sizes]
     a, p0 = rows[0]["a"], rows[0]["p0"]
-    limit, values = edge_limit(a, p0, args.mu)
-    finer, _ = edge_limit(a, p0, args.mu, angles=1024)
+    from contactpetsc.reference import sliding_sphere_edge_von_mises
+
+    limit, values = sliding_sphere_edge_von_mises(a, p0, args.mu, 0.3, EPSILONS)
+    limit, values = limit / p0, [value / p0 for value in values]
+    finer = sliding_sphere_edge_von_mises(a, p0, args.mu, 0.3, EPSILONS, angles=1024)[0] / p0
     lines = ["# The sliding sphere's surface maximum against refinement", "",
              "`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/subsurface_sliding_study.py "
              + f"--mu {args.mu:g} --sizes {' '.join(str(n) for n in args.sizes)}` (one rank; the blanket 2.9 a "

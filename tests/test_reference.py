@@ -98,3 +98,17 @@ def test_hertz_traction_stress_is_hubers_field_on_the_axis_and_johnsons_on_the_s
     assert_allclose(s[[2, 4]], [-pressure, -0.4 * pressure], rtol=0, atol=1e-6 * p0)
     with pytest.raises(ValueError, match="inside the contact"):
         hertz_traction_stress(1.01 * a, 0.0, 0.0, a, p0, 0.0, nu)
+
+
+def test_sliding_sphere_edge_limit_extrapolates_the_von_mises_stress_of_the_oracle():
+    """The trailing edge's limit (mu = 0.4): the values it uses are the von Mises stress of the oracle's field
+    (subsurface.derived's formula, to 1e-12), they rise towards the edge, and the limit lies above them."""
+    from contactpetsc.reference import hertz_traction_stress, sliding_sphere_edge_von_mises
+    from contactpetsc.subsurface.derived import von_mises
+
+    a, p0 = 1.0, 1000.0
+    limit, values = sliding_sphere_edge_von_mises(a, p0, 0.4, 0.3, (1e-3, 1e-4, 1e-5), angles=96)
+    direct = [float(von_mises(hertz_traction_stress(-(1 - eps) * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96)))
+              for eps in (1e-3, 1e-4, 1e-5)]
+    assert_allclose(values, direct, rtol=1e-12)
+    assert values[0] < values[1] < values[2] < limit < 1.01 * values[2]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from contactpetsc.reference import hertz_traction_stress, point_load_stress
+from contactpetsc.reference import hertz_traction_stress, point_load_stress, sliding_sphere_edge_von_mises
 from contactpetsc.subsurface.kernels import patch_stresses
 
 
@@ -273,8 +273,7 @@ def test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_
     pressure = p0 * np.sqrt(np.clip(1.0 - (grid.x[:, None] ** 2 + grid.y[None, :] ** 2) / (a * a), 0.0, None))
     surface = von_mises(StressLayers(grid, MPI.COMM_SELF, 0.3, pressure, (mu, 0.0))(0.0))
     i, j = np.unravel_index(int(np.argmax(surface)), surface.shape)
-    near, nearer = (von_mises(hertz_traction_stress(-(1 - eps) * a, 0.0, 0.0, a, p0, mu, 0.3)) for eps in (1e-4, 1e-5))
-    limit = nearer + (nearer - near) * math.sqrt(1e-5) / (math.sqrt(1e-4) - math.sqrt(1e-5))
+    limit, _ = sliding_sphere_edge_von_mises(a, p0, mu, 0.3)
     assert 0.98 * limit < surface[i, j] < limit, (surface[i, j] / p0, limit / p0)
     assert math.hypot(grid.x[i] + a, grid.y[j]) < 0.02 * a, (grid.x[i], grid.y[j])
 

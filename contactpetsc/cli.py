@@ -17,6 +17,10 @@ from .errors import EnvironmentCheckError
 EXIT_INTERRUPTED = 130
 # how long ranks wait for each other in the error handler before aborting
 ERROR_AGREEMENT_SECONDS = 15.0
+# ... and after an interrupt, which reaches every rank at once (mpiexec forwards it): a rank that it found
+# inside a collective waits there for the others, which handled it, for ever; and Open MPI's mpiexec sends
+# SIGKILL one second after its SIGTERM (odls_base_sigkill_timeout), so the message must come before that
+INTERRUPT_AGREEMENT_SECONDS = 0.5
 
 
 def _parser():
@@ -283,10 +287,10 @@ def _info(args, comm):
     return 0 if ok else EnvironmentCheckError.exit_code
 
 
-def _agree_and_exit(comm, code, message, trace=None, label="error"):
-    """Exit cleanly if every rank failed, abort the job otherwise (never hang)."""
+def _agree_and_exit(comm, code, message, trace=None, label="error", seconds=ERROR_AGREEMENT_SECONDS):
+    """Exit cleanly if every rank failed within ``seconds``, abort the job otherwise (never hang)."""
     request = comm.Ibarrier()
-    deadline = time.monotonic() + ERROR_AGREEMENT_SECONDS
+    deadline = time.monotonic() + seconds
     while not request.Test():
         if time.monotonic() > deadline:
             sys.stderr.write(f"contactpetsc: {label} on rank {comm.Get_rank()}: {message}\n")
@@ -318,7 +322,8 @@ def _stopped(comm):
     inside a collective waits there) the job is aborted, never left hanging."""
     return _agree_and_exit(comm, EXIT_INTERRUPTED, "stopped; no half-written output is left (the files of a "
                            "run are moved into the output folder when all are complete)",
-                           label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})")
+                           label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
+                           seconds=INTERRUPT_AGREEMENT_SECONDS)
 
 
 def _two_mpis_linked():

@@ -112,3 +112,18 @@ def test_sliding_sphere_edge_limit_extrapolates_the_von_mises_stress_of_the_orac
               for eps in (1e-3, 1e-4, 1e-5)]
     assert_allclose(values, direct, rtol=1e-12)
     assert values[0] < values[1] < values[2] < limit < 1.01 * values[2]
+
+
+@pytest.mark.parametrize("mu", [0.2, 0.4])
+def test_sliding_sphere_edge_limit_is_hamiltons_closed_form(mu):
+    """Hamilton's (1983) surface stresses of the sliding sphere at the trailing edge (x = -a, y = 0):
+    sigma_x = p0 ((1 - 2 nu) / 3 + mu pi (4 + nu) / 8), sigma_y = p0 (-(1 - 2 nu) / 3 + 3 pi nu mu / 8), the rest 0;
+    the oracle's extrapolated limit agrees to 3e-4 (its O(eps) remainder)."""
+    from contactpetsc.reference import sliding_sphere_edge_von_mises
+
+    nu, p0 = 0.3, 1000.0
+    sx = p0 * ((1 - 2 * nu) / 3 + mu * math.pi * (4 + nu) / 8)
+    sy = p0 * (-(1 - 2 * nu) / 3 + 3 * math.pi * nu * mu / 8)
+    closed = math.sqrt(sx * sx - sx * sy + sy * sy)
+    limit, _ = sliding_sphere_edge_von_mises(1.0, p0, mu, nu)
+    assert abs(limit / closed - 1) < 3e-4, (limit, closed)

@@ -211,7 +211,7 @@ def environment_report():
     report = {
         "contactpetsc": __version__,
         "stack": stack(),
-        "python": ".".join(map(str, __import__("sys").version_info[:3])),
+        "python": ".".join(map(str, sys.version_info[:3])),
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
         "h5py": h5py.__version__,

@@ -5,7 +5,7 @@ Units: lengths in mm, forces in N, stresses in MPa (N/mm^2).
     >>> import contactpetsc
     >>> scene = contactpetsc.load_scene("configs/hertz.toml")
     >>> result = contactpetsc.solve(scene)
-    >>> result.summary["max_pressure"]
+    >>> result.summary.normal.max_pressure
 
 PETSc is imported on first use, so that the command line can initialise it
 with its options first.
@@ -30,8 +30,8 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
 def write_result(result, settings=None, progress=None):
     """Write the outputs of ``result`` (see :func:`contactpetsc.io.write_result`). Collective.
 
-    With a ``[subsurface]`` table this computes the stresses under the surface
-    too, a layer at a time into the volume file.
+    With a ``[subsurface]`` table and XDMF output this writes the volume file
+    of the stresses under the surface too (the solve computed them).
     """
     from .io import write_result as _write
 

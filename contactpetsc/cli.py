@@ -180,15 +180,15 @@ def _run(args, comm):
         f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
         f"{plan.method}, {comm.Get_size()} rank(s)")
     if args.verbose:
-        for name, entry in plan.summary().items():
+        for name, entry in plan.summary().as_dict().items():
             if name != "skipped":
                 say(f"  plan: {name} {entry['choice']} ({entry['reason']})")
         for skipped in plan.skipped:
             say(f"  plan: skipped {skipped}")
     result = solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
     paths = write_result(result, progress=say)
-    say(_summary_table(result.summary))
-    for warning in result.summary.get("warnings", []):
+    say(_summary_table(result.summary.as_dict()))
+    for warning in result.summary.warnings:
         say(f"  warning: {warning}")
     for path in paths:
         say(f"  wrote {path}")

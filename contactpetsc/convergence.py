@@ -73,31 +73,32 @@ def study(values, patch_sizes, formal_order=FORMAL_ORDER):
 
 
 def quantities(summary):
-    """The scalar results of a run's summary that a study follows: ``name -> value`` (names as in summary.json)."""
-    found = {}
-    for name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y"):
-        if summary.get(name) is not None:
-            found[name] = float(summary[name])
-    boundary = summary.get("contact_boundary") or {}
-    for axis in ("semi_axis_x", "semi_axis_y"):
-        if boundary.get(axis) is not None:
-            found[f"boundary_{axis}"] = float(boundary[axis])
-    ellipse = boundary.get("ellipse") or {}
-    for axis in ("semi_axis_x", "semi_axis_y"):
-        if ellipse.get(axis) is not None:
-            found[f"boundary_ellipse_{axis}"] = float(ellipse[axis])
-    intensity = summary.get("stress_intensity") or {}
-    for end in ("max_lower", "max_upper"):
-        if intensity.get(end) is not None:
-            found[f"stress_intensity_{end}"] = float(intensity[end])
-    slope = summary.get("critical_slope") or {}
-    if slope.get("value") is not None:
-        found["critical_slope"] = float(slope["value"])
-    friction = summary.get("friction") or {}
-    for name in ("pressure_centre_shift", "max_pressure_shift"):
-        if friction.get(name) is not None:
-            for axis, value in zip("xy", friction[name]):
-                found[f"friction_{name}_{axis}"] = float(value)
-    for name, entry in ((summary.get("subsurface") or {}).get("maxima") or {}).items():
-        found[f"subsurface_{name}"] = float(entry["value"])
+    """The scalar results of a run's :class:`~contactpetsc.summary.Summary` that a study follows:
+    ``name -> value`` (names as in summary.json)."""
+    normal = summary.normal
+    found = {name: float(getattr(normal, name))
+             for name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y")}
+    boundary = summary.contact_boundary
+    if boundary is not None:
+        for axis in ("semi_axis_x", "semi_axis_y"):
+            if getattr(boundary, axis) is not None:
+                found[f"boundary_{axis}"] = float(getattr(boundary, axis))
+        if boundary.ellipse is not None:
+            for axis in ("semi_axis_x", "semi_axis_y"):
+                found[f"boundary_ellipse_{axis}"] = float(getattr(boundary.ellipse, axis))
+    intensity = summary.stress_intensity
+    if intensity is not None:
+        found["stress_intensity_max_lower"] = float(intensity.max_lower)
+        found["stress_intensity_max_upper"] = float(intensity.max_upper)
+    if summary.critical_slope is not None:
+        found["critical_slope"] = float(summary.critical_slope.value)
+    friction = summary.friction
+    if friction is not None:
+        for name in ("pressure_centre_shift", "max_pressure_shift"):
+            if getattr(friction, name) is not None:
+                for axis, value in zip("xy", getattr(friction, name)):
+                    found[f"friction_{name}_{axis}"] = float(value)
+    if summary.subsurface is not None:
+        for name, entry in summary.subsurface.maxima.items():
+            found[f"subsurface_{name}"] = float(entry.value)
     return found

@@ -4,7 +4,7 @@ A :class:`SolvePlan` says which influence operator, preconditioner and
 iteration method solve a scene, whether it is reduced by symmetry or trimmed
 to where contact is possible, and which costly extras (the frictionless
 comparison, the singular-edge table, the Cerruti term) it needs; each choice
-carries its reason, which the summary reports (``summary["plan"]``).  The
+carries its reason, which the summary reports (the summary's ``plan``).  The
 driver (:mod:`contactpetsc.solver.pipeline`) follows the plan and decides
 nothing itself; scene validation (:mod:`contactpetsc.scene`) asks the same
 rules whether an explicit choice is possible.
@@ -20,6 +20,7 @@ from .errors import SceneError
 from .geometry import QuadraticGap
 from .influence.kernels import ContactKernel
 from .materials import elastic_constant_k1, elastic_constant_k2
+from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
 
 # "auto" picks the dense operator up to this many patches
@@ -126,14 +127,14 @@ class SolvePlan:
     skipped: tuple = ()
 
     def summary(self):
-        """The plan for ``summary.json``: each choice with its reason, and what is skipped."""
+        """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with its reason, and
+        what is skipped."""
         choices = {"operator": self.operator, "preconditioner": self.preconditioner, "method": self.method,
                    "fallback": self.fallback,
                    "symmetry": list(self.symmetry), "trim": self.trim,
                    "frictionless_comparison": self.frictionless_comparison}
-        document = {name: {"choice": value, "reason": self.reasons.get(name, "")} for name, value in choices.items()}
-        document["skipped"] = list(self.skipped)
-        return document
+        return PlanReport(**{name: PlanChoice(choice=value, reason=self.reasons.get(name, ""))
+                             for name, value in choices.items()}, skipped=list(self.skipped))
 
 
 def make_plan(scene, comm, kernel=None, trim=True):

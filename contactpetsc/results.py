@@ -4,8 +4,9 @@ Fields are the local rows of the blanket (shape ``(row_count, ny)``); the
 scalar summary is reduced over all ranks when the result is built, so every
 rank holds the same numbers.
 """
+import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from mpi4py import MPI
@@ -15,6 +16,8 @@ from .geometry import QuadraticGap
 from .influence.transpose import Transpose
 from .materials import contact_modulus, elastic_constant_k2
 from .reference import hertz_elliptic
+from .summary import (BoundaryFit, Discretization, EdgeExtrapolation, Ellipse, EndExtrapolation, FrictionSummary,
+                      NormalSummary, ReferenceErrors, Residuals, SolveSummary, StressIntensity, Summary)
 
 FIELD_UNITS = {
     "pressure": "MPa",
@@ -45,9 +48,14 @@ class Result:
         or eq. (29) with singular edge elements.
     approach : float
         ``delta``, mm.
-    summary : dict
-        Reduced scalars, identical on every rank (see :func:`summarize`).
+    summary : Summary
+        Reduced results, identical on every rank (see :func:`summarize` and
+        :mod:`contactpetsc.summary`).
     steps : list of IterationRecord
+    subsurface_volume : SubsurfaceVolume or None
+        The layers of the stresses under the surface, when the scene asks
+        for them with XDMF output and they are small enough to keep
+        (:mod:`contactpetsc.subsurface`).
     """
 
     scene: object
@@ -61,8 +69,9 @@ class Result:
     fallback_used: bool = False
     load_factors: object = None
     method: str = "active-set"
-    summary: dict = field(default_factory=dict)
+    summary: Summary = None
     boundary_points: object = None
+    subsurface_volume: object = None
 
     @property
     def unknown(self):
@@ -155,17 +164,17 @@ def _contact_summary(result):
     y_columns = np.flatnonzero(in_column)
     y_low, y_high = _extent(comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]]))
     normal_force = result.scene.normal_force
-    return {
-        "total_load": total_load,
-        "normal_force": normal_force,
-        "load_error": abs(total_load - normal_force) / normal_force,
-        "contact_area": float(sums[2]),
-        "contact_patches": n_contact,
-        "semi_axis_x": 0.5 * (x_high - x_low) if n_contact else 0.0,
-        "semi_axis_y": 0.5 * (y_high - y_low) if n_contact else 0.0,
-        "contact_centre": [0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
-        "pressure_centre": [sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2,
-    }
+    return dict(
+        total_load=total_load,
+        normal_force=normal_force,
+        load_error=abs(total_load - normal_force) / normal_force,
+        contact_area=float(sums[2]),
+        contact_patches=n_contact,
+        semi_axis_x=0.5 * (x_high - x_low) if n_contact else 0.0,
+        semi_axis_y=0.5 * (y_high - y_low) if n_contact else 0.0,
+        contact_centre=[0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
+        pressure_centre=[sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2,
+    )
 
 
 def _residual_summary(result, gap_scale, max_pressure):
@@ -178,43 +187,43 @@ def _residual_summary(result, gap_scale, max_pressure):
     del product
     contact = result.fields["contact"].astype(bool)
     contact_gap = comm.allreduce(float(np.max(np.abs(gap), where=contact, initial=0.0)), op=MPI.MAX)
-    return {
-        "min_pressure": comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN),
-        "max_contact_gap": contact_gap,
-        "relative_contact_gap": contact_gap / gap_scale if gap_scale > 0 else 0.0,
-        "max_penetration": penetration,
-        "relative_penetration": penetration / gap_scale if gap_scale > 0 else 0.0,
-        "relative_complementarity": complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,
-    }
+    return Residuals(
+        min_pressure=comm.allreduce(float(np.min(pressure, initial=math.inf)), op=MPI.MIN),
+        max_contact_gap=contact_gap,
+        relative_contact_gap=contact_gap / gap_scale if gap_scale > 0 else 0.0,
+        max_penetration=penetration,
+        relative_penetration=penetration / gap_scale if gap_scale > 0 else 0.0,
+        relative_complementarity=complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,
+    )
 
 
 def _method_summary(result):
     """What the method did: iterations, its counters, products, and where its time went."""
     steps, timings = result.steps, result.timings
-    return {
-        "method": result.method,
-        "iterations": len(steps),
-        "active_set_iterations": len(steps) if result.method == "active-set" else 0,
-        "ksp_iterations": sum(step.counters.get("ksp_iterations", 0) for step in steps),
-        "ksp_iterations_per_step": [step.counters.get("ksp_iterations", 0) for step in steps],
-        "matvecs": timings.get("matvecs"),
-        "preconditioner_applications": timings.get("preconditioner_applications", 0),
-        "coarse_iterations": timings.get("coarse_iterations", []),
-        "start": timings.get("start"),
-        "inner_iterations": timings.get("inner_iterations"),
-        "fallback": timings.get("fallback"),
-        "symmetry": timings.get("symmetry"),
-        "trim": timings.get("trim"),
-        "operator": result.operator_name,
-        "fallback_used": result.fallback_used,
-        "wall_time": timings.get("total"),
-        "setup_time": timings.get("setup"),
-        "solve_time": timings.get("solve"),
-    }
+    return SolveSummary(
+        method=result.method,
+        iterations=len(steps),
+        active_set_iterations=len(steps) if result.method == "active-set" else 0,
+        ksp_iterations=sum(step.counters.get("ksp_iterations", 0) for step in steps),
+        ksp_iterations_per_step=[step.counters.get("ksp_iterations", 0) for step in steps],
+        matvecs=timings.get("matvecs"),
+        preconditioner_applications=timings.get("preconditioner_applications", 0),
+        coarse_iterations=timings.get("coarse_iterations", []),
+        start=timings.get("start"),
+        inner_iterations=timings.get("inner_iterations"),
+        fallback=timings.get("fallback"),
+        symmetry=timings.get("symmetry"),
+        trim=timings.get("trim"),
+        operator=result.operator_name,
+        fallback_used=result.fallback_used,
+        wall_time=timings.get("total"),
+        setup_time=timings.get("setup"),
+        solve_time=timings.get("solve"),
+    )
 
 
 def summarize(result, gap_scale):
-    """Reduce the scalar summary of ``result`` over its communicator. Collective.
+    """Reduce the :class:`~contactpetsc.summary.Summary` of ``result`` over its communicator. Collective.
 
     Parameters
     ----------
@@ -223,17 +232,15 @@ def summarize(result, gap_scale):
     """
     comm, grid = result.comm, result.grid
     max_pressure, max_x, max_y = _extreme_location(comm, result.fields["pressure"], result.layout.local_x(), grid.y)
-    summary = {"title": result.scene.title, "max_pressure": max_pressure, "max_pressure_location": [max_x, max_y],
-               "approach": result.approach}
-    summary.update(_contact_summary(result))
-    summary.update(_residual_summary(result, gap_scale, max_pressure))
-    summary.update(_method_summary(result))
-    summary.update({"grid": [grid.nx, grid.ny], "patch_size": [grid.patch_size_x, grid.patch_size_y],
-                    "spacing": [grid.spacing_x, grid.spacing_y], "edge_elements": result.scene.edge_elements,
-                    "mpi_ranks": comm.Get_size()})
-    summary["contact_boundary"] = boundary_summary(result)
-    summary["reference"] = reference_errors(result, summary)
-    return summary
+    normal = NormalSummary(title=result.scene.title, max_pressure=max_pressure, max_pressure_location=[max_x, max_y],
+                           approach=result.approach, **_contact_summary(result))
+    discretization = Discretization(grid=[grid.nx, grid.ny], patch_size=[grid.patch_size_x, grid.patch_size_y],
+                                    spacing=[grid.spacing_x, grid.spacing_y],
+                                    edge_elements=result.scene.edge_elements, mpi_ranks=comm.Get_size())
+    boundary = boundary_summary(result)
+    return Summary(normal=normal, residuals=_residual_summary(result, gap_scale, max_pressure),
+                   solve=_method_summary(result), discretization=discretization, contact_boundary=boundary,
+                   reference=reference_errors(result, normal, boundary))
 
 
 def boundary_summary(result):
@@ -241,7 +248,8 @@ def boundary_summary(result):
 
     Each rank fits the lines along y through its own x-rows and the lines
     along x through its columns of the transposed pressure; only the points
-    travel to rank 0, which fits the ellipse.
+    travel to rank 0, which fits the ellipse.  Returns a
+    :class:`~contactpetsc.summary.BoundaryFit`, or None.
     """
     geometry = result.scene.geometry
     along_x = not getattr(geometry, "physical_edges_x", False)
@@ -264,14 +272,20 @@ def boundary_summary(result):
     if fitted is None:
         result.boundary_points = np.empty((0, 2))
         return None
-    result.boundary_points = fitted.pop("points")
-    fitted["point_count"] = len(result.boundary_points)
-    fitted["method"] = "eqs. (31)-(32) with N = 2 per run of contact; ellipse: least squares through the points"
-    return fitted
+    result.boundary_points = fitted["points"]
+    ellipse = fitted["ellipse"]
+    return BoundaryFit(semi_axis_x=fitted["semi_axis_x"], semi_axis_y=fitted["semi_axis_y"],
+                       ellipse=Ellipse(**ellipse) if ellipse is not None else None,
+                       point_count=len(result.boundary_points),
+                       method="eqs. (31)-(32) with N = 2 per run of contact; ellipse: least squares through the "
+                              "points")
 
 
-def reference_errors(result, summary):
-    """Errors against the exact solution, when the scene has one (else None). Collective."""
+def reference_errors(result, normal, boundary):
+    """Errors against the exact solution, when the scene has one (else None). Collective.
+
+    ``normal`` and ``boundary``: this result's :class:`NormalSummary` and :class:`BoundaryFit`.
+    """
     scene = result.scene
     geometry = scene.geometry
     if not (isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0):
@@ -292,34 +306,28 @@ def reference_errors(result, summary):
     def relative(value, reference):
         return abs(value - reference) / abs(reference)
 
-    return {
-        "solution": "hertz",
-        "max_pressure": exact.max_pressure,
-        "approach": exact.approach,
-        "contact_area": exact.contact_area,
-        "semi_axis_x": exact.semi_axis_x,
-        "semi_axis_y": exact.semi_axis_y,
-        "error_max_pressure": relative(summary["max_pressure"], exact.max_pressure),
-        "error_approach": relative(summary["approach"], exact.approach),
-        "error_contact_area": relative(summary["contact_area"], exact.contact_area),
-        "error_semi_axis_x": relative(summary["semi_axis_x"], exact.semi_axis_x),
-        "error_semi_axis_y": relative(summary["semi_axis_y"], exact.semi_axis_y),
+    ellipse = boundary.ellipse if boundary is not None else None
+    return ReferenceErrors(
+        solution="hertz",
+        max_pressure=exact.max_pressure,
+        approach=exact.approach,
+        contact_area=exact.contact_area,
+        semi_axis_x=exact.semi_axis_x,
+        semi_axis_y=exact.semi_axis_y,
+        error_max_pressure=relative(normal.max_pressure, exact.max_pressure),
+        error_approach=relative(normal.approach, exact.approach),
+        error_contact_area=relative(normal.contact_area, exact.contact_area),
+        error_semi_axis_x=relative(normal.semi_axis_x, exact.semi_axis_x),
+        error_semi_axis_y=relative(normal.semi_axis_y, exact.semi_axis_y),
         # nan when no patch centre lies inside the exact contact (a load far below the grid's reach)
-        "error_pressure_l2": math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else math.nan,
-        **_boundary_errors(summary.get("contact_boundary"), exact, relative),
-    }
-
-
-def _boundary_errors(boundary, exact, relative):
-    if not boundary or not boundary.get("ellipse"):
-        return {}
-    ellipse = boundary["ellipse"]
-    return {"error_boundary_semi_axis_x": relative(ellipse["semi_axis_x"], exact.semi_axis_x),
-            "error_boundary_semi_axis_y": relative(ellipse["semi_axis_y"], exact.semi_axis_y)}
+        error_pressure_l2=math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else math.nan,
+        error_boundary_semi_axis_x=relative(ellipse.semi_axis_x, exact.semi_axis_x) if ellipse else None,
+        error_boundary_semi_axis_y=relative(ellipse.semi_axis_y, exact.semi_axis_y) if ellipse else None,
+    )
 
 
 def add_friction(result, kernel, frictionless=None):
-    """Add the sliding traction and its summary to ``result``. Collective.
+    """Add the sliding traction and its summary block to ``result``. Collective.
 
     The traction on body 2 is ``mu p`` along the sliding direction (the
     opposite acts on body 1); it is stored as a 3-vector per patch so that
@@ -337,37 +345,34 @@ def add_friction(result, kernel, frictionless=None):
     cos_t, sin_t = friction.direction_vector
     traction = friction.coefficient * result.pressure
     result.fields["traction"] = np.stack([traction * cos_t, traction * sin_t, np.zeros_like(traction)], axis=-1)
-    summary = result.summary
-    total = friction.coefficient * summary["total_load"]
-    summary["friction"] = {
-        "coefficient": friction.coefficient,
-        "sliding_direction": friction.sliding_direction,
-        "k2": kernel.k2,
-        "k2_over_k1": kernel.k2 / kernel.k1,
-        "tangential_force": [total * cos_t, total * sin_t],
-        "tangential_force_magnitude": total,
-    }
+    normal = result.summary.normal
+    total = friction.coefficient * normal.total_load
+    shifts = {}
     if frictionless is not None:
-        reference = frictionless.summary
-        summary["friction"].update({
-            "frictionless_max_pressure": reference["max_pressure"],
-            "frictionless_max_pressure_location": reference["max_pressure_location"],
-            "frictionless_pressure_centre": reference["pressure_centre"],
-            "frictionless_approach": reference["approach"],
+        reference = frictionless.summary.normal
+        shifts = dict(
+            frictionless_max_pressure=reference.max_pressure,
+            frictionless_max_pressure_location=reference.max_pressure_location,
+            frictionless_pressure_centre=reference.pressure_centre,
+            frictionless_approach=reference.approach,
             # from the frictionless maximum nearest to this one (a symmetric frictionless maximum is a tie
             # of mirror points, and its reported location only the first of them)
-            "max_pressure_shift": [a - b for a, b in zip(summary["max_pressure_location"],
-                                                          _nearest_maximum(frictionless, summary))],
-            "pressure_centre_shift": [a - b for a, b in zip(summary["pressure_centre"],
-                                                             reference["pressure_centre"])],
-        })
+            max_pressure_shift=[a - b for a, b in zip(normal.max_pressure_location,
+                                                      _nearest_maximum(frictionless, normal))],
+            pressure_centre_shift=[a - b for a, b in zip(normal.pressure_centre, reference.pressure_centre)],
+        )
+    block = FrictionSummary(coefficient=friction.coefficient, sliding_direction=friction.sliding_direction,
+                            k2=kernel.k2, k2_over_k1=kernel.k2 / kernel.k1, tangential_force=[total * cos_t,
+                                                                                             total * sin_t],
+                            tangential_force_magnitude=total, **shifts)
+    result.summary = dataclasses.replace(result.summary, friction=block)
 
 
-def _nearest_maximum(frictionless, summary):
-    """The location of the frictionless result's largest pressure (of its ties) nearest to this summary's."""
+def _nearest_maximum(frictionless, normal):
+    """The location of the frictionless result's largest pressure (of its ties) nearest to ``normal``'s."""
     _, x, y = _extreme_location(frictionless.comm, frictionless.fields["pressure"],
                                 frictionless.layout.local_x(), frictionless.grid.y,
-                                near=summary["max_pressure_location"])
+                                near=normal.max_pressure_location)
     return [x, y]
 
 
@@ -401,15 +406,11 @@ def add_edge_intensity(result, half_length):
     """Add the stress intensity factors along both roller ends to the summary. Collective."""
     lower, upper = edge_intensity(result.unknown, result.grid.y, half_length)
     lower, upper = (result.layout.allgather(result.comm, values) for values in (lower, upper))
-    result.summary["stress_intensity"] = {
-        "units": "MPa mm^0.5",
-        "definition": "K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",
-        "x": result.grid.x.tolist(),
-        "lower": lower.tolist(),
-        "upper": upper.tolist(),
-        "max_lower": float(lower.max()),
-        "max_upper": float(upper.max()),
-    }
+    block = StressIntensity(units="MPa mm^0.5",
+                            definition="K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",
+                            x=result.grid.x.tolist(), lower=lower.tolist(), upper=upper.tolist(),
+                            max_lower=float(lower.max()), max_upper=float(upper.max()))
+    result.summary = dataclasses.replace(result.summary, stress_intensity=block)
 
 
 def _middle(values):
@@ -433,20 +434,23 @@ def add_edge_extrapolation(result, coarser):
     contact does not reach the end (K = 0 on a grid) are not extrapolated.
     Not collective (uses the summaries).
     """
-    intensity = result.summary["stress_intensity"]
-    half, quarter = (coarse.summary["stress_intensity"] for coarse in coarser)
-    block = {"method": "Richardson, order 1 in the patch length along y, from patches_y, /2 and /4",
-             "patches_y": [result.grid.ny, coarser[0].grid.ny, coarser[1].grid.ny]}
+    intensity = result.summary.stress_intensity
+    half, quarter = (coarse.summary.stress_intensity for coarse in coarser)
+    ends = {}
     for end in ("lower", "upper"):
-        fine, middle, coarse = (np.asarray(k[end]) for k in (intensity, half, quarter))
+        fine, middle, coarse = (np.asarray(getattr(k, end)) for k in (intensity, half, quarter))
         reached = (fine > 0) & (middle > 0) & (coarse > 0)
         extrapolated = np.where(reached, 2.0 * fine - middle, fine)
         values = [_middle(v) for v in (fine, middle, coarse)]
         first, second = values[0] - values[1], values[1] - values[2]
         order = math.log2(second / first) if first != 0.0 and second / first > 0.0 else None
         previous = 2.0 * values[1] - values[2]
-        block[end] = extrapolated.tolist()
-        block[f"middle_{end}"] = {"value": _middle(extrapolated), "grids": values, "observed_order_of_k": order,
-                                  "asymptotic": order is not None and 0.5 <= order <= 1.5,
-                                  "error_estimate": abs(_middle(extrapolated) - previous) / 3.0}
-    intensity["extrapolated"] = block
+        ends[end] = extrapolated.tolist()
+        ends[f"middle_{end}"] = EndExtrapolation(
+            value=_middle(extrapolated), grids=values, observed_order_of_k=order,
+            asymptotic=order is not None and 0.5 <= order <= 1.5,
+            error_estimate=abs(_middle(extrapolated) - previous) / 3.0)
+    block = EdgeExtrapolation(method="Richardson, order 1 in the patch length along y, from patches_y, /2 and /4",
+                              patches_y=[result.grid.ny, coarser[0].grid.ny, coarser[1].grid.ny], **ends)
+    result.summary = dataclasses.replace(result.summary,
+                                         stress_intensity=dataclasses.replace(intensity, extrapolated=block))

@@ -49,16 +49,16 @@ def scene(n=16, ny=None, size_x=10.16, size_y=None, radius_x=50.8, radius_y=101.
 
 
 def residual_checks(result):
-    s = result.summary
+    normal, residuals = result.summary.normal, result.summary.residuals
     problems = []
-    if not s["load_error"] < 1e-10:
-        problems.append(f"load error {s['load_error']:.1e}")
-    if s["min_pressure"] < 0:
-        problems.append(f"negative pressure {s['min_pressure']:.3e}")
-    if not s["relative_penetration"] < 1e-8:
-        problems.append(f"penetration {s['relative_penetration']:.1e}")
-    if not s["relative_complementarity"] < 1e-8:
-        problems.append(f"p*gap {s['relative_complementarity']:.1e}")
+    if not normal.load_error < 1e-10:
+        problems.append(f"load error {normal.load_error:.1e}")
+    if residuals.min_pressure < 0:
+        problems.append(f"negative pressure {residuals.min_pressure:.3e}")
+    if not residuals.relative_penetration < 1e-8:
+        problems.append(f"penetration {residuals.relative_penetration:.1e}")
+    if not residuals.relative_complementarity < 1e-8:
+        problems.append(f"p*gap {residuals.relative_complementarity:.1e}")
     return problems
 
 
@@ -81,17 +81,17 @@ def case_grid(n):
     def run():
         cg = solve(scene(n=n, size_x=size), comm=COMM)
         problems = residual_checks(cg)
-        reference = cg.summary["reference"]
+        reference = cg.summary.reference
         if n <= 256:
             active = solve(scene(n=n, size_x=size, method="active-set"), comm=COMM)
             problems += compare(cg, active, 1e-8, "CG vs active set")
             if n <= 32:
                 problems += compare(solve(scene(n=n, size_x=size, method="active-set", operator="dense"), comm=COMM),
                                     active, 1e-10, "dense vs FFT")
-        elif not reference["error_max_pressure"] < 2.0 / n ** 2 * 64:
+        elif not reference.error_max_pressure < 2.0 / n ** 2 * 64:
             # beyond the active set's reach: the O(h^2) convergence to Hertz is the check
-            problems.append(f"p0 error against Hertz {reference['error_max_pressure']:.1e}")
-        return cg, f"p0 error {reference['error_max_pressure']:.1e}", problems
+            problems.append(f"p0 error against Hertz {reference.error_max_pressure:.1e}")
+        return cg, f"p0 error {reference.error_max_pressure:.1e}", problems
     return f"grid {n}x{n}", run
 
 
@@ -114,7 +114,7 @@ def _against_hertz(case_scene, label=""):
     """Solve a Hertz case and check it, with the maximum pressure within 0.5 % of the exact one."""
     result = solve(case_scene, comm=COMM)
     problems = residual_checks(result)
-    error = result.summary["reference"]["error_max_pressure"]
+    error = result.summary.reference.error_max_pressure
     if not error < 5e-3:
         problems.append(f"p0 error against Hertz {error:.1e}")
     return result, f"{label}p0 error {error:.1e}", problems
@@ -135,10 +135,10 @@ def case_load(factor):
         size = 10.16 * max(1.0, factor) ** (1 / 3)
         result = solve(scene(n=33, size_x=size, force=NOMINAL * factor), comm=COMM)
         problems = residual_checks(result)
-        note = f"{result.summary['contact_patches']} patches in contact"
+        note = f"{result.summary.normal.contact_patches} patches in contact"
         problems += compare(result, solve(scene(n=33, size_x=size, force=NOMINAL * factor, method="active-set"),
                                           comm=COMM), 1e-8, "CG vs active set")
-        if factor <= 1e-6 and result.summary["contact_patches"] != 1:
+        if factor <= 1e-6 and result.summary.normal.contact_patches != 1:
             problems.append("the smallest load should touch one patch")
         return result, note, problems
     return f"load x {factor:g}", run
@@ -162,7 +162,7 @@ def case_friction(mu):
         dense = solve(scene(n=24, rigid2=True, method="active-set", operator="dense", friction=friction), comm=COMM)
         fft = solve(scene(n=24, rigid2=True, method="active-set", operator="fft", friction=friction), comm=COMM)
         problems += compare(dense, fft, 1e-10, "dense vs FFT")
-        shift = result.summary["pressure_centre"][0]
+        shift = result.summary.normal.pressure_centre[0]
         return result, f"pressure centre x {shift:+.3f} mm", problems
     return f"friction mu = {mu:g}", run
 
@@ -175,10 +175,10 @@ def case_sliding(mu, nu, direction):
         fast = solve(scene(n=32, nu=nu, rigid2=True, friction=friction), comm=COMM)
         problems = residual_checks(fast)
         reference = solve(scene(n=32, nu=nu, rigid2=True, method="active-set", friction=friction), comm=COMM)
-        problems += compare(fast, reference, 1e-8, f"{fast.summary['method']} vs active set")
-        ratio = fast.summary["friction"]["k2_over_k1"]
-        fallback = " (fallback)" if fast.summary["fallback"] else ""
-        return fast, f"K2/K1 = {ratio:+.3f}, {fast.summary['iterations']} outer iterations{fallback}", problems
+        problems += compare(fast, reference, 1e-8, f"{fast.summary.solve.method} vs active set")
+        ratio = fast.summary.friction.k2_over_k1
+        fallback = " (fallback)" if fast.summary.solve.fallback else ""
+        return fast, f"K2/K1 = {ratio:+.3f}, {fast.summary.solve.iterations} outer iterations{fallback}", problems
     return f"sliding mu = {mu:g}, nu = {nu:g}, {direction:g} deg", run
 
 
@@ -245,8 +245,8 @@ def case_offset(offset, method):
         if not shift < 10 * tolerance:
             problems.append(f"approach - offset differs by {shift:.1e}")
         # the last iteration's test is within the rounding of the threshold unless that is far below rtol
-        if 1e3 * precision < base.solver.rtol and shifted.summary["iterations"] != plain.summary["iterations"]:
-            problems.append(f"iterations {shifted.summary['iterations']} != {plain.summary['iterations']}")
+        if 1e3 * precision < base.solver.rtol and shifted.summary.solve.iterations != plain.summary.solve.iterations:
+            problems.append(f"iterations {shifted.summary.solve.iterations} != {plain.summary.solve.iterations}")
         return shifted, f"rounding {precision:.0e}, pressures to {tolerance:.0e}", problems
     return f"heights + {offset:g} mm, {method}", run
 
@@ -279,7 +279,8 @@ def case_symmetry(n, rigid2):
     def run():
         base = scene(n=n, method="active-set", operator="dense", rigid2=rigid2)
         reduced, problems = _reduced_against_whole(base, "symmetry", 1e-10, "symmetry reduced vs whole")
-        unknowns = (reduced.summary["symmetry"] or {}).get("unknowns", n * n)
+        symmetry = reduced.summary.solve.symmetry
+        unknowns = symmetry.unknowns if symmetry is not None else n * n
         return reduced, f"{unknowns} unknowns of {n * n}", problems
     return f"symmetry {n}x{n}{', rigid body 2' if rigid2 else ''}", run
 
@@ -288,7 +289,8 @@ def case_trimmed(n, size):
     """The solve trimmed to where contact is possible against the whole blanket's."""
     def run():
         trimmed, problems = _reduced_against_whole(scene(n=n, size_x=size), "trim", 1e-9, "trimmed vs whole")
-        patches = (trimmed.summary["trim"] or {}).get("patches", n * n)
+        trim = trimmed.summary.solve.trim
+        patches = trim.patches if trim is not None else n * n
         return trimmed, f"{patches} of {n * n} patches solved", problems
     return f"trimmed {n}x{n} on {size:g} mm", run
 
@@ -308,7 +310,7 @@ def case_rough_spectrum(rms, exponent, seed):
         cg = solve(rough("auto"), comm=COMM)
         problems = residual_checks(cg) + compare(cg, solve(rough("active-set"), comm=COMM), 1e-8,
                                                  "CG vs active set")
-        return cg, f"{cg.summary['contact_patches']} patches in contact", problems
+        return cg, f"{cg.summary.normal.contact_patches} patches in contact", problems
     return f"rough rms {rms * 1e3:g} um, exponent {exponent:g}, seed {seed}", run
 
 
@@ -322,8 +324,8 @@ def case_unit_system(unit):
         difference = relative_difference(other.pressure / unit ** 2, base.pressure)
         if not difference < 1e-9:
             problems.append(f"pressures differ by {difference:.1e}")
-        if other.summary["iterations"] != base.summary["iterations"]:
-            problems.append(f"iterations {other.summary['iterations']} != {base.summary['iterations']}")
+        if other.summary.solve.iterations != base.summary.solve.iterations:
+            problems.append(f"iterations {other.summary.solve.iterations} != {base.summary.solve.iterations}")
         return other, f"pressures / unit^2 differ by {difference:.1e}", problems
     return f"unit of length {unit:g} mm", run
 
@@ -340,9 +342,9 @@ def case_full_contact(nx, ny):
         dense, problems = _dense_against_fft(
             lambda operator: build(flat_punch(nx, ny, length=4.0, width=4.0 * ny / nx, edge_elements="constant",
                                               solver={"method": "active-set", "operator": operator})), 1e-10)
-        if dense.summary["contact_patches"] != nx * ny:
-            problems.append(f"{dense.summary['contact_patches']} of {nx * ny} patches in contact")
-        return dense, f"{dense.summary['contact_patches']} of {nx * ny} patches in contact", problems
+        if dense.summary.normal.contact_patches != nx * ny:
+            problems.append(f"{dense.summary.normal.contact_patches} of {nx * ny} patches in contact")
+        return dense, f"{dense.summary.normal.contact_patches} of {nx * ny} patches in contact", problems
     return f"full contact: flat punch {nx}x{ny}", run
 
 
@@ -352,7 +354,7 @@ def case_roller_edges(slope, crown_radius):
         dense, problems = _dense_against_fft(
             lambda operator: build(roller(16, 48, edge_elements="singular", slope=slope, crown_radius=crown_radius,
                                           solver={"method": "active-set", "operator": operator})), 1e-9)
-        return dense, f"{dense.summary['contact_patches']} patches in contact", problems
+        return dense, f"{dense.summary.normal.contact_patches} patches in contact", problems
     crown = "" if math.isinf(crown_radius) else f", crown {crown_radius:g} mm"
     return f"roller singular ends, slope {slope:g}{crown}", run
 
@@ -360,7 +362,7 @@ def case_roller_edges(slope, crown_radius):
 def case_two_ranks(kind):
     """The same scene on two ranks (mpiexec) against one: max pressure, approach and contact to 1e-10."""
     def run():
-        alone = solve(TWO_RANK_SCENES[kind](), comm=COMM).summary
+        alone = solve(TWO_RANK_SCENES[kind](), comm=COMM).summary.normal
         command = [mpi_launcher(), "-n", "2", sys.executable, "-m", "contactpetsc.stability", kind]
         completed = subprocess.run(command, capture_output=True, text=True, timeout=600, env=launch_environment())
         if completed.returncode:
@@ -368,10 +370,10 @@ def case_two_ranks(kind):
         many = json.loads(completed.stdout.strip().splitlines()[-1])
         problems = []
         for key in ("max_pressure", "approach", "total_load"):
-            difference = abs(many[key] - alone[key]) / abs(alone[key])
+            difference = abs(many[key] - getattr(alone, key)) / abs(getattr(alone, key))
             if not difference < 1e-10:
                 problems.append(f"{key} on 2 ranks differs by {difference:.1e}")
-        if many["contact_patches"] != alone["contact_patches"]:
+        if many["contact_patches"] != alone.contact_patches:
             problems.append("the contact differs on 2 ranks")
         return None, f"2 ranks: max pressure {many['max_pressure']:.6g} MPa", problems
     return f"2 ranks: {kind}", run
@@ -442,10 +444,10 @@ def run_all(reduced=True, report=print):
         row = {"case": name, "status": status, "note": note, "problems": problems, "silent": silent,
                "time": time.perf_counter() - started}
         if result is not None:
-            s = result.summary
-            row.update(method=s["method"], iterations=s["iterations"], load_error=s["load_error"],
-                       penetration=s["relative_penetration"], complementarity=s["relative_complementarity"],
-                       min_pressure=s["min_pressure"])
+            solved, residuals = result.summary.solve, result.summary.residuals
+            row.update(method=solved.method, iterations=solved.iterations, load_error=result.summary.normal.load_error,
+                       penetration=residuals.relative_penetration, complementarity=residuals.relative_complementarity,
+                       min_pressure=residuals.min_pressure)
         rows.append(row)
         report(f"{status:4s}  {name:40s} {row['time']:6.2f} s  {note}  {'; '.join(problems)}")
     return rows
@@ -460,11 +462,11 @@ def condition_numbers(sizes):
         matrix = DenseInfluence(Grid(n, n, 10.16, 10.16), COMM, ContactKernel(2.76e-6)).local_rows()
         condition = float(np.linalg.cond(matrix))
         result = solve(scene(n=n, method="active-set", operator="dense"), comm=COMM)
-        reference = result.summary["reference"]
-        rows.append({"n": n, "condition": condition, "error_max_pressure": reference["error_max_pressure"],
-                     "error_pressure_l2": reference["error_pressure_l2"],
-                     "load_error": result.summary["load_error"],
-                     "penetration": result.summary["relative_penetration"]})
+        reference = result.summary.reference
+        rows.append({"n": n, "condition": condition, "error_max_pressure": reference.error_max_pressure,
+                     "error_pressure_l2": reference.error_pressure_l2,
+                     "load_error": result.summary.normal.load_error,
+                     "penetration": result.summary.residuals.relative_penetration})
     return rows
 
 
@@ -512,9 +514,9 @@ def tally_line(rows):
 def _two_ranks_main(kind):
     """One of :data:`TWO_RANK_SCENES` on this job's ranks; rank 0 prints its summary scalars (JSON)."""
     comm = MPI.COMM_WORLD
-    summary = solve(TWO_RANK_SCENES[kind](), comm=comm).summary
+    normal = solve(TWO_RANK_SCENES[kind](), comm=comm).summary.normal
     if comm.Get_rank() == 0:
-        print(json.dumps({key: summary[key] for key in ("max_pressure", "approach", "total_load",
+        print(json.dumps({key: getattr(normal, key) for key in ("max_pressure", "approach", "total_load",
                                                          "contact_patches")}))
 
 

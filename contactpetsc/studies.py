@@ -61,8 +61,8 @@ def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progr
         result, elapsed = _solved(level_scene, comm)
         found = quantities(result.summary)
         runs.append({"level": k, "patches_x": nx, "patches_y": ny, "patch_size": _patch_size(level_scene.grid, axis),
-                     "time": elapsed, "method": result.summary["method"], "quantities": found,
-                     "reference": result.summary.get("reference")})
+                     "time": elapsed, "method": result.summary.solve.method, "quantities": found,
+                     "reference": result.summary.reference})
         if progress:
             progress(f"  level {k}: {nx} x {ny} patches, {elapsed:.2f} s, max pressure "
                      f"{found.get('max_pressure', float('nan')):.8g} MPa, approach {found.get('approach', float('nan')):.8g} mm")
@@ -70,15 +70,13 @@ def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progr
 
 
 def _solved(scene, comm):
-    """One run of a study: the solve, with its subsurface block when the scene asks; ``(result, seconds)``."""
+    """One run of a study (the solve, with its subsurface block when the scene asks); ``(result, seconds)``."""
     from mpi4py import MPI
 
     from .solver import solve
-    from .subsurface import add_subsurface
 
     started = time.perf_counter()
     result = solve(scene, comm=comm)
-    add_subsurface(result)  # nothing without a [subsurface] table
     return result, comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
 
 
@@ -99,9 +97,9 @@ def _document(scene, runs, levels, ratio, axis):
     sizes = [run["patch_size"] for run in runs]
     for name in names:
         entry = study([run["quantities"][name] for run in runs], sizes)
-        reference = runs[-1]["reference"] or {}
-        if name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y") and name in reference:
-            exact = float(reference[name])
+        reference = runs[-1]["reference"]
+        if name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y") and reference is not None:
+            exact = float(getattr(reference, name))
             entry["exact"] = exact
             entry["errors"] = [(value - exact) / exact for value in entry["values"]]
             if entry["extrapolated"] is not None:
@@ -277,7 +275,7 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
         if progress:
             text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
             progress(f"  run {k + 1}/{len(scenes)}: {text}: {elapsed:.2f} s, max pressure "
-                     f"{result.summary['max_pressure']:.6g} MPa")
+                     f"{result.summary.normal.max_pressure:.6g} MPa")
     return {"scene": scene.title, "parameters": [key for key, _ in settings], "runs": runs}, scene.output.directory
 
 

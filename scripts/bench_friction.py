@@ -43,15 +43,15 @@ def case(n, kind):
     elapsed = time.perf_counter() - started
     summary = result.summary
     steps = result.steps
-    inner = summary["inner_iterations"] if kind == "fixed-point" else None
-    row = {"n": n, "kind": kind, "method": summary["method"], "time": elapsed, "setup": summary["setup_time"],
-           "iterations": summary["iterations"], "inner_iterations": inner,
-           "ksp_iterations": summary["ksp_iterations"], "matvecs": summary["matvecs"],
-           "preconditioner_applications": summary["preconditioner_applications"],
-           "coarse_iterations": summary["coarse_iterations"],
+    inner = summary.solve.inner_iterations if kind == "fixed-point" else None
+    row = {"n": n, "kind": kind, "method": summary.solve.method, "time": elapsed, "setup": summary.solve.setup_time,
+           "iterations": summary.solve.iterations, "inner_iterations": inner,
+           "ksp_iterations": summary.solve.ksp_iterations, "matvecs": summary.solve.matvecs,
+           "preconditioner_applications": summary.solve.preconditioner_applications,
+           "coarse_iterations": summary.solve.coarse_iterations,
            "outer_residuals": [step.residual for step in steps] if kind == "fixed-point" else None,
-           "max_pressure": summary["max_pressure"], "approach": summary["approach"],
-           "load_error": summary["load_error"], "penetration": summary["relative_penetration"],
+           "max_pressure": summary.normal.max_pressure, "approach": summary.normal.approach,
+           "load_error": summary.normal.load_error, "penetration": summary.residuals.relative_penetration,
            "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
     print(json.dumps(row), flush=True)
 

@@ -40,20 +40,20 @@ def run_case(n, operator, linear_solver, rtol, comm, friction="none", preconditi
     result = solve(scene, comm=comm)
     elapsed = time.perf_counter() - started
     summary = result.summary
-    reference = summary["reference"] or {}
+    reference = summary.reference or {}
     return {
         "n": n, "operator": operator, "linear_solver": linear_solver, "friction": friction,
         "ranks": comm.Get_size(),
-        "wall_time": elapsed, "setup_time": summary["setup_time"], "solve_time": summary["solve_time"],
-        "active_set_iterations": summary["active_set_iterations"],
-        "ksp_iterations": summary["ksp_iterations"],
-        "ksp_iterations_per_step": summary["ksp_iterations_per_step"],
-        "matvecs": summary["matvecs"],
+        "wall_time": elapsed, "setup_time": summary.solve.setup_time, "solve_time": summary.solve.solve_time,
+        "active_set_iterations": summary.solve.active_set_iterations,
+        "ksp_iterations": summary.solve.ksp_iterations,
+        "ksp_iterations_per_step": summary.solve.ksp_iterations_per_step,
+        "matvecs": summary.solve.matvecs,
         "error_max_pressure": reference.get("error_max_pressure", float("nan")),
         "error_approach": reference.get("error_approach", float("nan")),
         "error_contact_area": reference.get("error_contact_area", float("nan")),
         "error_pressure_l2": reference.get("error_pressure_l2", float("nan")),
-        "load_error": summary["load_error"],
+        "load_error": summary.normal.load_error,
     }
 
 

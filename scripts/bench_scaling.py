@@ -58,8 +58,8 @@ def case(n, output):
     if comm.Get_rank() == 0:
         summary = result.summary
         print(json.dumps({"n": n, "ranks": comm.Get_size(), "time": elapsed, "write_time": written,
-                          "iterations": summary["iterations"], "max_pressure": summary["max_pressure"],
-                          "approach": summary["approach"], "peak_memory_mb": memory,
+                          "iterations": summary.solve.iterations, "max_pressure": summary.normal.max_pressure,
+                          "approach": summary.normal.approach, "peak_memory_mb": memory,
                           "peak_before_writing_mb": before}))
 
 

@@ -33,11 +33,11 @@ def case(nx, ny, edges):
     result = solve(scene, comm=MPI.COMM_SELF)
     elapsed = time.perf_counter() - started
     summary = result.summary
-    intensity = summary.get("stress_intensity") or {}
-    print(json.dumps({"nx": nx, "ny": ny, "edges": edges, "time": elapsed, "setup": summary["setup_time"],
-                      "method": summary["method"], "iterations": summary["iterations"],
-                      "ksp_iterations": summary["ksp_iterations"], "matvecs": summary["matvecs"],
-                      "max_k": intensity.get("max_lower"), "operator": summary["operator"],
+    intensity = summary.stress_intensity
+    print(json.dumps({"nx": nx, "ny": ny, "edges": edges, "time": elapsed, "setup": summary.solve.setup_time,
+                      "method": summary.solve.method, "iterations": summary.solve.iterations,
+                      "ksp_iterations": summary.solve.ksp_iterations, "matvecs": summary.solve.matvecs,
+                      "max_k": intensity.max_lower if intensity is not None else None, "operator": summary.solve.operator,
                       "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 
 

@@ -93,9 +93,9 @@ def case_ours(n, method):
         return None
     summary = result.summary
     row = {"solver": method, "n": n, "ranks": comm.Get_size(), "time": elapsed,
-           "setup": summary["setup_time"], "solve": summary["solve_time"],
-           "iterations": summary["iterations"], "ksp_iterations": summary["ksp_iterations"],
-           "matvecs": summary["matvecs"], "preconditioner_applications": summary["preconditioner_applications"],
+           "setup": summary.solve.setup_time, "solve": summary.solve.solve_time,
+           "iterations": summary.solve.iterations, "ksp_iterations": summary.solve.ksp_iterations,
+           "matvecs": summary.solve.matvecs, "preconditioner_applications": summary.solve.preconditioner_applications,
            "peak_memory_mb": memory / 1024.0}
     row.update(errors(pressure, result.approach, n))
     return row
@@ -150,10 +150,10 @@ def case_skips(n):
                           dataclasses.replace(base, friction=Friction(0.5, 30.0, True)))):
         started = time.perf_counter()
         result = solve(scene, comm=comm)
-        rows[label] = {"time": time.perf_counter() - started, "method": result.summary["method"],
-                       "matvecs": result.summary["matvecs"],
-                       "cerruti_term": "k2" in result.summary.get("friction", {}) and
-                       result.summary["friction"]["k2"] != 0.0}
+        rows[label] = {"time": time.perf_counter() - started, "method": result.summary.solve.method,
+                       "matvecs": result.summary.solve.matvecs,
+                       "cerruti_term": result.summary.friction is not None and
+                       result.summary.friction.k2 != 0.0}
     # symmetry: the dense operator on the quarter blanket (64 x 64, the dense limit) against the whole one
     dense = hertz_scene(64, "active-set", operator="dense")
     for label, symmetry in (("dense 64^2, symmetry reduced", "auto"), ("dense 64^2, whole blanket", "none")):
@@ -161,8 +161,8 @@ def case_skips(n):
         started = time.perf_counter()
         reduced = solve(scene, comm=comm)
         rows[label] = {"time": time.perf_counter() - started,
-                       "unknowns": (reduced.summary["symmetry"] or {"unknowns": 4096})["unknowns"],
-                       "max_pressure": reduced.summary["max_pressure"]}
+                       "unknowns": (reduced.summary.solve.symmetry or {"unknowns": 4096})["unknowns"],
+                       "max_pressure": reduced.summary.normal.max_pressure}
     # singular-edge machinery: the paper's roller (Fig. 6a's scene) with constant and singular ends
     from contactpetsc import load_scene
 
@@ -173,7 +173,7 @@ def case_skips(n):
                                     solver=dataclasses.replace(roller.solver, operator="fft"))
         started = time.perf_counter()
         solved = solve(scene, comm=comm)
-        rows[label] = {"time": time.perf_counter() - started, "setup": solved.summary["setup_time"],
+        rows[label] = {"time": time.perf_counter() - started, "setup": solved.summary.solve.setup_time,
                        "singular_coefficients": scene.grid.nx * scene.grid.ny ** 2 if edges == "singular" else 0}
     # trimming: the Hertz case on a blanket twice as wide (20 mm), 1024^2, trimmed and whole
     wide = hertz_scene(1024, "auto", size=20.0)
@@ -182,8 +182,8 @@ def case_skips(n):
         started = time.perf_counter()
         trimmed = solve(scene, comm=comm)
         rows[label] = {"time": time.perf_counter() - started,
-                       "unknowns": (trimmed.summary["trim"] or {"patches": 1024 * 1024})["patches"],
-                       "max_pressure": trimmed.summary["max_pressure"]}
+                       "unknowns": (trimmed.summary.solve.trim or {"patches": 1024 * 1024})["patches"],
+                       "max_pressure": trimmed.summary.normal.max_pressure}
     with tempfile.TemporaryDirectory() as directory:
         for label, formats in (("write: summary only", ("summary",)),
                                ("write: xdmf + vtk + summary + boundary", ("xdmf", "vtk", "summary", "boundary"))):
@@ -197,11 +197,10 @@ def case_skips(n):
 
     for label, settings in (("subsurface: no [subsurface] table", None),
                             ("subsurface: 4 layers to 1 mm", Subsurface(depth=1.0, layers=4))):
-        asked = dataclasses.replace(result, scene=dataclasses.replace(result.scene, subsurface=settings),
-                                    summary=dict(result.summary))
+        asked = dataclasses.replace(result, scene=dataclasses.replace(result.scene, subsurface=settings))
         started = time.perf_counter()
         block = add_subsurface(asked)
-        rows[label] = {"time": time.perf_counter() - started, "layers": 0 if block is None else block["layers"]}
+        rows[label] = {"time": time.perf_counter() - started, "layers": 0 if block is None else block.layers}
     return {"n": n, "skips": rows}
 
 

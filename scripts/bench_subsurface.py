@@ -16,6 +16,7 @@ prints; the bare pair is timed after that).
     python scripts/bench_subsurface.py [--cases 512:64 2048:32] [--mu 0 0.3] [--markdown docs/bench_subsurface.md]
 """
 import argparse
+import dataclasses
 import json
 import os
 import resource
@@ -45,8 +46,7 @@ def case(n, layers, mu):
     comm = MPI.COMM_WORLD
     friction = {"coefficient": mu, "compare_frictionless": False} if mu else None
     data = hertz(n, body1=STEEL, body2=STEEL, solver={"operator": "fft"}, friction=friction)
-    data["subsurface"] = {"depth": 3.0, "layers": layers, "fields": ["von_mises", "max_shear", "orthogonal_shear"]}
-    scene = build(data)
+    scene = build(data)  # solved without its volume, which is timed apart below
     started = time.perf_counter()
     result = solve(scene, comm=comm)
     solve_time = time.perf_counter() - started
@@ -78,7 +78,8 @@ def case(n, layers, mu):
         quarter_tables(groups, 0.5, lo, min(step, rows - lo), grid.ny, grid.patch_size_x, grid.patch_size_y)
     table_time = time.perf_counter() - began
     began = time.perf_counter()
-    block = add_subsurface(result)
+    data["subsurface"] = {"depth": 3.0, "layers": layers, "fields": ["von_mises", "max_shear", "orthogonal_shear"]}
+    block = add_subsurface(dataclasses.replace(result, scene=build(data)))
     volume_time = time.perf_counter() - began
     volume_peak = peak_mb()
     # the machine's speed drifts: the pair is the median of five before and five after the volume
@@ -92,7 +93,7 @@ def case(n, layers, mu):
                           "solve_peak_mb": solve_peak, "pair": pair, "bare_pair": bare, "per_layer": per_layer,
                           "pairs_per_layer": per_layer / bare, "operator_pairs_per_layer": per_layer / pair,
                           "table_per_layer": table_time,
-                          "peak_mb": volume_peak, "max_von_mises": block["maxima"]["von_mises"]["value"],
+                          "peak_mb": volume_peak, "max_von_mises": block.maxima["von_mises"].value,
                           "layer_mb": 6 * 8 * n * n / 2 ** 20}))
 
 

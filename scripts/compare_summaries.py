@@ -42,7 +42,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # leaves that are measurements of the run, not results
-SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "versions", "warnings")
+SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "time_per_layer", "versions", "warnings")
 # leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
 DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate|observed_order\w*"
                          r"|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)"
@@ -81,7 +81,7 @@ def solve_configs(pattern, report):
         scene = load_scene(path, comm=MPI.COMM_SELF)
         result = solve(scene, comm=MPI.COMM_SELF)
         name = os.path.basename(path)
-        summaries[name] = flatten(result.summary)
+        summaries[name] = flatten(result.summary.as_dict())
         report(f"{name}: {len(summaries[name])} values in {time.perf_counter() - started:.1f} s")
     return summaries
 

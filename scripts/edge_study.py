@@ -62,9 +62,9 @@ def intensity_table(grids):
         started = time.perf_counter()
         result = solve(roller_scene(nx, ny, edge_elements="singular", operator="fft"), comm=COMM)
         elapsed = time.perf_counter() - started
-        intensity = result.summary["stress_intensity"]
-        middle = int(np.argmin(np.abs(np.asarray(intensity["x"]))))
-        value = intensity["upper"][middle]
+        intensity = result.summary.stress_intensity
+        middle = int(np.argmin(np.abs(np.asarray(intensity.x))))
+        value = intensity.upper[middle]
         centre = result.allgather("pressure_coefficient")[middle, result.grid.ny // 2]
         change = "" if previous is None else f"{value - previous:+.1f}"
         rows.append(f"| {nx} x {ny} | {value:.1f} | {change} | {centre:.1f} | {result.approach:.6f} | {elapsed:.1f} |")
@@ -95,10 +95,10 @@ def slope_table(grids):
                              operator="fft" if kind == "singular" else "auto")
         scene = dataclasses.replace(scene, analysis=Analysis(True, 1e-3))
         started = time.perf_counter()
-        study = solve(scene, comm=COMM).summary["critical_slope"]
+        study = solve(scene, comm=COMM).summary.critical_slope
         elapsed = time.perf_counter() - started
-        rows.append(f"| {nx} x {ny} | {kind} | {study['value']:.6f} | {study['bracket'][0]:.6f} .. "
-                    f"{study['bracket'][1]:.6f} | {len(study['trials'])} | {elapsed:.1f} |")
+        rows.append(f"| {nx} x {ny} | {kind} | {study.value:.6f} | {study.bracket[0]:.6f} .. "
+                    f"{study.bracket[1]:.6f} | {len(study.trials)} | {elapsed:.1f} |")
         say(rows[-1])
     return rows
 

@@ -67,17 +67,17 @@ def pressure_map(ax, result, field="pressure", label="p (MPa)", boundary=True, l
 
 def numbers(result, **extra):
     summary = result.summary
-    row = {"title": summary["title"], "grid": summary["grid"], "max_pressure": summary["max_pressure"],
-           "approach": summary["approach"], "contact_area": summary["contact_area"],
-           "semi_axis_x": summary["semi_axis_x"], "semi_axis_y": summary["semi_axis_y"],
-           "load_error": summary["load_error"], "wall_time": summary["wall_time"]}
-    boundary = summary.get("contact_boundary") or {}
-    row["boundary_semi_axis_x"] = boundary.get("semi_axis_x")
-    if summary.get("stress_intensity"):
-        row["stress_intensity_max"] = [summary["stress_intensity"]["max_lower"],
-                                       summary["stress_intensity"]["max_upper"]]
-    if summary.get("critical_slope"):
-        row["critical_slope"] = summary["critical_slope"]["value"]
+    row = {"title": summary.normal.title, "grid": summary.discretization.grid, "max_pressure": summary.normal.max_pressure,
+           "approach": summary.normal.approach, "contact_area": summary.normal.contact_area,
+           "semi_axis_x": summary.normal.semi_axis_x, "semi_axis_y": summary.normal.semi_axis_y,
+           "load_error": summary.normal.load_error, "wall_time": summary.solve.wall_time}
+    boundary = summary.contact_boundary
+    row["boundary_semi_axis_x"] = boundary.semi_axis_x if boundary is not None else None
+    if summary.stress_intensity is not None:
+        row["stress_intensity_max"] = [summary.stress_intensity.max_lower,
+                                       summary.stress_intensity.max_upper]
+    if summary.critical_slope is not None:
+        row["critical_slope"] = summary.critical_slope.value
     row.update(extra)
     return row
 
@@ -96,9 +96,9 @@ def fig04_hertz(out):
     angle = np.linspace(0, 2 * np.pi, 200)
     axes[0].plot(exact.semi_axis_x * np.cos(angle), exact.semi_axis_y * np.sin(angle), "w-", lw=1,
                  label="Hertz")
-    ellipse = result.summary["contact_boundary"]["ellipse"]
-    axes[0].plot(ellipse["centre"][0] + ellipse["semi_axis_x"] * np.cos(angle),
-                 ellipse["centre"][1] + ellipse["semi_axis_y"] * np.sin(angle), "r--", lw=1, label="fitted ellipse")
+    ellipse = result.summary.contact_boundary.ellipse
+    axes[0].plot(ellipse.centre[0] + ellipse.semi_axis_x * np.cos(angle),
+                 ellipse.centre[1] + ellipse.semi_axis_y * np.sin(angle), "r--", lw=1, label="fitted ellipse")
     axes[0].legend(loc="upper right", fontsize=7)
     axes[0].set_title("Fig. 4a-b: pressure and contact region (20 x 20)")
     j = centre_index(grid.y)
@@ -116,13 +116,13 @@ def fig04_hertz(out):
         ax.set_ylabel("p (MPa)")
         ax.legend()
     save(fig, out, "fig04_hertz")
-    reference = result.summary["reference"]
+    reference = result.summary.reference
     return numbers(result, exact_max_pressure=exact.max_pressure, exact_approach=exact.approach,
                    exact_semi_axes=[exact.semi_axis_x, exact.semi_axis_y],
-                   error_max_pressure=reference["error_max_pressure"],
-                   error_boundary_semi_axes=[reference["error_boundary_semi_axis_x"],
-                                             reference["error_boundary_semi_axis_y"]],
-                   error_patch_semi_axes=[reference["error_semi_axis_x"], reference["error_semi_axis_y"]])
+                   error_max_pressure=reference.error_max_pressure,
+                   error_boundary_semi_axes=[reference.error_boundary_semi_axis_x,
+                                             reference.error_boundary_semi_axis_y],
+                   error_patch_semi_axes=[reference.error_semi_axis_x, reference.error_semi_axis_y])
 
 
 def _with_and_without_friction(name):
@@ -144,10 +144,10 @@ def fig04e_hertz_friction(out):
     ax.set_title("Fig. 4e: along the x axis, with and without friction")
     ax.legend()
     save(fig, out, "fig04e_hertz_friction")
-    friction = sliding.summary["friction"]
-    return numbers(sliding, max_pressure_shift=friction["max_pressure_shift"],
-                   pressure_centre_shift=friction["pressure_centre_shift"],
-                   frictionless_max_pressure=plain.summary["max_pressure"])
+    friction = sliding.summary.friction
+    return numbers(sliding, max_pressure_shift=friction.max_pressure_shift,
+                   pressure_centre_shift=friction.pressure_centre_shift,
+                   frictionless_max_pressure=plain.summary.normal.max_pressure)
 
 
 def _roller_figure(result, out, name, title, line_field="pressure"):
@@ -183,9 +183,9 @@ def _singular_figure(result, out, name, title):
     axes[1].set_ylabel("MPa")
     axes[1].set_title(f"centre line x = {grid.x[i]:.3g} mm (Fig. 3b)")
     axes[1].legend()
-    intensity = result.summary["stress_intensity"]
-    axes[2].plot(intensity["x"], intensity["lower"], "o-", ms=3, label="end y = -l")
-    axes[2].plot(intensity["x"], intensity["upper"], "s--", ms=3, label="end y = +l")
+    intensity = result.summary.stress_intensity
+    axes[2].plot(intensity.x, intensity.lower, "o-", ms=3, label="end y = -l")
+    axes[2].plot(intensity.x, intensity.upper, "s--", ms=3, label="end y = +l")
     axes[2].set_xlabel("x (mm)")
     axes[2].set_ylabel("K (MPa mm^0.5)")
     axes[2].set_title("stress intensity factor along the ends")
@@ -225,7 +225,7 @@ def fig06c_crowning_sweep(out):
         crown = values["geometry.crown_radius"]
         label = "Ry = inf" if math.isinf(crown) else f"Ry = {shown(crown)} mm"
         ax.plot(grid.y, line, "-", label=label)
-        edge_values[label] = result.summary["stress_intensity"]["max_upper"]
+        edge_values[label] = result.summary.stress_intensity.max_upper
     ax.set_xlabel("y (mm)")
     ax.set_ylabel("p' (MPa)")
     ax.set_title("Fig. 6c: centre-line p' for crown radii Ry > 0")
@@ -279,13 +279,13 @@ def _friction_roller(out, name, figure):
         ax.set_ylabel("p (MPa)")
         ax.legend()
     save(fig, out, f"fig{figure:02d}_{os.path.splitext(name)[0]}")
-    friction = sliding.summary["friction"]
+    friction = sliding.summary.friction
     p = sliding.allgather("pressure")
     ends = [float(p[:, 0].sum() * grid.patch_size_x), float(p[:, -1].sum() * grid.patch_size_x)]
     # the peak of the middle section (the maximum itself sits at an end, where a tie between
     # the two ends makes its location jump)
     peak_shift = float(grid.x[np.argmax(p[:, j])] - grid.x[np.argmax(plain.allgather("pressure")[:, j])])
-    return numbers(sliding, pressure_centre_shift=friction["pressure_centre_shift"],
+    return numbers(sliding, pressure_centre_shift=friction.pressure_centre_shift,
                    middle_peak_shift_x=peak_shift, end_line_loads=ends)
 
 
@@ -307,8 +307,8 @@ def _tilted(out, name, figure):
     axes[1].pcolormesh(grid.x_edges, grid.y_edges, contact.T, shading="flat", cmap="Greys", vmin=0, vmax=1.5)
     points = result.boundary_points
     axes[1].plot(points[:, 0], points[:, 1], "r.", ms=3)
-    slope = result.summary.get("critical_slope")
-    note = f"; critical slope {slope['value']:.5f}" if slope else ""
+    slope = result.summary.critical_slope
+    note = f"; critical slope {slope.value:.5f}" if slope is not None else ""
     axes[1].set_title(f"contact region{note}")
     axes[1].set_xlabel("x (mm)")
     save(fig, out, f"fig{figure}_{os.path.splitext(name)[0][6:]}")

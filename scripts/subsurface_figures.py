@@ -64,7 +64,7 @@ def main():
         result = solve(scene, comm=comm)
         column = int(np.argmin(np.abs(scene.grid.y)))
         plane = volume_plane(scene, result, depths, "y", column)
-        p0 = result.summary["max_pressure"]
+        p0 = result.summary.normal.max_pressure
         image = ax.pcolormesh(scene.grid.x, depths, plane / p0, shading="auto", cmap="viridis")
         ax.contour(scene.grid.x, depths, plane / p0, levels=[0.3, 0.4, 0.5, 0.6], colors="w", linewidths=0.6)
         peak = np.unravel_index(int(np.argmax(plane)), plane.shape)

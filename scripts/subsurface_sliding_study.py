@@ -42,7 +42,6 @@ def case(n, mu):
     from contactpetsc.materials import Material, contact_modulus
     from contactpetsc.reference import hertz_elliptic
     from contactpetsc.solver import solve
-    from contactpetsc.subsurface import add_subsurface
 
     steel = Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
     radius, force = 20.0, 2000.0
@@ -53,12 +52,12 @@ def case(n, mu):
     data["subsurface"] = {"depth": 0.001 * a, "layers": 2, "fields": ["von_mises"]}
     started = time.perf_counter()
     result = solve(build(data), comm=MPI.COMM_SELF)
-    found = add_subsurface(result)["maxima"]["von_mises"]
+    found = result.summary.subsurface.maxima["von_mises"]
     elapsed = time.perf_counter() - started
-    x, y, z = found["location"]
+    x, y, z = found.location
     # the exact field at the sample (the quadrature is about points inside the contact)
     here = exact_von_mises(x, y, a, p0, mu) if z == 0.0 and x * x + y * y < a * a else float("nan")
-    return {"n": n, "a_over_h": n / 2.9, "a": a, "p0": p0, "value": found["value"] / p0, "x": x / a, "y": y / a,
+    return {"n": n, "a_over_h": n / 2.9, "a": a, "p0": p0, "value": found.value / p0, "x": x / a, "y": y / a,
             "z": z / a, "exact_here": here / p0, "time": elapsed}
 
 

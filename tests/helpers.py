@@ -1,4 +1,5 @@
 """Shared helpers of the tests: scenes (through contactpetsc.builders) and global norms."""
+import dataclasses
 import tomllib
 
 import numpy as np
@@ -86,3 +87,17 @@ def roller_scene(nx, ny, size_x=3.2, edge_elements="constant", spacing_y="unifor
     return builders.build(builders.roller(nx, ny, size_x, edge_elements=edge_elements, spacing_y=spacing_y,
                                           slope=slope, crown_radius=float(crown_radius), force=force,
                                           solver=solver))
+
+
+def summary_with(summary, **values):
+    """``summary`` with some of its top-level values (as summary.json names them) replaced, each in its block."""
+    changed = {}
+    for key, value in values.items():
+        for name in ("normal", "residuals", "solve", "discretization"):
+            if key in {item.name for item in dataclasses.fields(getattr(summary, name))}:
+                changed.setdefault(name, {})[key] = value
+                break
+        else:
+            raise KeyError(f"{key!r} is no top-level value of a summary")
+    return dataclasses.replace(summary, **{name: dataclasses.replace(getattr(summary, name), **block)
+                                           for name, block in changed.items()})

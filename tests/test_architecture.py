@@ -134,7 +134,7 @@ from contactpetsc.builders import build, hertz
 from contactpetsc.solver import solve
 result = solve(build(hertz(64, solver={"operator": "fft", "method": "cg"})), comm=MPI.COMM_SELF)
 assert "petsc4py" not in sys.modules
-print(result.summary["method"], result.summary["reference"]["error_max_pressure"])
+print(result.summary.solve.method, result.summary.reference.error_max_pressure)
 """)
     method, error = output.split()
     assert method == "cg" and float(error) < 2e-3, output
@@ -186,3 +186,51 @@ def test_tests_and_scripts_do_not_import_each_other(folder, forbidden):
             if f"{forbidden}/" in source and "spec_from_file_location" in source:
                 offenders.append(f"{path}: loads a file from {forbidden}/")
     assert not offenders, offenders
+
+
+# the command line's table formats summary.json's dict (issue 24 allows it there, and in the JSON's builder)
+SUMMARY_DICT_READERS = {("contactpetsc/cli.py", "_summary_table"), ("contactpetsc/cli.py", "_subsurface_rows")}
+
+
+def _string_keyed_summary_reads(source, allowed_functions=()):
+    """``(line, text)`` of every read of a summary by a string key in ``source``: ``x.summary["..."]``,
+    ``summary.get("...")``, ``result.summary.friction["k2"]`` (outside the functions named)."""
+    tree = ast.parse(source)
+    skipped = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and node.name in allowed_functions:
+            skipped.update(id(inner) for inner in ast.walk(node))
+    found = []
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant) \
+                and isinstance(node.slice.value, str) and "summary" in ast.unparse(node.value):
+            found.append((node.lineno, ast.unparse(node)))
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                and node.func.attr in ("get", "setdefault", "update", "items", "keys") \
+                and ast.unparse(node.func.value).endswith("summary"):
+            found.append((node.lineno, ast.unparse(node)))
+    return found
+
+
+def test_the_check_of_summary_reads_finds_string_keys():
+    source = ("def f(result, summary):\n    a = result.summary['max_pressure']\n    b = summary.get('friction')\n"
+              "    c = result.summary.friction['k2']\n    d = result.summary.normal.max_pressure\n")
+    assert [line for line, _ in _string_keyed_summary_reads(source)] == [2, 3, 4]
+    assert _string_keyed_summary_reads(source, allowed_functions=("f",)) == []
+
+
+def test_package_code_reads_the_summary_by_attribute():
+    """Issue 24: no string-keyed access to the summary in package code outside the module that builds the
+    JSON (contactpetsc/summary.py, Block.as_dict) and the command line's table."""
+    offenders = []
+    for module, path in _modules().items():
+        relative = os.path.relpath(path, ROOT)
+        if relative == os.path.join("contactpetsc", "summary.py"):
+            continue
+        allowed = [name for file, name in SUMMARY_DICT_READERS if file == relative]
+        with open(path) as stream:
+            offenders += [f"{relative}:{line}: {text}"
+                          for line, text in _string_keyed_summary_reads(stream.read(), allowed)]
+    assert not offenders, "\n".join(offenders)

@@ -41,37 +41,37 @@ def test_ellipse_fit_recovers_an_ellipse():
 
 def test_hertz_semi_axes_within_one_percent_on_the_papers_blanket():
     result = solve(hertz_scene(n=20))
-    reference = result.summary["reference"]
-    boundary = result.summary["contact_boundary"]
+    reference = result.summary.reference
+    boundary = result.summary.contact_boundary
     # acceptance: within 1 % on the paper's 20 x 20 blanket (the paper's own were 1.2 % and 2.8 % off)
-    assert reference["error_boundary_semi_axis_x"] < 0.01
-    assert reference["error_boundary_semi_axis_y"] < 0.01
+    assert reference.error_boundary_semi_axis_x < 0.01
+    assert reference.error_boundary_semi_axis_y < 0.01
     # closer than counting patches in contact
-    assert reference["error_boundary_semi_axis_x"] < reference["error_semi_axis_x"]
-    assert reference["error_boundary_semi_axis_y"] < reference["error_semi_axis_y"]
-    assert boundary["point_count"] == len(result.boundary_points) > 20
+    assert reference.error_boundary_semi_axis_x < reference.error_semi_axis_x
+    assert reference.error_boundary_semi_axis_y < reference.error_semi_axis_y
+    assert boundary.point_count == len(result.boundary_points) > 20
     # every boundary point lies within two patches of the exact ellipse
     points = result.boundary_points
-    radial = np.hypot(points[:, 0] / reference["semi_axis_x"], points[:, 1] / reference["semi_axis_y"])
-    assert np.all(np.abs(radial - 1.0) < 2 * result.grid.patch_size_x / reference["semi_axis_x"])
+    radial = np.hypot(points[:, 0] / reference.semi_axis_x, points[:, 1] / reference.semi_axis_y)
+    assert np.all(np.abs(radial - 1.0) < 2 * result.grid.patch_size_x / reference.semi_axis_x)
 
 
 def test_roller_boundary_is_fitted_across_the_axis_only():
     result = solve(roller_scene(32, 16))
-    boundary = result.summary["contact_boundary"]
-    assert boundary["ellipse"] is None and boundary["semi_axis_y"] is None
+    boundary = result.summary.contact_boundary
+    assert boundary.ellipse is None and boundary.semi_axis_y is None
     points = result.boundary_points
     assert len(points) == 2 * result.grid.ny  # one run per y-column, two ends
     # the half-width is within one x-patch of the patch count's, and inside the blanket
-    assert abs(boundary["semi_axis_x"] - result.summary["semi_axis_x"]) < result.grid.patch_size_x
+    assert abs(boundary.semi_axis_x - result.summary.normal.semi_axis_x) < result.grid.patch_size_x
     assert np.all(np.abs(points[:, 0]) < 0.5 * result.grid.size_x)
 
 
 def test_no_fit_for_a_flat_punch():
     """A rigid flat punch touches everywhere and all four blanket edges are its own: nothing to fit."""
     result = solve(build(flat_punch(12, 8, length=6.0, width=2.0, edge_elements="constant")), comm=MPI.COMM_SELF)
-    assert result.summary["contact_patches"] == result.grid.size  # the whole face carries load
-    assert result.summary["contact_boundary"] is None
+    assert result.summary.normal.contact_patches == result.grid.size  # the whole face carries load
+    assert result.summary.contact_boundary is None
     assert result.boundary_points.shape == (0, 2)
     # the same fit on a Hertz contact of the same blanket does find a boundary
     hertz = contact_boundary(result.grid, np.maximum(1.0 - result.grid.x[:, None] ** 2 / 4.0

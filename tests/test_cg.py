@@ -14,13 +14,13 @@ SELF = MPI.COMM_SELF
 
 
 def assert_same_solution(cg, reference, rtol=1e-9):
-    assert cg.summary["method"] == "cg" and reference.summary["method"] == "active-set"
+    assert cg.summary.solve.method == "cg" and reference.summary.solve.method == "active-set"
     error = np.linalg.norm(cg.pressure - reference.pressure) / np.linalg.norm(reference.pressure)
     assert error < rtol, f"CG vs active set: relative pressure difference {error:.2e}"
     np.testing.assert_array_equal(cg.contact, reference.contact)
     assert_allclose(cg.approach, reference.approach, rtol=rtol)
-    assert cg.summary["load_error"] < 1e-12
-    assert cg.summary["relative_penetration"] < 1e-9 and cg.summary["min_pressure"] >= 0.0
+    assert cg.summary.normal.load_error < 1e-12
+    assert cg.summary.residuals.relative_penetration < 1e-9 and cg.summary.residuals.min_pressure >= 0.0
 
 
 @pytest.mark.parametrize("operator, n, ny", [("dense", 20, 20), ("fft", 64, 64), ("fft", 48, 31)])
@@ -57,24 +57,24 @@ def test_cg_matches_the_active_set_method_on_a_rough_surface():
 
 def test_cg_iterations_barely_grow_with_the_grid():
     results = {n: solve(hertz_scene(n=n, operator="fft", method="cg"), comm=SELF) for n in (128, 256, 512)}
-    counts = {n: result.summary["iterations"] for n, result in results.items()}
+    counts = {n: result.summary.solve.iterations for n, result in results.items()}
     # 16 times the unknowns: at most 30 % more iterations (16, 17, 17 measured with the nested start)
     assert counts[512] <= 1.3 * counts[128], counts
-    assert results[512].summary["coarse_iterations"][-1] > 0  # it did start from the 256 x 256 solution
-    assert results[512].summary["reference"]["error_max_pressure"] < 1e-5
+    assert results[512].summary.solve.coarse_iterations[-1] > 0  # it did start from the 256 x 256 solution
+    assert results[512].summary.reference.error_max_pressure < 1e-5
     unpreconditioned = solve(hertz_scene(n=256, operator="fft", method="cg",
                                          extra_solver='preconditioner = "none"'), comm=SELF)
-    assert unpreconditioned.summary["iterations"] > 2 * counts[256]
-    assert unpreconditioned.summary["reference"]["error_max_pressure"] < 1e-4
+    assert unpreconditioned.summary.solve.iterations > 2 * counts[256]
+    assert unpreconditioned.summary.reference.error_max_pressure < 1e-4
 
 
 def test_auto_uses_cg_where_it_applies():
-    assert solve(hertz_scene(n=16, method="auto", operator="fft"), comm=SELF).summary["method"] == "cg"
+    assert solve(hertz_scene(n=16, method="auto", operator="fft"), comm=SELF).summary.solve.method == "cg"
     direct = hertz_scene(n=16, method="auto", linear_solver="direct")
-    assert solve(direct, comm=SELF).summary["method"] == "active-set"
+    assert solve(direct, comm=SELF).summary.solve.method == "active-set"
     # a symmetric dense scene: the reduced (folded) problem, by the active set
     symmetric = solve(hertz_scene(n=16, method="auto"), comm=SELF).summary
-    assert symmetric["method"] == "active-set" and symmetric["symmetry"]["unknowns"] == 64
+    assert symmetric.solve.method == "active-set" and symmetric.solve.symmetry.unknowns == 64
 
 
 def _hertz_in_units(unit, n=128, offset=0.0):
@@ -98,8 +98,8 @@ def test_cg_takes_the_same_path_in_any_unit_of_length(unit):
     """Issue 15: the same scene in mm, m and µm takes the same iterations (nested start, Fourier
     preconditioner, re-entries) to the same field: every tolerance and step is relative."""
     mm, other = (solve(_hertz_in_units(u), comm=SELF) for u in (1.0, unit))
-    assert other.summary["iterations"] == mm.summary["iterations"]
-    assert other.summary["coarse_iterations"] == mm.summary["coarse_iterations"]
+    assert other.summary.solve.iterations == mm.summary.solve.iterations
+    assert other.summary.solve.coarse_iterations == mm.summary.solve.coarse_iterations
     # pressures in N per unit^2, displacements in the unit
     assert_allclose(other.pressure / unit ** 2, mm.pressure, rtol=0, atol=1e-10 * mm.pressure.max())
     assert_allclose(other.approach * unit, mm.approach, rtol=1e-10)
@@ -110,7 +110,7 @@ def test_cg_does_not_depend_on_a_constant_offset_of_the_heights():
     """Issue 15: a height map given as absolute heights (10 mm offset, µm deformations) takes the same
     iterations to the same pressure, and the approach shifts by the offset."""
     plain, offset = (solve(_hertz_in_units(1.0, offset=value), comm=SELF) for value in (1e-12, 10.0))
-    assert offset.summary["iterations"] == plain.summary["iterations"]
+    assert offset.summary.solve.iterations == plain.summary.solve.iterations
     assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-9 * plain.pressure.max())
     assert_allclose(offset.approach - 10.0, plain.approach, rtol=0, atol=1e-9 * abs(plain.approach))
 
@@ -177,16 +177,16 @@ def test_a_failed_nested_start_falls_back_to_the_uniform_start(monkeypatch):
     from contactpetsc.solver import cg
 
     nested = solve(hertz_scene(n=128, operator="fft", method="cg"), comm=SELF)
-    assert nested.summary["start"] == "nested"
+    assert nested.summary.solve.start == "nested"
 
     def fail(self, coarse_grid, coarse_gap):
         raise ConvergenceError(f"constrained CG did not converge on {coarse_grid.nx} x {coarse_grid.ny}", [])
 
     monkeypatch.setattr(cg.ConstrainedCG, "_solve_coarse", fail)
     uniform = solve(hertz_scene(n=128, operator="fft", method="cg"), comm=SELF)
-    assert uniform.summary["start"].startswith("uniform (the nested start failed: constrained CG did not "
+    assert uniform.summary.solve.start.startswith("uniform (the nested start failed: constrained CG did not "
                                                "converge on 64 x 64")
-    assert uniform.summary["coarse_iterations"] == []
+    assert uniform.summary.solve.coarse_iterations == []
     assert_allclose(uniform.pressure, nested.pressure, rtol=0, atol=1e-8 * nested.pressure.max())
 
 
@@ -195,5 +195,5 @@ def test_heights_far_above_the_deformation_converge_at_the_rounding_floor():
     can be measured; the CG stops at that floor (it ran 2000 iterations and failed) with the pressure to the
     precision double precision allows."""
     plain, offset = (solve(_hertz_in_units(1.0, n=48, offset=value), comm=SELF) for value in (1e-12, 1000.0))
-    assert offset.summary["iterations"] < 3 * plain.summary["iterations"]
+    assert offset.summary.solve.iterations < 3 * plain.summary.solve.iterations
     assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-7 * plain.pressure.max())

@@ -6,19 +6,25 @@ from mpi4py import MPI
 from contactpetsc.errors import ConvergenceError
 from contactpetsc.solver import solve
 from contactpetsc.solver.checks import check_final_state, final_checks
-from tests.helpers import hertz_scene
+from tests.helpers import hertz_scene, summary_with
 
-GOOD = {"relative_penetration": 1e-13, "relative_contact_gap": 2e-13, "load_error": 1e-16, "min_pressure": 0.0,
-        "max_pressure": 3500.0}
+GOOD_VALUES = {"relative_penetration": 1e-13, "relative_contact_gap": 2e-13, "load_error": 1e-16,
+               "min_pressure": 0.0, "max_pressure": 3500.0}
+
+
+@pytest.fixture(scope="module")
+def good():
+    """A solved summary with the values of a good state (the checks read these)."""
+    return summary_with(solve(hertz_scene(n=8), comm=MPI.COMM_SELF).summary, **GOOD_VALUES)
 
 
 @pytest.mark.parametrize("method", ["cg", "active-set"])
 def test_every_check_is_in_the_summary_of_a_converged_solve(method):
     result = solve(hertz_scene(n=32, operator="fft", method=method), comm=MPI.COMM_SELF)
-    checks = result.summary["checks"]
-    assert sorted(checks) == ["contact_gap", "load_error", "min_pressure", "penetration"]
-    assert all(check["passed"] and check["value"] <= check["limit"] for check in checks.values())
-    assert checks["contact_gap"]["value"] == result.summary["relative_contact_gap"]
+    checks = result.summary.checks
+    assert sorted(name for name, _ in checks.items()) == ["contact_gap", "load_error", "min_pressure", "penetration"]
+    assert all(check.passed and check.value <= check.limit for _, check in checks.items())
+    assert checks.contact_gap.value == result.summary.residuals.relative_contact_gap
 
 
 @pytest.mark.parametrize("name, key, value, words", [
@@ -27,11 +33,11 @@ def test_every_check_is_in_the_summary_of_a_converged_solve(method):
     ("load_error", "load_error", 1e-3, "do not carry the normal force"),
     ("min_pressure", "min_pressure", -1.0, "a pressure is negative"),
 ])
-def test_a_failed_check_is_an_error_naming_it(name, key, value, words):
+def test_a_failed_check_is_an_error_naming_it(good, name, key, value, words):
     settings = hertz_scene(n=8).solver
-    summary = dict(GOOD, **{key: value})
+    summary = summary_with(good, **{key: value})
     checks = final_checks(summary, settings, fallback_used=False)
-    assert [item for item, check in checks.items() if not check["passed"]] == [name]
+    assert [item for item, check in checks.items() if not check.passed] == [name]
 
     class Solved:
         pass
@@ -42,12 +48,12 @@ def test_a_failed_check_is_an_error_naming_it(name, key, value, words):
         check_final_state(solved, settings)
 
 
-def test_the_drop_only_fallback_above_the_tolerance_is_a_warning():
+def test_the_drop_only_fallback_above_the_tolerance_is_a_warning(good):
     settings = hertz_scene(n=8).solver
-    summary = dict(GOOD, relative_penetration=5 * settings.gap_tolerance)
+    summary = summary_with(good, relative_penetration=5 * settings.gap_tolerance)
     checks = final_checks(summary, settings, fallback_used=True)
-    assert checks["penetration"]["passed"] and not checks["fallback_penetration"]["passed"]
-    assert final_checks(dict(GOOD), settings, fallback_used=True)["fallback_penetration"]["passed"]
+    assert checks.penetration.passed and not checks.fallback_penetration.passed
+    assert final_checks(good, settings, fallback_used=True).fallback_penetration.passed
 
 
 def test_a_tied_maximum_is_located_by_a_rule_not_by_round_off():

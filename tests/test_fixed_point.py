@@ -28,8 +28,8 @@ def assert_same(fast, reference, tolerance=1e-9):
     pressure = np.max(np.abs(fast.pressure - reference.pressure)) / np.max(np.abs(reference.pressure))
     approach = abs(fast.approach - reference.approach) / abs(reference.approach)
     assert pressure < tolerance and approach < tolerance, (pressure, approach)
-    assert fast.summary["method"] == "fixed-point" and reference.summary["method"] == "active-set"
-    assert fast.summary["load_error"] < 1e-12 and fast.summary["relative_penetration"] < 1e-9
+    assert fast.summary.solve.method == "fixed-point" and reference.summary.solve.method == "active-set"
+    assert fast.summary.normal.load_error < 1e-12 and fast.summary.residuals.relative_penetration < 1e-9
     return pressure
 
 
@@ -39,7 +39,7 @@ def test_hertz_sliding_on_a_rigid_body_matches_the_active_set(n, operator):
                            operator)
     assert_same(fast, reference)
     # the friction is really coupled: the pressure centre moved
-    assert abs(fast.summary["pressure_centre"][0]) > 0.01 * fast.grid.patch_size_x
+    assert abs(fast.summary.normal.pressure_centre[0]) > 0.01 * fast.grid.patch_size_x
 
 
 def test_dissimilar_elastic_bodies_sliding_at_30_degrees_with_mu_1():
@@ -48,7 +48,7 @@ def test_dissimilar_elastic_bodies_sliding_at_30_degrees_with_mu_1():
                  friction={"coefficient": 1.0, "sliding_direction": 30.0, "compare_frictionless": False})
     fast, reference = both(data)
     assert_same(fast, reference)
-    assert fast.summary["friction"]["k2"] != 0.0
+    assert fast.summary.friction.k2 != 0.0
 
 
 def test_rigid_body_on_either_side():
@@ -58,7 +58,7 @@ def test_rigid_body_on_either_side():
         fast, reference = both(hertz(40, friction={"coefficient": 0.4, "sliding_direction": 200.0,
                                                    "compare_frictionless": False}, **bodies))
         assert_same(fast, reference)
-        shifts.append(fast.summary["pressure_centre"])
+        shifts.append(fast.summary.normal.pressure_centre)
     assert_allclose_signs(shifts)
 
 
@@ -108,7 +108,7 @@ def test_the_largest_physical_coupling_converges():
     once Anderson-mixed (the spectrum of S^-1 N is imaginary)."""
     fast, reference = both(hertz(24, body1=RIGID, body2={"young_modulus": 2.099e5, "poisson_ratio": 0.0},
                                  friction={"coefficient": 2.0, "compare_frictionless": False}))
-    assert abs(fast.summary["friction"]["k2_over_k1"]) == pytest.approx(1.0)
+    assert abs(fast.summary.friction.k2_over_k1) == pytest.approx(1.0)
     assert_same(fast, reference)
 
 
@@ -117,10 +117,10 @@ def test_no_contraction_falls_back_to_the_active_set_and_says_so():
     data = hertz(24, body1=RIGID, body2={"young_modulus": 2.099e5, "poisson_ratio": 0.0},
                  friction={"coefficient": 3.0, "compare_frictionless": False}, solver={"operator": "fft"})
     result = solve(build(data), comm=COMM)
-    fallback = result.summary["fallback"]
-    assert fallback["from"] == "fixed-point" and fallback["to"] == "active-set", fallback
-    assert "does not converge" in fallback["reason"]
-    assert result.summary["method"] == "active-set"
+    fallback = result.summary.solve.fallback
+    assert fallback.source == "fixed-point" and fallback.to == "active-set", fallback
+    assert "does not converge" in fallback.reason
+    assert result.summary.solve.method == "active-set"
     data["solver"] = {"operator": "fft", "method": "active-set"}
     reference = solve(build(data), comm=COMM)
     assert np.max(np.abs(result.pressure - reference.pressure)) < 1e-9 * np.max(reference.pressure)
@@ -138,9 +138,9 @@ def test_trimmed_coupled_solve_equals_the_whole_blanket():
                      friction={"coefficient": 0.5, "sliding_direction": 20.0, "compare_frictionless": False})
         results[trim] = solve(build(data), comm=COMM)
     trimmed, whole = results["auto"], results["none"]
-    assert trimmed.summary["trim"] is not None and whole.summary["trim"] is None
-    assert trimmed.summary["trim"]["patches"] < 0.5 * trimmed.grid.size
-    assert trimmed.summary["method"] == whole.summary["method"] == "fixed-point"
+    assert trimmed.summary.solve.trim is not None and whole.summary.solve.trim is None
+    assert trimmed.summary.solve.trim.patches < 0.5 * trimmed.grid.size
+    assert trimmed.summary.solve.method == whole.summary.solve.method == "fixed-point"
     difference = np.max(np.abs(trimmed.pressure - whole.pressure)) / np.max(whole.pressure)
     assert difference < 1e-9 and abs(trimmed.approach - whole.approach) < 1e-9 * whole.approach, difference
-    assert trimmed.summary["relative_penetration"] < 1e-9
+    assert trimmed.summary.residuals.relative_penetration < 1e-9

@@ -87,8 +87,8 @@ def test_identical_materials_give_exactly_the_frictionless_answer():
     sliding = solve(friction_scene(0.5), comm=SELF)
     still = solve(friction_scene(0.0), comm=SELF)
     assert_array_equal(sliding.pressure, still.pressure)
-    assert sliding.summary["friction"]["k2"] == 0.0
-    assert "frictionless_max_pressure" not in sliding.summary["friction"]  # nothing to compare
+    assert sliding.summary.friction.k2 == 0.0
+    assert sliding.summary.friction.frictionless_max_pressure is None  # nothing to compare
     traction = sliding.fields["traction"]
     assert_allclose(traction[..., 0].sum() * sliding.grid.patch_area, 0.5 * 88960.0, rtol=1e-8)
 
@@ -122,25 +122,25 @@ def test_pressure_moves_against_the_friction_force_on_the_elastic_body(direction
     # half-space (body 2) points along the sliding direction; the pressure
     # centre and maximum move the other way (paper, Figs. 4e and 8)
     result = solve(friction_scene(0.8, direction, body1=RIGID, body2=STEEL, n=32), comm=SELF)
-    friction = result.summary["friction"]
+    friction = result.summary.friction
     along = np.array([math.cos(math.radians(direction)), math.sin(math.radians(direction))])
-    assert np.dot(friction["pressure_centre_shift"], along) < 0, friction
-    assert np.dot(friction["max_pressure_shift"], along) <= 0, friction
-    assert_allclose(friction["tangential_force"], 0.8 * 88960.0 * along, rtol=1e-8, atol=1e-6)
+    assert np.dot(friction.pressure_centre_shift, along) < 0, friction
+    assert np.dot(friction.max_pressure_shift, along) <= 0, friction
+    assert_allclose(friction.tangential_force, 0.8 * 88960.0 * along, rtol=1e-8, atol=1e-6)
     # elastic indenter on a rigid half-space (paper's Fig. 4e): the friction
     # force on the elastic body 1 is against the sliding direction, so the
     # pressure moves along it
     flipped = solve(friction_scene(0.8, direction, body1=STEEL, body2=RIGID, n=32), comm=SELF)
-    assert np.dot(flipped.summary["friction"]["pressure_centre_shift"], along) > 0
+    assert np.dot(flipped.summary.friction.pressure_centre_shift, along) > 0
 
 
 def test_equilibrium_and_complementarity_with_friction():
     result = solve(friction_scene(1.0, 37.0, body1=RIGID, body2=STEEL, n=40), comm=SELF)
     summary = result.summary
-    assert summary["load_error"] < 1e-8
+    assert summary.normal.load_error < 1e-8
     assert result.pressure.min() >= 0.0
-    assert summary["relative_penetration"] < 1e-8
-    assert summary["relative_complementarity"] < 1e-8
+    assert summary.residuals.relative_penetration < 1e-8
+    assert summary.residuals.relative_complementarity < 1e-8
 
 
 def cylinder_scene(coefficient, patches_x=72, patches_y=33):

@@ -106,7 +106,7 @@ def test_summary_json_has_the_documented_keys(written):
         summary = json.load(stream)
     for key in REQUIRED_SUMMARY_KEYS:
         assert key in summary, key
-    assert summary["max_pressure"] == result.summary["max_pressure"]
+    assert summary["max_pressure"] == result.summary.normal.max_pressure
     assert summary["units"]["fields"]["pressure"] == "MPa" and summary["units"]["length"] == "mm"
     # the history read back is what the monitor saw during the solve, and it ends converged
     assert summary["history"] == result.monitored
@@ -213,7 +213,7 @@ def test_a_failed_or_interrupted_write_leaves_the_earlier_result(tmp_path, monke
         raise failure
 
     monkeypatch.setitem(io.FIELD_WRITERS, "vtk", broken)
-    other = replace(result, summary=dict(result.summary, title="second run"))
+    other = replace(result, summary=replace(result.summary, normal=replace(result.summary.normal, title="second run")))
     with pytest.raises(type(failure)):
         write_result(other, settings)
     assert {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)} == before

@@ -40,27 +40,27 @@ def tilted(slope, edge_elements="singular", rtol=None):
 
 def test_critical_slope_separates_full_and_receding_contact():
     result = solve(tilted(0.0, rtol=1e-3))
-    study = result.summary["critical_slope"]
-    theta0 = study["value"]
-    low, high = study["bracket"]
+    study = result.summary.critical_slope
+    theta0 = study.value
+    low, high = study.bracket
     assert low < theta0 < high and high - low <= 1e-3 * high
     assert 1e-3 < theta0 < 4e-3  # the tilt that lifts the end by about the approach (0.021 mm / 6.35 mm)
     below, beyond = solve(tilted(0.8 * theta0)), solve(tilted(1.3 * theta0))
     # below theta0 both ends carry a singular pressure; the deeper end (y = -l) more
-    k_below = below.summary["stress_intensity"]
-    assert 0 < k_below["max_upper"] < k_below["max_lower"]
+    k_below = below.summary.stress_intensity
+    assert 0 < k_below.max_upper < k_below.max_lower
     # beyond it the end y = +l carries nothing and the contact has receded from it
-    assert beyond.summary["stress_intensity"]["max_upper"] == 0.0
+    assert beyond.summary.stress_intensity.max_upper == 0.0
     contact = beyond.allgather("contact")
     assert not contact[:, -1].any()
     extent = beyond.grid.y_edges[np.flatnonzero(contact.any(axis=0))[-1] + 1]
     assert extent < beyond.grid.y_edges[-1] - 2 * beyond.grid.patch_size_y
-    assert beyond.summary["load_error"] < 1e-10
+    assert beyond.summary.normal.load_error < 1e-10
 
 
 def test_critical_slope_agrees_between_edge_treatments():
-    singular = solve(tilted(0.0, rtol=1e-2)).summary["critical_slope"]["value"]
-    constant = solve(tilted(0.0, edge_elements="constant", rtol=1e-2)).summary["critical_slope"]["value"]
+    singular = solve(tilted(0.0, rtol=1e-2)).summary.critical_slope.value
+    constant = solve(tilted(0.0, edge_elements="constant", rtol=1e-2)).summary.critical_slope.value
     assert abs(constant - singular) < 0.1 * singular, (singular, constant)
 
 
@@ -83,9 +83,9 @@ def test_critical_slope_builds_the_singular_operator_once():
     from contactpetsc.solver.slope import critical_slope
 
     scene = tilted(0.0, rtol=1e-2)
-    study = solve(scene, comm=MPI.COMM_SELF).summary["critical_slope"]
-    assert study["operators_built"] == 1 and len(study["trials"]) >= 4, study["operators_built"]
+    study = solve(scene, comm=MPI.COMM_SELF).summary.critical_slope
+    assert study.operators_built == 1 and len(study.trials) >= 4, study.operators_built
     fresh = critical_slope(scene, MPI.COMM_SELF,
                            lambda tilted_scene: solve_normal(tilted_scene, make_plan(tilted_scene, MPI.COMM_SELF),
                                                              MPI.COMM_SELF), 1e-2)
-    assert fresh["bracket"] == study["bracket"], (fresh["bracket"], study["bracket"])
+    assert fresh.bracket == study.bracket, (fresh.bracket, study.bracket)

@@ -124,9 +124,9 @@ def test_flat_strip_punch_matches_the_plane_strain_solution():
         exact = line_load / (math.pi * np.sqrt(1.0 - grid.y ** 2))
         assert_allclose(pressure[middle], exact, rtol=1e-3)
         # and the stress intensity factor K = P' / sqrt(pi l) of the plane-strain punch
-        intensity = result.summary["stress_intensity"]
-        assert_allclose(intensity["upper"][middle], line_load / math.sqrt(math.pi), rtol=1e-3)
-        assert_allclose(intensity["lower"][middle], intensity["upper"][middle], rtol=1e-9)
+        intensity = result.summary.stress_intensity
+        assert_allclose(intensity.upper[middle], line_load / math.sqrt(math.pi), rtol=1e-3)
+        assert_allclose(intensity.lower[middle], intensity.upper[middle], rtol=1e-9)
         middle_values.append(coefficient[middle].mean())
         edge_pressures.append(pressure[middle, -1])
     # p' converges (differences shrink) while p at the edge patch grows like sqrt(ny)
@@ -154,8 +154,8 @@ def test_singular_and_graded_rollers_agree_away_from_the_edges():
     difference = np.abs(np.interp(y[inner], y_graded, q_graded) / q[inner] - 1.0)
     assert difference.max() < 0.02, f"line loads differ by {difference.max():.2%} away from the edges"
     for result in (singular, graded):
-        assert result.summary["load_error"] < 1e-10
-        assert result.summary["min_pressure"] >= 0.0
+        assert result.summary.normal.load_error < 1e-10
+        assert result.summary.residuals.min_pressure >= 0.0
     assert_allclose(singular.approach, graded.approach, rtol=0.01)
 
 
@@ -164,10 +164,10 @@ def test_roller_stress_intensity_converges():
     values = []
     for ny in (64, 128, 256):
         result = solve(roller_scene(32, ny, edge_elements="singular", operator="fft"))
-        intensity = result.summary["stress_intensity"]
+        intensity = result.summary.stress_intensity
         middle = result.grid.nx // 2
-        values.append(intensity["upper"][middle])
-        assert_allclose(intensity["lower"], intensity["upper"], rtol=1e-8)  # the aligned roller is symmetric
+        values.append(intensity.upper[middle])
+        assert_allclose(intensity.lower, intensity.upper, rtol=1e-8)  # the aligned roller is symmetric
     changes = np.abs(np.diff(values))
     assert changes[1] < 0.8 * changes[0], f"K at the middle of the edge: {values}"
     assert changes[1] < 0.02 * values[-1]
@@ -182,11 +182,11 @@ def test_extrapolated_stress_intensity_converges_faster():
     for ny in (256, 512):
         scene = build(roller(64, ny, size_x=3.2, edge_elements="singular", solver={"operator": "fft"},
                              analysis={"edge_extrapolation": True}))
-        blocks[ny] = solve(scene).summary["stress_intensity"]["extrapolated"]["middle_lower"]
+        blocks[ny] = solve(scene).summary.stress_intensity.extrapolated.middle_lower
     coarse, fine = blocks[256], blocks[512]
-    change = abs(fine["value"] - coarse["value"]) / fine["value"]
-    raw_change = abs(fine["grids"][0] - coarse["grids"][0]) / fine["grids"][0]
+    change = abs(fine.value - coarse.value) / fine.value
+    raw_change = abs(fine.grids[0] - coarse.grids[0]) / fine.grids[0]
     assert change <= 2.5e-3 < raw_change, (change, raw_change)
-    assert fine["asymptotic"] and 0.5 <= fine["observed_order_of_k"] <= 1.5, fine
+    assert fine.asymptotic and 0.5 <= fine.observed_order_of_k <= 1.5, fine
     # the estimate of K*'s error at ny = 256 is of the size of the change to ny = 512
-    assert 0.2 < coarse["error_estimate"] / abs(fine["value"] - coarse["value"]) < 5.0, (coarse, fine)
+    assert 0.2 < coarse.error_estimate / abs(fine.value - coarse.value) < 5.0, (coarse, fine)

@@ -2,6 +2,7 @@
 import copy
 
 from contactpetsc import stability
+from tests.helpers import summary_with
 
 
 def test_every_hard_case_is_right_or_a_clear_error():
@@ -18,7 +19,7 @@ def test_the_checks_catch_a_wrong_answer():
                                  ("relative_penetration", 1e-6, "penetration"),
                                  ("relative_complementarity", 1e-6, "p*gap")):
         broken = copy.copy(result)
-        broken.summary = dict(result.summary, **{key: wrong})
+        broken.summary = summary_with(result.summary, **{key: wrong})
         problems = stability.residual_checks(broken)
         assert any(expected in problem for problem in problems), (key, problems)
     # a pressure field 1e-6 away from the other is a difference the comparison reports

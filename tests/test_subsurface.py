@@ -153,21 +153,20 @@ def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
     from mpi4py import MPI
 
     from contactpetsc.reference import hertz_sphere_axis_stresses
-    from contactpetsc.subsurface import add_subsurface
     from contactpetsc.subsurface.volume import StressLayers, layer_depths
 
     scene, result, exact = hertz_sphere
     a, p0 = exact.semi_axis_x, exact.max_pressure
-    block = add_subsurface(result)
+    block = result.summary.subsurface  # solve() computed it
     # the closed form's maximum, by dense sampling (and the textbook values)
     depth = np.linspace(1e-6, 2.0, 200001) * a
     tau = hertz_sphere_axis_stresses(depth, a, p0, 0.3)[2]
     peak = int(np.argmax(tau))
     assert abs(tau[peak] / p0 - 0.310) < 1e-3 and abs(depth[peak] / a - 0.481) < 2e-3
-    found = block["maxima"]["max_shear"]
-    assert abs(found["value"] - tau[peak]) < 0.01 * tau[peak], (found, tau[peak])
-    assert abs(found["location"][2] - depth[peak]) < 0.02 * depth[peak], (found, depth[peak])
-    assert np.hypot(*found["location"][:2]) < 0.02 * a  # on the axis
+    found = block.maxima["max_shear"]
+    assert abs(found.value - tau[peak]) < 0.01 * tau[peak], (found, tau[peak])
+    assert abs(found.location[2] - depth[peak]) < 0.02 * depth[peak], (found, depth[peak])
+    assert np.hypot(*found.location[:2]) < 0.02 * a  # on the axis
     # the axis: the patch at the centre of the odd blanket
     grid = scene.grid
     centre = grid.nx // 2
@@ -190,7 +189,6 @@ def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
     from contactpetsc.materials import Material, contact_modulus
     from contactpetsc.reference import hertz_elliptic
     from contactpetsc.solver import solve
-    from contactpetsc.subsurface import add_subsurface
 
     steel = Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
     radius, force = 20.0, 2000.0
@@ -200,7 +198,7 @@ def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
                  solver={"operator": "fft"}, friction={"coefficient": mu, "compare_frictionless": False})
     data["subsurface"] = {"depth": depth_in_a * a, "layers": layers, "fields": ["von_mises"]}
     result = solve(build(data), comm=MPI.COMM_SELF)
-    return add_subsurface(result), a, exact.max_pressure
+    return result.summary.subsurface, a, exact.max_pressure
 
 
 def _oracle_maximum(start, a, p0, mu, steps=(0.04, 0.01, 0.0025)):
@@ -229,11 +227,11 @@ def test_sliding_sphere_von_mises_maximum_below_the_surface(mu):
     against the exact field of the Hertz pressure with the shear mu p (Hamilton 1983's field, here by quadrature of
     the point loads): value within 2 %, location within 2 % of a; it lies below the surface."""
     block, a, p0 = _sliding_sphere(mu, 127, 1.0, 101)
-    found = block["maxima"]["von_mises"]
-    x, y, z = found["location"]
+    found = block.maxima["von_mises"]
+    x, y, z = found.location
     assert z > 0.3 * a and abs(y) < 0.02 * a, found
     value, x_exact, z_exact = _oracle_maximum((x, z), a, p0, mu)
-    assert abs(found["value"] / value - 1) < 0.02, (found["value"], value)
+    assert abs(found.value / value - 1) < 0.02, (found.value, value)
     assert np.hypot(x - x_exact, z - z_exact) < 0.02 * a, ((x, z), (x_exact, z_exact))
 
 
@@ -244,15 +242,15 @@ def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
     at 706), so the value is checked against the exact field at the sample point found (2 %), and the location to
     2 % of a in x."""
     block, a, p0 = _sliding_sphere(0.4, 127, 1.0, 51)
-    assert block["maxima"]["von_mises"]["location"][2] == 0.0, block["maxima"]
+    assert block.maxima["von_mises"].location[2] == 0.0, block.maxima
     surface, a, p0 = _sliding_sphere(0.4, 255, 0.001, 2)
-    found = surface["maxima"]["von_mises"]
-    x, y, z = found["location"]
+    found = surface.maxima["von_mises"]
+    x, y, z = found.location
     assert z == 0.0 and abs(x + a) < 0.02 * a, found
     from contactpetsc.subsurface.derived import von_mises
 
     exact_here = von_mises(hertz_traction_stress(x, y, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
-    assert abs(found["value"] / exact_here - 1) < 0.02, (found["value"], exact_here)
+    assert abs(found.value / exact_here - 1) < 0.02, (found.value, exact_here)
     edge = von_mises(hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
     assert edge > exact_here  # the exact maximum is the edge's limit
 
@@ -291,6 +289,6 @@ def test_singular_edge_patches_load_the_volume_with_their_whole_load():
     result = solve(build(roller(16, 32, edge_elements="singular", solver={"operator": "fft"})), comm=MPI.COMM_SELF)
     areas = result.grid.areas(result.layout.rows)
     mean = surface_pressure(result)
-    load = result.summary["total_load"]
+    load = result.summary.normal.total_load
     assert abs(np.sum(mean * areas) - load) < 1e-12 * load
     assert np.sum(result.fields["pressure"] * areas) < (1 - 1e-3) * load  # the centre values lose load

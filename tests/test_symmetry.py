@@ -22,15 +22,15 @@ def both(scene):
 
 
 def assert_same(reduced, full, unknowns):
-    assert reduced.summary["symmetry"]["unknowns"] == unknowns
-    assert full.summary["symmetry"] is None
+    assert reduced.summary.solve.symmetry.unknowns == unknowns
+    assert full.summary.solve.symmetry is None
     error = np.linalg.norm(reduced.pressure - full.pressure) / np.linalg.norm(full.pressure)
     assert error < 1e-9, error
     np.testing.assert_array_equal(reduced.contact, full.contact)
     assert_allclose(reduced.approach, full.approach, rtol=1e-10)
     assert_allclose(reduced.fields["displacement"], full.fields["displacement"], rtol=1e-9,
                     atol=1e-12 * np.abs(full.fields["displacement"]).max())
-    assert reduced.summary["load_error"] < 1e-12
+    assert reduced.summary.normal.load_error < 1e-12
 
 
 @pytest.mark.parametrize("nx, ny, linear_solver", [(20, 20, "gmres"), (21, 15, "gmres"), (16, 16, "direct")])
@@ -44,7 +44,7 @@ def test_one_axis_of_symmetry():
     scene = hertz_scene(n=20)
     scene = dataclasses.replace(scene, geometry=dataclasses.replace(scene.geometry, origin_x=0.3))
     reduced, full = both(scene)
-    assert reduced.summary["symmetry"]["axes"] == ["y"]
+    assert reduced.summary.solve.symmetry.axes == ["y"]
     assert_same(reduced, full, 20 * 10)
 
 
@@ -63,7 +63,7 @@ def test_symmetric_height_map_and_roller_ends():
 def test_asymmetric_gap_is_not_reduced():
     scene = hertz_scene(n=20)
     scene = dataclasses.replace(scene, geometry=dataclasses.replace(scene.geometry, origin_x=0.1, origin_y=-0.2))
-    assert solve(scene, comm=SELF).summary["symmetry"] is None
+    assert solve(scene, comm=SELF).summary.solve.symmetry is None
     values = np.arange(12.0)[:, None] * np.ones(12)
     assert mirror_axes(values) == ("y",)
     assert mirror_axes(values + values.T) == ()

@@ -42,7 +42,7 @@ def versions():
 
 def summary_document(result):
     """The content of ``summary.json``: the summary plus versions and history."""
-    document = dict(result.summary)
+    document = result.summary.as_dict()
     document["versions"] = versions()
     document["contactpetsc_version"] = document["versions"]["contactpetsc"]
     document["petsc_version"] = document["versions"]["petsc"]
@@ -53,32 +53,40 @@ def summary_document(result):
 
 
 def _write_subsurface(result, settings, progress):
-    """The subsurface block, and its volume file when XDMF is written. Collective; ``(paths, error)``."""
+    """The volume file of the stresses under the surface. Collective; ``(paths, error)``.
+
+    The layers that the solve kept are written as they are; a volume too
+    large to keep has its layers computed again, one at a time, as they are
+    written (:mod:`contactpetsc.subsurface`).
+    """
     from ..subsurface import add_subsurface, layer_depths, output_arrays
     from .volume import VolumeWriter
 
-    writer = None
     subsurface = result.scene.subsurface
-    if "xdmf" in settings.formats:
-        writer = VolumeWriter(settings.directory, settings.basename, result.grid, result.layout, result.comm,
-                              layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
-                              title=f"{result.scene.title}: subsurface stresses")
-        if progress is not None:
-            progress(f"  subsurface: writing {writer.h5_name} ({writer.nbytes / 2 ** 30:.2f} GiB)")
-        writer.open()
-    add_subsurface(result, writer, progress)
-    if writer is None:
-        return [], None
+    writer = VolumeWriter(settings.directory, settings.basename, result.grid, result.layout, result.comm,
+                          layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
+                          title=f"{result.scene.title}: subsurface stresses")
+    kept = result.subsurface_volume
+    if progress is not None:
+        how = "" if kept is not None else ", its layers computed again (too large to keep)"
+        progress(f"  subsurface: writing {writer.h5_name} ({writer.nbytes / 2 ** 30:.2f} GiB{how})")
+    writer.open()
+    if kept is not None:
+        for k, values in enumerate(kept.layers):
+            writer.write_layer(k, values)
+    else:
+        add_subsurface(result, writer, progress)
     return writer.paths, writer.close()
 
 
 def write_result(result, settings=None, progress=None):
     """Write the outputs that the scene asks for. Collective.
 
-    With a ``[subsurface]`` table the stresses under the surface are
-    computed here (unless ``result.summary`` has them already), streamed a
-    layer at a time into ``<basename>_subsurface.xdmf/.h5`` when the
-    formats include XDMF; ``progress`` gets a line per few layers.
+    With a ``[subsurface]`` table and XDMF output the stresses under the
+    surface go into ``<basename>_subsurface.xdmf/.h5``, a layer at a time:
+    the layers the solve kept, or, for a volume too large to keep, each
+    computed again as it is written (``progress`` gets a line per few
+    layers).
     Returns the list of paths written (the same on every rank).
 
     The files are written into a staging folder inside the output folder
@@ -152,7 +160,7 @@ def _write_staged(result, settings, progress):
         paths += written
         failures = [message for message in comm.allgather(failure) if message]
         error = failures[0] if failures else None
-    if result.scene.subsurface is not None and "subsurface" not in result.summary and error is None:
+    if result.scene.subsurface is not None and "xdmf" in settings.formats and error is None:
         paths_volume, error = _write_subsurface(result, settings, progress)
         paths += paths_volume
     write_time = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)

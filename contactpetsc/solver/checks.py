@@ -1,10 +1,12 @@
 """Checks of a solved state on the whole blanket: what a converged answer must satisfy."""
+import dataclasses
 import warnings
 
 import numpy as np
 from mpi4py import MPI
 
 from ..errors import BlanketTooSmallError, ConvergenceError
+from ..summary import Check, Checks
 
 
 def edge_patches(layout, physical_edges_x=False, physical_edges_y=False):
@@ -41,7 +43,7 @@ def check_edge(result, policy):
                f"edge is a physical edge of the body")
     if policy == "error":
         raise BlanketTooSmallError(message)
-    result.summary.setdefault("warnings", []).append(message)
+    result.summary = result.summary.with_warning(message)
     warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
@@ -52,7 +54,8 @@ PRESSURE_ROUND_OFF = 1e-12
 
 
 def final_checks(summary, settings, fallback_used):
-    """What a converged state must satisfy, from its summary: ``{name: {"value", "limit", "passed"}}``.
+    """What a converged state must satisfy, from its :class:`~contactpetsc.summary.Summary`: the
+    :class:`~contactpetsc.summary.Checks`, each a value, its limit and whether it passed.
 
     ``penetration`` (the largest gap violation outside the contact,
     relative), ``contact_gap`` (the largest ``|gap|`` on the contact
@@ -61,18 +64,19 @@ def final_checks(summary, settings, fallback_used):
     set's drop-only fallback ended with penetrations above
     ``gap_tolerance``) a warning.  Not collective: the summary is reduced.
     """
-    max_pressure = summary["max_pressure"]
+    normal, residuals = summary.normal, summary.residuals
+    max_pressure = normal.max_pressure
     checks = {
-        "penetration": (summary["relative_penetration"], 10 * settings.gap_tolerance),
-        "contact_gap": (summary["relative_contact_gap"], 10 * max(settings.rtol, settings.gap_tolerance)),
-        "load_error": (summary["load_error"], max(LOAD_TOLERANCE, 10 * settings.rtol)),
-        "min_pressure": (-summary["min_pressure"] / max_pressure if max_pressure > 0 else 0.0,
+        "penetration": (residuals.relative_penetration, 10 * settings.gap_tolerance),
+        "contact_gap": (residuals.relative_contact_gap, 10 * max(settings.rtol, settings.gap_tolerance)),
+        "load_error": (normal.load_error, max(LOAD_TOLERANCE, 10 * settings.rtol)),
+        "min_pressure": (-residuals.min_pressure / max_pressure if max_pressure > 0 else 0.0,
                          PRESSURE_ROUND_OFF),
     }
     if fallback_used:
-        checks["fallback_penetration"] = (summary["relative_penetration"], settings.gap_tolerance)
-    return {name: {"value": float(value), "limit": float(limit), "passed": bool(value <= limit)}
-            for name, (value, limit) in checks.items()}
+        checks["fallback_penetration"] = (residuals.relative_penetration, settings.gap_tolerance)
+    return Checks(**{name: Check(value=float(value), limit=float(limit), passed=bool(value <= limit))
+                     for name, (value, limit) in checks.items()})
 
 
 WHAT = {
@@ -86,16 +90,16 @@ WHAT = {
 
 
 def check_final_state(result, settings):
-    """Every check of a solved result, in order; their values in ``summary["checks"]``. Collective."""
+    """Every check of a solved result, in order; their values in the summary's ``checks``. Collective."""
     checks = final_checks(result.summary, settings, result.fallback_used)
-    result.summary["checks"] = checks
-    failed = [f"{WHAT[name]}: {check['value']:.2e} > {check['limit']:.1e}" for name, check in checks.items()
-              if not check["passed"] and name != "fallback_penetration"]
+    result.summary = dataclasses.replace(result.summary, checks=checks)
+    failed = [f"{WHAT[name]}: {check.value:.2e} > {check.limit:.1e}" for name, check in checks.items()
+              if not check.passed and name != "fallback_penetration"]
     if failed:
         raise ConvergenceError("the solved state fails its checks: " + "; ".join(failed), result.steps)
-    fallback = checks.get("fallback_penetration")
-    if fallback is not None and not fallback["passed"]:
-        message = f"{WHAT['fallback_penetration']}: {fallback['value']:.2e} > {fallback['limit']:.1e}"
-        result.summary.setdefault("warnings", []).append(message)
+    fallback = checks.fallback_penetration
+    if fallback is not None and not fallback.passed:
+        message = f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}"
+        result.summary = result.summary.with_warning(message)
         warnings.warn(message, RuntimeWarning, stacklevel=3)
     check_edge(result, settings.on_edge_contact)

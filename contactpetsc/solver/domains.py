@@ -24,6 +24,7 @@ from ..geometry import gap_on_block, gap_on_layout
 from ..grid import Grid, RowLayout
 from ..influence import make_operator
 from ..plan import TRIM_COARSE, TRIM_SAFETY, make_plan, trim_box
+from ..summary import FallbackDetails, SymmetryDetails, TrimDetails
 from ..symmetry import Reduction
 from .checks import edge_contact
 from .methods import make_method
@@ -94,7 +95,7 @@ def solve_on(domain, monitor):
     except ConvergenceError as error:
         if plan.fallback is None:
             raise
-        details["fallback"] = {"from": plan.method, "to": plan.fallback, "reason": str(error)}
+        details["fallback"] = FallbackDetails(source=plan.method, to=plan.fallback, reason=str(error))
         name = plan.fallback
         outcome = make_method(name, operator, domain.gap, scene.normal_force, scene.solver, plan.preconditioner,
                               monitor).solve()
@@ -185,8 +186,8 @@ class MirrorReduced:
                 gap_on_layout(self.scene.geometry, self.layout))
 
     def details(self):
-        return {"symmetry": {"axes": list(self.reduction.axes), "unknowns": self.reduction.grid.size,
-                             "patches": self.scene.grid.size}}
+        return {"symmetry": SymmetryDetails(axes=list(self.reduction.axes), unknowns=self.reduction.grid.size,
+                                            patches=self.scene.grid.size)}
 
 
 def domain_for(scene, plan, comm, cache=None):
@@ -261,9 +262,9 @@ class TrimmedPart:
         if not self.plan.kernel.is_even and self._penetrates(part):
             return None
         i0, i1, j0, j1 = self.box
-        part.details["trim"] = {"rows": [i0, i1], "columns": [j0, j1], "patches": self.part_grid.size,
-                                "of": self.scene.grid.size, "approach_bound": self.bound,
-                                "method": part_plan.method, "operator": part_plan.operator}
+        part.details["trim"] = TrimDetails(rows=[i0, i1], columns=[j0, j1], patches=self.part_grid.size,
+                                           of=self.scene.grid.size, approach_bound=self.bound,
+                                           method=part_plan.method, operator=part_plan.operator)
         return part
 
     def _embed(self, part_layout, part):

@@ -6,8 +6,8 @@ trimmed, mirror-reduced or the whole blanket; each builds its operator and
 runs the plan's method), assembles one :class:`~contactpetsc.results.Result`
 on the whole blanket, checks its final state
 (:mod:`contactpetsc.solver.checks`), and adds what the scene asks for on
-top: the friction summary (with the frictionless comparison solve) and the
-critical slope.
+top: the friction summary (with the frictionless comparison solve), the
+critical slope and the stresses under the surface.
 """
 import dataclasses
 import time
@@ -21,6 +21,7 @@ from ..memory import check_fits
 from ..plan import make_plan
 from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
 from ..scene import Analysis
+from ..subsurface import add_subsurface
 from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .slope import critical_slope
@@ -74,10 +75,12 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     if plan.edge_extrapolation:
         add_edge_extrapolation(result, [_planned(scene_along_y(scene, factor), comm, plan.kernel) for factor in (2, 4)])
     if plan.critical_slope:
-        result.summary["critical_slope"] = critical_slope(
-            scene, comm, lambda tilted: _planned(tilted, comm, plan.kernel, cache), scene.analysis.critical_slope_rtol,
-            progress)
-        result.summary["critical_slope"]["operators_built"] = cache.built
+        slope = critical_slope(scene, comm, lambda tilted: _planned(tilted, comm, plan.kernel, cache),
+                               scene.analysis.critical_slope_rtol, progress)
+        result.summary = dataclasses.replace(result.summary,
+                                             critical_slope=dataclasses.replace(slope, operators_built=cache.built))
+    # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an XDMF writer
+    add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
     return result
 
 
@@ -125,8 +128,7 @@ def assemble_result(scene, plan, comm, surface):
     largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
     # gap residuals relative to the largest displacement (not the approach: a constant offset of the heights
     # would loosen every check by the offset over the deformation)
-    result.summary = summarize(result, comm.allreduce(largest, op=MPI.MAX))
-    result.summary["plan"] = plan.summary()
+    result.summary = dataclasses.replace(summarize(result, comm.allreduce(largest, op=MPI.MAX)), plan=plan.summary())
     if plan.singular_edges:
         add_edge_intensity(result, scene.geometry.half_length)
     return result

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..summary import CriticalSlope, SlopeTrial
 
 MAX_TRIALS = 40
 
@@ -27,9 +28,9 @@ MAX_TRIALS = 40
 def end_measure(result):
     """``(measure, in_contact, extent)`` of the end ``y = +l``. Collective (uses the summary)."""
     grid = result.grid
-    intensity = result.summary.get("stress_intensity")
+    intensity = result.summary.stress_intensity
     if intensity is not None:
-        measure = float(np.sum(intensity["upper"]) * grid.patch_size_x)
+        measure = float(np.sum(intensity.upper) * grid.patch_size_x)
     else:
         column = result.pressure[:, -1] * grid.sides_x[result.layout.rows]
         measure = result.comm.allreduce(float(np.sum(column)))
@@ -52,7 +53,7 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
 
     Returns
     -------
-    dict
+    CriticalSlope
         ``value`` (``theta_0``, positive: the end ``y = +l`` unloads for
         positive slopes, ``y = -l`` symmetrically for negative ones),
         ``bracket``, ``trials``.
@@ -65,7 +66,7 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
     below = [(0.0, start)]
     above = math.inf
     # first guess: the tilt that lifts the end by the aligned approach
-    theta = abs(scene.geometry.slope) or search.trials[0]["approach"] / scene.geometry.half_length
+    theta = abs(scene.geometry.slope) or search.trials[0].approach / scene.geometry.half_length
     for _ in range(MAX_TRIALS):
         measure = search.trial(theta)
         if measure is None:
@@ -111,8 +112,8 @@ class _SlopeSearch:
         tilted = dataclasses.replace(self.scene, geometry=dataclasses.replace(self.scene.geometry, slope=theta))
         result = self.solve_at(tilted)
         measure, touching, recession = end_measure(result)
-        self.trials.append({"slope": theta, "end_measure": measure, "end_in_contact": touching,
-                            "recession": recession, "approach": result.approach})
+        self.trials.append(SlopeTrial(slope=theta, end_measure=measure, end_in_contact=touching,
+                                      recession=recession, approach=result.approach))
         if self.progress is not None:
             state = (f"end load measure {measure:.6g}" if touching
                      else f"end unloaded (contact ends {recession:.4g} mm from it)")
@@ -120,7 +121,7 @@ class _SlopeSearch:
         return measure if touching else None
 
     def report(self, low, above, rtol):
-        return {"value": 0.5 * (low + above), "bracket": [low, above], "rtol": rtol, "trials": self.trials,
-                "unloaded_end": "y = +l for slope > 0 (y = -l for slope < 0)",
-                "end_measure": "integral of K along the end (MPa mm^1.5)" if self.scene.singular_edges
-                else "integral of the end patches' pressure along the end (N/mm)"}
+        return CriticalSlope(value=0.5 * (low + above), bracket=[low, above], rtol=rtol, trials=list(self.trials),
+                             unloaded_end="y = +l for slope > 0 (y = -l for slope < 0)",
+                             end_measure="integral of K along the end (MPa mm^1.5)" if self.scene.singular_edges
+                             else "integral of the end patches' pressure along the end (N/mm)")

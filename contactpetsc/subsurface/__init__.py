@@ -2,11 +2,22 @@
 
 :func:`add_subsurface` computes what the scene's ``[subsurface]`` table
 asks for (nothing without one): the summary block ``subsurface`` (maxima
-with their locations, depths, time) and, with a writer, the volume file a
-layer at a time.  :func:`contactpetsc.io.write_result` calls it with the
-XDMF writer when the scene writes XDMF.
+with their locations, depths, time) and the volume's layers.
+:func:`contactpetsc.solve` calls it, so the block comes back with the
+result; a volume of at most :data:`KEPT_VOLUME_BYTES` a rank is kept in the
+result (``result.subsurface_volume``) for the XDMF writer.  A larger one
+is not held (it would cost more memory than the solve): the writer has its
+layers computed again, one at a time, while it writes them
+(:func:`contactpetsc.io.write_result`, which says so in its progress line).
 """
+import dataclasses
+
+from mpi4py import MPI
+
 from .volume import compute_subsurface, layer_depths, output_arrays
+
+# the largest volume a rank keeps in the result for the writer, bytes (the arrays of every layer, its rows)
+KEPT_VOLUME_BYTES = 512 * 2 ** 20
 
 
 def surface_pressure(result):
@@ -22,16 +33,42 @@ def surface_pressure(result):
     return result.unknown * result.load_factors / result.grid.areas(result.layout.rows)
 
 
-def add_subsurface(result, writer=None, progress=None):
-    """Add ``summary["subsurface"]`` to ``result`` (and write the layers to ``writer``). Collective.
+@dataclasses.dataclass
+class SubsurfaceVolume:
+    """The layers of a volume, as computed: ``layers[k]`` is ``{array name: local rows}`` at ``depths[k]``."""
 
-    Returns the block, or None when the scene has no ``[subsurface]`` table.
+    depths: list
+    arrays: dict
+    layers: list = dataclasses.field(default_factory=list)
+
+    def write_layer(self, k, values):
+        self.layers.append({name: values[name].copy() for name in self.arrays})
+
+
+def volume_bytes(result):
+    """What the volume's arrays take on the rank that holds the most rows, bytes. Collective."""
+    settings = result.scene.subsurface
+    components = sum(output_arrays(settings).values())
+    largest = result.comm.allreduce(result.layout.local_size, op=MPI.MAX)
+    return len(layer_depths(settings)) * components * 8 * largest
+
+
+def add_subsurface(result, writer=None, progress=None, keep=False):
+    """Add the summary block ``subsurface`` to ``result``; keep its volume or write it to ``writer``. Collective.
+
+    With ``keep`` (and no ``writer``) the volume's layers are kept in ``result.subsurface_volume`` when
+    they fit in :data:`KEPT_VOLUME_BYTES` a rank (else it stays None).  Returns the
+    :class:`~contactpetsc.summary.SubsurfaceSummary`, or None when the scene has no ``[subsurface]`` table.
     """
-    if result.scene.subsurface is None:
+    settings = result.scene.subsurface
+    if settings is None:
         return None
+    if keep and writer is None and output_arrays(settings) and volume_bytes(result) <= KEPT_VOLUME_BYTES:
+        writer = result.subsurface_volume = SubsurfaceVolume(list(layer_depths(settings)), output_arrays(settings))
     block = compute_subsurface(result.scene, result.layout, result.comm, surface_pressure(result), writer, progress)
-    result.summary["subsurface"] = block
+    result.summary = dataclasses.replace(result.summary, subsurface=block)
     return block
 
 
-__all__ = ["add_subsurface", "surface_pressure", "compute_subsurface", "layer_depths", "output_arrays"]
+__all__ = ["add_subsurface", "surface_pressure", "compute_subsurface", "layer_depths", "output_arrays",
+           "SubsurfaceVolume", "KEPT_VOLUME_BYTES"]

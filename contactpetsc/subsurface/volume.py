@@ -16,6 +16,7 @@ Components are in the body's frame: x, y those of the blanket and z the
 depth into the body (for body 1 that frame is the mirror image of the
 blanket's, in which body 1 is loaded like body 2 by ``p`` and ``-q``).
 """
+import dataclasses
 import math
 import time
 
@@ -25,6 +26,7 @@ from mpi4py import MPI
 
 from ..influence.fft import FFTInfluence, row_block
 from ..influence.transpose import StreamedTranspose
+from ..summary import RangeLocation, SubsurfaceMaximum, SubsurfaceSummary
 from .derived import Deviator, hydrostatic, principal, tresca, von_mises
 from .kernels import COMPONENTS, component_terms, parity_classes, quarter_tables
 
@@ -263,10 +265,11 @@ class _Maxima:
         for name in self.best:
             candidates = [best[name] for best in gathered if best[name] is not None]
             key, value, location = max(candidates, key=lambda candidate: candidate[0])
-            maxima[name] = {"value": value, "location": location}
+            maxima[name] = SubsurfaceMaximum(value=value, location=location)
         if "orthogonal_shear" in maxima and self.range is not None:
-            maxima["orthogonal_shear"]["range_along_x"] = self.range[0]
-            maxima["orthogonal_shear"]["range_location"] = {"y": self.range[1][0], "z": self.range[1][1]}
+            maxima["orthogonal_shear"] = dataclasses.replace(
+                maxima["orthogonal_shear"], range_along_x=self.range[0],
+                range_location=RangeLocation(y=self.range[1][0], z=self.range[1][1]))
         return maxima
 
 
@@ -361,19 +364,19 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
             progress(f"  subsurface: layer {k + 1}/{len(depths)} (z = {z:.4g} mm), "
                      f"{time.perf_counter() - started:.1f} s")
     elapsed = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
-    return {
-        "body": settings.body,
-        "poisson_ratio": body.poisson_ratio,
-        "shear_traction_per_pressure": list(shear),
-        "layers": len(depths),
-        "spacing": settings.spacing,
-        "depths": [float(z) for z in depths],
-        "fields": list(arrays),
-        "maxima": maxima.reduce(comm),
-        "time": elapsed,
-        "time_per_layer": elapsed / len(depths),
-        "transforms_per_layer": 6,
-        "pressure_model": ("piecewise constant: each patch's mean pressure (with singular edge elements p' times "
-                           "the weight's mean over the patch, an approximation of the square-root pressure "
-                           "within a few patches of the ends: docs/subsurface_edge.md)"),
-    }
+    return SubsurfaceSummary(
+        body=settings.body,
+        poisson_ratio=body.poisson_ratio,
+        shear_traction_per_pressure=list(shear),
+        layers=len(depths),
+        spacing=settings.spacing,
+        depths=[float(z) for z in depths],
+        fields=list(arrays),
+        maxima=maxima.reduce(comm),
+        time=elapsed,
+        time_per_layer=elapsed / len(depths),
+        transforms_per_layer=6,
+        pressure_model=("piecewise constant: each patch's mean pressure (with singular edge elements p' times "
+                        "the weight's mean over the patch, an approximation of the square-root pressure "
+                        "within a few patches of the ends: docs/subsurface_edge.md)"),
+    )

@@ -4,6 +4,7 @@ The suite runs this file serially and under ``mpiexec -n 2`` and ``-n 4``
 (tests/test_mpi.py).  Distributed answers are compared with the same
 computation on ``COMM_SELF`` in the same process.
 """
+import dataclasses
 import os
 
 import numpy as np
@@ -66,7 +67,7 @@ def test_distributed_solve_matches_one_rank(operator, linear_solver, n):
     reference = alone.pressure
     error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: relative pressure difference {error:.2e}"
-    assert distributed.summary["active_set_iterations"] == alone.summary["active_set_iterations"]
+    assert distributed.summary.solve.active_set_iterations == alone.summary.solve.active_set_iterations
     assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
     np.testing.assert_array_equal(distributed.allgather("contact"), alone.fields["contact"])
 
@@ -104,8 +105,8 @@ def test_distributed_sliding_solve_matches_one_rank():
     error = np.linalg.norm(distributed.allgather("pressure") - alone.pressure) / np.linalg.norm(alone.pressure)
     assert error < 1e-10, f"sliding: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert_allclose(distributed.allgather("traction"), alone.fields["traction"], rtol=1e-9, atol=1e-9)
-    assert_allclose(distributed.summary["friction"]["pressure_centre_shift"],
-                    alone.summary["friction"]["pressure_centre_shift"], rtol=1e-8)
+    assert_allclose(distributed.summary.friction.pressure_centre_shift,
+                    alone.summary.friction.pressure_centre_shift, rtol=1e-8)
 
 
 @pytest.mark.parametrize("friction", [False, True])
@@ -126,8 +127,8 @@ def test_fourier_preconditioner_gives_the_same_answer_in_fewer_iterations(fricti
     pressure, reference = fast.allgather("pressure"), slow.allgather("pressure")
     error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
     assert error < 1e-9, f"preconditioned vs plain GMRES: {error:.2e}"
-    assert fast.summary["ksp_iterations"] * 2 < slow.summary["ksp_iterations"], \
-        (fast.summary["ksp_iterations_per_step"], slow.summary["ksp_iterations_per_step"])
+    assert fast.summary.solve.ksp_iterations * 2 < slow.summary.solve.ksp_iterations, \
+        (fast.summary.solve.ksp_iterations_per_step, slow.summary.solve.ksp_iterations_per_step)
 
 
 @pytest.mark.parametrize("shape", [(13, 11), (6, 17)])
@@ -164,8 +165,8 @@ def test_singular_and_graded_roller_solves_match_one_rank():
         assert error < 1e-10, f"{scene.title}: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
         assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
         if scene.singular_edges:
-            assert_allclose(distributed.summary["stress_intensity"]["upper"],
-                            alone.summary["stress_intensity"]["upper"], rtol=1e-9)
+            assert_allclose(distributed.summary.stress_intensity.upper,
+                            alone.summary.stress_intensity.upper, rtol=1e-9)
 
 
 @pytest.mark.parametrize("operator, n", [("fft", 40), ("dense", 16), ("fft", 128)])
@@ -177,7 +178,7 @@ def test_constrained_cg_matches_one_rank_and_the_active_set(operator, n):
     pressure = distributed.allgather("pressure")
     error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
     assert error < 1e-10, f"CG on {WORLD.Get_size()} ranks vs 1: {error:.2e}"
-    assert distributed.summary["iterations"] == alone.summary["iterations"]
+    assert distributed.summary.solve.iterations == alone.summary.solve.iterations
     reference = solve(hertz_scene(n=n, operator=operator, method="active-set"), comm=WORLD)
     error = np.linalg.norm(pressure - reference.allgather("pressure")) / np.linalg.norm(pressure)
     assert error < 1e-9, f"CG vs active set on {WORLD.Get_size()} ranks: {error:.2e}"
@@ -187,15 +188,12 @@ def test_trimmed_solve_matches_one_rank():
     scene = hertz_scene(n=128, size=24.0, operator="fft", method="cg")
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
-    trimmed, reference = distributed.summary["trim"], alone.summary["trim"]
-    assert reference is not None and trimmed.keys() == reference.keys()
-    for key, value in reference.items():
-        # the same window and patches exactly; the approach bound (a coarse solve's) to round-off, which
-        # depends on the alignment of the arrays a process's heap gives (numpy's vectorised sums)
-        if isinstance(value, float):
-            assert trimmed[key] == pytest.approx(value, rel=1e-12, abs=0.0), key
-        else:
-            assert trimmed[key] == value, key
+    trimmed, reference = distributed.summary.solve.trim, alone.summary.solve.trim
+    assert reference is not None and trimmed is not None
+    # the same window and patches exactly; the approach bound (a coarse solve's) to round-off, which
+    # depends on the alignment of the arrays a process's heap gives (numpy's vectorised sums)
+    assert trimmed.approach_bound == pytest.approx(reference.approach_bound, rel=1e-12, abs=0.0)
+    assert dataclasses.replace(trimmed, approach_bound=reference.approach_bound) == reference
     pressure = distributed.allgather("pressure")
     error = np.linalg.norm(pressure - alone.pressure) / np.linalg.norm(alone.pressure)
     assert error < 1e-10, f"trimmed on {WORLD.Get_size()} ranks vs 1: {error:.2e}"
@@ -212,13 +210,13 @@ def test_fixed_point_sliding_matches_one_rank(n, ny, direction, size):
                         friction={"coefficient": 0.5, "sliding_direction": direction, "compare_frictionless": False}))
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
-    assert distributed.summary["method"] == alone.summary["method"] == "fixed-point"
+    assert distributed.summary.solve.method == alone.summary.solve.method == "fixed-point"
     error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
     assert error < 1e-10, f"fixed point: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
     if n >= 128 and size < 15:  # (the trimmed part is under 128 patches a side: no nested start)
-        assert distributed.summary["coarse_iterations"], "the nested start did not run"
-    assert (distributed.summary["trim"] is not None) == (size > 15), distributed.summary["trim"]
+        assert distributed.summary.solve.coarse_iterations, "the nested start did not run"
+    assert (distributed.summary.solve.trim is not None) == (size > 15), distributed.summary.solve.trim
 
 
 @pytest.mark.parametrize("shape, size_x", [((48, 96), 3.2), ((64, 256), 3.2), ((13, 11), 2.6), ((20, 9), 0.5)])
@@ -351,9 +349,9 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
         global_gap(scene.geometry, scene.grid)
     assert watch.found and watch.found[0][1] == scene.grid.shape, watch.found
     summary = distributed.summary
-    assert summary["trim"] is not None and summary["method"] == "fixed-point", summary["plan"]
-    assert summary["coarse_iterations"], "the nested start did not run"
-    assert "frictionless_approach" in summary["friction"], "the frictionless comparison did not run"
+    assert summary.solve.trim is not None and summary.solve.method == "fixed-point", summary.plan
+    assert summary.solve.coarse_iterations, "the nested start did not run"
+    assert summary.friction.frictionless_approach is not None, "the frictionless comparison did not run"
     error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
@@ -472,12 +470,16 @@ def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
     data["subsurface"] = {"depth": 2.5, "layers": 6, "spacing": "geometric"}
     scene = build(data)
     distributed = solve(scene, comm=WORLD)
+    # the solve kept its volume (small): the writer writes those layers; the one-rank copy below computes its own
+    assert len(distributed.subsurface_volume.layers) == len(layer_depths(scene.subsurface))
     whole = {name: distributed.allgather(name) for name in distributed.fields}
     write_result(distributed)
     if WORLD.Get_rank() != 0:
         return
     alone = dataclasses.replace(distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole,
-                                summary={key: value for key, value in distributed.summary.items() if key != "subsurface"})
+                                # the one-rank volume computed again as it is written, the distributed one kept
+                                summary=dataclasses.replace(distributed.summary, subsurface=None),
+                                subsurface_volume=None)
     write_result(alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one")))
     many, one = (meshio.read(os.path.join(root, kind, "contact_subsurface.xdmf")) for kind in ("many", "one"))
     grid, depths = scene.grid, layer_depths(scene.subsurface)

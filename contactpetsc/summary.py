@@ -1,0 +1,375 @@
+"""The typed summary of a solve: one keyword-only dataclass per block, each with ``as_dict()``.
+
+``summary.json`` is ``Summary.as_dict()`` (plus what the writer adds: the
+versions, units and the iteration history).  Package code reads the blocks
+by attribute (``result.summary.normal.max_pressure``,
+``result.summary.friction.k2``); only :meth:`Block.as_dict` turns them into
+the JSON's keys.  The four blocks that describe every solve (``normal``,
+``residuals``, ``solve``, ``discretization``) are flattened into the JSON's
+top level, as they always were; the others are nested under their field
+name.  A field marked :data:`OPTIONAL` is left out of the JSON when it is
+None (a key that only some scenes have); every other None is written as
+``null``.
+
+Blocks are frozen: a step that adds to the summary makes a new one with
+:func:`dataclasses.replace` (``Summary.with_warning`` for a warning).
+Not collective: everything here is already reduced.
+"""
+import dataclasses
+from dataclasses import dataclass, field
+
+# field metadata: left out of the JSON when None
+OPTIONAL = {"optional": True}
+# field metadata: the block's keys go into its parent's level
+FLATTEN = {"flatten": True}
+
+
+def _optional():
+    return field(default=None, metadata=OPTIONAL)
+
+
+def plain(value):
+    """``value`` with every block turned into its dict and tuples into lists (for JSON)."""
+    if isinstance(value, Block):
+        return value.as_dict()
+    if isinstance(value, dict):
+        return {key: plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(item) for item in value]
+    return value
+
+
+class Block:
+    """A summary block: ``as_dict()`` gives its JSON keys, in field order."""
+
+    def as_dict(self):
+        document = {}
+        for item in dataclasses.fields(self):
+            value = getattr(self, item.name)
+            if item.metadata.get("flatten"):
+                document.update(value.as_dict())
+            elif not (value is None and item.metadata.get("optional")):
+                document[item.name] = plain(value)
+        return document
+
+
+@dataclass(frozen=True, kw_only=True)
+class NormalSummary(Block):
+    """The normal contact: pressure, approach, load and extent (mm, N, MPa)."""
+
+    title: str
+    max_pressure: float
+    max_pressure_location: list
+    approach: float
+    total_load: float
+    normal_force: float
+    load_error: float
+    contact_area: float
+    contact_patches: int
+    semi_axis_x: float
+    semi_axis_y: float
+    contact_centre: list
+    pressure_centre: list
+
+
+@dataclass(frozen=True, kw_only=True)
+class Residuals(Block):
+    """How far the final state is from the contact conditions (relative to the largest displacement)."""
+
+    min_pressure: float
+    max_contact_gap: float
+    relative_contact_gap: float
+    max_penetration: float
+    relative_penetration: float
+    relative_complementarity: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class FallbackDetails(Block):
+    """The plan's method gave up and its fallback solved (``from`` is a keyword: ``source`` here)."""
+
+    source: str
+    to: str
+    reason: str
+
+    def as_dict(self):
+        return {"from": self.source, "to": self.to, "reason": self.reason}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SymmetryDetails(Block):
+    """The mirror reduction that was solved: its axes and unknowns of the whole blanket's patches."""
+
+    axes: list
+    unknowns: int
+    patches: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrimDetails(Block):
+    """The trimmed part that was solved: its rows and columns of the blanket, and the bound's solve."""
+
+    rows: list
+    columns: list
+    patches: int
+    of: int
+    approach_bound: float
+    method: str
+    operator: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolveSummary(Block):
+    """What the method did: iterations, products, the domain it solved on, and its times (s)."""
+
+    method: str
+    iterations: int
+    active_set_iterations: int
+    ksp_iterations: int
+    ksp_iterations_per_step: list
+    matvecs: int
+    preconditioner_applications: int
+    coarse_iterations: list
+    start: str = None
+    inner_iterations: int = None
+    fallback: FallbackDetails = None
+    symmetry: SymmetryDetails = None
+    trim: TrimDetails = None
+    operator: str
+    fallback_used: bool
+    wall_time: float
+    setup_time: float
+    solve_time: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Discretization(Block):
+    """The blanket's patches and the ranks that solved."""
+
+    grid: list
+    patch_size: list
+    spacing: list
+    edge_elements: str
+    mpi_ranks: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Ellipse(Block):
+    """An axis-aligned ellipse fitted to the boundary points, with the RMS of the relative radial residual."""
+
+    centre: list
+    semi_axis_x: float
+    semi_axis_y: float
+    rms_residual: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class BoundaryFit(Block):
+    """The contact boundary of eqs. (31)-(32): half extents of its points and the fitted ellipse."""
+
+    semi_axis_x: float
+    semi_axis_y: float
+    ellipse: Ellipse
+    point_count: int
+    method: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceErrors(Block):
+    """The exact solution's values and the relative errors against it."""
+
+    solution: str
+    max_pressure: float
+    approach: float
+    contact_area: float
+    semi_axis_x: float
+    semi_axis_y: float
+    error_max_pressure: float
+    error_approach: float
+    error_contact_area: float
+    error_semi_axis_x: float
+    error_semi_axis_y: float
+    error_pressure_l2: float
+    error_boundary_semi_axis_x: float = _optional()
+    error_boundary_semi_axis_y: float = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanChoice(Block):
+    choice: object
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanReport(Block):
+    """Each choice of the plan with its reason, and the costly work skipped."""
+
+    operator: PlanChoice
+    preconditioner: PlanChoice
+    method: PlanChoice
+    fallback: PlanChoice
+    symmetry: PlanChoice
+    trim: PlanChoice
+    frictionless_comparison: PlanChoice
+    skipped: list
+
+
+@dataclass(frozen=True, kw_only=True)
+class Check(Block):
+    value: float
+    limit: float
+    passed: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class Checks(Block):
+    """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a fallback."""
+
+    penetration: Check
+    contact_gap: Check
+    load_error: Check
+    min_pressure: Check
+    fallback_penetration: Check = _optional()
+
+    def items(self):
+        """``(name, Check)`` of the checks made, in order."""
+        return [(item.name, getattr(self, item.name)) for item in dataclasses.fields(self)
+                if getattr(self, item.name) is not None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FrictionSummary(Block):
+    """Full sliding: the traction's force and, with the frictionless comparison, the shifts it causes."""
+
+    coefficient: float
+    sliding_direction: float
+    k2: float
+    k2_over_k1: float
+    tangential_force: list
+    tangential_force_magnitude: float
+    frictionless_max_pressure: float = _optional()
+    frictionless_max_pressure_location: list = _optional()
+    frictionless_pressure_centre: list = _optional()
+    frictionless_approach: float = _optional()
+    max_pressure_shift: list = _optional()
+    pressure_centre_shift: list = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class EndExtrapolation(Block):
+    """An end's stress intensity at its middle: the three grids, the observed order, the estimate."""
+
+    value: float
+    grids: list
+    observed_order_of_k: float
+    asymptotic: bool
+    error_estimate: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class EdgeExtrapolation(Block):
+    method: str
+    patches_y: list
+    lower: list
+    middle_lower: EndExtrapolation
+    upper: list
+    middle_upper: EndExtrapolation
+
+
+@dataclass(frozen=True, kw_only=True)
+class StressIntensity(Block):
+    """The stress intensity factors along both roller ends (MPa mm^0.5)."""
+
+    units: str
+    definition: str
+    x: list
+    lower: list
+    upper: list
+    max_lower: float
+    max_upper: float
+    extrapolated: EdgeExtrapolation = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlopeTrial(Block):
+    slope: float
+    end_measure: float
+    end_in_contact: bool
+    recession: float
+    approach: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class CriticalSlope(Block):
+    """The slope at which the end ``y = +l`` unloads, with its bracket and trials."""
+
+    value: float
+    bracket: list
+    rtol: float
+    trials: list
+    unloaded_end: str
+    end_measure: str
+    operators_built: int = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RangeLocation(Block):
+    y: float
+    z: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class SubsurfaceMaximum(Block):
+    """A derived field's extreme with its location ``(x, y, z)`` (mm)."""
+
+    value: float
+    location: list
+    range_along_x: float = _optional()
+    range_location: RangeLocation = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class SubsurfaceSummary(Block):
+    """The stresses under the surface: the layers computed and each tracked field's extreme."""
+
+    body: int
+    poisson_ratio: float
+    shear_traction_per_pressure: list
+    layers: int
+    spacing: str
+    depths: list
+    fields: list
+    maxima: dict
+    time: float
+    time_per_layer: float
+    transforms_per_layer: int
+    pressure_model: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Summary(Block):
+    """Everything reduced of one solve, the same on every rank."""
+
+    normal: NormalSummary = field(metadata=FLATTEN)
+    residuals: Residuals = field(metadata=FLATTEN)
+    solve: SolveSummary = field(metadata=FLATTEN)
+    discretization: Discretization = field(metadata=FLATTEN)
+    contact_boundary: BoundaryFit = None
+    reference: ReferenceErrors = None
+    plan: PlanReport = _optional()
+    stress_intensity: StressIntensity = _optional()
+    checks: Checks = _optional()
+    warnings: tuple = ()
+    friction: FrictionSummary = _optional()
+    critical_slope: CriticalSlope = _optional()
+    subsurface: SubsurfaceSummary = _optional()
+
+    def with_warning(self, message):
+        """This summary with one more warning."""
+        return dataclasses.replace(self, warnings=self.warnings + (message,))
+
+    def as_dict(self):
+        document = super().as_dict()
+        if not self.warnings:
+            del document["warnings"]  # only a run that warned has the key
+        return document

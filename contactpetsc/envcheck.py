@@ -195,6 +195,13 @@ def launch_environment():
     return dict(os.environ)
 
 
+def petsc_version():
+    """The PETSc library's version, ``"major.minor.patch"``. Initialises PETSc (collective)."""
+    from petsc4py import PETSc
+
+    return "{}.{}.{}".format(*PETSc.Sys.getVersion())
+
+
 def environment_report():
     """Versions and the MPI check as a dict. Imports the whole stack."""
     import h5py
@@ -204,7 +211,6 @@ def environment_report():
     import petsc4py
     import scipy
     from mpi4py import MPI
-    from petsc4py import PETSc
 
     from ._version import __version__
 
@@ -218,7 +224,7 @@ def environment_report():
         "meshio": meshio.__version__,
         "mpi4py": mpi4py.__version__,
         "petsc4py": petsc4py.__version__,
-        "petsc": "{}.{}.{}".format(*PETSc.Sys.getVersion()),
+        "petsc": petsc_version(),
         "mpi_library_version": MPI.Get_library_version().replace("\0", "").strip().splitlines()[0],
         "mpi_launcher": mpi_launcher(MPI.Get_library_version()),
         "mpi_ranks": MPI.COMM_WORLD.Get_size(),

@@ -1,5 +1,6 @@
 """The package's shape: an acyclic import graph, a CG without PETSc, short functions, no cross imports."""
 import ast
+import re
 import os
 import subprocess
 import sys
@@ -234,3 +235,29 @@ def test_package_code_reads_the_summary_by_attribute():
             offenders += [f"{relative}:{line}: {text}"
                           for line, text in _string_keyed_summary_reads(stream.read(), allowed)]
     assert not offenders, "\n".join(offenders)
+
+
+# issue 24: PETSc glue modules, the KSP-based method, the command line's initialisation, the environment report
+PETSC_IMPORTERS = {os.path.join("contactpetsc", "solver", "active_set.py"), os.path.join("contactpetsc", "cli.py"),
+                   os.path.join("contactpetsc", "envcheck.py")}
+
+
+def _imports_petsc4py(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import) and any(alias.name.split(".")[0] == "petsc4py" for alias in node.names):
+            return True
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module.split(".")[0] == "petsc4py":
+            return True
+    return False
+
+
+def test_petsc4py_is_imported_only_by_its_glue():
+    assert _imports_petsc4py(ast.parse("def f():\n    from petsc4py import PETSc\n"))
+    assert not _imports_petsc4py(ast.parse("from .petsc import operator_mat\n"))
+    importers = set()
+    for module, path in _modules().items():
+        with open(path) as stream:
+            if _imports_petsc4py(ast.parse(stream.read())):
+                importers.add(os.path.relpath(path, ROOT))
+    glue = {path for path in importers if re.fullmatch(r"petsc(_\w+)?\.py", os.path.basename(path))}
+    assert importers - glue <= PETSC_IMPORTERS, sorted(importers - glue - PETSC_IMPORTERS)

@@ -1,10 +1,11 @@
 """The assembled influence matrix: a PETSc dense matrix, distributed by rows.
 
 The reference operator for small grids: ``(nx ny)^2`` coefficients are
-stored, so it serves up to some ten thousand patches.
+stored, so it serves up to some ten thousand patches.  The rows are numpy
+(``local_rows``); the PETSc matrix that holds them is the glue's
+(:class:`contactpetsc.influence.petsc.DenseProduct`).
 """
 import numpy as np
-from petsc4py import PETSc
 
 from .kernels import offset_table
 from .operator import InfluenceOperator
@@ -18,21 +19,15 @@ class AssembledMatrix:
     """
 
     def _assemble(self):
-        n_local, n = self.layout.local_size, self.grid.size
-        mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=self.comm)
-        mat.setUp()
-        mat.getDenseArray()[:, :] = self.local_rows()
-        mat.assemble()
-        self._mat = mat
-        self._x, self._y = mat.createVecs()
+        from .petsc import DenseProduct
+
+        self._product = DenseProduct(self.local_rows(), self.layout.local_size, self.grid.size, self.comm)
 
     def _apply(self, pressure, out):
-        self._x.array[:] = pressure.ravel()
-        self._mat.mult(self._x, self._y)
-        out.ravel()[:] = self._y.array_r
+        self._product(pressure, out)
 
     def petsc_mat(self):
-        return self._mat
+        return self._product.mat
 
 
 class DenseInfluence(AssembledMatrix, InfluenceOperator):

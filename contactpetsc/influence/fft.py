@@ -226,8 +226,3 @@ class FFTInfluence(InfluenceOperator):
         self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,
                        self.spectrum, inverse=True)
         return out
-
-    def petsc_mat(self):
-        from .petsc import operator_mat
-
-        return operator_mat(self)

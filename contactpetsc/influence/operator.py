@@ -14,8 +14,14 @@ class InfluenceOperator:
     (:class:`~contactpetsc.grid.RowLayout`), shape ``(row_count, ny)`` or
     flat; ``u`` is the change of the gap (mm).
 
-    Subclasses implement ``_apply`` (no checks) and ``petsc_mat``; the public
-    :meth:`apply` checks its input, as scipy's ``LinearOperator.matvec`` does.
+    Subclasses implement ``_apply`` (no checks); the public :meth:`apply`
+    checks its input, as scipy's ``LinearOperator.matvec`` does, and counts
+    the product (``matvec_count``).  :meth:`petsc_mat` wraps any operator
+    in a PETSc shell matrix (an assembled operator returns its own Mat);
+    :attr:`symmetric` says whether ``K`` equals its transpose.  Every
+    operator passes one contract test (``tests/test_operator_contract.py``:
+    equality with an independently assembled matrix, the symmetry claimed,
+    the PETSc Mat's product, the counter).
 
     Parameters
     ----------
@@ -34,6 +40,12 @@ class InfluenceOperator:
         self.layout = RowLayout.for_comm(grid, comm)
         self.kernel = kernel
         self.matvec_count = 0
+
+    @property
+    def symmetric(self):
+        """True when ``K = K^T``: an even kernel on a uniform blanket (the source patch's sides are the
+        field's). The constrained CG needs it."""
+        return bool(self.kernel.is_even and self.grid.is_uniform)
 
     @property
     def self_influence(self):
@@ -80,5 +92,7 @@ class InfluenceOperator:
         raise NotImplementedError
 
     def petsc_mat(self):
-        """The operator as a PETSc matrix of size ``nx*ny`` (collective)."""
-        raise NotImplementedError
+        """The operator as a PETSc matrix of size ``nx*ny``: a shell matrix applying it. Collective."""
+        from .petsc import operator_mat
+
+        return operator_mat(self)

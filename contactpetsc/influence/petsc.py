@@ -38,6 +38,26 @@ def operator_mat(operator):
     return mat
 
 
+class DenseProduct:
+    """``out = A p`` with this rank's rows of ``A`` held in a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
+
+    ``rows``: shape ``(n_local, n)``.  Collective at construction and in a product.
+    """
+
+    def __init__(self, rows, n_local, n, comm):
+        mat = PETSc.Mat().createDense(((n_local, n), (n_local, n)), comm=comm)
+        mat.setUp()
+        mat.getDenseArray()[:, :] = rows
+        mat.assemble()
+        self.mat = mat
+        self._x, self._y = mat.createVecs()
+
+    def __call__(self, pressure, out):
+        self._x.array[:] = pressure.ravel()
+        self.mat.mult(self._x, self._y)
+        out.ravel()[:] = self._y.array_r
+
+
 def system_sizes(operator):
     """Local and global sizes of the bordered system (``t`` on the last rank)."""
     comm = operator.comm

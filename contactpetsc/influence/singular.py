@@ -180,6 +180,8 @@ class EdgeElementFactors:
     Mixin of an :class:`InfluenceOperator` with ``weight`` (an :class:`EdgeWeight`).
     """
 
+    symmetric = False  # the weight belongs to the source patch
+
     def load_factors(self):
         """``2A int w dy`` per patch (eq. (29)), mm^2."""
         return np.broadcast_to(self.grid.patch_size_x * self.weight.integrals()[None, :],
@@ -310,8 +312,3 @@ class SingularFFTInfluence(_SingularOperator):
         parts = frequencies.view(float).reshape(frequencies.shape + (2,))
         frequencies.view(float).reshape(parts.shape)[...] = np.matmul(self.spectrum, parts)
         self._slabs.backward(out)
-
-    def petsc_mat(self):
-        from .petsc import operator_mat
-
-        return operator_mat(self)

@@ -273,8 +273,3 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
                 high += spectrum[:, high.shape[1] - 1::-1] * frequencies[:, columns[lower:]]
         frequencies[...] = product
         self._slabs.backward(out)
-
-    def petsc_mat(self):
-        from .petsc import operator_mat
-
-        return operator_mat(self)

@@ -6,13 +6,14 @@ parts differently (the Cerruti fixed point of :mod:`contactpetsc.solver.fixed_po
 solves with the symmetric part and lags the skew one) gets both; their sum
 is the operator of the coupled problem.
 """
+from .operator import InfluenceOperator
 
 
-class SplitInfluence:
+class SplitInfluence(InfluenceOperator):
     """``u = K1 F p + K2 F' p`` from two influence operators on the same blanket.
 
-    Has the interface of :class:`~contactpetsc.influence.operator.InfluenceOperator`
-    (``apply``, ``layout``, ``self_influence``, ...).  Collective in :meth:`apply`.
+    An :class:`~contactpetsc.influence.operator.InfluenceOperator` whose
+    product is its parts' (it counts theirs).  Collective in :meth:`apply`.
 
     Parameters
     ----------
@@ -24,7 +25,9 @@ class SplitInfluence:
         The coupled kernel (what the two parts sum to).
     """
 
-    def __init__(self, normal, cerruti, kernel):
+    symmetric = False  # the skew part
+
+    def __init__(self, normal, cerruti, kernel):  # the parts own the layout and the counters
         self.normal, self.cerruti = normal, cerruti
         self.kernel = kernel
         self.grid, self.comm, self.layout = normal.grid, normal.comm, normal.layout
@@ -53,8 +56,3 @@ class SplitInfluence:
         out = self.normal.apply(pressure, out)
         out += self.cerruti.apply(pressure)
         return out
-
-    def petsc_mat(self):
-        from .petsc import operator_mat
-
-        return operator_mat(self)

@@ -31,13 +31,11 @@ class OutputError(ContactPetscError):
 
 
 def versions():
-    """Versions of contactpetsc and its numerical stack (for the summary)."""
-    from petsc4py import PETSc
-
+    """Versions of contactpetsc and its numerical stack (for the summary). Collective (PETSc's initialisation)."""
     from .._version import __version__
+    from ..envcheck import petsc_version
 
-    major, minor, patch = PETSc.Sys.getVersion()
-    return {"contactpetsc": __version__, "petsc": f"{major}.{minor}.{patch}"}
+    return {"contactpetsc": __version__, "petsc": petsc_version()}
 
 
 def summary_document(result):

@@ -7,6 +7,7 @@ raises :class:`~contactpetsc.errors.SceneError` naming the field and what is
 allowed.  Under MPI rank 0 reads the files and broadcasts their bytes, so all
 ranks validate the same input and fail together.
 """
+import importlib.util
 import math
 import os
 import tomllib
@@ -27,7 +28,10 @@ EDGE_ELEMENTS = ("constant", "singular")
 SYMMETRY = ("auto", "none")
 METHODS = ("auto", "active-set", "cg", "fixed-point")
 EDGE_POLICIES = ("error", "warn")
-FORMATS = ("xdmf", "vtk", "summary", "boundary")
+FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
+# the picture (contact.png) is drawn with matplotlib: written by default where it is installed
+HAS_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
+DEFAULT_FORMATS = FORMATS if HAS_MATPLOTLIB else tuple(name for name in FORMATS if name != "png")
 FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 SUBSURFACE_FIELDS = ("von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear", "stress")
@@ -101,7 +105,7 @@ class OutputSettings:
     """What to write and where."""
 
     directory: str = "output"
-    formats: tuple = FORMATS
+    formats: tuple = DEFAULT_FORMATS
     fields: tuple = FIELDS
     basename: str = "contact"
 
@@ -470,6 +474,9 @@ def _read_output(table, override_directory):
         fields=table.string_list("fields", defaults.fields, FIELDS),
         basename=table.string("basename", default=defaults.basename),
     )
+    if "png" in settings.formats and not HAS_MATPLOTLIB:
+        raise SceneError(table.key("formats"), "'png' needs matplotlib (pip install matplotlib), which this "
+                                               "environment lacks: leave 'png' out, or install it")
     if not settings.basename or os.sep in settings.basename:
         raise SceneError(table.key("basename"), f"must be a plain file name, got {settings.basename!r}")
     table.finish()

@@ -45,6 +45,10 @@ def test_run_paper_hertz_scene(tmp_path, ranks):
     vtk = ["contact.vtu"] if ranks is None else ["contact.pvtu"] + [f"contact_{r}.vtu" for r in range(ranks)]
     for name in ["contact.xdmf", "contact.h5"] + vtk:
         assert (tmp_path / name).exists(), name
+    # the picture (issue 24, acceptance 5), and the command line says where it is
+    with open(tmp_path / "contact.png", "rb") as stream:
+        assert stream.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert f"wrote {tmp_path / 'contact.png'}" in completed.stdout
 
 
 def test_petsc_options_reach_the_contact_ksp(tmp_path):

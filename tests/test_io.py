@@ -39,7 +39,9 @@ def expected_fields(result):
 def test_files_written(written):
     result, directory, paths = written
     names = sorted(os.path.basename(p) for p in paths)
-    assert names == ["contact.h5", "contact.vtu", "contact.xdmf", "contact_boundary.csv", "summary.json"]
+    # the picture by default where matplotlib is installed (the tests' environments have it)
+    assert names == ["contact.h5", "contact.png", "contact.vtu", "contact.xdmf", "contact_boundary.csv",
+                     "summary.json"]
 
 
 def test_boundary_points_read_back(written):
@@ -217,3 +219,50 @@ def test_a_failed_or_interrupted_write_leaves_the_earlier_result(tmp_path, monke
     with pytest.raises(type(failure)):
         write_result(other, settings)
     assert {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)} == before
+
+
+def test_the_picture_shows_the_pressure_the_centre_lines_and_the_section(tmp_path):
+    """Issue 24, item 7: contact.png (matplotlib, on by default where it is installed) with the pressure map
+    sampled from the solved field, the centre lines and, with stresses under the surface, a third panel."""
+    from dataclasses import replace
+
+    from contactpetsc.io import picture
+
+    scene = hertz_scene(n=12, ny=9, size=10.16, size_y=12.0, output=str(tmp_path))
+    assert "png" in scene.output.formats  # the default
+    result = solve(scene, comm=MPI.COMM_SELF)
+    x, y, sampled = picture._sampled_map(result)
+    assert_array_equal(sampled, result.pressure)  # below MAP_CELLS a side: every patch
+    (line_x, along_x, at_y), (line_y, along_y, at_x) = picture._centre_lines(result)
+    i, j = int(np.argmin(np.abs(result.grid.x))), int(np.argmin(np.abs(result.grid.y)))
+    assert_array_equal(along_x, result.pressure[:, j])
+    assert_array_equal(along_y, result.pressure[i, :])
+    assert (at_x, at_y) == (result.grid.x[i], result.grid.y[j])
+    assert picture._section(result) is None  # no [subsurface] table
+    paths = write_result(result, replace(scene.output, formats=("png",)))
+    assert paths == [str(tmp_path / "contact.png")]
+    with open(paths[0], "rb") as stream:
+        assert stream.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_large_blanket_is_pictured_every_stride_th_patch(monkeypatch):
+    from contactpetsc.io import picture
+
+    monkeypatch.setattr(picture, "MAP_CELLS", 5)
+    result = solve(hertz_scene(n=12, ny=9, size=10.16, size_y=12.0), comm=MPI.COMM_SELF)
+    x, y, sampled = picture._sampled_map(result)
+    assert_array_equal(sampled, result.pressure[::3, ::2])
+    assert_array_equal(x, result.grid.x[::3])
+    assert_array_equal(y, result.grid.y[::2])
+
+
+def test_png_without_matplotlib_is_a_scene_error_naming_the_field(monkeypatch):
+    from contactpetsc import scene as scene_module
+    from contactpetsc.errors import SceneError
+    from tests.helpers import small_scene_dict
+
+    monkeypatch.setattr(scene_module, "HAS_MATPLOTLIB", False)
+    data = small_scene_dict()
+    data["output"] = {"formats": ["summary", "png"]}
+    with pytest.raises(SceneError, match=r"output\.formats.*'png' needs matplotlib"):
+        scene_module.scene_from_dict(data)

@@ -15,6 +15,7 @@ from mpi4py import MPI
 
 from ..errors import ContactPetscError
 from ..results import FIELD_UNITS
+from .picture import write_png
 from .summary import write_boundary, write_summary
 from .vtk import write_vtk
 from .xdmf import write_xdmf
@@ -161,6 +162,9 @@ def _write_staged(result, settings, progress):
     if result.scene.subsurface is not None and "xdmf" in settings.formats and error is None:
         paths_volume, error = _write_subsurface(result, settings, progress)
         paths += paths_volume
+    if "png" in settings.formats and error is None:
+        written, error = write_png(settings.directory, settings.basename, result)
+        paths += written
     write_time = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
     # on every rank: the versions import PETSc, whose initialisation is collective
     document = summary_document(result) if "summary" in settings.formats else None

@@ -520,3 +520,28 @@ def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
         if name == "stress" and read[name].shape[-1] == 9:  # VTK expands "Tensor6" (xx xy xz yy yz zz) to 3 x 3
             expected = expected[:, [0, 1, 2, 1, 3, 4, 2, 4, 5]]
         assert_allclose(read[name].reshape(expected.shape), expected, rtol=0, atol=0, err_msg=name)
+
+
+def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
+    """contact.png (issue 24, item 7): the sampled pressure map, the centre lines and the von Mises section that
+    rank 0 draws are the one-rank ones (to 1e-10), with no rank gathering a whole field."""
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.io import picture
+
+    data = hertz(30, 27, solver={"operator": "fft"})
+    data["subsurface"] = {"depth": 2.0, "layers": 4, "fields": ["von_mises"]}
+    scene = build(data)
+    distributed, alone = solve(scene, comm=WORLD), solve(scene, comm=MPI.COMM_SELF)
+    drawn = [picture._sampled_map(distributed), picture._centre_lines(distributed), picture._section(distributed)]
+    expected = [picture._sampled_map(alone), picture._centre_lines(alone), picture._section(alone)]
+    if WORLD.Get_rank() != 0:
+        assert drawn == [None, None, None]
+        return
+    (x, y, sampled), (x1, y1, sampled1) = drawn[0], expected[0]
+    assert_allclose(sampled, sampled1, rtol=1e-10, atol=1e-10 * np.max(sampled1))
+    for (line, values, at), (line1, values1, at1) in zip(drawn[1], expected[1]):
+        assert at == at1
+        assert_allclose(values, values1, rtol=1e-10, atol=1e-10 * np.max(values1))
+    (_, depths, section), (_, depths1, section1) = drawn[2], expected[2]
+    assert section.shape == (4, 30)
+    assert_allclose(section, section1, rtol=1e-10, atol=1e-10 * np.max(section1))

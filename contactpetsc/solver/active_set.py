@@ -20,6 +20,7 @@ from petsc4py import PETSc
 from ..errors import ConvergenceError, SceneError, UsageError
 from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
+from .gap_scale import gap_scale
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 from .records import IterationRecord, MethodOutcome
 
@@ -153,9 +154,6 @@ class ActiveSetSolver:
         pressure, t = self.system.split(self.x.array_r)
         return pressure, self.scale * t, reason
 
-    def _gap_scale(self, approach, displacement):
-        # the largest displacement: a constant offset of the gap moves the approach, not the displacements
-        return self._global_max(np.abs(displacement))
 
     def _global_max(self, values):
         return self.comm.allreduce(float(np.max(values, initial=0.0)), op=MPI.MAX)
@@ -221,7 +219,7 @@ class ActiveSetSolver:
             self._check_options_used()
         displacement = self.operator.apply(pressure).ravel()
         gap = self.gap + displacement - approach
-        scale = self._gap_scale(approach, displacement)
+        scale = gap_scale(self.comm, displacement)
         tolerance = self.settings.gap_tolerance * scale
         keep = active & (pressure > 0.0)
         enter = np.zeros_like(active) if drop_only else (~active) & (gap < -tolerance)

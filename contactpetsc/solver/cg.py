@@ -38,14 +38,13 @@ from ..errors import ConvergenceError
 from ..grid import Grid, RowLayout
 from ..influence.fft import FFTInfluence
 from ..influence.fourier import FourierInverse
+from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .records import IterationRecord, MethodOutcome
 
 # nested iteration: the coarsest grid solved from a uniform pressure, and
 # the tolerance of the coarse solves
 COARSEST = 64
 COARSE_RTOL = 1e-6
-# the rounding of a gap residual g + u - delta, relative to the largest |g| (a few ulps of each term)
-ROUNDING = 16 * np.finfo(float).eps
 
 
 @dataclass
@@ -148,7 +147,7 @@ class ConstrainedCG:
         self.operator = operator
         self.comm = operator.comm
         self.gap = np.asarray(gap, dtype=float).ravel()
-        self.gap_magnitude = self._max(float(np.max(np.abs(self.gap), initial=0.0)))
+        self.gap_magnitude = largest_magnitude(self.comm, self.gap)
         self.normal_force = float(normal_force)
         self.settings = settings
         self.preconditioner = preconditioner
@@ -211,9 +210,7 @@ class ConstrainedCG:
         count, deformed_sum = self._sums(np.count_nonzero(contact), np.sum(residual, where=contact))
         approach = deformed_sum / count
         residual -= approach
-        # the largest displacement: a constant offset of the gap (absolute heights) shifts the approach,
-        # not the displacements, so the tolerances do not depend on it
-        scale = self._max(float(np.max(np.abs(displacement), initial=0.0)))
+        scale = gap_scale(self.comm, displacement)
         worst_contact = self._max(max(float(np.max(residual, where=contact, initial=0.0)),
                                       -float(np.min(residual, where=contact, initial=0.0))))
         worst_penetration = self._max(-float(np.min(residual, where=~contact, initial=0.0)))
@@ -221,11 +218,8 @@ class ConstrainedCG:
 
     def _converged(self, state, left, entered):
         settings = self.settings
-        # below the rounding of g + u - delta no residual can be measured: with heights far larger than the
-        # deformation (absolute heights) that floor, not rtol, is the tolerance
-        floor = ROUNDING * (self.gap_magnitude + state.scale)
-        return (state.worst_contact <= max(settings.rtol * state.scale, floor)
-                and state.worst_penetration <= max(settings.gap_tolerance * state.scale, floor)
+        return (state.worst_contact <= tolerance(settings.rtol, state.scale, self.gap_magnitude)
+                and state.worst_penetration <= tolerance(settings.gap_tolerance, state.scale, self.gap_magnitude)
                 and (left, entered) == (0, 0))
 
     def _precondition(self, state, work):

@@ -27,6 +27,7 @@ from ..plan import TRIM_COARSE, TRIM_SAFETY, make_plan, trim_box
 from ..summary import FallbackDetails, SymmetryDetails, TrimDetails
 from ..symmetry import Reduction
 from .checks import edge_contact
+from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .methods import make_method
 
 
@@ -80,14 +81,30 @@ def _operator_key(kind, scene, plan, extra=()):
             getattr(scene.geometry, "half_length", None), kernel.k1, kernel.k2, kernel.direction) + tuple(extra)
 
 
+def _without_constant(gap, comm, monitor):
+    """The gap less its smallest value ``c``, ``c``, and the monitor that shows the approach with ``c``. Collective.
+
+    ``f`` and ``f - c`` are the same contact with the approach moved by
+    ``c``: a method solves ``f - c``, whose right-hand sides are on the
+    scale of the deformation, so that its residuals do not carry the
+    rounding of a large constant (absolute heights; issue 25).
+    """
+    lowest = comm.allreduce(float(np.min(gap, initial=np.inf)), op=MPI.MIN)
+    if lowest == 0.0 or not np.isfinite(lowest):
+        return gap, 0.0, monitor
+    shown = None if monitor is None else (
+        lambda record: monitor(dataclasses.replace(record, approach=record.approach + lowest)))
+    return gap - lowest, lowest, shown
+
+
 def solve_on(domain, monitor):
     """Build the domain's operator, run the plan's method, embed the answer. Collective."""
     started = time.perf_counter()
     plan, scene = domain.plan, domain.scene
     operator = domain.operator()
     products_before = operator.matvec_count  # a cached operator has counted earlier solves' products
-    method = make_method(plan.method, operator, domain.gap, scene.normal_force, scene.solver,
-                         plan.preconditioner, monitor)
+    gap, lowest, shown = _without_constant(domain.gap, domain.comm, monitor)
+    method = make_method(plan.method, operator, gap, scene.normal_force, scene.solver, plan.preconditioner, shown)
     set_up = time.perf_counter()
     details, name = domain.details(), plan.method
     try:
@@ -97,8 +114,12 @@ def solve_on(domain, monitor):
             raise
         details["fallback"] = FallbackDetails(source=plan.method, to=plan.fallback, reason=str(error))
         name = plan.fallback
-        outcome = make_method(name, operator, domain.gap, scene.normal_force, scene.solver, plan.preconditioner,
-                              monitor).solve()
+        outcome = make_method(name, operator, gap, scene.normal_force, scene.solver, plan.preconditioner,
+                              shown).solve()
+    del gap
+    outcome.approach += lowest
+    for step in outcome.steps:
+        step.approach += lowest
     solved = time.perf_counter()
     pressure_factors = operator.pressure_factors()
     surface = Surface(
@@ -297,7 +318,7 @@ class TrimmedPart:
     def _penetrates(self, part):
         """Whether the embedded coupled state penetrates anywhere (beyond the solver's gap tolerance). Collective."""
         gap = part.initial_gap + part.displacement - part.approach
-        largest = max(float(np.max(part.displacement, initial=0.0)), -float(np.min(part.displacement, initial=0.0)))
-        scale = max(abs(part.approach), self.comm.allreduce(largest, op=MPI.MAX))
         worst = self.comm.allreduce(-float(np.min(gap, initial=0.0)), op=MPI.MAX)
-        return worst > self.scene.solver.gap_tolerance * scale
+        limit = tolerance(self.scene.solver.gap_tolerance, gap_scale(self.comm, part.displacement),
+                          largest_magnitude(self.comm, part.initial_gap))
+        return worst > limit

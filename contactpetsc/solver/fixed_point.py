@@ -17,7 +17,8 @@ accelerates it, restarted whenever a step does not reduce the residual.  Each in
 pressure (no extra product) and solved to a tolerance that tightens with the
 outer residual; the outer iteration stops when the lag's effect on the gap,
 ``max |N p_{k+1} - w_k|``, and the inner residual are both below
-``rtol * max(delta, max u)``: then the coupled gap residual on the contact is
+``rtol * max u`` (the offset-free scale, :mod:`contactpetsc.solver.gap_scale`; never
+below the rounding of ``f + w``): then the coupled gap residual on the contact is
 below ``2 rtol`` of that scale and the answer is the coupled one.  On grids
 from 128 patches a side it starts from the coupled solution on the half
 grid (nested, as the frictionless CG), so the fine grid needs few outer
@@ -40,6 +41,7 @@ from ..errors import ConvergenceError
 from ..influence import make_operator
 from ..influence.fourier import FourierInverse
 from .cg import COARSE_RTOL, ConstrainedCG, nested_start
+from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 from .records import IterationRecord, MethodOutcome
 
 # Anderson mixing where the plain iteration is slow: it contracts like |K2/K1|, and below
@@ -112,6 +114,7 @@ class CerrutiFixedPoint:
         self.operator, self.normal, self.cerruti = operator, operator.normal, operator.cerruti
         self.comm = operator.comm
         self.gap = np.asarray(gap, dtype=float).ravel()
+        self.gap_magnitude = largest_magnitude(self.comm, self.gap)
         self.normal_force = float(normal_force)
         self.settings, self.preconditioner = settings, preconditioner
         self.monitor, self.nested = monitor, nested
@@ -148,10 +151,6 @@ class CerrutiFixedPoint:
         self.inner_iterations += len(outcome.steps)
         return outcome
 
-    def _max(self, values):
-        return self.comm.allreduce(max(float(np.max(values, initial=0.0)), -float(np.min(values, initial=0.0))),
-                                   op=MPI.MAX)
-
     def _residual(self, pressure, modified_gap):
         """The fixed-point residual ``G(h) - h = f + N p - h`` (one new array). Collective."""
         residual = self.cerruti.apply(pressure).ravel()
@@ -178,13 +177,16 @@ class CerrutiFixedPoint:
             coupled = displacement + modified_gap
             coupled += residual
             coupled -= self.gap
-            scale = max(abs(inner.approach), self._max(coupled))
-            change = self._max(residual) / scale if scale > 0 else 0.0
+            # relative to the largest coupled displacement (offset-free: solver/gap_scale.py); the lag's effect
+            # f + N p - h is measured no better than the rounding of f + w
+            scale = gap_scale(self.comm, coupled)
+            change = largest_magnitude(self.comm, residual) / scale if scale > 0 else 0.0
             history.append(change)
             contact = pressure > 0.0
             record = self._record(outer, inner, change, inner_rtol, previous_contact, contact, started)
             previous_contact = contact
-            converged = change <= rtol and inner_rtol <= rtol
+            floor = rounding_floor(self.gap_magnitude, scale) / scale if scale > 0 else 0.0
+            converged = change <= max(rtol, floor) and inner_rtol <= rtol
             self._report(record, outcome, converged)
             if converged:
                 return self._finish(outcome, pressure, coupled)

@@ -23,6 +23,7 @@ from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_fr
 from ..scene import Analysis
 from ..subsurface import add_subsurface
 from .checks import check_final_state
+from .gap_scale import gap_scale
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .slope import critical_slope
 
@@ -125,10 +126,7 @@ def assemble_result(scene, plan, comm, surface):
     timings = dict(surface.timings, **surface.details)
     result = Result(scene, layout, comm, fields, surface.approach, surface.steps, timings, surface.operator_name,
                     surface.fallback_used, load_factors=surface.load_factors, method=surface.method)
-    largest = max(float(np.max(displacement, initial=0.0)), -float(np.min(displacement, initial=0.0)))
-    # gap residuals relative to the largest displacement (not the approach: a constant offset of the heights
-    # would loosen every check by the offset over the deformation)
-    result.summary = dataclasses.replace(summarize(result, comm.allreduce(largest, op=MPI.MAX)), plan=plan.summary())
+    result.summary = dataclasses.replace(summarize(result, gap_scale(comm, displacement)), plan=plan.summary())
     if plan.singular_edges:
         add_edge_intensity(result, scene.geometry.half_length)
     return result

@@ -7,6 +7,7 @@ raises :class:`~contactpetsc.errors.SceneError` naming the field and what is
 allowed.  Under MPI rank 0 reads the files and broadcasts their bytes, so all
 ranks validate the same input and fail together.
 """
+import difflib
 import importlib.util
 import math
 import os
@@ -36,6 +37,8 @@ FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_ga
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 SUBSURFACE_FIELDS = ("von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear", "stress")
 SUBSURFACE_SPACINGS = ("uniform", "geometric")
+# how alike a key must be to a known one to be named as its misspelling (difflib's ratio)
+SPELLING_CUTOFF = 0.8
 
 
 @dataclass(frozen=True)
@@ -154,9 +157,18 @@ class _Table:
         self.seen.add(name)
         if name not in self.data:
             if required:
-                raise SceneError(self.key(name), "is required but missing")
+                self._missing(name)
             return default
         return self.data[name]
+
+    def _missing(self, name):
+        """A required field is absent: name a misspelling of it if the table has one, else say it is missing."""
+        unread = [key for key in self.data if key not in self.seen]
+        typo = difflib.get_close_matches(name, unread, n=1, cutoff=SPELLING_CUTOFF)
+        if typo:
+            raise SceneError(self.key(typo[0]), f"is not a known field: did you mean '{name}'? ('{self.key(name)}' "
+                                                f"is required)")
+        raise SceneError(self.key(name), "is required but missing")
 
     def table(self, name, required=True):
         value = self.raw(name, default=None, required=required)
@@ -227,7 +239,10 @@ class _Table:
         unknown = sorted(set(self.data) - self.seen)
         if unknown:
             allowed = ", ".join(sorted(self.seen))
-            raise SceneError(self.key(unknown[0]), f"is not a known field (known here: {allowed})")
+            nearest = difflib.get_close_matches(unknown[0], sorted(self.seen), n=1, cutoff=SPELLING_CUTOFF)
+            hint = f"did you mean '{nearest[0]}'? " if nearest else ""
+            others = f" (and {', '.join(repr(self.key(name)) for name in unknown[1:])})" if unknown[1:] else ""
+            raise SceneError(self.key(unknown[0]), f"is not a known field{others}: {hint}known here: {allowed}")
 
 
 def _type_name(value):

@@ -88,7 +88,7 @@ BAD_FIELDS = [
      "solver.linear_solver"),
     ("two rigid bodies", lambda s: s["materials"].update(body1={"rigid": True}, body2={"rigid": True}),
      "materials"),
-    ("unknown output format", _set("output.formats", ["xdmf", "png"]), "output.formats"),
+    ("unknown output format", _set("output.formats", ["xdmf", "pdf"]), "output.formats"),
     ("rtol out of range", _set("solver.rtol", 2.0), "solver.rtol"),
     ("height map of the wrong shape", _height_map((8, 9)), "geometry.file"),
     ("height map with NaN", _height_map((8, 8), poison=True), "geometry.file"),
@@ -259,3 +259,36 @@ def test_an_integer_height_map_is_scaled_in_floating_point(tmp_path):
                                comm=MPI.COMM_SELF).pressure)
     np.testing.assert_array_equal(pressures[0], pressures[2])
     np.testing.assert_array_equal(pressures[1], pressures[2])
+
+
+def _rename(path, new_name):
+    def change(scene):
+        *parents, leaf = path.split(".")
+        table = scene
+        for name in parents:
+            table = table[name]
+        table[new_name] = table.pop(leaf)
+    return change
+
+
+@pytest.mark.parametrize("change, key, words", [
+    # a required field misspelt: the typo is named, with the field it stands for (it was "is required but missing")
+    (_rename("materials.body1.young_modulus", "young_modulos"), "materials.body1.young_modulos",
+     "did you mean 'young_modulus'"),
+    (_rename("load.normal_force", "normal_froce"), "load.normal_froce", "did you mean 'normal_force'"),
+    # an optional one: the unknown key with the nearest known one
+    (_set("friction.coefficent", 0.3), "friction.coefficent", "did you mean 'coefficient'"),
+    (_set("blanket.patches_xx", 8), "blanket.patches_xx", "did you mean 'patches_x'"),
+], ids=["required young_modulos", "required normal_froce", "optional coefficent", "optional patches_xx"])
+def test_a_misspelt_key_is_named_with_the_nearest_known_one(tmp_path, change, key, words):
+    """Issue 30, item 3."""
+    with pytest.raises(SceneError) as failure:
+        load_scene(write_bad_scene(str(tmp_path), change), comm=MPI.COMM_SELF)
+    assert failure.value.key == key, str(failure.value)
+    assert words in str(failure.value), str(failure.value)
+
+
+def test_a_missing_field_with_nothing_like_it_is_still_missing(tmp_path):
+    with pytest.raises(SceneError, match="is required but missing") as failure:
+        load_scene(write_bad_scene(str(tmp_path), _rename("load.normal_force", "weight")), comm=MPI.COMM_SELF)
+    assert failure.value.key == "load.normal_force"

@@ -71,6 +71,8 @@ class _Printer:
     def __init__(self, comm, quiet=False, verbose=False):
         self.enabled = comm.Get_rank() == 0 and not quiet
         self.verbose = verbose
+        # a mirror-reduced solve counts the patches of the part it solves: the step lines say which part
+        self.reduced = ""
 
     def __call__(self, text=""):
         if self.enabled:
@@ -82,7 +84,7 @@ class _Printer:
             return
         if not (self.verbose or record.iteration <= 10 or record.iteration % 10 == 0 or record.converged):
             return
-        line = (f"  step {record.iteration:3d}  contact {record.contact_patches:9d}  left {record.left:7d}  "
+        line = (f"  step {record.iteration:3d}  contact {record.contact_patches:9d}{self.reduced}  left {record.left:7d}  "
                 f"entered {record.entered:6d}  residual {record.residual:.2e}  "
                 f"approach {record.approach:.9g} mm  {record.wall_time:7.2f} s")
         counters = record.counters if self.verbose else {k: v for k, v in record.counters.items()
@@ -179,6 +181,10 @@ def _run(args, comm):
     say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
         f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
         f"{plan.method}, {comm.Get_size()} rank(s)")
+    if plan.symmetry:
+        say.reduced = " (quarter)" if len(plan.symmetry) == 2 else " (half)"
+        say(f"  solved on the {say.reduced.strip(' ()')} of the blanket that its mirror symmetry in "
+            f"{' and '.join(plan.symmetry)} leaves: the step lines count that part's patches")
     if args.verbose:
         for name, entry in plan.summary().as_dict().items():
             if name != "skipped":

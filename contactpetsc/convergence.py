@@ -30,8 +30,14 @@ def triplet(coarse, medium, fine, h_coarse, h_medium, h_fine, formal_order=FORMA
     r21, r32 = h_medium / h_fine, h_coarse / h_medium
     scale = max(abs(fine), abs(medium), abs(coarse), 1e-300)
     entry = {"observed_order": None, "extrapolated": None, "gci_fine": None, "asymptotic": False}
-    if abs(e21) <= 1e-14 * scale or abs(e32) <= 1e-14 * scale:
+    still_fine, still_coarse = abs(e21) <= 1e-14 * scale, abs(e32) <= 1e-14 * scale
+    if still_fine and still_coarse:
         entry["reason"] = "the values do not change between levels (to round-off): no order"
+        return entry
+    if still_fine or still_coarse:
+        between = "the two finer" if still_fine else "the two coarser"
+        entry["reason"] = (f"the values are equal on {between} levels and differ on the other pair (a quantity "
+                           f"that moves in steps, such as patches in contact): no order")
         return entry
     ratio = e32 / e21
     if ratio < 0:

@@ -37,6 +37,8 @@ def test_run_paper_hertz_scene(tmp_path, ranks):
     assert summary["reference"]["error_max_pressure"] < 5e-3
     # the scene is symmetric and dense: the quarter blanket's 100 unknowns, by the active set
     assert "step   1" in completed.stdout and "max pressure" in completed.stdout
+    # the step lines count the quarter's patches and say so (issue 30, item 7): 100 of the 400 are solved
+    assert "step   1  contact       100 (quarter)" in completed.stdout, completed.stdout
     assert summary["method"] == "active-set"
     assert summary["symmetry"] == {"axes": ["x", "y"], "unknowns": 100, "patches": 400}
     # progress is printed once, by rank 0

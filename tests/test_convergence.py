@@ -31,6 +31,11 @@ def test_triplet_says_when_it_is_not_in_the_asymptotic_range():
     assert not triplet(1.0, 1.01, 1.05, 0.4, 0.2, 0.1)["asymptotic"]  # growing differences
     flat = triplet(2.0, 2.0, 2.0, 0.4, 0.2, 0.1)
     assert flat["extrapolated"] is None and "do not change" in flat["reason"]
+    # a semi-axis of patches in contact, 0.45, 0.45, 0.4375 (issue 30, item 7): it changed, between two levels
+    step = triplet(0.45, 0.45, 0.4375, 0.4, 0.2, 0.1)
+    assert step["extrapolated"] is None and "do not change" not in step["reason"], step["reason"]
+    assert "equal on the two coarser levels" in step["reason"], step["reason"]
+    assert "equal on the two finer levels" in triplet(0.5, 0.45, 0.45, 0.4, 0.2, 0.1)["reason"]
     entry = study([1.0, 1.5, 1.75, 1.875], [0.8, 0.4, 0.2, 0.1])
     assert len(entry["triplets"]) == 2 and abs(entry["observed_order"] - 1.0) < 1e-12
 

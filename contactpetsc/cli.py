@@ -15,6 +15,8 @@ import traceback
 from .errors import EnvironmentCheckError
 
 EXIT_INTERRUPTED = 130
+# a sweep that wrote its files but some of whose runs failed (the files record them)
+SWEEP_PARTIAL = 7
 # how long ranks wait for each other in the error handler before aborting
 ERROR_AGREEMENT_SECONDS = 15.0
 # ... and after an interrupt, which reaches every rank at once (mpiexec forwards it): a rank that it found
@@ -258,6 +260,14 @@ def _sweep(args, comm):
     document, directory = sweep(args.scene, settings, comm, output_directory=args.output, progress=say)
     for path in write_sweep(document, directory, comm):
         say(f"  wrote {path}")
+    failed = [run for run in document["runs"] if "error" in run]
+    for run in failed:
+        values = ", ".join(f"{key} = {value}" for key, value in run["values"].items())
+        say(f"  failed: {values}: {run['error']}")
+    if failed:
+        say(f"contactpetsc sweep: {len(failed)} of {len(document['runs'])} runs failed (exit {SWEEP_PARTIAL}: the "
+            f"files hold the runs that solved and the errors of the others)")
+        return SWEEP_PARTIAL
     return 0
 
 

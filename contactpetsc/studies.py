@@ -15,7 +15,7 @@ import os
 import time
 
 from .convergence import FORMAL_ORDER, quantities, study
-from .errors import SceneError
+from .errors import BlanketTooSmallError, ConvergenceError, SceneError
 from .geometry import HeightMapGap
 from .memory import check_fits
 from .plan import make_plan
@@ -253,7 +253,10 @@ def sweep_scenes(data, settings, base_dir, source, comm, output_directory=None):
 def sweep(path, settings, comm, output_directory=None, progress=None):
     """Solve the scene file at ``path`` for every combination of ``settings``. Collective.
 
-    Returns ``(document, output directory)``.
+    A run whose solve fails (it does not converge, its contact reaches the
+    blanket's edge) is recorded with its error and the sweep goes on: the
+    document keeps every run, ``failed`` counts the failures.  Returns
+    ``(document, output directory)``.
     """
     import tomllib
 
@@ -270,13 +273,22 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
                  + ", ".join(f"{key} ({len(values)})" for key, values in settings))
     runs = []
     for k, (values, candidate) in enumerate(scenes):
-        result, elapsed = _solved(candidate, comm)
+        text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
+        try:
+            result, elapsed = _solved(candidate, comm)
+        except (ConvergenceError, BlanketTooSmallError) as error:  # raised on every rank alike
+            runs.append({"values": values, "error": f"{type(error).__name__}: {error}",
+                         "exit_code": error.exit_code})
+            if progress:
+                progress(f"  run {k + 1}/{len(scenes)}: {text}: FAILED: {error}")
+            continue
         runs.append({"values": values, "time": elapsed, "quantities": quantities(result.summary)})
         if progress:
-            text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
             progress(f"  run {k + 1}/{len(scenes)}: {text}: {elapsed:.2f} s, max pressure "
                      f"{result.summary.normal.max_pressure:.6g} MPa")
-    return {"scene": scene.title, "parameters": [key for key, _ in settings], "runs": runs}, scene.output.directory
+    failed = sum("error" in run for run in runs)
+    return ({"scene": scene.title, "parameters": [key for key, _ in settings], "runs": runs, "failed": failed},
+            scene.output.directory)
 
 
 def write_sweep(document, directory, comm):
@@ -284,20 +296,32 @@ def write_sweep(document, directory, comm):
     return _write_files(document, directory, comm, "sweep", sweep_markdown, _plot_sweep, "sweep")
 
 
+def _solved_runs(document):
+    return [run for run in document["runs"] if "error" not in run]
+
+
 def _names(document):
-    runs = document["runs"]
-    return [name for name in runs[0]["quantities"] if all(name in run["quantities"] for run in runs)]
+    runs = _solved_runs(document)
+    return [name for name in runs[0]["quantities"] if all(name in run["quantities"] for run in runs)] if runs else []
 
 
 def sweep_markdown(document):
+    """The sweep as a Markdown table, a row a run; a failed run's row gives its error."""
     names = _names(document)
     parameters = document["parameters"]
-    lines = [f"# Sweep: {document['scene']}", "", "| " + " | ".join(parameters + names + ["time s"]) + " |",
-             "|" + "---|" * (len(parameters) + len(names) + 1)]
+    failures = any("error" in run for run in document["runs"])
+    header = parameters + names + ["time s"] + (["failed"] if failures else [])
+    lines = [f"# Sweep: {document['scene']}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for run in document["runs"]:
         cells = [shown(run["values"][key]) for key in parameters]
-        cells += [f"{run['quantities'][name]:.6g}" for name in names] + [f"{run['time']:.2f}"]
+        if "error" in run:
+            cells += ["-"] * (len(names) + 1) + [run["error"].replace("|", "/").replace("\n", " ")]
+        else:
+            cells += [f"{run['quantities'][name]:.6g}" for name in names] + [f"{run['time']:.2f}"]
+            cells += [""] if failures else []
         lines.append("| " + " | ".join(cells) + " |")
+    if failures:
+        lines += ["", f"{document['failed']} of {len(document['runs'])} runs failed; their errors are above."]
     return "\n".join(lines) + "\n"
 
 
@@ -328,7 +352,7 @@ def _plot_sweep(document, path):
     rows = max(1, math.ceil(len(names) / columns))
     figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.0 * rows), squeeze=False)
     groups = {}
-    for run in document["runs"]:
+    for run in _solved_runs(document):
         groups.setdefault(tuple(run["values"][key] for key in others), []).append(run)
     for ax, name in zip(axes.ravel(), names):
         for label, runs in groups.items():

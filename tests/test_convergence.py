@@ -185,3 +185,27 @@ def test_roller_stress_intensity_extrapolates_consistently():
     assert abs(extrapolated[1] / extrapolated[0] - 1) < 2e-3, extrapolated
     # the maximum pressure at a singular end is not a converging quantity, and the study says so
     assert not document["quantities"]["max_pressure"]["asymptotic"]
+
+
+def test_a_sweep_keeps_what_it_solved_when_a_run_fails(tmp_path):
+    """Issue 30, item 1: a run whose contact reaches the blanket's edge is recorded with its error, the others
+    are solved and written (sweep.json, .md, .png), the command names the failed run and exits 7."""
+    from tests.helpers import small_scene_dict, to_toml
+
+    scene = tmp_path / "scene.toml"
+    data = small_scene_dict(output=str(tmp_path / "out"))
+    data["materials"]["body1"] = {"rigid": True}
+    data["blanket"].update(patches_x=12, patches_y=12)
+    scene.write_text(to_toml(data))
+    completed = _run(["sweep", str(scene), "--set", "load.normal_force=44480,8896000,88960", "--output",
+                      str(tmp_path / "sweep")])
+    assert completed.returncode == 7, completed.stderr
+    assert "run 3/3" in completed.stdout and "Traceback" not in completed.stderr
+    assert "failed: load.normal_force = 8896000" in completed.stdout and "1 of 3 runs failed" in completed.stdout
+    document = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
+    assert document["failed"] == 1 and len(document["runs"]) == 3
+    first, failed, last = document["runs"]
+    assert "quantities" in first and "quantities" in last
+    assert failed["error"].startswith("BlanketTooSmallError") and failed["exit_code"] == 4
+    assert "reaches the edge" in (tmp_path / "sweep" / "sweep.md").read_text()
+    assert os.path.getsize(tmp_path / "sweep" / "sweep.png") > 1000

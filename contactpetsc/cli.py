@@ -11,6 +11,7 @@ import signal
 import sys
 import time
 import traceback
+import warnings
 
 from .errors import EnvironmentCheckError
 
@@ -172,7 +173,7 @@ def _summary_table(summary):
 
 
 def _run(args, comm):
-    from . import load_scene, solve, write_result
+    from . import load_scene, write_result
     from .plan import make_plan
 
     say = _Printer(comm, args.quiet, args.verbose)
@@ -193,7 +194,7 @@ def _run(args, comm):
                 say(f"  plan: {name} {entry['choice']} ({entry['reason']})")
         for skipped in plan.skipped:
             say(f"  plan: skipped {skipped}")
-    result = solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
+    result = _solved(scene, comm, say, plan)
     paths = write_result(result, progress=say)
     say(_summary_table(result.summary.as_dict()))
     for warning in result.summary.warnings:
@@ -201,6 +202,22 @@ def _run(args, comm):
     for path in paths:
         say(f"  wrote {path}")
     return 0
+
+
+def _solved(scene, comm, say, plan):
+    """The solve; when its contact reaches the blanket's edge, summary.json records it before the error."""
+    import dataclasses
+
+    from . import solve, write_result
+    from .errors import BlanketTooSmallError
+
+    try:
+        return solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
+    except BlanketTooSmallError as error:
+        if error.result is not None and "summary" in scene.output.formats:
+            for path in write_result(error.result, dataclasses.replace(scene.output, formats=("summary",))):
+                say(f"  wrote {path} (with the error)")
+        raise
 
 
 def _coarsest(text):
@@ -373,8 +390,10 @@ def main(argv=None):
                          f"(README, 'Installation')\n")
         return EnvironmentCheckError.exit_code
 
-    from .errors import ContactPetscError
+    from .errors import ContactPetscError, ContactWarning
 
+    # the summary's warnings are printed once, at the end: not also as Python warnings with a source path
+    warnings.simplefilter("ignore", ContactWarning)
     comm = MPI.COMM_WORLD
     # Ctrl-C and a batch system's kill stop every rank (mpiexec forwards them) with a message
     signal.signal(signal.SIGINT, _interrupted)

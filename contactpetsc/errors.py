@@ -55,12 +55,23 @@ class ConvergenceError(ContactPetscError):
 class BlanketTooSmallError(ContactPetscError):
     """The contact region reaches the edge of the blanket.
 
-    The answer would be truncated by the blanket: enlarge it (``blanket.size_x``,
-    ``blanket.size_y``) or, when the edge is a physical edge of the body, set
-    ``solver.on_edge_contact = "warn"``.
+    The answer would be truncated by the blanket: enlarge it (the message
+    names the edges and the field, ``blanket.size_x`` or ``blanket.size_y``)
+    or, when the edge is a physical edge of the body, set
+    ``solver.on_edge_contact = "warn"``.  ``result`` is the solved (and
+    truncated) result, for its summary.
     """
 
     exit_code = 4
+
+    def __init__(self, message, result=None):
+        super().__init__(message)
+        self.result = result
+
+
+class ContactWarning(RuntimeWarning):
+    """A solved state that holds but deserves a look (contact on the blanket's edge, a fallback's penetration);
+    the summary's ``warnings`` lists it too (the command line prints those, once)."""
 
 
 class EnvironmentCheckError(ContactPetscError):

@@ -360,6 +360,7 @@ class Summary(Block):
     stress_intensity: StressIntensity = _optional()
     checks: Checks = _optional()
     warnings: tuple = ()
+    error: str = _optional()  # what stopped the run after its solve (the contact on the blanket's edge)
     friction: FrictionSummary = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()

@@ -86,11 +86,34 @@ def test_edge_contact_is_reported(tmp_path):
     completed = run(["run", str(path)])
     assert completed.returncode == 4
     assert "reaches the edge of the blanket" in completed.stderr
+    # issue 30, item 2: the edges named, the field to change, the summary written with the error
+    assert "at x = -2 mm (" in completed.stderr and "y = 2 mm (" in completed.stderr, completed.stderr
+    assert "enlarge blanket.size_x and blanket.size_y (now 4 x 4 mm)" in completed.stderr, completed.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "reaches the edge" in summary["error"] and summary["checks"]["load_error"]["passed"]
     scene["solver"]["on_edge_contact"] = "warn"
     path.write_text(to_toml(scene))
     completed = run(["run", str(path)])
     assert completed.returncode == 0
     assert "warning: the contact region reaches the edge" in completed.stdout
+    # printed once, by the command line: not also as a Python warning with a source path
+    assert completed.stdout.count("reaches the edge") == 1 and "reaches the edge" not in completed.stderr
+    assert "RuntimeWarning" not in completed.stderr and "ContactWarning" not in completed.stderr
+
+
+def test_an_edge_contact_error_names_only_the_field_that_can_change(tmp_path):
+    """A roller's y-edges are its own ends: the edge error of a too narrow blanket names blanket.size_x alone
+    (issue 30, item 2: it suggested blanket.size_y, which must be the roller's length)."""
+    scene = small_scene_dict(output=str(tmp_path))
+    scene["geometry"] = {"type": "cylinder", "radius": 50.8, "length": 10.16}
+    scene["materials"]["body1"] = {"rigid": True}
+    scene["blanket"].update(size_x=0.3, size_y=10.16)
+    path = tmp_path / "scene.toml"
+    path.write_text(to_toml(scene))
+    completed = run(["run", str(path)])
+    assert completed.returncode == 4, completed.stderr
+    assert "enlarge blanket.size_x (now 0.3 x 10.16 mm)" in completed.stderr, completed.stderr
+    assert "blanket.size_y" not in completed.stderr and "x = -0.15 mm" in completed.stderr
 
 
 @pytest.mark.parametrize("ranks", [None, 2])

@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 from mpi4py import MPI
 
-from ..errors import BlanketTooSmallError, ConvergenceError
+from ..errors import BlanketTooSmallError, ContactWarning, ConvergenceError
 from ..summary import Check, Checks
 
 
@@ -32,19 +32,45 @@ def edge_contact(layout, contact, geometry, comm):
     return comm.allreduce(int(np.count_nonzero(edge)), op=MPI.SUM)
 
 
+def touched_edges(layout, contact, geometry, comm):
+    """``{edge: patches in contact}`` of the blanket's edges (``"x low"``, ``"x high"``, ``"y low"``,
+    ``"y high"``) that are not the body's own, for those with any. Collective."""
+    grid = layout.grid
+    rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
+    counts = np.zeros(4, dtype=np.int64)
+    if not getattr(geometry, "physical_edges_x", False):
+        counts[0] = np.count_nonzero(contact[rows == 0])
+        counts[1] = np.count_nonzero(contact[rows == grid.nx - 1])
+    if not getattr(geometry, "physical_edges_y", False) and contact.size:
+        counts[2], counts[3] = np.count_nonzero(contact[:, 0]), np.count_nonzero(contact[:, -1])
+    counts = comm.allreduce(counts, op=MPI.SUM)
+    return {name: int(count) for name, count in zip(("x low", "x high", "y low", "y high"), counts) if count}
+
+
+def edge_message(grid, touched):
+    """What reaching the edges ``touched`` means and which blanket field to change."""
+    where = {"x low": f"x = {grid.x_edges[0]:.4g} mm", "x high": f"x = {grid.x_edges[-1]:.4g} mm",
+             "y low": f"y = {grid.y_edges[0]:.4g} mm", "y high": f"y = {grid.y_edges[-1]:.4g} mm"}
+    edges = ", ".join(f"{where[name]} ({count} patches)" for name, count in touched.items())
+    fields = [field for axis, field in (("x", "blanket.size_x"), ("y", "blanket.size_y"))
+              if any(name.startswith(axis) for name in touched)]
+    return (f"the contact region reaches the edge of the blanket at {edges}: the blanket is too small and the "
+            f"answer would be truncated; enlarge {' and '.join(fields)} (now {grid.size_x:g} x {grid.size_y:g} "
+            f"mm), or set solver.on_edge_contact = 'warn' if that edge is a physical edge of the body")
+
+
 def check_edge(result, policy):
-    """Contact on the blanket's edge: an error (``policy = "error"``) or a warning in the summary. Collective."""
-    touching = edge_contact(result.layout, result.contact, result.scene.geometry, result.comm)
-    if touching == 0:
+    """Contact on the blanket's edge: an error (``policy = "error"``, carrying the result) or a warning in the
+    summary (and one :class:`ContactWarning`). Collective."""
+    touched = touched_edges(result.layout, result.contact, result.scene.geometry, result.comm)
+    if not touched:
         return
-    message = (f"the contact region reaches the edge of the blanket ({touching} boundary patches in "
-               f"contact): the blanket is too small and the answer would be truncated; enlarge "
-               f"blanket.size_x / blanket.size_y, or set solver.on_edge_contact = 'warn' if the "
-               f"edge is a physical edge of the body")
+    message = edge_message(result.grid, touched)
     if policy == "error":
-        raise BlanketTooSmallError(message)
+        result.summary = dataclasses.replace(result.summary, error=message)
+        raise BlanketTooSmallError(message, result)
     result.summary = result.summary.with_warning(message)
-    warnings.warn(message, RuntimeWarning, stacklevel=3)
+    warnings.warn(message, ContactWarning, stacklevel=3)
 
 
 # a converged state's load matches the normal force to this (relative; or 10 rtol, if larger), its smallest
@@ -101,5 +127,5 @@ def check_final_state(result, settings):
     if fallback is not None and not fallback.passed:
         message = f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}"
         result.summary = result.summary.with_warning(message)
-        warnings.warn(message, RuntimeWarning, stacklevel=3)
+        warnings.warn(message, ContactWarning, stacklevel=3)
     check_edge(result, settings.on_edge_contact)

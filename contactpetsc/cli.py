@@ -32,6 +32,9 @@ def _parser():
         description="Non-Hertzian elastic contact (units: mm, N, MPa).",
         epilog="Unrecognised options starting with '-' are passed to PETSc, "
                "e.g. -cs_ksp_monitor or -cs_ksp_type fgmres.")
+    from ._version import __version__
+
+    parser.add_argument("--version", action="version", version=f"contactpetsc {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="solve a scene and write its outputs", allow_abbrev=False)
     run.add_argument("scene", help="scene file (TOML)")

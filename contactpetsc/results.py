@@ -14,9 +14,10 @@ from mpi4py import MPI
 from .boundary import boundary_from_points, points_along_x, points_along_y
 from .geometry import QuadraticGap
 from .influence.transpose import Transpose
-from .materials import contact_modulus, elastic_constant_k2
+from .materials import (combined_poisson_ratio, combined_shear_modulus, contact_modulus, dundurs_beta,
+                        elastic_constant_k1, elastic_constant_k2)
 from .reference import hertz_elliptic
-from .summary import (BoundaryFit, Discretization, EdgeExtrapolation, Ellipse, EndExtrapolation, FrictionSummary,
+from .summary import (BoundaryFit, Constants, Discretization, EdgeExtrapolation, Ellipse, EndExtrapolation, FrictionSummary,
                       NormalSummary, ReferenceErrors, Residuals, SolveSummary, StressIntensity, Summary)
 
 FIELD_UNITS = {
@@ -239,8 +240,18 @@ def summarize(result, gap_scale):
                                     edge_elements=result.scene.edge_elements, mpi_ranks=comm.Get_size())
     boundary = boundary_summary(result)
     return Summary(normal=normal, residuals=_residual_summary(result, gap_scale, max_pressure),
-                   solve=_method_summary(result), discretization=discretization, contact_boundary=boundary,
-                   reference=reference_errors(result, normal, boundary))
+                   solve=_method_summary(result), discretization=discretization, constants=constants(result.scene),
+                   contact_boundary=boundary, reference=reference_errors(result, normal, boundary))
+
+
+def constants(scene):
+    """The elastic constants of ``scene``'s bodies (a :class:`~contactpetsc.summary.Constants`)."""
+    body1, body2 = scene.body1, scene.body2
+    return Constants(contact_modulus=contact_modulus(body1, body2), k1=elastic_constant_k1(body1, body2),
+                     k2=elastic_constant_k2(body1, body2, scene.friction.coefficient) + 0.0,  # not -0.0
+                     combined_shear_modulus=combined_shear_modulus(body1, body2),
+                     combined_poisson_ratio=combined_poisson_ratio(body1, body2),
+                     dundurs_beta=dundurs_beta(body1, body2))
 
 
 def boundary_summary(result):

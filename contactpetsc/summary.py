@@ -347,6 +347,19 @@ class SubsurfaceSummary(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Constants(Block):
+    """The elastic constants the solve used (``materials.py``): ``E*`` (MPa), ``K1 = 1/(pi E*)`` and ``K2``
+    (1/MPa, eqs. (9), (19)), Kalker's combined ``G`` (MPa) and ``nu``, Dundurs' ``beta``."""
+
+    contact_modulus: float
+    k1: float
+    k2: float
+    combined_shear_modulus: float
+    combined_poisson_ratio: float
+    dundurs_beta: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class Summary(Block):
     """Everything reduced of one solve, the same on every rank."""
 
@@ -354,6 +367,7 @@ class Summary(Block):
     residuals: Residuals = field(metadata=FLATTEN)
     solve: SolveSummary = field(metadata=FLATTEN)
     discretization: Discretization = field(metadata=FLATTEN)
+    constants: Constants = _optional()
     contact_boundary: BoundaryFit = None
     reference: ReferenceErrors = None
     plan: PlanReport = _optional()

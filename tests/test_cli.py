@@ -216,3 +216,10 @@ def test_an_interrupted_run_stops_every_rank_with_a_message(tmp_path, ranks, nam
     assert stderr.count(f"contactpetsc: interrupted ({'SIGTERM' if open_mpi else name})") == 1, stderr
     assert "Traceback" not in stderr and "internal error" not in stderr, stderr
     assert not output.exists() or os.listdir(output) == []
+
+
+def test_version_is_printed_without_starting_petsc():
+    from contactpetsc import __version__
+
+    completed = run(["--version"])
+    assert completed.returncode == 0 and completed.stdout.strip() == f"contactpetsc {__version__}", completed

@@ -266,3 +266,46 @@ def test_png_without_matplotlib_is_a_scene_error_naming_the_field(monkeypatch):
     data["output"] = {"formats": ["summary", "png"]}
     with pytest.raises(SceneError, match=r"output\.formats.*'png' needs matplotlib"):
         scene_module.scene_from_dict(data)
+
+
+def test_files_carry_their_units_and_the_summary_what_was_solved(written):
+    """Issue 30, item 5: a units attribute on every HDF5 dataset; summary.json echoes the resolved scene (its
+    defaults filled in) and the elastic constants, checked against the materials' own formulas."""
+    import h5py
+
+    from contactpetsc.materials import Material
+
+    result, directory, _ = written
+    with h5py.File(os.path.join(directory, "contact.h5"), "r") as h5:
+        assert h5["mesh/points"].attrs["units"] == "mm"
+        assert h5["fields/pressure"].attrs["units"] == "MPa" and h5["fields/gap"].attrs["units"] == "mm"
+        assert h5["fields/contact"].attrs["units"] == "1"
+    with open(os.path.join(directory, "summary.json")) as stream:
+        summary = json.load(stream)
+    scene = summary["scene"]
+    assert scene["normal_force"] == result.scene.normal_force and scene["grid"]["nx"] == 12
+    assert scene["solver"]["gmres_restart"] == result.scene.solver.gmres_restart  # a default, filled in
+    assert scene["geometry"]["kind"] == "QuadraticGap" and scene["source"] is None  # built in memory
+    constants = summary["constants"]
+    body1, body2 = (Material(**{key: float(value) for key, value in scene[name].items()})
+                    for name in ("body1", "body2"))
+    e_star = 1.0 / ((1 - body1.poisson_ratio ** 2) / body1.young_modulus
+                    + (1 - body2.poisson_ratio ** 2) / body2.young_modulus)
+    assert constants["contact_modulus"] == pytest.approx(e_star, rel=1e-12)
+    assert constants["k1"] == pytest.approx(1.0 / (np.pi * e_star), rel=1e-12)
+    assert constants["k2"] == 0.0  # no friction
+    g1, g2 = body1.shear_modulus, body2.shear_modulus
+    assert constants["combined_shear_modulus"] == pytest.approx(2.0 / (1.0 / g1 + 1.0 / g2), rel=1e-12)
+
+
+def test_the_combined_constants_of_contacts_guide_case():
+    """CONTACT's user guide, the Cattaneo case: identical bodies of G = 200 N/mm^2 (E = 2 G (1 + nu)), nu 0.42;
+    and an elastic sphere on a rigid plane: G = 2 G1, nu = nu1 (Kalker's definitions)."""
+    from contactpetsc.materials import Material, combined_poisson_ratio, combined_shear_modulus
+
+    steel = Material(2 * 200.0 * 1.42, 0.42)
+    assert combined_shear_modulus(steel, steel) == pytest.approx(200.0, rel=1e-14)
+    assert combined_poisson_ratio(steel, steel) == pytest.approx(0.42, rel=1e-14)
+    rubber = Material(2 * 0.5 * 1.0, 0.0)
+    assert combined_shear_modulus(rubber, Material.rigid()) == pytest.approx(1.0, rel=1e-14)
+    assert combined_poisson_ratio(rubber, Material.rigid()) == 0.0

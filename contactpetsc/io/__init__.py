@@ -16,7 +16,7 @@ from mpi4py import MPI
 from ..errors import ContactPetscError
 from ..results import FIELD_UNITS
 from .picture import write_png
-from .summary import write_boundary, write_summary
+from .summary import scene_record, write_boundary, write_summary
 from .vtk import write_vtk
 from .xdmf import write_xdmf
 
@@ -45,7 +45,10 @@ def summary_document(result):
     document["versions"] = versions()
     document["contactpetsc_version"] = document["versions"]["contactpetsc"]
     document["petsc_version"] = document["versions"]["petsc"]
-    document["scene"] = os.path.abspath(result.scene.source) if result.scene.source != "<string>" else None
+    # what was solved: every field of the scene with its defaults filled in, and the file it came from
+    document["scene"] = scene_record(result.scene)
+    source = result.scene.source  # "<string>", "<dict>": built in memory, not read from a file
+    document["scene"]["source"] = None if source.startswith("<") else os.path.abspath(source)
     document["units"] = {"length": "mm", "force": "N", "stress": "MPa", "fields": FIELD_UNITS}
     document["history"] = [step.as_dict() for step in result.steps]
     return document

@@ -17,6 +17,34 @@ def _clean(value):
     return value
 
 
+def scene_record(value):
+    """A scene (any of its dataclasses) as plain JSON values, defaults filled in: what was solved.
+
+    Arrays (a height map) are described by shape and type, not copied;
+    infinities (a rigid body's modulus, an uncrowned roller) are the strings
+    ``"inf"`` / ``"-inf"`` (JSON has none); a geometry names its kind.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        record = {"kind": type(value).__name__} if type(value).__name__.endswith("Gap") else {}
+        record.update({item.name: scene_record(getattr(value, item.name)) for item in dataclasses.fields(value)})
+        return record
+    if isinstance(value, np.ndarray):
+        return {"array": list(value.shape), "dtype": str(value.dtype)}
+    if isinstance(value, dict):
+        return {str(key): scene_record(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [scene_record(item) for item in value]
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if hasattr(value, "item"):  # a numpy scalar
+        return scene_record(value.item())
+    return value
+
+
 def write_summary(directory, summary, name="summary.json"):
     """Write ``summary`` (a dict) as indented JSON. Not collective."""
     path = os.path.join(directory, name)

@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 from .mesh import row_blocks
-from .xdmf import parallel_hdf5, xdmf_document
+from .xdmf import dataset_units, parallel_hdf5, xdmf_document
 
 _KIND = {1: "Scalar", 3: "Vector", 6: "Tensor6"}
 
@@ -78,18 +78,20 @@ class VolumeWriter:
         failures = [message for message in self.comm.allgather(self.error) if message]
         self.error = failures[0] if failures else None
 
+    def _create(self, h5):
+        for path, (shape, dtype) in self.shapes.items():
+            h5.create_dataset(path, shape, dtype=dtype).attrs["units"] = dataset_units(path, field_units="MPa")
+
     def open(self):
         """Create the datasets and write the points and hexahedra. Collective."""
         comm = self.comm
         try:
             if self.parallel:
                 self._h5 = h5py.File(self.h5_path, "w", driver="mpio", comm=comm)
-                for path, (shape, dtype) in self.shapes.items():
-                    self._h5.create_dataset(path, shape, dtype=dtype)
+                self._create(self._h5)
             elif comm.Get_rank() == 0:
                 with h5py.File(self.h5_path, "w") as h5:
-                    for path, (shape, dtype) in self.shapes.items():
-                        h5.create_dataset(path, shape, dtype=dtype)
+                    self._create(h5)
         except OSError as failure:
             self.error = str(failure)
         failures = [message for message in comm.allgather(self.error) if message]

@@ -16,6 +16,7 @@ import os
 import h5py
 import numpy as np
 
+from ..results import FIELD_UNITS
 from .mesh import field_blocks, point_blocks, quad_blocks
 
 _NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8), np.dtype(np.int32): ("Int", 4)}
@@ -51,6 +52,20 @@ def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fiel
     return _TEMPLATE.format(title=xml_escape(title), topology_type=topology_type, nodes=nodes,
                             cells=topology[2][0], topology=data_item(h5_name, *topology),
                             geometry=data_item(h5_name, *geometry), attributes=attributes)
+
+
+def dataset_units(path, field_units=None):
+    """The ``units`` attribute of a dataset of the HDF5 files: mm for the points, 1 for the cells' indices, the
+    field's own unit (``FIELD_UNITS``, or ``field_units`` for every field) for ``fields/<name>``.
+
+    The XDMF files do not repeat them: an ``Information`` element in a grid stops meshio's XDMF reader.
+    """
+    if path == "mesh/points":
+        return "mm"
+    if path.startswith("mesh/"):
+        return "1"
+    name = path[len("fields/"):]
+    return field_units or FIELD_UNITS.get(name, "1")
 
 
 def parallel_hdf5():
@@ -111,7 +126,10 @@ class _Pieces:
         return field_blocks(self.fields[path[len("fields/"):]], start, grid.ny)
 
     def create(self, h5):
-        return {path: h5.create_dataset(path, shape, dtype=dtype) for path, (shape, dtype) in self.shapes.items()}
+        datasets = {path: h5.create_dataset(path, shape, dtype=dtype) for path, (shape, dtype) in self.shapes.items()}
+        for path, dataset in datasets.items():
+            dataset.attrs["units"] = dataset_units(path)
+        return datasets
 
     def write(self, datasets):
         for path, dataset in datasets.items():

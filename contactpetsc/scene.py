@@ -266,6 +266,34 @@ def _read_material(table):
     return Material(young, nu)
 
 
+# lengths (mm) whose squares and products (patch areas, the kernels' r^2) double precision holds with room
+# to spare; a mean pressure (MPa) it holds likewise
+LENGTH_RANGE = (1e-100, 1e100)
+PRESSURE_RANGE = (1e-200, 1e200)
+
+
+def _check_length(table, name, size, what, patch):
+    """Refuse a blanket whose size or patches fall outside :data:`LENGTH_RANGE` (their areas would under- or
+    overflow), naming the field."""
+    low, high = LENGTH_RANGE
+    for value, label in ((size, f"{size:g} mm"), (patch, what)):
+        if not low <= value <= high:
+            raise SceneError(table.key(name), f"gives {label}, outside the {low:g} .. {high:g} mm that the patch "
+                                              f"areas and influence coefficients can be computed in (double "
+                                              f"precision); use lengths in mm")
+
+
+def _check_mean_pressure(grid, normal_force):
+    """The load over the blanket must be a pressure double precision holds (a load of 1e-300 N on 1 mm^2 is
+    not): a scene error naming the load."""
+    mean = normal_force / (grid.size_x * grid.size_y)
+    low, high = PRESSURE_RANGE
+    if not (math.isfinite(mean) and low <= mean <= high):
+        raise SceneError("load.normal_force", f"{normal_force:g} N over the {grid.size_x:g} x {grid.size_y:g} mm "
+                                              f"blanket is a mean pressure of {mean:g} MPa, outside {low:g} .. "
+                                              f"{high:g} MPa: use N and mm")
+
+
 def _read_grid(table):
     size_x = table.number("size_x", required=True, positive=True)
     size_y = table.number("size_y", required=True, positive=True)
@@ -283,6 +311,7 @@ def _read_grid(table):
         else:
             count = table.integer(count_key, required=True, minimum=1)
         counts.append(count)
+        _check_length(table, f"size_{axis}", size, f"patches of {size / count:g} mm", size / count)
     centre_x = table.number("centre_x", default=0.0)
     centre_y = table.number("centre_y", default=0.0)
     spacing_x = table.string("spacing_x", default="uniform", choices=SPACINGS)
@@ -527,6 +556,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     load = top.table("load")
     normal_force = load.number("normal_force", required=True, positive=True)
     load.finish()
+    _check_mean_pressure(grid, normal_force)
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     friction = _read_friction(top.table("friction", required=False))
     analysis = _read_analysis(top.table("analysis", required=False), geometry)

@@ -161,6 +161,11 @@ BAD_FIELDS = [
     ("subsurface on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
                                                   s.update(subsurface={"depth": 1.0})), "subsurface"),
     ("unknown subsurface key", _set("subsurface", {"depth": 1.0, "depths": 3.0}), "subsurface.depths"),
+    # issue 25, item 5: derived quantities that under- or overflow double precision (1e-300 mm patches ended in
+    # an internal ZeroDivisionError with a traceback, on 1 and 2 ranks)
+    ("patches whose area underflows", lambda s: s["blanket"].update(size_x=1e-300, size_y=1e-300), "blanket.size_x"),
+    ("a blanket whose area overflows", lambda s: s["blanket"].update(size_y=1e200), "blanket.size_y"),
+    ("a load whose pressure underflows", _set("load.normal_force", 1e-300), "load.normal_force"),
 ]
 
 

@@ -117,6 +117,12 @@ def _subsurface_rows(subsurface):
     return rows
 
 
+def _l2_text(error):
+    if error is None:
+        return "L2 pressure error undefined (no patch centre inside the exact contact)"
+    return f"L2 pressure error {error:.2e}"
+
+
 def _summary_table(summary):
     rows = [
         ("max pressure", f"{summary['max_pressure']:.6g} MPa at "
@@ -166,7 +172,7 @@ def _summary_table(summary):
         rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
                                  f"delta {reference['approach']:.6g} mm (error {reference['error_approach']:.2e}), "
                                  f"area error {reference['error_contact_area']:.2e}, "
-                                 f"L2 pressure error {reference['error_pressure_l2']:.2e}"))
+                                 + _l2_text(reference["error_pressure_l2"])))
         if "error_boundary_semi_axis_x" in reference:
             rows.append(("fit vs Hertz",
                          f"x {reference['semi_axis_x']:.5g} mm (error {reference['error_boundary_semi_axis_x']:.2e}), "
@@ -208,15 +214,16 @@ def _run(args, comm):
 
 
 def _solved(scene, comm, say, plan):
-    """The solve; when its contact reaches the blanket's edge, summary.json records it before the error."""
+    """The solve; when its contact reaches the blanket's edge (or is under-resolved with
+    ``solver.on_underresolved = "error"``), summary.json records it before the error."""
     import dataclasses
 
     from . import solve, write_result
-    from .errors import BlanketTooSmallError
+    from .errors import BlanketTooSmallError, UnderResolvedError
 
     try:
         return solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
-    except BlanketTooSmallError as error:
+    except (BlanketTooSmallError, UnderResolvedError) as error:
         if error.result is not None and "summary" in scene.output.formats:
             for path in write_result(error.result, dataclasses.replace(scene.output, formats=("summary",))):
                 say(f"  wrote {path} (with the error)")

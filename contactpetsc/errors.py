@@ -69,6 +69,17 @@ class BlanketTooSmallError(ContactPetscError):
         self.result = result
 
 
+class UnderResolvedError(ContactPetscError):
+    """The contact spans too few patches to be resolved, and the scene asks for strictness
+    (``solver.on_underresolved = "error"``); the message names the blanket fields to refine."""
+
+    exit_code = 8
+
+    def __init__(self, message, result=None):
+        super().__init__(message)
+        self.result = result
+
+
 class ContactWarning(RuntimeWarning):
     """A solved state that holds but deserves a look (contact on the blanket's edge, a fallback's penetration);
     the summary's ``warnings`` lists it too (the command line prints those, once)."""

@@ -330,8 +330,9 @@ def reference_errors(result, normal, boundary):
         error_contact_area=relative(normal.contact_area, exact.contact_area),
         error_semi_axis_x=relative(normal.semi_axis_x, exact.semi_axis_x),
         error_semi_axis_y=relative(normal.semi_axis_y, exact.semi_axis_y),
-        # nan when no patch centre lies inside the exact contact (a load far below the grid's reach)
-        error_pressure_l2=math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else math.nan,
+        # undefined (None) when no patch centre lies inside the exact contact (a load far below the grid's
+        # reach; the resolution check says so)
+        error_pressure_l2=math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else None,
         error_boundary_semi_axis_x=relative(ellipse.semi_axis_x, exact.semi_axis_x) if ellipse else None,
         error_boundary_semi_axis_y=relative(ellipse.semi_axis_y, exact.semi_axis_y) if ellipse else None,
     )

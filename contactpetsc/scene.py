@@ -29,6 +29,7 @@ EDGE_ELEMENTS = ("constant", "singular")
 SYMMETRY = ("auto", "none")
 METHODS = ("auto", "active-set", "cg", "fixed-point")
 EDGE_POLICIES = ("error", "warn")
+RESOLUTION_POLICIES = ("warn", "error")
 FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
 # the picture (contact.png) is drawn with matplotlib: written by default where it is installed
 HAS_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
@@ -58,6 +59,7 @@ class SolverSettings:
     trim: str = "auto"
     gap_tolerance: float = 1e-9
     on_edge_contact: str = "error"
+    on_underresolved: str = "warn"
     petsc_options: dict = field(default_factory=dict)
 
 
@@ -461,6 +463,8 @@ def _read_solver(table):
         trim=table.string("trim", default=defaults.trim, choices=SYMMETRY),
         gap_tolerance=table.number("gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0),
         on_edge_contact=table.string("on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES),
+        on_underresolved=table.string("on_underresolved", default=defaults.on_underresolved,
+                                      choices=RESOLUTION_POLICIES),
         petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),
     )
     table.finish()

@@ -15,7 +15,7 @@ import os
 import time
 
 from .convergence import FORMAL_ORDER, quantities, study
-from .errors import BlanketTooSmallError, ConvergenceError, SceneError
+from .errors import BlanketTooSmallError, ConvergenceError, SceneError, UnderResolvedError
 from .geometry import HeightMapGap
 from .memory import check_fits
 from .plan import make_plan
@@ -62,11 +62,18 @@ def converge(scene, comm, levels=3, ratio=2.0, axis="both", coarsest=None, progr
         found = quantities(result.summary)
         runs.append({"level": k, "patches_x": nx, "patches_y": ny, "patch_size": _patch_size(level_scene.grid, axis),
                      "time": elapsed, "method": result.summary.solve.method, "quantities": found,
-                     "reference": result.summary.reference})
+                     "reference": result.summary.reference, "underresolved": _underresolved(result)})
         if progress:
             progress(f"  level {k}: {nx} x {ny} patches, {elapsed:.2f} s, max pressure "
-                     f"{found.get('max_pressure', float('nan')):.8g} MPa, approach {found.get('approach', float('nan')):.8g} mm")
+                     f"{found.get('max_pressure', float('nan')):.8g} MPa, approach {found.get('approach', float('nan')):.8g} mm"
+                     + (" (under-resolved)" if runs[-1]["underresolved"] else ""))
     return _document(scene, runs, levels, ratio, axis)
+
+
+def _underresolved(result):
+    """Whether the solve's contact spans too few patches (``summary.checks.resolution``)."""
+    resolution = result.summary.checks.resolution
+    return resolution is not None and not resolution.passed
 
 
 def _solved(scene, comm):
@@ -276,13 +283,14 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
         text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
         try:
             result, elapsed = _solved(candidate, comm)
-        except (ConvergenceError, BlanketTooSmallError) as error:  # raised on every rank alike
+        except (ConvergenceError, BlanketTooSmallError, UnderResolvedError) as error:  # on every rank alike
             runs.append({"values": values, "error": f"{type(error).__name__}: {error}",
                          "exit_code": error.exit_code})
             if progress:
                 progress(f"  run {k + 1}/{len(scenes)}: {text}: FAILED: {error}")
             continue
-        runs.append({"values": values, "time": elapsed, "quantities": quantities(result.summary)})
+        runs.append({"values": values, "time": elapsed, "quantities": quantities(result.summary),
+                     "underresolved": _underresolved(result)})
         if progress:
             progress(f"  run {k + 1}/{len(scenes)}: {text}: {elapsed:.2f} s, max pressure "
                      f"{result.summary.normal.max_pressure:.6g} MPa")

@@ -222,6 +222,18 @@ class Check(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Resolution(Block):
+    """How many patches the contact spans: x-rows and y-columns with contact, patches in contact; ``passed``
+    when the fewer of rows and columns is at least ``limit`` (``solver/checks.RESOLUTION_ACROSS``)."""
+
+    rows: int
+    columns: int
+    patches: int
+    limit: int
+    passed: bool
+
+
+@dataclass(frozen=True, kw_only=True)
 class Checks(Block):
     """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a fallback."""
 
@@ -230,9 +242,10 @@ class Checks(Block):
     load_error: Check
     min_pressure: Check
     fallback_penetration: Check = _optional()
+    resolution: Resolution = _optional()
 
     def items(self):
-        """``(name, Check)`` of the checks made, in order."""
+        """``(name, check)`` of the checks made, in order."""
         return [(item.name, getattr(self, item.name)) for item in dataclasses.fields(self)
                 if getattr(self, item.name) is not None]
 

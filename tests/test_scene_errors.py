@@ -166,6 +166,7 @@ BAD_FIELDS = [
     ("patches whose area underflows", lambda s: s["blanket"].update(size_x=1e-300, size_y=1e-300), "blanket.size_x"),
     ("a blanket whose area overflows", lambda s: s["blanket"].update(size_y=1e200), "blanket.size_y"),
     ("a load whose pressure underflows", _set("load.normal_force", 1e-300), "load.normal_force"),
+    ("unknown resolution policy", _set("solver.on_underresolved", "ignore"), "solver.on_underresolved"),
 ]
 
 

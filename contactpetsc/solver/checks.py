@@ -5,8 +5,8 @@ import warnings
 import numpy as np
 from mpi4py import MPI
 
-from ..errors import BlanketTooSmallError, ContactWarning, ConvergenceError
-from ..summary import Check, Checks
+from ..errors import BlanketTooSmallError, ContactWarning, ConvergenceError, UnderResolvedError
+from ..summary import Check, Checks, Resolution
 
 
 def edge_patches(layout, physical_edges_x=False, physical_edges_y=False):
@@ -73,6 +73,44 @@ def check_edge(result, policy):
     warnings.warn(message, ContactWarning, stacklevel=3)
 
 
+# a contact resolved by fewer patches than this across its smaller extent (x-rows or y-columns in contact) is
+# reported as under-resolved: a Hertz contact 8 patches across has its peak pressure within a few per cent
+RESOLUTION_ACROSS = 8
+
+
+def resolution(result):
+    """The :class:`~contactpetsc.summary.Resolution` of ``result``'s contact. Collective."""
+    comm, contact = result.comm, result.contact
+    rows = comm.allreduce(int(np.count_nonzero(contact.any(axis=1))), op=MPI.SUM)
+    columns = np.zeros(result.grid.ny, dtype=np.int32)
+    comm.Allreduce(contact.any(axis=0).astype(np.int32), columns, op=MPI.MAX)
+    columns = int(np.count_nonzero(columns))
+    return Resolution(rows=rows, columns=columns, patches=result.summary.normal.contact_patches,
+                      limit=RESOLUTION_ACROSS, passed=min(rows, columns) >= RESOLUTION_ACROSS)
+
+
+def check_resolution(result, policy):
+    """A contact that spans too few patches: a warning in the summary (the answer is what was asked), or with
+    ``policy = "error"`` an :class:`UnderResolvedError`. Collective."""
+    found = resolution(result)
+    result.summary = dataclasses.replace(result.summary, checks=dataclasses.replace(result.summary.checks,
+                                                                                    resolution=found))
+    if found.passed:
+        return
+    grid = result.grid
+    refine = [f"blanket.patches_{axis} (now {count})" for axis, count, spanned in
+              (("x", grid.nx, found.rows), ("y", grid.ny, found.columns)) if spanned < found.limit]
+    message = (f"the contact is under-resolved: it spans {found.rows} x-rows and {found.columns} y-columns of "
+               f"patches ({found.patches} in contact; at least {found.limit} across are needed for an answer "
+               f"within a few per cent): refine {' and '.join(refine)}, or shrink the blanket around the contact "
+               f"(or check the units: a modulus in Pa, radii in m give a tiny contact)")
+    if policy == "error":
+        result.summary = dataclasses.replace(result.summary, error=message)
+        raise UnderResolvedError(message, result)
+    result.summary = result.summary.with_warning(message)
+    warnings.warn(message, ContactWarning, stacklevel=3)
+
+
 # a converged state's load matches the normal force to this (relative; or 10 rtol, if larger), its smallest
 # pressure is at least -PRESSURE_ROUND_OFF times its largest
 LOAD_TOLERANCE = 1e-9
@@ -129,3 +167,4 @@ def check_final_state(result, settings):
         result.summary = result.summary.with_warning(message)
         warnings.warn(message, ContactWarning, stacklevel=3)
     check_edge(result, settings.on_edge_contact)
+    check_resolution(result, settings.on_underresolved)

@@ -19,6 +19,7 @@ from ..grid import RowLayout
 from ..influence import ContactKernel
 from ..memory import check_fits
 from ..plan import make_plan
+from ..plausibility import input_warnings, result_warnings
 from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
 from ..scene import Analysis
 from ..subsurface import add_subsurface
@@ -82,6 +83,8 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
                                              critical_slope=dataclasses.replace(slope, operators_built=cache.built))
     # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an XDMF writer
     add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
+    for message in input_warnings(scene) + result_warnings(result.summary):
+        result.summary = result.summary.with_warning(message)
     return result
 
 

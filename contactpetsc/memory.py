@@ -24,6 +24,13 @@ def estimated_bytes(grid, plan, ranks):
     return PROCESS_BYTES + BYTES_A_PATCH.get(plan.method, BYTES_A_PATCH["active-set"]) * patches / ranks
 
 
+def dense_lower_bound(grid, ranks):
+    """The least a rank needs for the dense operator on ``grid`` (its matrix with the largest mirror reduction,
+    a quarter of the unknowns), bytes: what can be checked before the plan looks at the gap."""
+    reduced = grid.size / 4.0
+    return PROCESS_BYTES + 2.0 * 8.0 * reduced * reduced / ranks
+
+
 def available_bytes():
     """Available memory of this node (``MemAvailable``), bytes, or None where unknown."""
     try:
@@ -36,17 +43,18 @@ def available_bytes():
     return None
 
 
-def check_fits(grid, plan, comm, what=None):
+def check_fits(grid, plan, comm, what=None, need=None):
     """Raise a SceneError naming the blanket when the estimate exceeds the memory available. Collective.
 
     Each node compares its ranks' estimate with its own ``MemAvailable``; a
     refusal on any node is every rank's (so that no rank waits for ever).
-    Returns a rank's estimate, bytes.
+    ``need`` (bytes a rank) replaces the plan's estimate, ``plan`` then names
+    only the operator and method.  Returns a rank's estimate, bytes.
     """
     from mpi4py import MPI
 
     ranks = comm.Get_size()
-    need = estimated_bytes(grid, plan, ranks)
+    need = estimated_bytes(grid, plan, ranks) if need is None else need
     node = comm.Split_type(MPI.COMM_TYPE_SHARED)
     here = node.Get_size()
     node.Free()

@@ -204,11 +204,24 @@ def _symmetry(scene, kernel, operator, comm):
     ))
     if why_not:
         return (), why_not
+    # the symmetry test needs the whole blanket's gap on every rank: first make sure that even the smallest
+    # dense matrix (a quarter's) fits, so that an impossible dense scene is refused before anything is allocated
+    from .memory import check_fits, dense_lower_bound
+
+    check_fits(grid, _Named(operator, settings.method), comm, need=dense_lower_bound(grid, comm.Get_size()))
     # every rank computed the same gap; agree anyway
     axes = comm.bcast(mirror_axes(global_gap(scene.geometry, grid)), root=0)
     if not axes:
         return (), "the gap is not even about a centre line of the blanket"
     return axes, f"the gap is even about the blanket's centre line in {' and '.join(axes)}"
+
+
+@dataclass(frozen=True)
+class _Named:
+    """The operator and method a memory refusal names, before the plan is made."""
+
+    operator: str
+    method: str
 
 
 def _trim(scene, kernel, operator):

@@ -141,6 +141,27 @@ def test_run_subsurface_scene(tmp_path, ranks):
     assert abs(mesh.point_data["von_mises"].max() - block["maxima"]["von_mises"]["value"]) < 1e-9 * p0
 
 
+def test_a_dense_blanket_that_cannot_fit_is_refused_before_its_gap_is_made(tmp_path):
+    """Issue 25, item 3: with operator = "dense" the plan's symmetry test made the whole blanket's gap on every
+    rank before the memory check (a 20000^2 dense scene reached 10.4 GB before it was refused). Now the
+    smallest dense matrix is checked first: refused with the estimate, the process's peak small."""
+    data = small_scene_dict(output=str(tmp_path / "out"))
+    data["blanket"].update(patches_x=20000, patches_y=20000)
+    data["solver"] = {"operator": "dense"}
+    path = tmp_path / "huge.toml"
+    path.write_text(to_toml(data))
+    # the peak of the command alone: a wrapper process whose only child it is
+    measure = ("import resource, subprocess, sys; completed = subprocess.run(sys.argv[1:], capture_output=True, "
+               "text=True); sys.stderr.write(completed.stderr); "
+               "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(completed.returncode)")
+    completed = subprocess.run([sys.executable, "-c", measure, sys.executable, "-m", "contactpetsc", "run",
+                                str(path)], capture_output=True, text=True, timeout=120, **LAUNCH)
+    assert completed.returncode == 2, completed.stderr
+    assert "scene field 'blanket'" in completed.stderr and "dense operator" in completed.stderr, completed.stderr
+    peak_mb = int(completed.stdout.split()[-1]) / 1024
+    assert peak_mb < 1000, f"{peak_mb:.0f} MB before the refusal"  # the 20000^2 gap alone is 3.2 GB
+
+
 @pytest.mark.parametrize("ranks", [None, 2])
 def test_a_blanket_that_cannot_fit_is_refused_before_allocating(tmp_path, ranks):
     """Issue 15's first item: 100000 x 100000 patches end with the estimate and what the node has (exit 2), on

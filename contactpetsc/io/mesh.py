@@ -1,7 +1,9 @@
 """The blanket as an unstructured quadrilateral mesh, for the writers.
 
 Each patch is one cell (fields are piecewise constant, so they are cell
-data); the points are the patch corners in the plane ``z = 0``.  Point
+data; :class:`CornerField` makes their point-data copies, the mean of the
+cells around each corner); the points are the patch corners in the plane
+``z = 0``.  Point
 ``(i, j)`` of the ``(nx+1) x (ny+1)`` corners has index ``i (ny+1) + j``;
 cell ``(i, j)`` has index ``i ny + j``, the order of the fields.  Every
 function takes a range of x-rows, so that each rank builds only the mesh
@@ -82,3 +84,58 @@ def _bounds(grid, rows):
         return 0, grid.nx
     start, stop, _ = rows.indices(grid.nx)
     return start, stop
+
+
+class CornerField:
+    """A field's values at the patch corners: the mean of the (one, two or four) cells around each corner.
+
+    Point data, for contours and warping without ParaView's "Cell Data to
+    Point Data" filter (the same mean).  Collective at construction: each
+    rank learns the cell rows just below and above its own (a row each from
+    its neighbours); :meth:`blocks` then makes the corner rows ``start ..
+    stop - 1`` a bounded block at a time, without communication, so that a
+    writer may call it in its own order (ranks taking turns).
+    """
+
+    def __init__(self, values, layout, comm):
+        self.values, self.ny = values, layout.grid.ny
+        self.start, self.count = layout.row_start, layout.row_count
+        edges = comm.allgather((self.start, self.count, values[0] if self.count else None,
+                                values[-1] if self.count else None))
+        self.halo = {}
+        for start, count, first, last in edges:
+            if count and start + count == self.start:
+                self.halo[self.start - 1] = last
+            if count and start == self.start + self.count:
+                self.halo[start] = first
+
+    def _cell_row(self, i):
+        if self.start <= i < self.start + self.count:
+            return self.values[i - self.start]
+        return self.halo.get(i)
+
+    def _pair_sums(self, row):
+        """Sums of the cells left and right of each corner of one cell row, and how many there are."""
+        sums = np.zeros((self.ny + 1,) + np.shape(row)[1:])
+        sums[:-1] += row
+        sums[1:] += row
+        counts = np.full(self.ny + 1, 2.0)
+        counts[0] = counts[-1] = 1.0
+        return sums, counts
+
+    def blocks(self, start, stop):
+        """Corner rows ``start .. stop - 1`` a block at a time: ``(global index of the first point, values)``."""
+        shape = np.shape(self.values)[2:]
+        row_bytes = (self.ny + 1) * 8 * int(np.prod(shape, dtype=int))
+        for first, last in row_blocks(start, stop, row_bytes):
+            pairs = [self._cell_row(i) for i in range(first - 1, last)]
+            pairs = [None if row is None else self._pair_sums(row) for row in pairs]
+            out = np.zeros((last - first, self.ny + 1) + shape)
+            counts = np.zeros((last - first, self.ny + 1))
+            for k in range(last - first):
+                for pair in (pairs[k], pairs[k + 1]):  # the cell rows below and above corner row first + k
+                    if pair is not None:
+                        out[k] += pair[0]
+                        counts[k] += pair[1]
+            out /= counts.reshape(counts.shape + (1,) * len(shape))
+            yield first * (self.ny + 1), out.reshape(((last - first) * (self.ny + 1),) + shape)

@@ -148,11 +148,11 @@ class VolumeWriter:
                 self.error = self.error or str(failure)
             self._h5 = None
         if self.comm.Get_rank() == 0 and self.error is None:
-            fields = [(name, _KIND[components], f"/fields/{name}") + self.shapes[f"fields/{name}"][::-1]
+            fields = [(name, _KIND[components], f"/fields/{name}") + self.shapes[f"fields/{name}"][::-1] + ("Node",)
                       for name, components in self.arrays.items()]
             text = xdmf_document(self.h5_name, self.title, "Hexahedron", 8,
                                  ("/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
-                                 ("/mesh/points", np.float64, self.shapes["mesh/points"][0]), fields, "Node")
+                                 ("/mesh/points", np.float64, self.shapes["mesh/points"][0]), fields)
             try:
                 with open(self.xdmf_path, "w") as stream:
                     stream.write(text)

@@ -19,7 +19,7 @@ import zlib
 import numpy as np
 
 from ..grid import RowLayout
-from .mesh import field_blocks, point_blocks, quad_blocks, row_blocks
+from .mesh import CornerField, field_blocks, point_blocks, quad_blocks, row_blocks
 from .xdmf import xml_escape
 
 # uncompressed bytes per zlib block, and the compression level (1: several times faster than 6, within 6 %)
@@ -42,6 +42,9 @@ compressor="vtkZLibDataCompressor">
       <CellData>
 {data_arrays}
       </CellData>
+      <PointData>
+{point_arrays}
+      </PointData>
     </Piece>
   </UnstructuredGrid>
   <AppendedData encoding="raw">
@@ -57,6 +60,9 @@ _PVTU = """<?xml version="1.0"?>
     <PCellData>
 {arrays}
     </PCellData>
+    <PPointData>
+{arrays}
+    </PPointData>
 {pieces}
   </PUnstructuredGrid>
 </VTKFile>
@@ -128,25 +134,31 @@ def _cell_arrays(grid, start, stop):
             _Array("types", np.uint8, 1, cells, types)]
 
 
-def _piece(path, grid, layout, fields):
-    """Write the cells of this rank's rows and their corner points to ``path``."""
+def _piece(path, grid, layout, fields, corners):
+    """Write the cells of this rank's rows and their corner points to ``path``, the fields as cell data and
+    their corner means (``corners``: name -> :class:`~contactpetsc.io.mesh.CornerField`) as point data."""
     start, stop = layout.row_start, layout.row_start + layout.row_count
-    points = _Array("Points", np.float64, 3, (stop - start + 1) * (grid.ny + 1),
+    point_count = (stop - start + 1) * (grid.ny + 1)
+    points = _Array("Points", np.float64, 3, point_count,
                     lambda: (block for _, block in point_blocks(grid, start, stop + 1)))
     cells = _cell_arrays(grid, start, stop)
     data = [_Array(name, np.float64, int(np.prod(np.shape(values)[2:], dtype=int)), layout.local_size,
                    lambda values=values: (block for _, block in field_blocks(values, start, grid.ny)))
             for name, values in fields.items()]
+    point_data = [_Array(name, np.float64, int(np.prod(np.shape(values)[2:], dtype=int)), point_count,
+                         lambda name=name: (block for _, block in corners[name].blocks(start, stop + 1)))
+                  for name, values in fields.items()]
 
     def head():
         return _VTU_HEAD.format(points=points.count, cells=layout.local_size, points_array=points.tag(),
                                 cell_arrays="\n".join(array.tag() for array in cells),
-                                data_arrays="\n".join(array.tag() for array in data)).encode("ascii")
+                                data_arrays="\n".join(array.tag() for array in data),
+                                point_arrays="\n".join(array.tag() for array in point_data)).encode("ascii")
 
     with open(path, "wb") as stream:
         stream.write(head())
         appended = stream.tell()
-        for array in [points] + cells + data:
+        for array in [points] + cells + data + point_data:
             array.offset = stream.tell() - appended
             array.write(stream)
         stream.write(_VTU_TAIL)
@@ -159,10 +171,11 @@ def _piece(path, grid, layout, fields):
 def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
     """Write ``fields`` (name -> this rank's rows). Collective; returns ``(paths, error)`` as the XDMF writer."""
     size, rank = comm.Get_size(), comm.Get_rank()
+    corners = {name: CornerField(values, layout, comm) for name, values in fields.items()}  # collective
     if size == 1:
         path = os.path.join(directory, f"{basename}.vtu")
         try:
-            _piece(path, grid, layout, fields)
+            _piece(path, grid, layout, fields, corners)
             return [path], None
         except OSError as failure:
             return [path], str(failure)
@@ -171,7 +184,7 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
     error = None
     try:
         if layout.row_count:
-            _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields)
+            _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields, corners)
         if rank == 0:
             arrays = "\n".join(
                 f'      <PDataArray type="Float64" Name="{xml_escape(name)}"'

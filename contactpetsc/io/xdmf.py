@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from ..results import FIELD_UNITS
-from .mesh import field_blocks, point_blocks, quad_blocks
+from .mesh import CornerField, field_blocks, point_blocks, quad_blocks
 
 _NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8), np.dtype(np.int32): ("Int", 4)}
 
@@ -38,17 +38,17 @@ _TEMPLATE = """<?xml version="1.0"?>
 """
 
 
-def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fields, center):
+def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fields):
     """The XDMF text of one uniform grid whose heavy data are in ``h5_name``.
 
     ``topology`` and ``geometry``: ``(dataset path, dtype, shape)``;
-    ``fields``: ``[(name, attribute type, dataset path, dtype, shape)]``,
-    centred at ``center`` ("Cell" or "Node").
+    ``fields``: ``[(name, attribute type, dataset path, dtype, shape, centre)]``,
+    the centre "Cell" or "Node".
     """
     attributes = "\n".join(
         f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="{center}">\n'
         f"{data_item(h5_name, path, dtype, shape)}\n      </Attribute>"
-        for name, kind, path, dtype, shape in fields)
+        for name, kind, path, dtype, shape, center in fields)
     return _TEMPLATE.format(title=xml_escape(title), topology_type=topology_type, nodes=nodes,
                             cells=topology[2][0], topology=data_item(h5_name, *topology),
                             geometry=data_item(h5_name, *geometry), attributes=attributes)
@@ -64,7 +64,7 @@ def dataset_units(path, field_units=None):
         return "mm"
     if path.startswith("mesh/"):
         return "1"
-    name = path[len("fields/"):]
+    name = path.split("/", 1)[1]  # fields/<name>, point_fields/<name>
     return field_units or FIELD_UNITS.get(name, "1")
 
 
@@ -106,12 +106,14 @@ class _Pieces:
     ``(first global row, data)`` of a dataset's local part.
     """
 
-    def __init__(self, grid, layout, fields):
-        self.grid, self.layout, self.fields = grid, layout, fields
-        self.shapes = {"mesh/points": (((grid.nx + 1) * (grid.ny + 1), 3), np.float64),
-                       "mesh/quads": ((grid.size, 4), np.int64)}
+    def __init__(self, grid, layout, fields, corners):
+        self.grid, self.layout, self.fields, self.corners = grid, layout, fields, corners
+        points = (grid.nx + 1) * (grid.ny + 1)
+        self.shapes = {"mesh/points": ((points, 3), np.float64), "mesh/quads": ((grid.size, 4), np.int64)}
         for name, values in fields.items():
             self.shapes[f"fields/{name}"] = ((grid.size,) + np.shape(values)[2:], np.float64)
+        for name, values in fields.items():
+            self.shapes[f"point_fields/{name}"] = ((points,) + np.shape(values)[2:], np.float64)
 
     def blocks(self, path):
         grid, layout = self.grid, self.layout
@@ -123,6 +125,9 @@ class _Pieces:
             return point_blocks(grid, start, stop + 1)
         if path == "mesh/quads":
             return quad_blocks(grid, start, stop)
+        if path.startswith("point_fields/"):
+            # like the points: the corner rows of the local cells (the shared row twice, the same values)
+            return self.corners[path[len("point_fields/"):]].blocks(start, stop + 1)
         return field_blocks(self.fields[path[len("fields/"):]], start, grid.ny)
 
     def create(self, h5):
@@ -147,7 +152,7 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
     h5_name = f"{basename}.h5"
     h5_path = os.path.join(directory, h5_name)
     xdmf_path = os.path.join(directory, f"{basename}.xdmf")
-    pieces = _Pieces(grid, layout, fields)
+    pieces = _Pieces(grid, layout, fields, {name: CornerField(values, layout, comm) for name, values in fields.items()})
     error = None
     if comm.Get_size() > 1 and parallel_hdf5():
         try:
@@ -167,11 +172,12 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             # the next rank opens the file only after this one closed it (and hears of a failure)
             error = comm.bcast(error, root=turn) or error
     if comm.Get_rank() == 0 and error is None:
-        fields = [(path[len("fields/"):], "Scalar" if len(shape) == 1 else "Vector", "/" + path, dtype, shape)
-                  for path, (shape, dtype) in pieces.shapes.items() if path.startswith("fields/")]
+        fields = [(path.split("/")[1], "Scalar" if len(shape) == 1 else "Vector", "/" + path, dtype, shape,
+                   "Node" if path.startswith("point_fields/") else "Cell")
+                  for path, (shape, dtype) in pieces.shapes.items() if "fields/" in path]
         (points, point_type), (quads, quad_type) = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
         text = xdmf_document(h5_name, title, "Quadrilateral", 4, ("/mesh/quads", quad_type, quads),
-                             ("/mesh/points", point_type, points), fields, "Cell")
+                             ("/mesh/points", point_type, points), fields)
         try:
             with open(xdmf_path, "w") as stream:
                 stream.write(text)

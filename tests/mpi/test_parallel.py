@@ -418,6 +418,25 @@ def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
         # and the same as the fields the ranks held (not only consistent between writers)
         for name in whole:
             assert_allclose(arrays[name].ravel(), whole[name].ravel(), rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")
+    # the point-data copies (issue 30, item 5): the ranks' corner means (each rank's edge rows from its
+    # neighbours) are one rank's, bit for bit, and the mean of the cells around each corner (numpy, apart)
+    vtu_one = meshio.read(os.path.join(root, "one", "contact.vtu"))
+    assert sorted(first.point_data) == sorted(second.point_data) == sorted(vtu_one.point_data) == sorted(whole)
+    for name in whole:
+        assert_allclose(first.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name)
+        assert_allclose(vtu_one.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name)
+        expected = corner_means(whole[name])
+        assert_allclose(second.point_data[name].reshape(expected.shape), expected, rtol=1e-14,
+                        atol=1e-14 * np.max(np.abs(expected)), err_msg=name)
+
+
+def corner_means(cells):
+    """The mean of the (1, 2 or 4) cells around each corner of a ``(nx, ny[, k])`` field: ``(nx+1, ny+1[, k])``."""
+    nx, ny = cells.shape[:2]
+    padded = np.full((nx + 2, ny + 2) + cells.shape[2:], np.nan)
+    padded[1:-1, 1:-1] = cells
+    around = np.stack([padded[:-1, :-1], padded[1:, :-1], padded[:-1, 1:], padded[1:, 1:]])
+    return np.nanmean(around, axis=0)
 
 
 def test_height_map_file_is_read_by_every_rank_in_part_and_solves_as_one_rank(tmp_path_factory):

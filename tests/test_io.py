@@ -309,3 +309,12 @@ def test_the_combined_constants_of_contacts_guide_case():
     rubber = Material(2 * 0.5 * 1.0, 0.0)
     assert combined_shear_modulus(rubber, Material.rigid()) == pytest.approx(1.0, rel=1e-14)
     assert combined_poisson_ratio(rubber, Material.rigid()) == 0.0
+
+
+def test_the_vtu_file_carries_the_units_as_field_data(written):
+    """Issue 30, item 5: the VTU's field data name each field's unit (ASCII codes: meshio and VTK read them)."""
+    _, directory, _ = written
+    mesh = meshio.read(os.path.join(directory, "contact.vtu"))
+    units = {name[len("units_"):]: bytes(values.astype(np.uint8)).decode() for name, values in mesh.field_data.items()}
+    assert units["points"] == "mm" and units["pressure"] == "MPa" and units["gap"] == "mm"
+    assert units["contact"] == "1"

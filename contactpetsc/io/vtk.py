@@ -20,7 +20,7 @@ import numpy as np
 
 from ..grid import RowLayout
 from .mesh import CornerField, field_blocks, point_blocks, quad_blocks, row_blocks
-from .xdmf import xml_escape
+from .xdmf import dataset_units, xml_escape
 
 # uncompressed bytes per zlib block, and the compression level (1: several times faster than 6, within 6 %)
 ZLIB_BLOCK = 1 << 20
@@ -32,6 +32,9 @@ _VTU_HEAD = """<?xml version="1.0"?>
 <VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64" \
 compressor="vtkZLibDataCompressor">
   <UnstructuredGrid>
+    <FieldData>
+{units}
+    </FieldData>
     <Piece NumberOfPoints="{points}" NumberOfCells="{cells}">
       <Points>
 {points_array}
@@ -134,6 +137,15 @@ def _cell_arrays(grid, start, stop):
             _Array("types", np.uint8, 1, cells, types)]
 
 
+def _units(fields):
+    """Field data ``units_<name>``: each field's unit (and the points', mm) as the ASCII codes of its text
+    (UInt8: VTK's String arrays stop meshio's reader; ``bytes(array).decode()`` gives the text back)."""
+    units = {"points": "mm", **{name: dataset_units(f"fields/{name}") for name in fields}}
+    return "\n".join(f'      <DataArray type="UInt8" Name="units_{xml_escape(name)}" NumberOfTuples="{len(unit)}" '
+                     f'format="ascii">{" ".join(str(code) for code in unit.encode("ascii"))}</DataArray>'
+                     for name, unit in units.items())
+
+
 def _piece(path, grid, layout, fields, corners):
     """Write the cells of this rank's rows and their corner points to ``path``, the fields as cell data and
     their corner means (``corners``: name -> :class:`~contactpetsc.io.mesh.CornerField`) as point data."""
@@ -150,7 +162,8 @@ def _piece(path, grid, layout, fields, corners):
                   for name, values in fields.items()]
 
     def head():
-        return _VTU_HEAD.format(points=points.count, cells=layout.local_size, points_array=points.tag(),
+        return _VTU_HEAD.format(units=_units(fields), points=points.count, cells=layout.local_size,
+                                points_array=points.tag(),
                                 cell_arrays="\n".join(array.tag() for array in cells),
                                 data_arrays="\n".join(array.tag() for array in data),
                                 point_arrays="\n".join(array.tag() for array in point_data)).encode("ascii")

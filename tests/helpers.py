@@ -1,5 +1,6 @@
 """Shared helpers of the tests: scenes (through contactpetsc.builders) and global norms."""
 import dataclasses
+import os
 import tomllib
 
 import numpy as np
@@ -8,6 +9,8 @@ from mpi4py import MPI
 from contactpetsc import builders
 from contactpetsc.envcheck import launch_environment, mpi_launcher
 
+# the repository's root: the tests' scenes, scripts and docs are found from it
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # the launcher of this environment's MPI for the tests that start jobs (not the plain mpiexec, which another
 # MPI's packages may have taken over)
 MPIEXEC = mpi_launcher()

@@ -1,13 +1,14 @@
 """The package's shape: an acyclic import graph, a CG without PETSc, short functions, no cross imports."""
 import ast
-import re
 import os
+import re
 import subprocess
 import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import ROOT
+
 PACKAGE = os.path.join(ROOT, "contactpetsc")
 LONGEST_FUNCTION = 60
 

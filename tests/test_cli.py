@@ -7,9 +7,7 @@ import sys
 import pytest
 from mpi4py import MPI
 
-from tests.helpers import LAUNCH, mpiexec, small_scene_dict, to_toml
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import LAUNCH, ROOT, mpiexec, small_scene_dict, to_toml
 
 
 def run(args, ranks=None, timeout=300):

@@ -8,9 +8,7 @@ import pytest
 from mpi4py import MPI
 
 from contactpetsc.convergence import study, triplet
-from tests.helpers import LAUNCH, mpiexec
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import LAUNCH, ROOT, mpiexec
 
 
 @pytest.mark.parametrize("order, sizes", [(2.0, (0.4, 0.2, 0.1)), (1.5, (0.3, 0.2, 0.12)), (0.8, (1.0, 0.5, 0.25))])

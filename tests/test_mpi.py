@@ -5,9 +5,7 @@ import sys
 
 import pytest
 
-from tests.helpers import LAUNCH, mpiexec
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import LAUNCH, ROOT, mpiexec
 
 
 @pytest.mark.parametrize("ranks", [2, 4])

@@ -11,9 +11,8 @@ from mpi4py import MPI
 
 from contactpetsc.scene import Analysis, load_scene
 from contactpetsc.solver import solve
-from tests.helpers import roller_scene
+from tests.helpers import ROOT, roller_scene
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIGS = sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))
 
 

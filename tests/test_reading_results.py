@@ -6,9 +6,7 @@ import sys
 
 import pytest
 
-from tests.helpers import LAUNCH, mpiexec, to_toml
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import LAUNCH, ROOT, mpiexec, to_toml
 
 
 def snippets():

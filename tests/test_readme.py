@@ -10,8 +10,7 @@ from mpi4py import MPI
 
 from contactpetsc.scene import scene_from_text
 from contactpetsc.solver import solve
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from tests.helpers import ROOT
 
 
 def readme():

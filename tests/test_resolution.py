@@ -16,9 +16,8 @@ from contactpetsc.plausibility import input_warnings
 from contactpetsc.scene import load_scene
 from contactpetsc.solver import solve
 from contactpetsc.solver.checks import RESOLUTION_ACROSS, resolution
-from tests.helpers import LAUNCH, to_toml
+from tests.helpers import LAUNCH, ROOT, to_toml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PASCAL_STEEL = {"young_modulus": 2.1e11, "poisson_ratio": 0.3}  # a modulus written in Pa
 
 

@@ -12,10 +12,9 @@ from mpi4py import MPI
 from contactpetsc.errors import SceneError
 from contactpetsc.scene import load_scene
 from contactpetsc.solver import solve
-from tests.helpers import LAUNCH, mpiexec, small_scene_dict, to_toml
+from tests.helpers import LAUNCH, ROOT, mpiexec, small_scene_dict, to_toml
 
 TIMEOUT = 120
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _set(path, value):

@@ -23,6 +23,9 @@ from .materials import elastic_constant_k1, elastic_constant_k2
 from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
 
+# the iteration methods, by the names the scene, the plan and the summary use (solver/methods.py builds them)
+METHOD_NAMES = ("active-set", "cg", "fixed-point")
+
 # "auto" picks the dense operator up to this many patches
 AUTO_DENSE_LIMIT = 4096
 # trimming: tried from this many patches a side; the coarse grid that bounds the approach; the

@@ -20,14 +20,14 @@ from .errors import SceneError
 from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
 from .grid import SPACINGS, Grid
 from .materials import Material, elastic_constant_k2
-from .plan import cg_unavailable, resolve_operator
+from .plan import METHOD_NAMES, cg_unavailable, resolve_operator
 
 OPERATORS = ("auto", "dense", "fft")
 LINEAR_SOLVERS = ("gmres", "direct")
 PRECONDITIONERS = ("auto", "fourier", "none")
 EDGE_ELEMENTS = ("constant", "singular")
 SYMMETRY = ("auto", "none")
-METHODS = ("auto", "active-set", "cg", "fixed-point")
+METHODS = ("auto", *METHOD_NAMES)
 EDGE_POLICIES = ("error", "warn")
 RESOLUTION_POLICIES = ("warn", "error")
 FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")

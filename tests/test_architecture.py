@@ -262,3 +262,20 @@ def test_petsc4py_is_imported_only_by_its_glue():
                 importers.add(os.path.relpath(path, ROOT))
     glue = {path for path in importers if re.fullmatch(r"petsc(_\w+)?\.py", os.path.basename(path))}
     assert importers - glue <= PETSC_IMPORTERS, sorted(importers - glue - PETSC_IMPORTERS)
+
+
+def test_methods_and_domains_follow_their_contracts():
+    """Issue 24, item 2: every method the plan can name is a solver.base.Method of that name, and the
+    domains are solver.domains.Domain (their solve is the base's: one solve_on for all)."""
+    from contactpetsc.plan import METHOD_NAMES
+    from contactpetsc.scene import METHODS as SCENE_METHODS
+    from contactpetsc.solver.base import Method
+    from contactpetsc.solver.domains import Domain, MirrorReduced, WholeBlanket
+    from contactpetsc.solver.methods import METHODS
+
+    assert set(METHODS) == set(METHOD_NAMES) and SCENE_METHODS == ("auto", *METHOD_NAMES)
+    for name, load in METHODS.items():
+        method = load()
+        assert issubclass(method, Method) and method.name == name, (name, method)
+    for domain in (WholeBlanket, MirrorReduced):
+        assert issubclass(domain, Domain) and "solve" not in vars(domain), domain

@@ -20,6 +20,7 @@ from petsc4py import PETSc
 from ..errors import ConvergenceError, SceneError, UsageError
 from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
+from .base import Method
 from .gap_scale import gap_scale
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 from .records import IterationRecord, MethodOutcome
@@ -32,7 +33,7 @@ def _reason_name(reason):
     return str(reason)
 
 
-class ActiveSetSolver:
+class ActiveSetSolver(Method):
     """Solve frictionless normal contact on a blanket (collective throughout).
 
     Parameters

@@ -38,6 +38,7 @@ from ..errors import ConvergenceError
 from ..grid import Grid, RowLayout
 from ..influence.fft import FFTInfluence
 from ..influence.fourier import FourierInverse
+from .base import Method
 from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .records import IterationRecord, MethodOutcome
 
@@ -102,7 +103,7 @@ class _Work:
         return self.trial
 
 
-class ConstrainedCG:
+class ConstrainedCG(Method):
     """Solve frictionless normal contact by preconditioned constrained CG (collective).
 
     Parameters

@@ -12,6 +12,7 @@ whole blanket is solved).
 * :class:`TrimmedPart`: a quadratic gap on an oversized blanket, solved on
   the part where contact is possible and embedded (exact: see its doc).
 """
+import abc
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -137,7 +138,28 @@ def solve_on(domain, monitor):
     return surface
 
 
-class WholeBlanket:
+class Domain(abc.ABC):
+    """Where a normal problem is solved and how its answer returns to the whole blanket: ``scene``, ``plan``,
+    ``comm``, ``layout`` (the whole blanket's) and ``gap`` (the local gap the method solves with)."""
+
+    @abc.abstractmethod
+    def operator(self):
+        """The influence operator of the domain's unknowns (built, or lent by the operator cache). Collective."""
+
+    @abc.abstractmethod
+    def embed(self, outcome):
+        """``(unknown, displacement, contact, initial gap)`` on the whole blanket's local rows. Collective."""
+
+    @abc.abstractmethod
+    def details(self):
+        """What the summary's ``solve`` block says of the domain (``{"symmetry": ...}``)."""
+
+    def solve(self, monitor=None):
+        """The plan's method run on this domain, its answer embedded (a ``Surface``). Collective."""
+        return solve_on(self, monitor)
+
+
+class WholeBlanket(Domain):
     """The scene's own blanket."""
 
     def __init__(self, scene, plan, comm, cache=None):
@@ -159,9 +181,6 @@ class WholeBlanket:
         return make_operator(self.plan.operator, self.scene.grid, self.comm, self.plan.kernel, edge_weight,
                              split=self.plan.split_operator)
 
-    def solve(self, monitor=None):
-        return solve_on(self, monitor)
-
     def embed(self, outcome):
         shape = self.layout.local_shape
         return (outcome.pressure.reshape(shape), outcome.displacement.reshape(shape),
@@ -171,7 +190,7 @@ class WholeBlanket:
         return {"symmetry": None}
 
 
-class MirrorReduced:
+class MirrorReduced(Domain):
     """The half or quarter of a symmetric scene (dense, folded matrix; small grids)."""
 
     def __init__(self, scene, plan, comm, cache=None):
@@ -191,9 +210,6 @@ class MirrorReduced:
         if self.cache is None:
             return build()
         return self.cache.get(_operator_key("mirror", self.scene, self.plan, self.reduction.axes), build)
-
-    def solve(self, monitor=None):
-        return solve_on(self, monitor)
 
     def embed(self, outcome):
         """Unfold the reduced fields onto the whole blanket (these scenes are small: dense operator)."""

@@ -41,6 +41,7 @@ from ..errors import ConvergenceError
 from ..influence import make_operator
 from ..influence.fourier import FourierInverse
 from .cg import COARSE_RTOL, ConstrainedCG, nested_start
+from .base import Method
 from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 from .records import IterationRecord, MethodOutcome
 
@@ -93,7 +94,7 @@ class _Anderson:
         return mixed
 
 
-class CerrutiFixedPoint:
+class CerrutiFixedPoint(Method):
     """Solve the coupled sliding problem by the lagged-Cerruti fixed point (collective; see module doc).
 
     Parameters

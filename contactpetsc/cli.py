@@ -302,6 +302,11 @@ def _study_table(document):
     rows = []
     for name, entry in document["quantities"].items():
         if entry["observed_order"] is None:
+            fitted = entry.get("least_squares")
+            if fitted is not None:
+                rows.append((name, f"{entry['values'][-1]:.8g} +- {fitted['uncertainty']:.2g} (least squares over "
+                                   f"all levels, {fitted['model']}: the triplets are not monotone)"))
+                continue
             rows.append((name, f"{entry['values'][-1]:.8g} ({entry['reason']})"))
             continue
         rows.append((name, f"{entry['values'][-1]:.8g}, order {entry['observed_order']:.2f}, extrapolated "

@@ -16,8 +16,14 @@ solves
 Where the differences oscillate in sign (``s < 0``), grow towards the fine
 grid, or vanish, the triplet is not in the asymptotic range: it is reported
 so and not extrapolated.
+
+With four levels or more a least-squares fit over all of them is reported
+beside the triplet (:func:`least_squares`): contact series, whose edge
+crosses patches as the grid is refined, are often not monotone.
 """
 import math
+
+import numpy as np
 
 FORMAL_ORDER = 2.0
 SAFETY_NEAR = 1.25
@@ -63,8 +69,93 @@ def triplet(coarse, medium, fine, h_coarse, h_medium, h_fine, formal_order=FORMA
     return entry
 
 
+# the orders a free least-squares fit may take, and the band around the formal order where its estimate is
+# trusted (Eca & Hoekstra: 0.5 <= p < formal + 0.1)
+ORDER_RANGE = (0.05, 8.0)
+TRUSTED_LOWEST = 0.5
+
+
+def _fit(h, values, powers):
+    """Least squares of ``values = phi0 + sum_k a_k h^powers[k]``: ``(phi0, coefficients, fitted, squares)``."""
+    design = np.column_stack([np.ones_like(h)] + [h ** power for power in powers])
+    coefficients, *_ = np.linalg.lstsq(design, values, rcond=None)
+    fitted = design @ coefficients
+    return coefficients[0], coefficients[1:], fitted, float(np.sum((values - fitted) ** 2))
+
+
+def _free_order_fit(h, values):
+    """The order ``p`` of ``phi0 + a h^p`` that fits best (a scan in log p, then a golden-section refinement)."""
+    low, high = ORDER_RANGE
+    orders = np.exp(np.linspace(math.log(low), math.log(high), 241))
+    squares = [_fit(h, values, [p])[3] for p in orders]
+    k = int(np.argmin(squares))
+    a, b = orders[max(k - 1, 0)], orders[min(k + 1, len(orders) - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(60):
+        c, d = b - ratio * (b - a), a + ratio * (b - a)
+        if _fit(h, values, [c])[3] <= _fit(h, values, [d])[3]:
+            b = d
+        else:
+            a = c
+    return 0.5 * (a + b)
+
+
+def least_squares(values, patch_sizes, formal_order=FORMAL_ORDER):
+    """The discretisation uncertainty of the finest value from a least-squares fit over all levels (a dict).
+
+    After Eca & Hoekstra, "A procedure for the estimation of the numerical
+    uncertainty of CFD calculations based on grid refinement studies", J.
+    Comput. Phys. 262 (2014) 104-130, without their weighted fits: the error
+    model ``phi0 + a h^p`` with ``p`` free; when ``p`` is outside ``[0.5,
+    formal + 0.1)``, the fixed-order models ``phi0 + a h^formal`` and (below
+    0.5) ``phi0 + a h``, ``phi0 + a1 h + a2 h^2``, the one with the smallest
+    standard deviation ``sigma``.  The error estimate of the finest value is
+    ``eps = |phi_1 - phi0|``; with the data range ``D``, the uncertainty is
+    ``U = Fs eps + sigma + |phi_1 - fit(h_1)|`` when ``sigma < D`` (``Fs``
+    1.25 for a trusted order, else 3) and ``3 sigma / D (eps + sigma + |phi_1
+    - fit(h_1)|)`` otherwise.  Needs four levels.
+    """
+    values, h = np.asarray(values, dtype=float), np.asarray(patch_sizes, dtype=float)
+    if len(values) < 4:
+        return None
+    h = h / h.min()  # the finest level's patch is 1: the coefficients are on the data's scale
+    finest = int(np.argmin(h))
+    order = _free_order_fit(h, values)
+    if TRUSTED_LOWEST <= order < formal_order + 0.1:
+        models = {f"phi0 + a h^p, p = {order:.3g}": ([order], len(values) - 3)}
+        safety, reason = SAFETY_NEAR, f"the fitted order {order:.3g} is near or below the formal {formal_order:g}"
+    elif order >= formal_order + 0.1:
+        models = {f"phi0 + a h^{formal_order:g}": ([formal_order], len(values) - 2)}
+        safety, reason = SAFETY_NEAR, (f"the fitted order {order:.3g} is above the formal {formal_order:g}: the "
+                                       f"formal order's fit, which estimates a larger error")
+    else:
+        models = {"phi0 + a h": ([1.0], len(values) - 2), f"phi0 + a h^{formal_order:g}": ([formal_order],
+                                                                                       len(values) - 2),
+                  "phi0 + a1 h + a2 h^2": ([1.0, 2.0], len(values) - 3)}
+        safety, reason = SAFETY_FAR, (f"the fitted order {order:.3g} is below {TRUSTED_LOWEST}: the fixed-order fit "
+                                      f"with the smallest standard deviation, safety factor {SAFETY_FAR:g}")
+    fits = {}
+    for name, (powers, freedom) in models.items():
+        phi0, _, fitted, squares = _fit(h, values, powers)
+        fits[name] = (math.sqrt(squares / max(freedom, 1)), phi0, fitted)
+    name = min(fits, key=lambda key: fits[key][0])
+    sigma, phi0, fitted = fits[name]
+    error = abs(values[finest] - phi0)
+    misfit = abs(values[finest] - fitted[finest])
+    spread = float(values.max() - values.min())
+    if sigma < spread or spread == 0.0:
+        uncertainty = safety * error + sigma + misfit
+    else:
+        uncertainty = 3.0 * sigma / spread * (error + sigma + misfit)
+    return {"method": "least squares over all levels (Eca & Hoekstra 2014, unweighted)", "model": name,
+            "fitted_order": order, "extrapolated": float(phi0), "standard_deviation": sigma,
+            "safety_factor": safety, "uncertainty": float(uncertainty),
+            "band": [float(values[finest] - uncertainty), float(values[finest] + uncertainty)], "reason": reason}
+
+
 def study(values, patch_sizes, formal_order=FORMAL_ORDER):
-    """Every triplet of a quantity's values (coarse to fine) and the finest one's estimate (a dict)."""
+    """Every triplet of a quantity's values (coarse to fine), the finest one's estimate and, from four levels,
+    the least-squares fit's uncertainty (a dict)."""
     triplets = []
     for k in range(len(values) - 2):
         entry = triplet(values[k], values[k + 1], values[k + 2], patch_sizes[k], patch_sizes[k + 1],
@@ -73,9 +164,13 @@ def study(values, patch_sizes, formal_order=FORMAL_ORDER):
         triplets.append(entry)
     final = triplets[-1] if triplets else {"observed_order": None, "extrapolated": None, "gci_fine": None,
                                            "asymptotic": False, "reason": "fewer than three levels"}
+    fitted = least_squares(values, patch_sizes, formal_order)
+    reason = final["reason"]
+    if fitted is not None and not final["asymptotic"]:
+        reason += f"; the least-squares fit over all levels gives the uncertainty: +-{fitted['uncertainty']:.3g}"
     return {"values": list(values), "patch_size": list(patch_sizes), "observed_order": final["observed_order"],
             "extrapolated": final["extrapolated"], "gci_fine": final["gci_fine"], "asymptotic": final["asymptotic"],
-            "reason": final["reason"], "triplets": triplets}
+            "reason": reason, "triplets": triplets, "least_squares": fitted}
 
 
 def quantities(summary):

@@ -207,3 +207,36 @@ def test_a_sweep_keeps_what_it_solved_when_a_run_fails(tmp_path):
     assert failed["error"].startswith("BlanketTooSmallError") and failed["exit_code"] == 4
     assert "reaches the edge" in (tmp_path / "sweep" / "sweep.md").read_text()
     assert os.path.getsize(tmp_path / "sweep" / "sweep.png") > 1000
+
+
+def test_least_squares_recovers_a_second_order_series_and_flags_an_oscillating_one():
+    """Issue 25, item 8: the fit over all levels (Eca & Hoekstra 2014) on exact series."""
+    from contactpetsc.convergence import least_squares
+
+    sizes = [0.8, 0.4, 0.2, 0.1]
+    smooth = least_squares([1.0 + 0.3 * h ** 2 for h in sizes], sizes)
+    assert abs(smooth["fitted_order"] - 2.0) < 1e-3 and abs(smooth["extrapolated"] - 1.0) < 1e-9, smooth
+    assert smooth["safety_factor"] == 1.25 and smooth["uncertainty"] >= abs(1.0 + 0.3 * 0.01 - 1.0)
+    wobbly = least_squares([1.02, 0.99, 1.005, 0.998], sizes)
+    assert wobbly["band"][0] <= 1.0 <= wobbly["band"][1], wobbly
+    assert least_squares([1.0, 1.1, 1.2], sizes[:3]) is None  # three levels: the triplet alone
+
+
+def test_a_non_monotone_study_gets_an_uncertainty_band_that_covers_hertz():
+    """Issue 25, item 8: an elliptic Hertz contact (relative radii 30 and 12 mm, steel, 1000 N) on a square blanket
+    1.25 times the larger semi-axis a side of the centre, 24^2 to 192^2: the approach's triplets are not monotone
+    (the contact edge crosses patches), so no triplet extrapolates; the least-squares band covers Hertz's value."""
+    from contactpetsc.builders import STEEL, build, hertz
+    from contactpetsc.materials import Material, contact_modulus
+    from contactpetsc.reference import hertz_elliptic
+    from contactpetsc.studies import converge
+
+    steel = Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
+    exact = hertz_elliptic(0.5 / 30.0, 0.5 / 12.0, 1000.0, contact_modulus(steel, steel))
+    size = 2.0 * 1.25 * max(exact.semi_axis_x, exact.semi_axis_y)
+    scene = build(hertz(24, size=size, radius_x=30.0, radius_y=12.0, force=1000.0, solver={"operator": "fft"}))
+    approach = converge(scene, MPI.COMM_SELF, levels=4)["quantities"]["approach"]
+    assert approach["extrapolated"] is None and not approach["asymptotic"], approach["reason"]
+    band = approach["least_squares"]["band"]
+    assert band[0] <= exact.approach <= band[1], (band, exact.approach)
+    assert "least-squares fit over all levels" in approach["reason"]

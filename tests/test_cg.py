@@ -119,32 +119,44 @@ def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step
     """Issue 15: re-entry gives a penetrating point outside the contact set the pressure -g / lambda (lambda
     the operator's Rayleigh quotient along the direction: a pressure with or without the preconditioner,
     positive; never -tau g, a gap in a pressure's place with the preconditioner and negative for tau < 0),
-    and the iterate stays non-negative and carries the load."""
+    and the iterate stays non-negative and carries the load. Issue 25, item 6: the step and the re-entry
+    factor come from the solver's own _step_length (the fix), checked against lambda from the assembled
+    matrix, for a step of either sign."""
     from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
     from contactpetsc.influence import make_operator
     from contactpetsc.materials import elastic_constant_k1
 
     scene = hertz_scene(n=16, operator="dense", method="cg")
     operator = make_operator("dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2))
+    matrix = operator.local_rows()
     gap = scene.geometry.gap(scene.grid.x[:, None], scene.grid.y[None, :]).ravel()
     solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
     pressure = np.where(np.arange(gap.size) % 3 == 0, 1.0, 0.0)
-    work = _Work(pressure.copy())
-    work.residual[:] = np.linspace(-1e-3, 1e-3, gap.size)
-    work.direction[:] = np.where(pressure > 0, 0.5, 0.0)
     contact = pressure > 0.0
     state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0)
-    for tau in (-2.0, 3.0):
-        trial_work = _Work(pressure.copy())
-        trial_work.residual[:], trial_work.direction[:] = work.residual, work.direction
-        solver._advance(state, trial_work, tau, {"conjugate": True}, 0.1 / operator.self_influence)
-        new = trial_work.pressure
+    residual = np.linspace(-1e-3, 1e-3, gap.size)
+    signs = []
+    for sign in (1.0, -1.0):  # a direction along the residual on the contact, or against it: tau > 0, tau < 0
+        direction = np.where(contact, sign * residual, 0.0)
+        direction[contact] -= direction[contact].mean()  # zero mean on the contact, as the CG keeps it
+        work = _Work(pressure.copy())
+        work.residual[:], work.direction[:] = residual, direction
+        tau, entry = solver._step_length(state, work, [])
+        product = matrix @ direction
+        rayleigh = (direction @ product - product[contact].sum() * direction.sum() / contact.sum()) / (
+            direction @ direction)
+        assert_allclose(entry, 1.0 / rayleigh, rtol=1e-12)
+        assert entry > 0.0
+        signs.append(np.sign(tau))
+        solver._advance(state, work, tau, {"conjugate": True}, entry)
+        new = work.pressure
         assert np.all(new >= 0.0)
         assert abs(new.sum() * operator.grid.patch_area - scene.normal_force) <= 1e-9 * scene.normal_force
-        entering = ~contact & (work.residual < 0.0)
+        entering = ~contact & (residual < 0.0) & (new > 0.0)
         assert entering.any()
-        ratio = new[entering] / (-work.residual[entering] / operator.self_influence)
+        ratio = new[entering] / (-residual[entering] * entry)
         assert_allclose(ratio, ratio[0], rtol=1e-12)  # all rescaled by the same load factor
+    assert signs == [1.0, -1.0], signs
 
 
 def test_the_search_direction_has_zero_mean_on_the_contact_set():

@@ -76,3 +76,24 @@ def test_a_tied_maximum_is_located_by_a_rule_not_by_round_off():
         assert _extreme_location(MPI.COMM_SELF, values, x, y, near=(1.0, 1.0))[1:] == (0.5, 1.0)
     values[2, 2] = 100.0 * (1.0 + 10.0 * TIE)  # larger than the tolerance: the maximum itself
     assert _extreme_location(MPI.COMM_SELF, values, x, y)[1:] == (0.5, 1.0)
+
+
+@pytest.mark.parametrize("name, key", [("penetration", "relative_penetration"), ("contact_gap", "relative_contact_gap"),
+                                       ("load_error", "load_error")])
+def test_each_limit_holds_at_both_sides(good, name, key):
+    """Issue 25, item 6: a value just inside the limit passes, just outside fails (the failures above are far from
+    the limits, so they did not test the limits themselves)."""
+    settings = hertz_scene(n=8).solver
+    limit = getattr(final_checks(good, settings, fallback_used=False), name).limit
+    inside = getattr(final_checks(summary_with(good, **{key: limit * (1 - 1e-9)}), settings, False), name)
+    outside = getattr(final_checks(summary_with(good, **{key: limit * (1 + 1e-9)}), settings, False), name)
+    assert inside.passed and not outside.passed, (limit, inside, outside)
+
+
+def test_the_smallest_pressure_limit_holds_at_both_sides(good):
+    settings = hertz_scene(n=8).solver
+    peak = good.normal.max_pressure
+    limit = final_checks(good, settings, fallback_used=False).min_pressure.limit
+    inside = final_checks(summary_with(good, min_pressure=-limit * peak * (1 - 1e-6)), settings, False)
+    outside = final_checks(summary_with(good, min_pressure=-limit * peak * (1 + 1e-6)), settings, False)
+    assert inside.min_pressure.passed and not outside.min_pressure.passed

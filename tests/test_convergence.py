@@ -1,6 +1,7 @@
 """Convergence studies (issue 14): the GCI arithmetic, and `contactpetsc converge` on the Hertz case."""
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -92,8 +93,20 @@ def test_converge_under_mpi_equals_one_rank(tmp_path):
 
     one, two = (dict(numbers(document)) for document in documents)
     assert sorted(one) == sorted(two)
+    # issue 25, item 6: each number to what its kind allows (an absolute 1e-10 floor let values below 1 differ
+    # by more): values to 1e-10 relative; relative errors, GCIs and uncertainties (differences of the values
+    # over a value) to 1e-10 absolute, which is the values' 1e-10; observed orders, logarithms of ratios of
+    # differences, to 1e-6 absolute (a difference of 1e-3 of a value known to 1e-10 is known to 1e-7)
+    leaf = re.compile(r"\.(\w+)(\[\d+\])*$")
     for key, value in one.items():
-        assert abs(two[key] - value) <= 1e-10 * max(1.0, abs(value)), (key, value, two[key])
+        name = leaf.search(key).group(1)
+        if "order" in name:
+            limit = 1e-6
+        elif "error" in name or "gci" in name or name in ("uncertainty", "standard_deviation"):
+            limit = 1e-10
+        else:
+            limit = 1e-10 * abs(value)
+        assert abs(two[key] - value) <= limit, (key, value, two[key])
 
 
 @pytest.mark.parametrize("args, expected", [

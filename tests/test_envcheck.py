@@ -45,20 +45,29 @@ def test_linked_mpi_is_read_from_ldd():
 
 
 def test_components_on_two_mpis_fail_the_check_naming_each(monkeypatch):
-    report = {"mpi_of_mpi4py": "/usr/lib/x86_64-linux-gnu/libmpich.so.12",
-              "mpi_of_petsc": "/usr/lib/x86_64-linux-gnu/libmpi.so.40",
-              "mpi_of_h5py": "none (serial HDF5)", "mpi_of_mpi4py_fft": "through mpi4py",
-              "mpi_libraries_loaded": ["/usr/lib/x86_64-linux-gnu/libmpich.so.12"], "mpi4py_fft": "2.0.4"}
-    assert envcheck.distinct_mpis(report) == {"/usr/lib/x86_64-linux-gnu/libmpich.so.12": ["mpi4py"],
-                                              "/usr/lib/x86_64-linux-gnu/libmpi.so.40": ["petsc"]}
-    monkeypatch.setattr(envcheck, "environment_report", lambda: dict(report))
+    """What the extension modules link, read from ldd (faked: mpi4py's resolves MPICH, PETSc's Open MPI), fails
+    the check naming each component and its library; the same stack on one MPI passes. Issue 25, item 6: the
+    report goes through component_mpi and linked_check (it was a report the test wrote and read back)."""
+    mpich = "\tlibmpich.so.12 => /opt/mpich/lib/libmpich.so.12 (0x7f)\n"
+    open_mpi = "\tlibmpi.so.40 => /opt/openmpi/lib/libmpi.so.40 (0x7f)\n"
+
+    def ldd(petsc_links):
+        def run(command, **kwargs):
+            assert command[0] == "ldd"
+            linked = petsc_links if "petsc4py" in command[1] else mpich if "mpi4py" in command[1] else ""
+            return subprocess.CompletedProcess(command, 0, linked, "")
+        return run
+
+    real = envcheck.component_mpi
+    monkeypatch.setattr(envcheck, "component_mpi", lambda run=None: real(ldd(open_mpi)))
     with pytest.raises(EnvironmentCheckError) as error:
         envcheck.check_environment()
     message = str(error.value)
-    assert "mpi4py -> /usr/lib/x86_64-linux-gnu/libmpich.so.12" in message
-    assert "petsc -> /usr/lib/x86_64-linux-gnu/libmpi.so.40" in message
-    report["mpi_of_petsc"] = report["mpi_of_mpi4py"]
-    assert envcheck.check_environment()["mpi_of_petsc"] == report["mpi_of_mpi4py"]
+    assert "mpi4py -> /opt/mpich/lib/libmpich.so.12" in message
+    assert "petsc -> /opt/openmpi/lib/libmpi.so.40" in message
+    monkeypatch.setattr(envcheck, "component_mpi", lambda run=None: real(ldd(mpich)))
+    report = envcheck.check_environment()  # one MPI for both: no error
+    assert report["mpi_of_petsc"] == report["mpi_of_mpi4py"] == "/opt/mpich/lib/libmpich.so.12"
 
 
 def test_this_environment_links_one_mpi_and_names_its_stack():

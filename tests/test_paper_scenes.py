@@ -16,10 +16,54 @@ from tests.helpers import ROOT, roller_scene
 CONFIGS = sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))
 
 
+HERTZ = {"geometry.radius_x": 50.8, "geometry.radius_y": 101.6, "normal_force": 88960.0, "k1": 2.76e-6}
+ROLLER = {"geometry.radius": 50.8, "geometry.length": 12.7, "normal_force": 26700.0, "body1.is_rigid": True,
+          "k1": 1.38e-6}
+RUBBER = {"geometry.length": 12.7, "normal_force": 7.22, "body2.young_modulus": 3.45, "body2.poisson_ratio": 0.474}
+# what the paper's Results give for each scene (issue 25, item 6: the test checked only a force and a title)
+PAPER = {
+    "hertz.toml": dict(HERTZ, **{"grid.nx": 20, "grid.patch_size_x": 0.508}),
+    "hertz_fine.toml": dict(HERTZ, **{"grid.nx": 256}),
+    "hertz_friction.toml": dict(HERTZ, **{"friction.coefficient": 0.5, "body2.is_rigid": True}),
+    "hertz_subsurface.toml": dict(HERTZ, **{"subsurface.depth": 3.0, "subsurface.layers": 48}),
+    "cylinder_friction_across.toml": dict(ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 0.0}),
+    "cylinder_friction_along.toml": dict(ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 90.0}),
+    "fig05_roller_graded.toml": dict(ROLLER, **{"grid.spacing_y": "cosine"}),
+    "fig06a_roller_singular.toml": dict(ROLLER, edge_elements="singular"),
+    "fig06b_roller_crowned.toml": dict(ROLLER, edge_elements="singular", **{"geometry.crown_radius": -762.0}),
+    "fig07a_rubber_short_roller.toml": dict(RUBBER, **{"geometry.radius": 12.7}),
+    # the same line load on the long roller: 7.22 N / 12.7 mm over 139.7 mm
+    "fig07b_rubber_long_roller.toml": dict(RUBBER, **{"geometry.length": 139.7, "normal_force": 79.42}),
+    "fig10_roller_tilted_003.toml": dict(ROLLER, edge_elements="singular", **{"geometry.slope": 0.003,
+                                                                              "analysis.critical_slope": True}),
+    "fig11_roller_tilted_006.toml": dict(ROLLER, edge_elements="singular", **{"geometry.slope": 0.006}),
+    "fig12_conical_roller.toml": dict(RUBBER, **{"geometry.radius": 5.08, "geometry.end_radius": 12.7}),
+    "roller_fine_singular.toml": dict(ROLLER, edge_elements="singular", **{"grid.nx": 128, "grid.ny": 1024,
+                                                                           "analysis.edge_extrapolation": True}),
+}
+
+
+def _value(scene, path):
+    if path == "k1":
+        from contactpetsc.materials import elastic_constant_k1
+
+        return elastic_constant_k1(scene.body1, scene.body2)
+    value = scene
+    for name in path.split("."):
+        value = getattr(value, name)
+    return value
+
+
 @pytest.mark.parametrize("path", CONFIGS, ids=[os.path.basename(p) for p in CONFIGS])
-def test_config_is_valid(path):
+def test_config_is_the_papers_scene(path):
     scene = load_scene(path, comm=MPI.COMM_SELF)
-    assert scene.normal_force > 0 and scene.title
+    expected = PAPER[os.path.basename(path)]  # a new config needs its row here
+    for key, value in expected.items():
+        found = _value(scene, key)
+        if isinstance(value, float):
+            assert found == pytest.approx(value, rel=2e-3), (key, found, value)  # K1 = 2.76e-6 to the paper's digits
+        else:
+            assert found == value, (key, found, value)
 
 
 def test_every_paper_figure_has_a_config():

@@ -352,6 +352,12 @@ def _agree_and_exit(comm, code, message, trace=None, label="error", seconds=ERRO
             sys.stderr.write(trace)
         sys.stderr.write(f"contactpetsc: {label}: {message}\n")
         sys.stderr.flush()
+    # no rank exits before rank 0 has written: MPICH's launcher answers a rank's non-zero exit by killing the
+    # others, which took rank 0's message with it now and then (an interrupted 2-rank run with an empty stderr)
+    written = comm.Ibarrier()
+    deadline = time.monotonic() + seconds
+    while not written.Test() and time.monotonic() < deadline:
+        time.sleep(0.01)
     return code
 
 

@@ -12,6 +12,7 @@ of its own rows, and the writers a bounded block of them at a time
 copy of its fields.
 """
 import numpy as np
+from mpi4py import MPI
 
 # the largest block of mesh or field data a writer makes at a time
 BLOCK_BYTES = 4 << 20
@@ -94,20 +95,31 @@ class CornerField:
     rank learns the cell rows just below and above its own (a row each from
     its neighbours); :meth:`blocks` then makes the corner rows ``start ..
     stop - 1`` a bounded block at a time, without communication, so that a
-    writer may call it in its own order (ranks taking turns).
+    writer may call it in its own order (ranks taking turns).  A rank holds
+    two rows of its neighbours, no more.
     """
 
     def __init__(self, values, layout, comm):
         self.values, self.ny = values, layout.grid.ny
         self.start, self.count = layout.row_start, layout.row_count
-        edges = comm.allgather((self.start, self.count, values[0] if self.count else None,
-                                values[-1] if self.count else None))
         self.halo = {}
-        for start, count, first, last in edges:
-            if count and start + count == self.start:
-                self.halo[self.start - 1] = last
-            if count and start == self.start + self.count:
-                self.halo[start] = first
+        if not self.count:
+            comm.allgather(0)
+            return
+        # the neighbours are the nearest ranks that hold rows (a rank may hold none when nx < ranks)
+        counts, rank = comm.allgather(self.count), comm.Get_rank()
+        below = next((r for r in range(rank - 1, -1, -1) if counts[r]), None)
+        above = next((r for r in range(rank + 1, len(counts)) if counts[r]), None)
+        edge_shape = np.shape(values)[1:]
+        requests = []
+        for neighbour, mine, tag_out, tag_in in ((below, values[0], 1, 2), (above, values[-1], 2, 1)):
+            if neighbour is None:
+                continue
+            received = np.empty(edge_shape)
+            requests.append(comm.Isend(np.ascontiguousarray(mine, dtype=np.float64), dest=neighbour, tag=tag_out))
+            requests.append(comm.Irecv(received, source=neighbour, tag=tag_in))
+            self.halo[self.start - 1 if neighbour == below else self.start + self.count] = received
+        MPI.Request.Waitall(requests)
 
     def _cell_row(self, i):
         if self.start <= i < self.start + self.count:

@@ -564,3 +564,23 @@ def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
     (_, depths, section), (_, depths1, section1) = drawn[2], expected[2]
     assert section.shape == (4, 30)
     assert_allclose(section, section1, rtol=1e-10, atol=1e-10 * np.max(section1))
+
+
+@pytest.mark.parametrize("nx", [7, max(1, WORLD.Get_size() - 1)])
+def test_corner_means_from_the_neighbours_rows_alone(nx):
+    """io.mesh.CornerField: each rank's corner rows from its own cells and one row of each neighbour (ranks
+    without rows skipped, as when nx < ranks) equal the means of the whole field's cells."""
+    from contactpetsc.io.mesh import CornerField
+
+    grid = Grid(nx, 5, 3.0, 2.0)
+    layout = RowLayout.for_comm(grid, WORLD)
+    whole = np.arange(grid.size, dtype=float).reshape(grid.shape) ** 1.5
+    field = CornerField(whole[layout.rows], layout, WORLD)
+    assert len(field.halo) <= 2
+    start, stop = layout.row_start, layout.row_start + layout.row_count
+    mine = [values for _, values in field.blocks(start, stop + 1)] if layout.row_count else []
+    pieces = WORLD.allgather((start, np.concatenate(mine).reshape(-1, grid.ny + 1) if mine else None))
+    expected = corner_means(whole)
+    for first, rows in pieces:
+        if rows is not None:
+            assert_allclose(rows, expected[first:first + len(rows)], rtol=1e-14, err_msg=str(first))

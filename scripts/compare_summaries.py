@@ -29,7 +29,15 @@ are compared for what they are:
   made of differences of grids)
   say how far an iteration went, not what it found: their differences are
   listed, not counted.  The checks' verdicts (``checks.*.passed``) are
-  compared like every other leaf.
+  compared like every other leaf;
+* an entry of a profile along a line (:data:`PROFILES`: the stress
+  intensity factor at every x-row) matches within ``--rtol`` of the
+  profile's largest magnitude: an entry near the contact's edge, where the
+  profile falls to zero, is known to the solve's tolerance times that scale,
+  not to its own size;
+* a position (:data:`POSITIONS`, mm: a centre, a location, a shift)
+  matches within ``--rtol`` times the patch size, the length on which the
+  grid locates anything (a symmetric scene's centre is 0 but for round-off).
 """
 import argparse
 import glob
@@ -49,6 +57,9 @@ DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applic
                          r"|checks\.\w+\.value)(\[\d+\])*$")
 # relative errors against an exact solution: compared in absolute terms (module doc)
 RELATIVE_ERRORS = re.compile(r"(^|\.)error_\w+(\[\d+\])*$")
+# profiles along a line and positions: compared on their own scale (module doc)
+PROFILES = re.compile(r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$")
+POSITIONS = re.compile(r"(centre|location|shift)\[\d+\]$|range_location\.[yz]$")
 
 
 def flatten(value, prefix=""):
@@ -86,12 +97,28 @@ def solve_configs(pattern, report):
     return summaries
 
 
-def matches(old, new, rtol, floor, key=""):
+def scales(summary):
+    """``{leaf: the scale it is compared on}`` for the profile entries and positions of a flattened summary."""
+    found = {}
+    patch = max((abs(summary.get(f"patch_size[{k}]", 0.0)) for k in (0, 1)), default=0.0)
+    for key, value in summary.items():
+        if POSITIONS.search(key) and patch > 0:
+            found[key] = patch
+        elif PROFILES.search(key):
+            base = key[:key.rindex("[")]
+            found[key] = max(abs(item) for name, item in summary.items()
+                             if name.startswith(base + "[") and isinstance(item, (int, float)))
+    return found
+
+
+def matches(old, new, rtol, floor, key="", scale=None):
     numbers = (int, float)
     if isinstance(old, bool) or isinstance(new, bool) or not (isinstance(old, numbers) and isinstance(new, numbers)):
         return old == new
     if math.isnan(old) or math.isnan(new):
         return math.isnan(old) and math.isnan(new)
+    if scale is not None:
+        return abs(old - new) <= rtol * scale
     if abs(old) < floor and abs(new) < floor:
         return True
     if RELATIVE_ERRORS.search(key):
@@ -109,8 +136,9 @@ def compare(saved, current, rtol, floor, report):
             continue
         old, new = saved[name], current[name]
         worst, compared = 0.0, 0
+        scale_of = scales(old)
         for key in sorted(old):
-            if key not in new or not matches(old[key], new[key], rtol, floor, key):
+            if key not in new or not matches(old[key], new[key], rtol, floor, key, scale_of.get(key)):
                 diagnostic = bool(DIAGNOSTICS.search(key))
                 difference = "is missing" if key not in new else f"was {old[key]!r}, now {new[key]!r}"
                 report(f"{name}: {key} {difference}" + (" (a diagnostic)" if diagnostic else ""))
@@ -119,7 +147,8 @@ def compare(saved, current, rtol, floor, report):
             else:
                 compared += 1
                 size = max(abs(old[key]), abs(new[key])) if isinstance(old[key], float) else 0.0
-                if isinstance(new[key], float) and size >= floor and not RELATIVE_ERRORS.search(key):
+                if (isinstance(new[key], float) and size >= floor and not RELATIVE_ERRORS.search(key)
+                        and key not in scale_of):
                     worst = max(worst, abs(old[key] - new[key]) / size)
         added = sorted(set(new) - set(old))
         report(f"{name}: {compared} of {len(old)} values match (largest relative difference {worst:.1e})"

@@ -26,6 +26,7 @@ from mpi4py import MPI
 
 from ..influence.fft import FFTInfluence, row_block
 from ..influence.transpose import StreamedTranspose
+from ..results import TIE
 from ..summary import RangeLocation, SubsurfaceMaximum, SubsurfaceSummary
 from .derived import Deviator, hydrostatic, principal, tresca, von_mises
 from .kernels import COMPONENTS, component_terms, parity_classes, quarter_tables
@@ -229,8 +230,23 @@ def _add(out, values, phase, first=False):
         np.subtract(part, values, out=part)
 
 
+def _first_tie(values):
+    """The largest of ``values`` and the flat index of the first value within :data:`TIE` of it (row-major)."""
+    top = float(np.max(values))
+    return top, int(np.flatnonzero(values.ravel() >= top - TIE * abs(top))[0])
+
+
+def _beyond_tie(value, best):
+    """Whether ``value`` is larger than ``best`` by more than a tie (round-off between mirror points)."""
+    return best is None or value > best + TIE * abs(best)
+
+
 class _Maxima:
-    """Running extremes of the derived fields with their locations, reduced over the ranks at the end."""
+    """Running extremes of the derived fields with their locations, reduced over the ranks at the end.
+
+    Values within :data:`~contactpetsc.results.TIE` of each other are ties (the mirror points of a symmetric
+    scene, equal but for round-off): the first in row-major order, the shallower layer, the lower rank wins,
+    so that the location does not depend on the last bits of the sums (another stack, another rank count)."""
 
     def __init__(self, layout, grid, names):
         self.x, self.y = layout.local_x(), grid.y
@@ -242,10 +258,12 @@ class _Maxima:
         if values.size == 0:
             return
         key = np.abs(values) if sense == "abs" else (-values if sense == "min" else values)
-        index = np.unravel_index(int(np.argmax(key)), values.shape)
-        candidate = (float(key[index]), float(values[index]), [float(self.x[index[0]]), float(self.y[index[1]]), float(z)])
-        if self.best[name] is None or candidate[0] > self.best[name][0]:
-            self.best[name] = candidate
+        top, first = _first_tie(key)
+        index = np.unravel_index(first, values.shape)
+        best = self.best[name]
+        if _beyond_tie(top, None if best is None else best[0]):
+            self.best[name] = (top, float(values[index]),
+                               [float(self.x[index[0]]), float(self.y[index[1]]), float(z)])
 
     def update_range(self, comm, shear_xz, z):
         """The range of tau_xz along x (the rolling direction) on each line of constant y at this depth."""
@@ -254,17 +272,18 @@ class _Maxima:
         low = np.min(shear_xz, axis=0) if shear_xz.size else np.full(ny, np.inf)
         comm.Allreduce(MPI.IN_PLACE, high, op=MPI.MAX)
         comm.Allreduce(MPI.IN_PLACE, low, op=MPI.MIN)
-        spread = high - low
-        j = int(np.argmax(spread))
-        if self.range is None or spread[j] > self.range[0]:
-            self.range = (float(spread[j]), [float(self.y[j]), float(z)])
+        top, j = _first_tie(high - low)
+        if _beyond_tie(top, None if self.range is None else self.range[0]):
+            self.range = (top, [float(self.y[j]), float(z)])
 
     def reduce(self, comm):
         gathered = comm.allgather(self.best)
         maxima = {}
         for name in self.best:
-            candidates = [best[name] for best in gathered if best[name] is not None]
-            key, value, location = max(candidates, key=lambda candidate: candidate[0])
+            candidates = [best[name] for best in gathered if best[name] is not None]  # in rank order
+            top = max(candidate[0] for candidate in candidates)
+            key, value, location = next(candidate for candidate in candidates
+                                        if candidate[0] >= top - TIE * abs(top))
             maxima[name] = SubsurfaceMaximum(value=value, location=location)
         if "orthogonal_shear" in maxima and self.range is not None:
             maxima["orthogonal_shear"] = dataclasses.replace(

@@ -20,6 +20,7 @@ from .geometry import HeightMapGap
 from .memory import check_fits
 from .plan import make_plan
 
+
 def level_counts(grid, levels, ratio, axis, coarsest=None):
     """The ``(nx, ny)`` of each level, coarse to fine."""
     nx0, ny0 = coarsest or (grid.nx, grid.ny)

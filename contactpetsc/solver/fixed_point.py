@@ -40,8 +40,8 @@ from mpi4py import MPI
 from ..errors import ConvergenceError
 from ..influence import make_operator
 from ..influence.fourier import FourierInverse
-from .cg import COARSE_RTOL, ConstrainedCG, nested_start
 from .base import Method
+from .cg import COARSE_RTOL, ConstrainedCG, nested_start
 from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 from .records import IterationRecord, MethodOutcome
 

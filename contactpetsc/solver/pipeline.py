@@ -24,8 +24,8 @@ from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_fr
 from ..scene import Analysis
 from ..subsurface import add_subsurface
 from .checks import check_final_state
-from .gap_scale import gap_scale
 from .domains import OperatorCache, TrimmedPart, domain_for
+from .gap_scale import gap_scale
 from .slope import critical_slope
 
 

@@ -556,12 +556,12 @@ def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
     if WORLD.Get_rank() != 0:
         assert drawn == [None, None, None]
         return
-    (x, y, sampled), (x1, y1, sampled1) = drawn[0], expected[0]
+    (_, _, sampled), (_, _, sampled1) = drawn[0], expected[0]
     assert_allclose(sampled, sampled1, rtol=1e-10, atol=1e-10 * np.max(sampled1))
-    for (line, values, at), (line1, values1, at1) in zip(drawn[1], expected[1]):
+    for (_, values, at), (_, values1, at1) in zip(drawn[1], expected[1]):
         assert at == at1
         assert_allclose(values, values1, rtol=1e-10, atol=1e-10 * np.max(values1))
-    (_, depths, section), (_, depths1, section1) = drawn[2], expected[2]
+    (_, _, section), (_, _, section1) = drawn[2], expected[2]
     assert section.shape == (4, 30)
     assert_allclose(section, section1, rtol=1e-10, atol=1e-10 * np.max(section1))
 

@@ -85,7 +85,7 @@ def test_equilibrium_row_is_the_integral_of_the_weight():
     assert_allclose(weight.integrals().sum(), math.pi * 1.5, rtol=1e-14)
 
 
-def punch_scene(nx, ny, length_x=40.0, half_width=1.0):
+def punch_scene(nx, ny, length_x=40.0, half_width=1.0, edge_elements="singular", spacing_y="uniform"):
     return scene_from_text(f"""
 title = "flat strip punch {nx} x {ny}"
 [geometry]
@@ -102,11 +102,24 @@ size_x = {length_x}
 size_y = {2 * half_width}
 patches_x = {nx}
 patches_y = {ny}
-edge_elements = "singular"
+edge_elements = "{edge_elements}"
+spacing_y = "{spacing_y}"
 """)
 
 
+def graded_line_load(nx, ny):
+    """The middle section's line load ``P' = int p dy`` (N/mm) of the punch on constant elements over a
+    cosine-graded blanket: the dense graded operator, not the singular elements' (issue 25, item 6c)."""
+    result = solve(punch_scene(nx, ny, edge_elements="constant", spacing_y="cosine"))
+    grid = result.grid
+    return float(np.sum(result.allgather("pressure")[grid.nx // 2] * grid.sides_y))
+
+
 def test_flat_strip_punch_matches_the_plane_strain_solution():
+    """The plane-strain punch's ``p = P' / (pi sqrt(l^2 - y^2))`` and ``K = P' / sqrt(pi l)`` at the middle
+    section, with ``P'`` from an independent route: constant elements on a cosine-graded blanket (32 y-patches,
+    within 1e-5 of 64's, 22.1237 N/mm; the singular solves give 22.1238 at 32)."""
+    reference = graded_line_load(80, 32)
     middle_values, edge_pressures = [], []
     for ny in (8, 16, 32):
         result = solve(punch_scene(80, ny))
@@ -118,14 +131,14 @@ def test_flat_strip_punch_matches_the_plane_strain_solution():
         section = coefficient[away]
         spread = (section.max(axis=1) - section.min(axis=1)) / section.mean(axis=1)
         assert spread.max() < 0.01, f"p' varies by {spread.max():.2%} along y at ny = {ny}"
-        # the middle section: p = P' / (pi sqrt(l^2 - y^2)) with its own line load P'
+        # the middle section: p = P' / (pi sqrt(l^2 - y^2)), int p dy = pi l p' with l = 1
         middle = grid.nx // 2
-        line_load = math.pi * coefficient[middle].mean()  # int p dy = pi l p' with l = 1
-        exact = line_load / (math.pi * np.sqrt(1.0 - grid.y ** 2))
+        assert_allclose(math.pi * coefficient[middle].mean(), reference, rtol=1e-3)
+        exact = reference / (math.pi * np.sqrt(1.0 - grid.y ** 2))
         assert_allclose(pressure[middle], exact, rtol=1e-3)
         # and the stress intensity factor K = P' / sqrt(pi l) of the plane-strain punch
         intensity = result.summary.stress_intensity
-        assert_allclose(intensity.upper[middle], line_load / math.sqrt(math.pi), rtol=1e-3)
+        assert_allclose(intensity.upper[middle], reference / math.sqrt(math.pi), rtol=1e-3)
         assert_allclose(intensity.lower[middle], intensity.upper[middle], rtol=1e-9)
         middle_values.append(coefficient[middle].mean())
         edge_pressures.append(pressure[middle, -1])

@@ -222,6 +222,14 @@ class Check(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RouteCheck(Check):
+    """The method's final displacement against the one recomputed on ``route`` (``solver/verify.py``):
+    ``value`` is their largest difference relative to the largest displacement."""
+
+    route: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class Resolution(Block):
     """How many patches the contact spans: x-rows and y-columns with contact, patches in contact; ``passed``
     when the fewer of rows and columns is at least ``limit`` (``solver/checks.RESOLUTION_ACROSS``)."""
@@ -235,12 +243,15 @@ class Resolution(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class Checks(Block):
-    """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a fallback."""
+    """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a fallback;
+    ``displacement`` the method's displacement against an independent product (``solver/verify.py``), whose
+    displacement ``penetration`` and ``contact_gap`` then measure."""
 
     penetration: Check
     contact_gap: Check
     load_error: Check
     min_pressure: Check
+    displacement: RouteCheck = _optional()
     fallback_penetration: Check = _optional()
     resolution: Resolution = _optional()
 

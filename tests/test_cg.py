@@ -133,7 +133,7 @@ def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step
     solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
     pressure = np.where(np.arange(gap.size) % 3 == 0, 1.0, 0.0)
     contact = pressure > 0.0
-    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0)
+    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0, 0.0)
     residual = np.linspace(-1e-3, 1e-3, gap.size)
     signs = []
     for sign in (1.0, -1.0):  # a direction along the residual on the contact, or against it: tau > 0, tau < 0
@@ -175,7 +175,7 @@ def test_the_search_direction_has_zero_mean_on_the_contact_set():
     work = _Work(np.where(contact, 1.0, 0.0))
     work.residual[:] = rng.normal(size=gap.size) * 1e-3
     work.direction[:] = rng.uniform(1.0, 2.0, size=gap.size)  # the last direction: all of one sign
-    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0)
+    state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0, 0.0)
     solver._search_direction(state, work, {"conjugate": True, "previous_g": 1e-9})
     direction = work.direction
     assert np.all(direction[~contact] == 0.0)

@@ -22,12 +22,16 @@ def good():
 def test_every_check_is_in_the_summary_of_a_converged_solve(method):
     result = solve(hertz_scene(n=32, operator="fft", method=method), comm=MPI.COMM_SELF)
     checks = result.summary.checks
-    assert sorted(name for name, _ in checks.items()) == ["contact_gap", "load_error", "min_pressure", "penetration",
-                                                          "resolution"]
+    assert sorted(name for name, _ in checks.items()) == ["contact_gap", "displacement", "load_error", "min_pressure",
+                                                          "penetration", "resolution"]
     assert all(check.passed for _, check in checks.items())
     assert all(check.value <= check.limit for name, check in checks.items() if name != "resolution")
     assert checks.resolution.rows >= checks.resolution.limit  # a lower bound: patches across the contact
-    assert checks.contact_gap.value == result.summary.residuals.relative_contact_gap
+    # the checks measure the recomputed displacement (solver/verify.py), the residuals the method's own
+    assert checks.displacement.route == "direct"
+    own = result.summary.residuals.relative_contact_gap
+    assert abs(checks.contact_gap.value - own) <= 2 * checks.displacement.value + 1e-15
+    assert checks.contact_gap.value <= 10 * result.scene.solver.rtol
 
 
 @pytest.mark.parametrize("name, key, value, words", [

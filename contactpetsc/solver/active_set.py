@@ -21,9 +21,13 @@ from ..errors import ConvergenceError, SceneError, UsageError
 from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
 from .base import Method
-from .gap_scale import gap_scale
+from .gap_scale import gap_scale, tolerance
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 from .records import IterationRecord, MethodOutcome
+
+
+# tighter KSP solves of the settled set, at most, until its largest gap is within rtol (see _refine)
+REFINEMENTS = 3
 
 
 def _reason_name(reason):
@@ -189,6 +193,8 @@ class ActiveSetSolver(Method):
         for step in range(1, self.settings.max_active_set_iterations + 1):
             started = time.perf_counter()
             record, keep, enter = self._step(step, active, drop_only, outcome)
+            if outcome.converged and not self.direct:
+                self._refine(outcome, record)
             record.wall_time = time.perf_counter() - started
             outcome.steps.append(record)
             if self.monitor is not None:
@@ -212,22 +218,26 @@ class ActiveSetSolver(Method):
         outcome.counters = {"preconditioner_applications": self.preconditioner_applications}
         return outcome
 
+    def _measure(self, pressure, approach, active):
+        """The displacement, the gap, the gap scale and the largest ``|gap|`` on ``active`` (relative)."""
+        displacement = self.operator.apply(pressure).ravel()
+        gap = self.gap + displacement - approach
+        scale = gap_scale(self.comm, displacement)
+        worst = self._global_max(np.abs(gap[active]))
+        return displacement, gap, scale, worst / scale if scale > 0 else 0.0
+
     def _step(self, step, active, drop_only, outcome):
         """One linear solve on ``active`` and the set rule; the state goes into ``outcome``."""
         self._assemble_rhs(active)
         pressure, approach, reason = self._solve_linear(active)
         if step == 1:
             self._check_options_used()
-        displacement = self.operator.apply(pressure).ravel()
-        gap = self.gap + displacement - approach
-        scale = gap_scale(self.comm, displacement)
-        tolerance = self.settings.gap_tolerance * scale
+        displacement, gap, scale, worst = self._measure(pressure, approach, active)
         keep = active & (pressure > 0.0)
-        enter = np.zeros_like(active) if drop_only else (~active) & (gap < -tolerance)
+        enter = np.zeros_like(active) if drop_only else (~active) & (gap < -self.settings.gap_tolerance * scale)
         removed, added, count = self._global_sum(
             np.array([np.count_nonzero(active & ~keep), np.count_nonzero(enter), np.count_nonzero(active)]))
-        worst = self._global_max(np.abs(gap[active]))
-        record = IterationRecord(step, int(count), worst / scale if scale > 0 else 0.0, int(removed), int(added),
+        record = IterationRecord(step, int(count), worst, int(removed), int(added),
                                  approach, method=self.name,
                                  counters={"ksp_iterations": self.ksp.getIterationNumber(),
                                            "ksp_residual": self.ksp.getResidualNorm(),
@@ -237,3 +247,39 @@ class ActiveSetSolver(Method):
         if removed == 0 and added == 0:
             record.converged = outcome.converged = True
         return record, keep, enter
+
+    def _refine(self, outcome, record):
+        """Solve the settled set again, tighter, until its largest gap is within ``rtol`` of the largest
+        displacement (or the rounding floor), at most ``REFINEMENTS`` times; ``record`` (the last) says so.
+
+        GMRES stops on the 2-norm of the whole residual relative to the
+        right-hand side's, which lets single gaps exceed ``rtol`` by up to
+        the square root of the set's size.  Each solve starts from the last;
+        one that fails, or that drops a pressure below zero, is not taken.
+        """
+        active, rtol = outcome.active, self.settings.rtol
+        magnitude = self._global_max(np.abs(self.gap[active]))
+        ksp_rtol, refined = rtol, 0
+        for _ in range(REFINEMENTS):
+            scale = gap_scale(self.comm, outcome.displacement)
+            target = tolerance(rtol, scale, magnitude) / scale if scale > 0 else 0.0
+            if not record.residual > target:
+                break
+            ksp_rtol *= max(0.5 * target / record.residual, 1e-3)
+            kept = self.x.copy()
+            self.ksp.setTolerances(rtol=ksp_rtol)
+            self._assemble_rhs(active)
+            try:
+                pressure, approach, _ = self._solve_linear(active)
+            except ConvergenceError:
+                pressure = None
+            negative = pressure is None or self._global_sum(int(np.count_nonzero(pressure[active] <= 0.0))) > 0
+            if negative:
+                kept.copy(self.x)
+                break
+            displacement, _, _, worst = self._measure(pressure, approach, active)
+            outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
+            record.residual, refined = worst, refined + 1
+            record.counters["ksp_iterations"] += self.ksp.getIterationNumber()
+        self.ksp.setTolerances(rtol=rtol)
+        record.counters["refinements"] = refined

@@ -58,6 +58,7 @@ class _State:
     scale: float
     worst_contact: float
     worst_penetration: float
+    contact_magnitude: float
 
 
 def nested_start(layout, comm, gap, solve_coarse):
@@ -169,6 +170,11 @@ class ConstrainedCG(Method):
     def _max(self, value):
         return self.comm.allreduce(value, op=MPI.MAX)
 
+    def _maxima(self, values):
+        reduced = np.empty_like(values)
+        self.comm.Allreduce(values, reduced, op=MPI.MAX)
+        return reduced
+
     # -- the start --------------------------------------------------------
     def _initial_pressure(self):
         """Uniform, or (nested iteration) the solution on the grid with half the patches, prolonged.
@@ -212,14 +218,19 @@ class ConstrainedCG(Method):
         approach = deformed_sum / count
         residual -= approach
         scale = gap_scale(self.comm, displacement)
-        worst_contact = self._max(max(float(np.max(residual, where=contact, initial=0.0)),
-                                      -float(np.min(residual, where=contact, initial=0.0))))
-        worst_penetration = self._max(-float(np.min(residual, where=~contact, initial=0.0)))
-        return _State(contact, count, approach, scale, worst_contact, worst_penetration)
+        # the largest |gap| on the contact, penetration off it, |f| on the contact (the gap's rounding there)
+        local = np.array([max(float(np.max(residual, where=contact, initial=0.0)),
+                              -float(np.min(residual, where=contact, initial=0.0))),
+                          -float(np.min(residual, where=~contact, initial=0.0)),
+                          max(float(np.max(self.gap, where=contact, initial=0.0)),
+                              -float(np.min(self.gap, where=contact, initial=0.0)))])
+        worst_contact, worst_penetration, contact_magnitude = self._maxima(local)
+        return _State(contact, count, approach, scale, worst_contact, worst_penetration, contact_magnitude)
 
     def _converged(self, state, left, entered):
         settings = self.settings
-        return (state.worst_contact <= tolerance(settings.rtol, state.scale, self.gap_magnitude)
+        # the contact gap's rounding is that of f on the contact; a penetration's, of f anywhere
+        return (state.worst_contact <= tolerance(settings.rtol, state.scale, state.contact_magnitude)
                 and state.worst_penetration <= tolerance(settings.gap_tolerance, state.scale, self.gap_magnitude)
                 and (left, entered) == (0, 0))
 

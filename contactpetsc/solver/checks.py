@@ -6,7 +6,8 @@ import numpy as np
 from mpi4py import MPI
 
 from ..errors import BlanketTooSmallError, ContactWarning, ConvergenceError, UnderResolvedError
-from ..summary import Check, Checks, Resolution
+from ..summary import Check, Checks, Resolution, RouteCheck
+from .verify import AGREEMENT
 
 
 def edge_patches(layout, physical_edges_x=False, physical_edges_y=False):
@@ -117,54 +118,87 @@ LOAD_TOLERANCE = 1e-9
 PRESSURE_ROUND_OFF = 1e-12
 
 
-def final_checks(summary, settings, fallback_used):
+def final_checks(summary, settings, fallback_used, verification=None):
     """What a converged state must satisfy, from its :class:`~contactpetsc.summary.Summary`: the
     :class:`~contactpetsc.summary.Checks`, each a value, its limit and whether it passed.
 
-    ``penetration`` (the largest gap violation outside the contact,
-    relative), ``contact_gap`` (the largest ``|gap|`` on the contact
+    ``penetration`` (the largest gap violation, relative to the largest
+    displacement), ``contact_gap`` (the largest ``|gap|`` on the contact
     patches, relative), ``load_error``, ``min_pressure`` (relative to the
-    largest) are errors when they fail; ``fallback_penetration`` (the active
-    set's drop-only fallback ended with penetrations above
-    ``gap_tolerance``) a warning.  Not collective: the summary is reduced.
+    largest) and ``displacement`` (the method's displacement against an
+    independent product) are errors when they fail;
+    ``fallback_penetration`` (the active set's drop-only fallback ended
+    with penetrations above ``gap_tolerance``) a warning.  With a
+    :class:`~contactpetsc.solver.verify.Verification` the gaps are those of
+    its recomputed displacement (else the method's, in the summary).
+
+    The contact gap's limit is ``10 rtol``, or ten times the rounding
+    floor of ``f + u - delta`` or the two products' agreement where either
+    is larger (both far below it with the defaults).  Not collective: the
+    summary is reduced.
     """
     normal, residuals = summary.normal, summary.residuals
     max_pressure = normal.max_pressure
+    penetration, contact_gap, floor = residuals.relative_penetration, residuals.relative_contact_gap, 0.0
+    if verification is not None:
+        penetration, contact_gap = verification.penetration, verification.contact_gap
+        floor = max(verification.floor, AGREEMENT[verification.route])
     checks = {
-        "penetration": (residuals.relative_penetration, 10 * settings.gap_tolerance),
-        "contact_gap": (residuals.relative_contact_gap, 10 * max(settings.rtol, settings.gap_tolerance)),
+        "penetration": (penetration, 10 * max(settings.gap_tolerance, floor)),
+        "contact_gap": (contact_gap, 10 * max(settings.rtol, floor)),
         "load_error": (normal.load_error, max(LOAD_TOLERANCE, 10 * settings.rtol)),
         "min_pressure": (-residuals.min_pressure / max_pressure if max_pressure > 0 else 0.0,
                          PRESSURE_ROUND_OFF),
     }
     if fallback_used:
         checks["fallback_penetration"] = (residuals.relative_penetration, settings.gap_tolerance)
-    return Checks(**{name: Check(value=float(value), limit=float(limit), passed=bool(value <= limit))
-                     for name, (value, limit) in checks.items()})
+    made = {name: Check(value=float(value), limit=float(limit), passed=bool(value <= limit))
+            for name, (value, limit) in checks.items()}
+    if verification is not None:
+        value, limit = verification.disagreement, AGREEMENT[verification.route]
+        made["displacement"] = RouteCheck(value=float(value), limit=limit, passed=bool(value <= limit),
+                                          route=verification.route)
+    return Checks(**made)
 
 
 WHAT = {
-    "penetration": "the final state penetrates (the largest gap violation outside the contact, relative)",
+    "penetration": "the final state penetrates (the largest gap violation, relative)",
     "contact_gap": "the gap on the contact patches is not closed (the largest |gap| there, relative)",
     "load_error": "the pressures do not carry the normal force (relative load error)",
     "min_pressure": "a pressure is negative (the smallest, relative to the largest)",
+    "displacement": ("the method's displacement differs from the one recomputed on an independent route (the "
+                     "largest difference, relative): the method's influence operator is wrong"),
     "fallback_penetration": ("the active set cycled and its drop-only fallback ended with penetrations above "
                              "solver.gap_tolerance (relative)"),
 }
 
 
-def check_final_state(result, settings):
+def _failure(name, check):
+    where = f" (route {check.route})" if name == "displacement" else ""
+    return f"{WHAT[name]}{where}: {check.value:.2e} > {check.limit:.1e}"
+
+
+def check_final_state(result, settings, verification=None):
     """Every check of a solved result, in order; their values in the summary's ``checks``. Collective."""
-    checks = final_checks(result.summary, settings, result.fallback_used)
+    checks = final_checks(result.summary, settings, result.fallback_used, verification)
     result.summary = dataclasses.replace(result.summary, checks=checks)
-    failed = [f"{WHAT[name]}: {check.value:.2e} > {check.limit:.1e}" for name, check in checks.items()
+    failed = [_failure(name, check) for name, check in checks.items()
               if not check.passed and name != "fallback_penetration"]
     if failed:
         raise ConvergenceError("the solved state fails its checks: " + "; ".join(failed), result.steps)
     fallback = checks.fallback_penetration
     if fallback is not None and not fallback.passed:
-        message = f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}"
-        result.summary = result.summary.with_warning(message)
-        warnings.warn(message, ContactWarning, stacklevel=3)
+        _warn(result, f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}")
+    reached = result.steps[-1].residual if result.steps else 0.0
+    if reached > settings.rtol:
+        floor = "" if verification is None else f" (the rounding of f + u - delta: {verification.floor:.1e})"
+        _warn(result, f"the {result.method} method stopped at a residual of {reached:.2e}, above solver.rtol = "
+                      f"{settings.rtol:.1e}: its rounding floor{floor} allows no better here; loosen "
+                      f"solver.rtol to silence this")
     check_edge(result, settings.on_edge_contact)
     check_resolution(result, settings.on_underresolved)
+
+
+def _warn(result, message):
+    result.summary = result.summary.with_warning(message)
+    warnings.warn(message, ContactWarning, stacklevel=4)

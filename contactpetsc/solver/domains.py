@@ -51,6 +51,8 @@ class Surface:
     method: str
     operator_name: str
     fallback_used: bool = False
+    gap_offset: float = 0.0
+    approach_less_offset: float = None
     pressure_factors: np.ndarray = None
     load_factors: np.ndarray = None
     timings: dict = field(default_factory=dict)
@@ -118,6 +120,7 @@ def solve_on(domain, monitor):
         outcome = make_method(name, operator, gap, scene.normal_force, scene.solver, plan.preconditioner,
                               shown).solve()
     del gap
+    approach_less_offset = outcome.approach
     outcome.approach += lowest
     for step in outcome.steps:
         step.approach += lowest
@@ -125,7 +128,8 @@ def solve_on(domain, monitor):
     pressure_factors = operator.pressure_factors()
     surface = Surface(
         *domain.embed(outcome), approach=outcome.approach, steps=outcome.steps, method=name,
-        operator_name=operator.name, fallback_used=outcome.fallback_used, pressure_factors=pressure_factors,
+        operator_name=operator.name, fallback_used=outcome.fallback_used, gap_offset=lowest,
+        approach_less_offset=approach_less_offset, pressure_factors=pressure_factors,
         # the areas are the load factors unless the unknowns are singular-element coefficients
         load_factors=operator.load_factors() if pressure_factors is not None else None,
         timings={"setup": set_up - started, "solve": solved - set_up, "total": solved - started,

@@ -5,7 +5,8 @@ the normal problem on the plan's domain (:mod:`contactpetsc.solver.domains`:
 trimmed, mirror-reduced or the whole blanket; each builds its operator and
 runs the plan's method), assembles one :class:`~contactpetsc.results.Result`
 on the whole blanket, checks its final state
-(:mod:`contactpetsc.solver.checks`), and adds what the scene asks for on
+(:mod:`contactpetsc.solver.checks`) with the displacement recomputed on a
+route independent of the method's (:mod:`contactpetsc.solver.verify`), and adds what the scene asks for on
 top: the friction summary (with the frictionless comparison solve), the
 critical slope and the stresses under the surface.
 """
@@ -27,6 +28,7 @@ from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
 from .slope import critical_slope
+from .verify import verify
 
 
 def solve(scene, comm=None, monitor=None, progress=None, plan=None):
@@ -110,7 +112,7 @@ def solve_normal(scene, plan, comm, monitor=None, cache=None):
     timings["total"] = time.perf_counter() - started
     timings["setup"] = timings["total"] - timings["solve"]
     result = assemble_result(scene, plan, comm, surface)
-    check_final_state(result, scene.solver)
+    check_final_state(result, scene.solver, verify(scene, plan, comm, result.layout, surface, surface.displacement))
     return result
 
 

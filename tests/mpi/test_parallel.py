@@ -584,3 +584,27 @@ def test_corner_means_from_the_neighbours_rows_alone(nx):
     for first, rows in pieces:
         if rows is not None:
             assert_allclose(rows, expected[first:first + len(rows)], rtol=1e-14, err_msg=str(first))
+
+
+@pytest.mark.parametrize("spacing_y", ["uniform", "cosine"])
+def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
+    """The post-solve check's routes (solver/verify.py) on the ranks' rows equal the same sums on one rank:
+    the whole product, the sampled sums reduced over the ranks and the lattice over a contact mask."""
+    from contactpetsc.influence import ContactKernel
+    from contactpetsc.solver.verify import contact_lattice, direct_product, sampled_direct
+
+    grid = Grid(11, 6, 4.0, 3.0, spacing_y=spacing_y)
+    kernel = ContactKernel(K1, -0.2 * K1)
+    layout, serial = RowLayout.for_comm(grid, WORLD), RowLayout.for_comm(grid, MPI.COMM_SELF)
+    pressure = random_pressure(grid)
+    whole = direct_product(grid, MPI.COMM_SELF, serial, kernel, pressure)
+    assert_allclose(direct_product(grid, WORLD, layout, kernel, pressure[layout.rows]), whole[layout.rows],
+                    rtol=1e-14, atol=0.0)
+    contact = np.zeros(grid.shape, dtype=bool)
+    contact[3:8, 1:5] = True
+    points = contact_lattice(grid, WORLD, layout, contact[layout.rows])
+    assert points == contact_lattice(grid, MPI.COMM_SELF, serial, contact)
+    assert {i for i, _ in points} == {3, 4, 5, 6, 7} and {j for _, j in points} == {1, 2, 3, 4}
+    if grid.is_uniform:
+        sampled = sampled_direct(grid, WORLD, layout, kernel, pressure[layout.rows], points)
+        assert_allclose(sampled, [whole[i, j] for i, j in points], rtol=1e-13, atol=0.0)

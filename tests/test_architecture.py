@@ -191,7 +191,7 @@ def test_tests_and_scripts_do_not_import_each_other(folder, forbidden):
 
 
 # the command line's table formats summary.json's dict (issue 24 allows it there, and in the JSON's builder)
-SUMMARY_DICT_READERS = {("contactpetsc/cli.py", "_summary_table"), ("contactpetsc/cli.py", "_subsurface_rows")}
+SUMMARY_DICT_READERS = {("contactpetsc/commands/run.py", "_summary_table"), ("contactpetsc/commands/run.py", "_subsurface_rows")}
 
 
 def _string_keyed_summary_reads(source, allowed_functions=()):

@@ -1,7 +1,7 @@
-"""The reduced stress suite (contactpetsc.stability; the full one: scripts/stress.py)."""
+"""The reduced stress suite (contactpetsc.studies.stress; the full one: ``contactpetsc stress``)."""
 import copy
 
-from contactpetsc import stability
+from contactpetsc.studies import stress as stability
 from tests.helpers import summary_with
 
 
@@ -13,7 +13,7 @@ def test_every_hard_case_is_right_or_a_clear_error():
 
 def test_the_checks_catch_a_wrong_answer():
     """The suite's checks must fail on a state that violates equilibrium, p >= 0 or complementarity."""
-    result = stability.solve(stability.scene(n=16, method="active-set", operator="dense"), comm=stability.COMM)
+    result = stability.solve(stability.scene(n=16, route=stability.DENSE_AS), comm=stability.COMM)
     assert stability.residual_checks(result) == []
     for key, wrong, expected in (("load_error", 1e-6, "load error"), ("min_pressure", -1e-3, "negative pressure"),
                                  ("relative_penetration", 1e-6, "penetration"),
@@ -49,13 +49,39 @@ def test_the_suite_counts_silent_wrong_answers_apart():
 
     original = stability.cases
     try:
-        stability.cases = lambda reduced: [("right", lambda: (None, "", [])), ("wrong", wrong), ("loud", loud)]
+        stability.cases = lambda reduced: [stability.Case("right", lambda: (None, "", [])),
+                                           stability.Case("wrong", wrong), stability.Case("loud", loud)]
         rows = stability.run_all(report=lambda line: None)
     finally:
         stability.cases = original
     assert stability.tally(rows) == (3, 1, 2, 1)
-    assert stability.tally_line(rows) == "3 cases: 1 pass, 2 fail; silent wrong answers: 1"
+    assert stability.tally_line(rows) == "3 cases (0 against exact solutions): 1 pass, 2 fail; silent wrong answers: 1"
     assert len(stability.cases(False)) >= 200
+
+
+def test_every_comparison_of_the_full_suite_takes_two_routes_and_60_cases_are_exact():
+    """Issue 25, item 1: no case compares a solve with itself. From the two plans of every comparison of the
+    full suite (no solve): the operator, method, mirror axes, trimming or ranks differ; and at least 60 cases
+    are checked against an exact solution."""
+    full = stability.cases(False)
+    same = []
+    for case in full:
+        for pair in (case.pairs() if case.pairs else []):
+            first, second = stability.planned_route(pair.first), stability.planned_route(pair.second, pair.second_ranks)
+            if first == second:
+                same.append((case.name, pair.label, first))
+    assert not same, same
+    compared = [case for case in full if case.pairs]
+    exact = [case for case in full if case.exact]
+    assert len(compared) >= 130 and len(exact) >= 60, (len(compared), len(exact))
+    assert all(case.pairs or case.exact or "edge" in case.name for case in full)
+
+
+def test_the_route_check_sees_a_self_comparison():
+    """The route comparison would catch the old suite's fault: "auto" resolving both sides alike."""
+    made = stability.scene(n=16)
+    assert stability.planned_route(made) == stability.planned_route(stability.scene(n=16))
+    assert stability.planned_route(stability.scene(n=16, route=stability.FFT_CG)) != stability.planned_route(made)
 
 
 def test_the_launcher_is_the_one_of_this_processs_mpi():

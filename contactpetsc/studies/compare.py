@@ -1,8 +1,7 @@
-#!/usr/bin/env python
-"""Solve every scene of ``configs/`` and save or compare the summary numbers.
+"""``contactpetsc compare``: solve every scene of ``configs/`` and save or compare the summary numbers.
 
-    python scripts/compare_summaries.py --save docs/config_summaries.json
-    python scripts/compare_summaries.py --against docs/config_summaries.json [--rtol 1e-12]
+    contactpetsc compare --save docs/config_summaries.json
+    contactpetsc compare --against docs/config_summaries.json [--rtol 1e-12]
 
 The summary is flattened to its leaves (``reference.error_approach``,
 ``stress_intensity.upper[3]``, ...); times and versions are left out.  A
@@ -39,16 +38,12 @@ are compared for what they are:
   matches within ``--rtol`` times the patch size, the length on which the
   grid locates anything (a symmetric scene's centre is 0 but for round-off).
 """
-import argparse
 import glob
-import json
 import math
 import os
 import re
-import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # leaves that are measurements of the run, not results
 SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "time_per_layer", "versions", "warnings")
 # leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
@@ -80,10 +75,13 @@ def flatten(value, prefix=""):
 
 
 def solve_configs(pattern, report):
+    """``{file name: flattened summary}`` of every scene matching ``pattern``, each solved on this process."""
     from mpi4py import MPI
 
     import contactpetsc
-    from contactpetsc import load_scene, solve
+
+    from ..scene import load_scene
+    from ..solver import solve
 
     report(f"contactpetsc from {os.path.dirname(contactpetsc.__file__)}")
     summaries = {}
@@ -97,16 +95,17 @@ def solve_configs(pattern, report):
     return summaries
 
 
-def scales(summary):
-    """``{leaf: the scale it is compared on}`` for the profile entries and positions of a flattened summary."""
+def scales(leaves):
+    """``{leaf: the scale it is compared on}`` for the profile entries and positions of a flattened summary
+    (``leaves``: the JSON's numbers by dotted path, not a :class:`~contactpetsc.summary.Summary`)."""
     found = {}
-    patch = max((abs(summary.get(f"patch_size[{k}]", 0.0)) for k in (0, 1)), default=0.0)
-    for key, value in summary.items():
+    patch = max((abs(leaves.get(f"patch_size[{k}]", 0.0)) for k in (0, 1)), default=0.0)
+    for key, value in leaves.items():
         if POSITIONS.search(key) and patch > 0:
             found[key] = patch
         elif PROFILES.search(key):
             base = key[:key.rindex("[")]
-            found[key] = max(abs(item) for name, item in summary.items()
+            found[key] = max(abs(item) for name, item in leaves.items()
                              if name.startswith(base + "[") and isinstance(item, (int, float)))
     return found
 
@@ -156,30 +155,3 @@ def compare(saved, current, rtol, floor, report):
     if diagnostics:
         report(f"{diagnostics} convergence diagnostics differ (listed, not mismatches)")
     return mismatches
-
-
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    action = parser.add_mutually_exclusive_group(required=True)
-    action.add_argument("--save", help="write the flattened summaries to this JSON file")
-    action.add_argument("--against", help="compare with the summaries saved in this JSON file")
-    parser.add_argument("--configs", default=os.path.join(ROOT, "configs", "*.toml"))
-    parser.add_argument("--rtol", type=float, default=1e-12)
-    parser.add_argument("--floor", type=float, default=1e-12,
-                        help="values below this in magnitude on both sides are round-off and match")
-    args = parser.parse_args()
-    current = solve_configs(args.configs, lambda line: print(line, flush=True))
-    if args.save:
-        with open(args.save, "w") as stream:
-            json.dump(current, stream, indent=1, sort_keys=True)
-        print(f"saved {len(current)} summaries to {args.save}")
-        return 0
-    with open(args.against) as stream:
-        saved = json.load(stream)
-    mismatches = compare(saved, current, args.rtol, args.floor, lambda line: print(line, flush=True))
-    print(f"{mismatches} mismatches (rtol {args.rtol:g}, floor {args.floor:g})")
-    return 1 if mismatches else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

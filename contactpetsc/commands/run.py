@@ -1,0 +1,155 @@
+"""``contactpetsc run SCENE``: solve a scene and write its outputs; the summary as a table."""
+from .common import Printer
+
+NAME = "run"
+HELP = "solve a scene and write its outputs"
+
+
+def add_arguments(parser):
+    parser.add_argument("scene", help="scene file (TOML)")
+    parser.add_argument("--output", help="output folder (overrides output.directory)")
+    noise = parser.add_mutually_exclusive_group()
+    noise.add_argument("--quiet", action="store_true", help="print errors only")
+    noise.add_argument("--verbose", action="store_true", help="print KSP details per step")
+
+
+def _subsurface_rows(subsurface):
+    if not subsurface:
+        return []
+    rows = []
+    for name, entry in subsurface["maxima"].items():
+        x, y, z = entry["location"]
+        label = "min hydrostatic" if name == "hydrostatic" else f"max {name.replace('_', ' ')}"
+        rows.append((label, f"{entry['value']:.6g} MPa at ({x:.4g}, {y:.4g}) mm, depth {z:.4g} mm (body "
+                            f"{subsurface['body']})"))
+    rows.append(("subsurface", f"{subsurface['layers']} layers to {subsurface['depths'][-1]:.4g} mm in "
+                               f"{subsurface['time']:.3f} s ({subsurface['time_per_layer']:.3f} s a layer)"))
+    return rows
+
+
+def _l2_text(error):
+    if error is None:
+        return "L2 pressure error undefined (no patch centre inside the exact contact)"
+    return f"L2 pressure error {error:.2e}"
+
+
+def _summary_table(summary):
+    rows = [
+        ("max pressure", f"{summary['max_pressure']:.6g} MPa at "
+                         f"({summary['max_pressure_location'][0]:.4g}, {summary['max_pressure_location'][1]:.4g}) mm"),
+        ("approach", f"{summary['approach']:.6g} mm"),
+        ("total load", f"{summary['total_load']:.6g} N (relative error {summary['load_error']:.1e})"),
+        ("contact area", f"{summary['contact_area']:.6g} mm^2 ({summary['contact_patches']} patches)"),
+        ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)"),
+        ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
+                            f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
+        ("iterations", f"{summary['iterations']} {summary['method']} iterations, "
+                       + (f"{summary['ksp_iterations']} KSP iterations, " if summary["ksp_iterations"] else "")
+                       + f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} preconditioner "
+                         f"applications"),
+        ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
+                      f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
+    ]
+    boundary = summary.get("contact_boundary")
+    if boundary:
+        text = ", ".join("-" if value is None else f"{value:.5g}"
+                         for value in (boundary["semi_axis_x"], boundary["semi_axis_y"]))
+        text = f"half-extents x, y {text} mm"
+        if boundary.get("ellipse"):
+            ellipse = boundary["ellipse"]
+            text += (f"; ellipse {ellipse['semi_axis_x']:.5g}, {ellipse['semi_axis_y']:.5g} mm "
+                     f"(rms residual {ellipse['rms_residual']:.1e})")
+        rows.append(("boundary fit", text))
+    intensity = summary.get("stress_intensity")
+    if intensity:
+        rows.append(("edge K max", f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
+                                   f"({intensity['units']})"))
+        for end, label in (("lower", "-l"), ("upper", "+l")):
+            middle = (intensity.get("extrapolated") or {}).get(f"middle_{end}")
+            if middle:
+                order = middle["observed_order_of_k"]
+                order = "-" if order is None else f"{order:.2f}"
+                rows.append((f"K extrap. y = {label}",
+                             f"{middle['value']:.6g} +- {middle['error_estimate']:.2g} at the middle of the end "
+                             f"(order of K {order}{'' if middle['asymptotic'] else ', not in the asymptotic range'})"))
+    slope = summary.get("critical_slope")
+    if slope:
+        rows.append(("critical slope", f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "
+                                       f"{slope['bracket'][1]:.6g}, {len(slope['trials'])} solves)"))
+    rows += _subsurface_rows(summary.get("subsurface"))
+    reference = summary.get("reference")
+    if reference:
+        rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
+                                 f"delta {reference['approach']:.6g} mm (error {reference['error_approach']:.2e}), "
+                                 f"area error {reference['error_contact_area']:.2e}, "
+                                 + _l2_text(reference["error_pressure_l2"])))
+        if "error_boundary_semi_axis_x" in reference:
+            rows.append(("fit vs Hertz",
+                         f"x {reference['semi_axis_x']:.5g} mm (error {reference['error_boundary_semi_axis_x']:.2e}), "
+                         f"y {reference['semi_axis_y']:.5g} mm (error {reference['error_boundary_semi_axis_y']:.2e})"))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+
+
+def run(args, comm):
+    from .. import load_scene, write_result
+    from ..plan import make_plan
+
+    say = Printer(comm, args.quiet, args.verbose)
+    scene = load_scene(args.scene, comm=comm, output_directory=args.output)
+    plan = make_plan(scene, comm)
+    _check_command_line_options(args.petsc_args, plan)
+    grid = scene.grid
+    say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
+        f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
+        f"{plan.method}, {comm.Get_size()} rank(s)")
+    if plan.symmetry:
+        say.reduced = " (quarter)" if len(plan.symmetry) == 2 else " (half)"
+        say(f"  solved on the {say.reduced.strip(' ()')} of the blanket that its mirror symmetry in "
+            f"{' and '.join(plan.symmetry)} leaves: the step lines count that part's patches")
+    if args.verbose:
+        for name, entry in plan.summary().as_dict().items():
+            if name != "skipped":
+                say(f"  plan: {name} {entry['choice']} ({entry['reason']})")
+        for skipped in plan.skipped:
+            say(f"  plan: skipped {skipped}")
+    result = _solved(scene, comm, say, plan)
+    paths = write_result(result, progress=say)
+    say(_summary_table(result.summary.as_dict()))
+    for warning in result.summary.warnings:
+        say(f"  warning: {warning}")
+    for path in paths:
+        say(f"  wrote {path}")
+    return 0
+
+
+def _solved(scene, comm, say, plan):
+    """The solve; when its contact reaches the blanket's edge (or is under-resolved with
+    ``solver.on_underresolved = "error"``), summary.json records it before the error."""
+    import dataclasses
+
+    from .. import solve, write_result
+    from ..errors import BlanketTooSmallError, UnderResolvedError
+
+    try:
+        return solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
+    except (BlanketTooSmallError, UnderResolvedError) as error:
+        if error.result is not None and "summary" in scene.output.formats:
+            for path in write_result(error.result, dataclasses.replace(scene.output, formats=("summary",))):
+                say(f"  wrote {path} (with the error)")
+        raise
+
+
+def _check_command_line_options(petsc_args, plan):
+    """Before the solve: a ``--flag`` is not ours nor PETSc's; ``-cs_`` options need a KSP to read them."""
+    from ..errors import UsageError
+
+    flags = [arg for arg in petsc_args if arg.startswith("--")]
+    if flags:
+        raise UsageError(f"unknown option {flags[0]} (see contactpetsc run --help; PETSc options start with one "
+                         f"dash)")
+    contact = [arg for arg in petsc_args if arg.startswith("-cs_")]
+    if contact and plan.method != "active-set":
+        raise UsageError(f"{contact[0]}: the -cs_ options configure the contact KSP of the active-set method, and "
+                         f"this scene is solved by '{plan.method}', which has none (set solver.method = "
+                         f"'active-set' to use them)")

@@ -1,0 +1,60 @@
+"""The command line's commands as modules (issue 24, items 4 and 5): the parser lists them, ``compare`` saves and
+compares summaries (what .ci/run does between the stacks), ``stress`` runs the suite."""
+import json
+import os
+
+import pytest
+
+from contactpetsc.commands import COMMANDS
+from tests.helpers import ROOT
+from tests.test_cli import run
+
+HERTZ = os.path.join(ROOT, "configs", "hertz.toml")
+
+
+def test_the_parser_lists_every_command_module():
+    completed = run(["--help"])
+    assert completed.returncode == 0
+    names = [command.NAME for command in COMMANDS]
+    assert names == ["run", "converge", "sweep", "stress", "compare", "info"]
+    for name in names:
+        assert name in completed.stdout
+
+
+def test_compare_saves_and_finds_a_changed_value(tmp_path):
+    saved = tmp_path / "saved.json"
+    completed = run(["compare", "--configs", HERTZ, "--save", str(saved)])
+    assert completed.returncode == 0, completed.stderr
+    summaries = json.loads(saved.read_text())
+    assert list(summaries) == ["hertz.toml"] and summaries["hertz.toml"]["max_pressure"] > 0
+    same = run(["compare", "--configs", HERTZ, "--against", str(saved)])
+    assert same.returncode == 0 and "0 mismatches (rtol 1e-12" in same.stdout, same.stdout + same.stderr
+    summaries["hertz.toml"]["max_pressure"] *= 1.0 + 1e-9
+    saved.write_text(json.dumps(summaries))
+    changed = run(["compare", "--configs", HERTZ, "--against", str(saved)])
+    assert changed.returncode == 1 and "hertz.toml: max_pressure was" in changed.stdout, changed.stdout
+
+
+@pytest.mark.parametrize("args, words", [
+    (["compare", "--configs", "nothing/*.toml", "--save", "x.json"], "matches no scene file"),
+    (["compare", "--against", "no-such-file.json"], "cannot read saved summaries"),
+])
+def test_compare_names_what_is_wrong(tmp_path, args, words):
+    completed = run(args)
+    assert completed.returncode == 2 and words in completed.stderr, completed.stderr
+
+
+@pytest.mark.mpi
+def test_compare_and_stress_refuse_mpiexec_on_every_rank():
+    for command in (["compare", "--configs", HERTZ, "--save", "x.json"], ["stress", "--reduced"]):
+        completed = run(command, ranks=2)
+        assert completed.returncode == 2 and "run it without mpiexec" in completed.stderr, completed.stderr
+
+
+def test_stress_writes_its_table(tmp_path):
+    table = tmp_path / "stability.md"
+    completed = run(["stress", "--reduced", "--markdown", str(table)], timeout=600)
+    assert completed.returncode == 0, completed.stdout[-2000:] + completed.stderr
+    text = table.read_text()
+    assert "silent wrong answers: 0" in text and "| routes |" in text
+    assert "fft/cg vs dense/active-set" in text and "exact: Hertz (elliptic)" in text

@@ -70,16 +70,16 @@ def test_a_perturbed_coefficient_in_the_methods_operator_fails_the_checks_naming
         solve(scene, comm=MPI.COMM_SELF)
 
 
-def test_the_fft_route_samples_direct_sums_and_catches_a_perturbed_fft_operator(monkeypatch):
-    """Above the direct sum's size the check rebuilds the FFT (the method's formula): the direct sums at a
-    lattice over the contact are what catch a wrong coefficient of the method's FFT operator."""
+def test_the_sampled_route_catches_a_perturbed_fft_operator(monkeypatch):
+    """Above the direct sum's size an FFT method is checked by direct sums at a lattice over the contact
+    (each rank its rows' share), which catch a wrong coefficient of the method's FFT operator."""
     scene = hertz_scene(n=72, operator="fft", method="cg")
     plan = make_plan(scene, MPI.COMM_SELF)
-    assert route(scene, plan) == "fft"
+    assert route(scene, plan) == "sampled"
     good = solve(scene, comm=MPI.COMM_SELF).summary.checks.displacement
     assert good.passed and good.value > 0.0, good  # the direct sums are not the FFT's bits
     _perturb_self_coefficient(monkeypatch, domains.WholeBlanket)
-    with pytest.raises(ConvergenceError, match=r"route fft"):
+    with pytest.raises(ConvergenceError, match=r"route sampled"):
         solve(scene, comm=MPI.COMM_SELF)
 
 
@@ -103,14 +103,33 @@ def test_the_direct_sum_equals_the_assembled_dense_product(friction, spacing_y):
         assert np.allclose(sampled, [dense[i, j] for i, j in points], rtol=1e-14, atol=0.0)
 
 
+def test_the_sampled_singular_sums_equal_the_table_operator():
+    """The singular-sampled route's exact integrals summed directly against the table operator (FFT along x of
+    the same integrals' table) at a lattice of patches."""
+    from contactpetsc.influence.singular import EdgeWeight, SingularFFTInfluence
+    from contactpetsc.solver.verify import contact_lattice, sampled_singular
+
+    scene = builders.build(builders.roller(12, 20, edge_elements="singular"))
+    grid, kernel = scene.grid, make_plan(scene, MPI.COMM_SELF).kernel
+    weight = EdgeWeight(scene.geometry.half_length, grid.y_edges)
+    layout = RowLayout.for_comm(grid, MPI.COMM_SELF)
+    unknown = np.random.default_rng(4).random(grid.shape)
+    table = SingularFFTInfluence(grid, MPI.COMM_SELF, kernel, weight).apply(unknown)
+    points = contact_lattice(grid, MPI.COMM_SELF, layout, np.ones(grid.shape, dtype=bool))
+    assert len(points) == 25
+    sampled = sampled_singular(grid, MPI.COMM_SELF, layout, kernel, weight, unknown, points)
+    assert np.allclose(sampled, [table[i, j] for i, j in points], rtol=1e-12, atol=0.0)
+
+
 def test_routes_of_each_kind_of_plan():
     """Which route checks which plan: never the method's own product."""
     cases = [
         (builders.hertz(24, solver={"operator": "dense"}), "direct"),
         (builders.hertz(72, solver={"operator": "dense", "symmetry": "none"}), "fft"),
-        (builders.hertz(72, solver={"operator": "fft"}), "fft"),
+        (builders.hertz(72, solver={"operator": "fft"}), "sampled"),
         (builders.roller(16, 32, edge_elements="singular", solver={"operator": "fft"}), "table"),
-        (builders.roller(16, 32, edge_elements="singular", solver={"operator": "dense"}), "fast"),
+        (builders.roller(16, 32, edge_elements="singular", solver={"operator": "dense"}), "table"),
+        (builders.roller(64, 256, edge_elements="singular"), "singular-sampled"),
         (builders.roller(16, 32, spacing_y="cosine"), "direct"),
     ]
     for data, expected in cases:

@@ -12,18 +12,22 @@ the method's operator                   the check's route
 ======================================  =========================================================
 FFT, dense or folded, up to 4096        ``direct``: the kernel's offsets summed row by row
 patches (any graded blanket)            (no matrix kept, no FFT)
-dense or folded, larger, uniform        ``fft``: the whole-blanket FFT convolution, and the direct
-FFT, larger                             sum at ``SAMPLES`` patches across the contact (the FFT
-                                        alone would be the method's formula rebuilt: not its
-                                        coefficients or its domain, but its route)
-singular fast, table of at most 2^20    ``table``: the ``nx ny^2`` table applied by FFT along x
-singular fast, larger                   ``fast``: the fast operator rebuilt (its formula is held
-                                        by the operator contract test against the table)
-singular dense or table                 ``fast``: far-field convolutions and the exact near part
+dense, larger, uniform                  ``fft``: the whole-blanket FFT convolution
+FFT, larger                             ``sampled``: direct sums at a ``SAMPLES`` x ``SAMPLES``
+                                        lattice over the contact, each rank its rows' share;
+                                        the gaps are the method's own whole-blanket FFT
+                                        product's (a trimmed part's is a new whole-blanket
+                                        product): a second FFT would be the same route, at
+                                        the memory of a second operator
+singular, table of at most 2^20         ``table``: the ``nx ny^2`` table applied by FFT along x
+singular, larger                        ``singular-sampled``: the exact ``F''`` integrals of
+                                        the lattice's columns, summed directly
 ======================================  =========================================================
 
 Two routes agree to rounding (``AGREEMENT``; the fast singular operator to
-its Gauss rule's bound).  No PETSc; collective.
+its Gauss rule's bound).  Beyond the fields of the result a check holds at
+most two arrays of the local rows (the gap and the recomputed displacement).
+No PETSc; collective.
 """
 from dataclasses import dataclass
 
@@ -38,52 +42,82 @@ from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 DIRECT_PATCHES = 4096
 # the singular table route's limit: (nx ny^2) coefficients integrated, about a second
 TABLE_VALUES = 1 << 20
-# the fft route's direct sums: a SAMPLES x SAMPLES lattice over the patches in contact
+# the sampled routes' direct sums: a SAMPLES x SAMPLES lattice over the patches in contact, the kernel's values
+# evaluated BLOCK_VALUES at a time
 SAMPLES = 5
+BLOCK_VALUES = 1 << 20
 # two routes' products agree to this, relative to the largest displacement (the fast singular operator's
 # Gauss rule is good to 1e-10 of the table's coefficients)
-AGREEMENT = {"direct": 1e-12, "fft": 1e-12, "table": 1e-10, "fast": 1e-10}
+AGREEMENT = {"direct": 1e-12, "fft": 1e-12, "sampled": 1e-12, "table": 1e-10, "singular-sampled": 1e-10}
 
 
 def route(scene, plan):
     """The check's route for a solve of ``scene`` as ``plan`` says (see the module doc)."""
     grid = scene.grid
     if plan.singular_edges:
-        if plan.operator == "fft" and grid.nx * grid.ny ** 2 <= TABLE_VALUES:
-            return "table"
-        return "fast"
+        return "table" if grid.nx * grid.ny ** 2 <= TABLE_VALUES else "singular-sampled"
     if grid.size <= DIRECT_PATCHES or not grid.is_uniform:
         return "direct"
-    return "fft"
+    return "fft" if plan.operator == "dense" else "sampled"
 
 
 def recomputed_displacement(scene, plan, comm, layout, unknown):
-    """``K unknown`` on the local rows of the whole blanket, on the check's route, and the route. Collective."""
+    """``K unknown`` on the local rows of the whole blanket on the check's route (None for the sampled
+    routes), and the route. Collective."""
     kind = route(scene, plan)
     if kind == "direct":
         return direct_product(scene.grid, comm, layout, plan.kernel, unknown), kind
-    weight = None
-    if plan.singular_edges:
-        from ..influence.singular import EdgeWeight, SingularFFTInfluence
+    if kind == "fft":
+        return make_operator("fft", scene.grid, comm, plan.kernel).apply(unknown), kind
+    if kind == "table":
+        from ..influence.singular import SingularFFTInfluence
 
-        weight = EdgeWeight(scene.geometry.half_length, scene.grid.y_edges)
-        if kind == "table":
-            return SingularFFTInfluence(scene.grid, comm, plan.kernel, weight).apply(unknown), kind
-    return make_operator("fft", scene.grid, comm, plan.kernel, weight).apply(unknown), kind
+        return SingularFFTInfluence(scene.grid, comm, plan.kernel, _edge_weight(scene)).apply(unknown), kind
+    return None, kind
+
+
+def _edge_weight(scene):
+    from ..influence.singular import EdgeWeight
+
+    return EdgeWeight(scene.geometry.half_length, scene.grid.y_edges)
+
+
+def sampled_singular(grid, comm, layout, kernel, weight, unknown, points):
+    """``K1 F'' p'`` at the global patches ``points`` by direct sums of the exact ``F''`` integrals, on every
+    rank: for each sampled y-column its coefficients to every source patch at every x-offset (``nx ny``
+    integrals), each rank summing its own rows. Collective."""
+    from ..influence.singular import singular_coefficients
+
+    unknown = np.asarray(unknown, dtype=float).reshape(layout.local_shape)
+    rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
+    sources = np.arange(grid.ny)
+    coefficients = {j: kernel.k1 * singular_coefficients(grid, weight, range(grid.nx), np.full(grid.ny, j), sources)
+                    for j in sorted({j for _, j in points})}
+    sums = np.array([np.vdot(coefficients[j][np.abs(rows - i)], unknown) for i, j in points])
+    return comm.allreduce(sums, op=MPI.SUM)
 
 
 def sampled_direct(grid, comm, layout, kernel, unknown, points):
     """``K unknown`` at the global patches ``points`` (``(i, j)`` pairs) by direct sums, on every rank.
 
-    Each rank sums its own rows' sources (one contiguous block of the
-    offset table a point) and the sums are reduced: no rank holds more than
-    its rows.  Uniform blanket.  Collective.
+    Each rank sums its own rows' sources: for each sampled row the kernel
+    at the offsets from its rows (a block of at most ``BLOCK_VALUES``
+    values at a time, every y-offset), shared by the row's sampled
+    columns; the sums are reduced.  Uniform blanket.  Collective.
     """
-    table = offset_table(kernel, grid)
     unknown = np.asarray(unknown, dtype=float).reshape(layout.local_shape)
-    first, last = layout.row_start, layout.row_start + layout.row_count
-    sums = np.array([np.vdot(table[first - i + grid.nx - 1:last - i + grid.nx - 1, grid.ny - 1 - j:2 * grid.ny - 1 - j],
-                             unknown) for i, j in points])
+    ny = grid.ny
+    offset_y = np.arange(-(ny - 1), ny) * grid.patch_size_y
+    step = max(1, BLOCK_VALUES // (2 * ny))
+    sums = np.zeros(len(points))
+    for i in sorted({i for i, _ in points}):
+        wanted = [(index, j) for index, (row, j) in enumerate(points) if row == i]
+        for start in range(0, layout.row_count, step):
+            rows = slice(start, min(start + step, layout.row_count))
+            offset_x = layout.local_x()[rows] - grid.x[i]
+            block = kernel(offset_x[:, None], offset_y[None, :], grid.half_x, grid.half_y)
+            for index, j in wanted:  # source column l seen from field column j: offset index l - j + ny - 1
+                sums[index] += np.vdot(block[:, ny - 1 - j:2 * ny - 1 - j], unknown[rows])
     return comm.allreduce(sums, op=MPI.SUM)
 
 
@@ -172,26 +206,41 @@ def verify(scene, plan, comm, layout, surface, displacement):
     """The :class:`Verification` of a solved ``surface`` (whole-blanket local rows) whose method gave
     ``displacement``. Collective."""
     checked, kind = recomputed_displacement(scene, plan, comm, layout, surface.unknown)
-    scale = gap_scale(comm, checked)
-    gap = surface.initial_gap - surface.gap_offset  # exact where the offset dominates (Sterbenz)
+    measured = displacement if checked is None else checked
+    scale = gap_scale(comm, measured)
     approach = surface.approach_less_offset
     if approach is None:
         approach = surface.approach - surface.gap_offset
     contact = np.asarray(surface.contact, dtype=bool)
-    magnitude = comm.allreduce(float(np.max(np.abs(gap), where=contact, initial=0.0)), op=MPI.MAX)
-    gap = gap + checked
+    gap = surface.initial_gap - surface.gap_offset  # exact where the offset dominates (Sterbenz)
+    magnitude = _largest_on(comm, gap, contact)
+    gap += measured
     gap -= approach
-    contact_gap = comm.allreduce(float(np.max(np.abs(gap), where=contact, initial=0.0)), op=MPI.MAX)
+    contact_gap = _largest_on(comm, gap, contact)
     penetration = comm.allreduce(max(-float(np.min(gap, initial=0.0)), 0.0), op=MPI.MAX)
-    difference = largest_magnitude(comm, np.asarray(displacement) - checked)
-    del gap, checked
-    if kind == "fft" and not plan.singular_edges:
+    del gap
+    difference = 0.0
+    if checked is not None:
+        checked -= displacement
+        difference = largest_magnitude(comm, checked)
+        del checked
+    else:
         points = contact_lattice(scene.grid, comm, layout, contact)
-        direct = sampled_direct(scene.grid, comm, layout, plan.kernel, surface.unknown, points)
-        difference = max(difference, float(np.max(np.abs(_at(comm, layout, displacement, points) - direct))))
+        if kind == "sampled":
+            direct = sampled_direct(scene.grid, comm, layout, plan.kernel, surface.unknown, points)
+        else:
+            direct = sampled_singular(scene.grid, comm, layout, plan.kernel, _edge_weight(scene), surface.unknown,
+                                      points)
+        difference = float(np.max(np.abs(_at(comm, layout, displacement, points) - direct)))
 
     def relative(value):
         return value / scale if scale > 0 else 0.0
 
     return Verification(route=kind, disagreement=relative(difference), contact_gap=relative(contact_gap),
                         penetration=relative(penetration), floor=relative(rounding_floor(magnitude, scale)))
+
+
+def _largest_on(comm, values, mask):
+    """``max |values|`` where ``mask``, over all ranks (no temporary array). Collective."""
+    local = max(float(np.max(values, where=mask, initial=0.0)), -float(np.min(values, where=mask, initial=0.0)))
+    return comm.allreduce(local, op=MPI.MAX)

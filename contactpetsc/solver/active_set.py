@@ -93,8 +93,20 @@ class ActiveSetSolver(Method):
             ksp.setInitialGuessNonzero(True)
         ksp.setTolerances(rtol=settings.rtol, atol=0.0, max_it=settings.max_linear_iterations)
         ksp.setConvergenceHistory()
-        ksp.setFromOptions()
+        self._set_from_options(ksp)
         return ksp
+
+    def _set_from_options(self, ksp):
+        """The options, with GMRES's restart vectors allocated at set-up (unless an option says otherwise): the
+        memory is then what :mod:`contactpetsc.memory` estimated, not a count of iterations to come (a whole
+        blanket's first step takes the whole restart on large grids)."""
+        options = PETSc.Options(PREFIX)
+        ours = not self.direct and not options.hasName("ksp_gmres_preallocate")
+        if ours:
+            options.setValue("ksp_gmres_preallocate", True)
+        ksp.setFromOptions()
+        if ours:
+            options.delValue("ksp_gmres_preallocate")
 
     def _set_preconditioner(self, ksp):
         pc = ksp.getPC()
@@ -180,10 +192,24 @@ class ActiveSetSolver(Method):
             Initial local active mask; the whole blanket by default.
         """
         active = np.ones(self.system.n_local, dtype=bool) if active is None else active.ravel().copy()
-        with ScopedOptions(self.settings.petsc_options):
-            if self.ksp is None:
-                self.ksp = self._create_ksp()
-            return self._iterate(active)
+        try:
+            with ScopedOptions(self.settings.petsc_options):
+                if self.x is None:
+                    self.x, self.b = self._create_vectors()
+                if self.ksp is None:
+                    self.ksp = self._create_ksp()
+                return self._iterate(active)
+        finally:
+            self._release()
+
+    def _release(self):
+        """Destroy the KSP, its Krylov vectors and the system's vectors now (the outcome holds copies): the
+        Python contexts of the shell matrix and preconditioner form reference cycles, which would keep them
+        until a garbage collection, under the next solve of an analysis. Collective."""
+        for handle in (self.ksp, getattr(self, "shell", None), self.x, self.b):
+            if handle is not None:
+                handle.destroy()
+        self.ksp = self.shell = self.x = self.b = None
 
     def _iterate(self, active):
         self.x.set(0.0)

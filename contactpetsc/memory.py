@@ -1,27 +1,117 @@
 """Memory a solve needs, estimated before anything large is allocated (no PETSc).
 
-Rates per patch of the blanket, measured (docs/benchmarks.md, docs/scaling.md):
-the constrained CG about 110 B a patch at 2048² (535 MB on one rank with the
-process), the fixed point about twice that, the active set its GMRES basis
-on top (allocated as the iterations need it: about 30 vectors with the
-Fourier preconditioner); the dense operator its matrix, twice for a factor
-or a work copy.  :func:`check_fits` refuses only what cannot fit: the
-estimate of the ranks of a node against that node's available memory
-(``MemAvailable``).
+A rank's peak is the process (Python, numpy, scipy, PETSc, MPI: ``PROCESS_BYTES``; matplotlib for
+``contact.png`` on top) and the largest of the stages of a solve, each what it holds at once:
+
+* ``solve``: the method's working set on the blanket (or the trimmed part) with its operator: the
+  constrained CG ``BYTES_A_PATCH["cg"]`` a patch, the fixed point its split operator and inner CG, the
+  active set its GMRES basis, all ``solver.gmres_restart`` vectors (allocated at set-up:
+  ``active_set._set_from_options``) and 30 more; the dense matrix twice over (its rows and PETSc's
+  copy; five times on a graded blanket, whose kernel is evaluated with temporaries of the matrix's
+  size), the singular edge elements' fast operator ``SINGULAR_BYTES_A_PATCH``, their dense table;
+* ``comparison`` (the frictionless solve with friction) and ``extrapolation`` (the singular ends'
+  solves on half and a quarter of the y-patches): the first result's fields and one more solve;
+* ``subsurface``: the fields, the layers' spectra and tables and, when kept for XDMF, the volume;
+* ``output``: the fields and the writers' copies of them.
+
+The fallback (the active set after a fixed point that does not converge) is not part of the peak: it runs
+only when the plan's method fails, and is checked against the memory available before it starts
+(``fallback``; :func:`fallback_fits`, called by ``solver/domains.solve_on``).
+
+The rates were measured on one rank of the machine of ``docs/memory.md`` (GNU time, the packaged stack),
+where ``scripts/bench_memory.py`` compares this estimate with the measured peak of every scene of
+``configs/`` and the benchmark sizes.  :func:`check_fits` refuses only what cannot fit: the estimate of
+the ranks of a node against that node's available memory (``MemAvailable``).
 """
+from dataclasses import dataclass, field
+
 from .errors import SceneError
 
-PROCESS_BYTES = 80 * 2 ** 20
-BYTES_A_PATCH = {"cg": 120.0, "fixed-point": 240.0, "active-set": 8.0 * (14 + 30)}
+MIB = 2 ** 20
+PROCESS_BYTES = 102 * MIB
+PICTURE_BYTES = 34 * MIB  # matplotlib, imported for contact.png
+# a method's working set a patch, its operator and the result's fields included (one rank, FFT operator)
+BYTES_A_PATCH = {"cg": 115.0, "fixed-point": 160.0}
+KRYLOV_EXTRA_VECTORS = 30  # the active set's vectors beyond the GMRES restart (system, work, operator)
+SINGULAR_BYTES_A_PATCH = 215.0  # the fast singular-edge operator's near part and far-field spectra
+FIELD_BYTES_A_PATCH = 60.0  # the result's fields (pressure, displacement, gap, initial gap, contact, ...)
+OUTPUT_BYTES_A_PATCH = {"xdmf": 24.0, "vtk": 40.0, "png": 0.0, "summary": 0.0, "boundary": 0.0}
+DENSE_COPIES = {True: 2.0, False: 5.0}  # the dense matrix's copies at assembly: uniform, graded blanket
 
 
-def estimated_bytes(grid, plan, ranks):
-    """A rank's memory for a solve on ``grid`` with ``plan``, bytes."""
-    patches = grid.size
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """A rank's peak (``bytes``): the process and the largest of the ``stages`` (bytes each)."""
+
+    bytes: float
+    process: float
+    stages: dict = field(default_factory=dict)
+    fallback: float = None
+
+    @property
+    def peak_stage(self):
+        return max(self.stages, key=self.stages.get)
+
+
+def method_bytes(grid, plan, ranks, method=None, settings=None):
+    """A rank's working set of ``method`` (the plan's by default) on ``grid``, its operator included, bytes."""
+    method = plan.method if method is None else method
+    patches = grid.size / ranks
+    restart = getattr(settings, "gmres_restart", 200)
+    krylov = 8.0 * (restart + KRYLOV_EXTRA_VECTORS)
     if plan.operator == "dense":
-        reduced = patches / 2 ** len(plan.symmetry)
-        return PROCESS_BYTES + 2.0 * 8.0 * reduced * reduced / ranks
-    return PROCESS_BYTES + BYTES_A_PATCH.get(plan.method, BYTES_A_PATCH["active-set"]) * patches / ranks
+        unknowns = grid.size / 2 ** len(plan.symmetry)
+        held = DENSE_COPIES[grid.is_uniform] * 8.0 * unknowns * unknowns / ranks
+        if plan.singular_edges:
+            held += 8.0 * grid.nx * grid.ny * grid.ny  # the F'' table, on every rank
+        vectors = krylov * unknowns / ranks if method == "active-set" else BYTES_A_PATCH.get(method, 0.0) * patches
+        return held + vectors + FIELD_BYTES_A_PATCH * patches
+    working = krylov if method == "active-set" else BYTES_A_PATCH.get(method, krylov)
+    if plan.singular_edges:
+        working += SINGULAR_BYTES_A_PATCH
+    return working * patches
+
+
+def estimate(scene, plan, ranks):
+    """The :class:`MemoryEstimate` of a rank for a solve of ``scene`` as ``plan`` says on ``ranks`` ranks."""
+    import dataclasses
+
+    grid, settings = scene.grid, scene.solver
+    patches = grid.size / ranks
+    fields = FIELD_BYTES_A_PATCH * patches
+    stages = {"solve": method_bytes(grid, plan, ranks, settings=settings)}
+    if plan.frictionless_comparison:
+        stages["comparison"] = fields + BYTES_A_PATCH["cg"] * patches
+    if plan.edge_extrapolation:
+        half = dataclasses.replace(grid, ny=max(1, grid.ny // 2))
+        stages["extrapolation"] = fields + method_bytes(half, plan, ranks, settings=settings)
+    subsurface = getattr(scene, "subsurface", None)
+    if subsurface is not None:
+        stages["subsurface"] = fields + _subsurface_bytes(scene, ranks)
+    formats = scene.output.formats
+    stages["output"] = fields + sum(OUTPUT_BYTES_A_PATCH.get(name, 0.0) for name in formats) * patches
+    process = PROCESS_BYTES + (PICTURE_BYTES if "png" in formats else 0.0)
+    fallback = process + method_bytes(grid, plan, ranks, plan.fallback, settings) if plan.fallback else None
+    return MemoryEstimate(bytes=process + max(stages.values()), process=process, stages=stages, fallback=fallback)
+
+
+def _subsurface_bytes(scene, ranks):
+    """The layers' transforms, and the volume when it is kept for the XDMF writer (``subsurface``)."""
+    from .subsurface import KEPT_VOLUME_BYTES
+    from .subsurface.volume import TABLES_PER_PASS, layer_depths, output_arrays
+
+    grid, settings = scene.grid, scene.subsurface
+    spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / ranks
+    quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / ranks
+    layer = 6 * 8 * grid.size / ranks
+    volume = len(layer_depths(settings)) * sum(output_arrays(settings).values()) * 8 * grid.size / ranks
+    kept = volume if "xdmf" in scene.output.formats and volume <= KEPT_VOLUME_BYTES else 0.0
+    return spectra + quarters + layer + kept
+
+
+def estimated_bytes(scene, plan, ranks):
+    """A rank's memory for a solve of ``scene`` with ``plan``, bytes (:func:`estimate`)."""
+    return estimate(scene, plan, ranks).bytes
 
 
 def dense_lower_bound(grid, ranks):
@@ -43,27 +133,46 @@ def available_bytes():
     return None
 
 
-def check_fits(grid, plan, comm, what=None, need=None):
-    """Raise a SceneError naming the blanket when the estimate exceeds the memory available. Collective.
-
-    Each node compares its ranks' estimate with its own ``MemAvailable``; a
-    refusal on any node is every rank's (so that no rank waits for ever).
-    ``need`` (bytes a rank) replaces the plan's estimate, ``plan`` then names
-    only the operator and method.  Returns a rank's estimate, bytes.
-    """
+def _short(need, comm):
+    """``(available, ranks)`` of a node whose ranks' ``need`` exceeds its available memory, or None, the same
+    on every rank. Collective."""
     from mpi4py import MPI
 
-    ranks = comm.Get_size()
-    need = estimated_bytes(grid, plan, ranks) if need is None else need
     node = comm.Split_type(MPI.COMM_TYPE_SHARED)
     here = node.Get_size()
     node.Free()
     available = available_bytes()
     short = available is not None and need * here > available
-    refused = comm.allgather((available, here) if short else None)
-    refused = [entry for entry in refused if entry]
-    if refused:
-        available, here = refused[0]
+    refused = [entry for entry in comm.allgather((available, here) if short else None) if entry]
+    return refused[0] if refused else None
+
+
+def fallback_fits(scene, plan, comm):
+    """Whether the plan's fallback method fits on every node (the message if not). Collective."""
+    need = estimate(scene, plan, comm.Get_size()).fallback
+    short = _short(need, comm) if need is not None else None
+    if short is None:
+        return None
+    available, here = short
+    return (f"its fallback, {plan.fallback}, would need about {need / 2 ** 30:.3g} GiB a rank ({here} rank(s) on a "
+            f"node with {available / 2 ** 30:.3g} GiB available) and was not started")
+
+
+def check_fits(scene_or_grid, plan, comm, what=None, need=None):
+    """Raise a SceneError naming the blanket when the estimate exceeds the memory available. Collective.
+
+    ``scene_or_grid``: the scene (its :func:`estimate`), or with ``need``
+    (bytes a rank, which then replaces the estimate) its grid; ``plan``
+    names the operator and method.  Each node compares its ranks' estimate
+    with its own ``MemAvailable``; a refusal on any node is every rank's (so
+    that no rank waits for ever).  Returns a rank's estimate, bytes.
+    """
+    ranks = comm.Get_size()
+    grid = getattr(scene_or_grid, "grid", scene_or_grid)
+    need = estimated_bytes(scene_or_grid, plan, ranks) if need is None else need
+    short = _short(need, comm)
+    if short is not None:
+        available, here = short
         raise SceneError("blanket", f"{what or f'{grid.nx} x {grid.ny} patches'} ({plan.operator} operator, "
                                     f"{plan.method}) need about {need / 2 ** 30:.3g} GiB a rank; {here} rank(s) "
                                     f"on a node with {available / 2 ** 30:.3g} GiB available: fewer patches, or "

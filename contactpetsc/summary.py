@@ -384,6 +384,20 @@ class Constants(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class MemorySummary(Block):
+    """The memory a rank was estimated to need before the solve (``memory.estimate``), bytes: the process
+    and each stage (``solve``, ``comparison``, ``extrapolation``, ``subsurface``, ``output``); the peak is
+    the process and the largest stage; ``fallback`` the process and the fallback method's set, checked
+    before the fallback starts."""
+
+    estimate: float
+    process: float
+    peak_stage: str
+    stages: dict
+    fallback: float = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
 class Summary(Block):
     """Everything reduced of one solve, the same on every rank."""
 
@@ -402,6 +416,7 @@ class Summary(Block):
     friction: FrictionSummary = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()
+    memory: MemorySummary = _optional()
 
     def with_warning(self, message):
         """This summary with one more warning."""

@@ -24,6 +24,7 @@ from ..errors import ConvergenceError
 from ..geometry import gap_on_block, gap_on_layout
 from ..grid import Grid, RowLayout
 from ..influence import make_operator
+from ..memory import fallback_fits
 from ..plan import TRIM_COARSE, TRIM_SAFETY, make_plan, trim_box
 from ..summary import FallbackDetails, SymmetryDetails, TrimDetails
 from ..symmetry import Reduction
@@ -115,6 +116,9 @@ def solve_on(domain, monitor):
     except ConvergenceError as error:
         if plan.fallback is None:
             raise
+        too_large = fallback_fits(scene, plan, domain.comm)
+        if too_large:
+            raise ConvergenceError(f"{error}; {too_large}", error.history) from None
         details["fallback"] = FallbackDetails(source=plan.method, to=plan.fallback, reason=str(error))
         name = plan.fallback
         outcome = make_method(name, operator, gap, scene.normal_force, scene.solver, plan.preconditioner,

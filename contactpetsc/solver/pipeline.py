@@ -18,12 +18,13 @@ from mpi4py import MPI
 
 from ..grid import RowLayout
 from ..influence import ContactKernel
-from ..memory import check_fits
+from ..memory import check_fits, estimate
 from ..plan import make_plan
 from ..plausibility import input_warnings, result_warnings
 from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
 from ..scene import Analysis
 from ..subsurface import add_subsurface
+from ..summary import MemorySummary
 from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
@@ -63,7 +64,8 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     """
     comm = MPI.COMM_WORLD if comm is None else comm
     plan = make_plan(scene, comm) if plan is None else plan
-    check_fits(scene.grid, plan, comm)  # before anything of the blanket's size is allocated
+    memory = estimate(scene, plan, comm.Get_size())
+    check_fits(scene, plan, comm, need=memory.bytes)  # before anything of the blanket's size is allocated
     if progress is not None and plan.singular_edges:
         grid = scene.grid
         progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
@@ -87,7 +89,14 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
     for message in input_warnings(scene) + result_warnings(result.summary):
         result.summary = result.summary.with_warning(message)
+    result.summary = dataclasses.replace(result.summary, memory=_memory_summary(memory))
     return result
+
+
+def _memory_summary(memory):
+    """The summary's ``memory`` block of an estimate (``memory.MemoryEstimate``)."""
+    return MemorySummary(estimate=memory.bytes, process=memory.process, peak_stage=memory.peak_stage,
+                         stages=dict(memory.stages), fallback=memory.fallback)
 
 
 def _planned(scene, comm, kernel, cache=None):

@@ -43,7 +43,7 @@ def check_study(scene, counts, comm):
         raise SceneError("geometry.type", "converge refines the blanket, so the gap must be a formula: a height "
                                           "map is tied to its grid")
     finest = refined(scene, *counts[-1])
-    return check_fits(finest.grid, make_plan(finest, comm), comm,
+    return check_fits(finest, make_plan(finest, comm), comm,
                       f"the finest level's {counts[-1][0]} x {counts[-1][1]} patches")
 
 

@@ -92,3 +92,32 @@ def rough_surface(n, rms, ny=None, size=HERTZ_BLANKET, size_y=None, radius_x=HER
     smooth = QuadraticGap(radius_x, radius_y).gap(grid.x[:, None], grid.y[None, :])
     scene["geometry"] = {"type": "height_map", "heights": smooth + rough_heights(grid.nx, grid.ny, rms, seed=seed)}
     return scene
+
+
+def to_toml(data, prefix=""):
+    """A scene table as TOML text (tables, strings, numbers, booleans, lists, infinities): what a scene
+    file of the builders' tables says."""
+    import math
+
+    def value(item):
+        if isinstance(item, bool):
+            return "true" if item else "false"
+        if isinstance(item, float) and math.isnan(item):
+            return "nan"
+        if isinstance(item, float) and math.isinf(item):
+            return "inf" if item > 0 else "-inf"
+        if isinstance(item, (int, float)):
+            return repr(item)
+        if isinstance(item, str):
+            return '"' + item.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(item, list):
+            return "[" + ", ".join(value(v) for v in item) + "]"
+        raise TypeError(type(item))
+
+    lines = [f"{key} = {value(item)}" for key, item in data.items() if not isinstance(item, dict)]
+    for key, item in data.items():
+        if isinstance(item, dict):
+            name = f"{prefix}.{key}" if prefix else key
+            lines.append(f"\n[{name}]")
+            lines.append(to_toml(item, name))
+    return "\n".join(lines)

@@ -19,16 +19,16 @@ import os
 import platform
 import resource
 import statistics
-import subprocess
 import sys
 import time
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def case(n, kind):
     """One solve in this process; prints one JSON line."""
-    sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
     from contactpetsc.builders import RIGID, build, hertz
@@ -57,12 +57,7 @@ def case(n, kind):
 
 
 def run(n, kind):
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    completed = subprocess.run([sys.executable, os.path.abspath(__file__), "--case", str(n), kind],
-                               capture_output=True, text=True, env=env)
-    if completed.returncode != 0:
-        raise RuntimeError(f"{kind} at {n}: {completed.stderr[-2000:]}")
-    return json.loads(completed.stdout.strip().splitlines()[-1])
+    return harness.case_process(__file__, n, kind)
 
 
 def contraction(residuals):

@@ -20,6 +20,8 @@ from mpi4py import MPI
 from contactpetsc.builders import RIGID, build, hertz
 from contactpetsc.solver import solve
 
+import harness
+
 # friction variants: none; mu = 0.5 between identical bodies (K2 = 0: the
 # Cerruti operator is skipped, the cost must equal the frictionless run);
 # mu = 0.5 with a rigid body 2 (K2 != 0, the paper's Fig. 4e set-up)
@@ -58,6 +60,7 @@ def run_case(n, operator, linear_solver, rtol, comm, friction="none", preconditi
 
 
 def main():
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256, 512, 1024, 2048])
     parser.add_argument("--dense-max", type=int, default=128,

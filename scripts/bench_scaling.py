@@ -21,15 +21,14 @@ import math
 import os
 import resource
 import statistics
-import subprocess
-import sys
 import time
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def case(n, output):
-    sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
     from contactpetsc.builders import build, hertz
@@ -64,14 +63,8 @@ def case(n, output):
 
 
 def run(n, ranks, launcher, output=None):
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    command = [launcher, "-n", str(ranks), sys.executable, os.path.abspath(__file__), "--case", str(n)]
-    if output:
-        command += ["--output", output]
-    completed = subprocess.run(command, capture_output=True, text=True, env=env)
-    if completed.returncode != 0:
-        raise RuntimeError(completed.stderr[-3000:])
-    return json.loads(completed.stdout.strip().splitlines()[-1])
+    return harness.case_process(__file__, n, *(["--output", output] if output else []),
+                                launcher=[launcher, "-n", str(ranks)])
 
 
 def measure(n, ranks, args):

@@ -14,15 +14,15 @@ import json
 import os
 import resource
 import statistics
-import subprocess
 import sys
 import time
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def case(nx, ny, edges):
-    sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
     from contactpetsc.builders import build, roller
@@ -42,12 +42,7 @@ def case(nx, ny, edges):
 
 
 def run(nx, ny, edges):
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    completed = subprocess.run([sys.executable, os.path.abspath(__file__), "--case", str(nx), str(ny), edges],
-                               capture_output=True, text=True, env=env)
-    if completed.returncode != 0:
-        raise RuntimeError(completed.stderr[-2000:])
-    return json.loads(completed.stdout.strip().splitlines()[-1])
+    return harness.case_process(__file__, nx, ny, edges)
 
 
 def main():

@@ -34,6 +34,8 @@ import time
 
 import numpy as np
 
+import harness
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PEER_PYTHON = os.path.expanduser("~/.local/share/contactpetsc/bench-env/bin/python")
 RADII, FORCE, SIZE = (50.8, 101.6), 88960.0, 10.16
@@ -42,7 +44,6 @@ E, NU = 2.099e5, 0.3
 
 def hertz_scene(n, method, preconditioner="auto", operator="fft", size=SIZE):
     """The paper's Hertz case on an ``n x n`` blanket of side ``size`` (contactpetsc.builders)."""
-    sys.path.insert(0, ROOT)
     from contactpetsc.builders import build, hertz
 
     return build(hertz(n, size=size, radius_x=RADII[0], radius_y=RADII[1], force=FORCE,
@@ -51,7 +52,6 @@ def hertz_scene(n, method, preconditioner="auto", operator="fft", size=SIZE):
 
 
 def exact():
-    sys.path.insert(0, ROOT)
     from contactpetsc.materials import Material, contact_modulus
     from contactpetsc.reference import hertz_elliptic
 
@@ -76,7 +76,6 @@ def errors(pressure, approach, n):
 # -- one case in this process -------------------------------------------------
 
 def case_ours(n, method):
-    sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
     from contactpetsc.solver import solve
@@ -105,7 +104,6 @@ def case_fft(n, repeat=5):
     """Median time of a bare padded real FFT pair and of one of our operator products."""
     import scipy.fft
 
-    sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
     from contactpetsc.grid import Grid
@@ -133,7 +131,6 @@ def case_fft(n, repeat=5):
 
 def case_skips(n):
     """What a scene does not ask for costs nothing: measured, one process."""
-    sys.path.insert(0, ROOT)
     import dataclasses
 
     from mpi4py import MPI
@@ -215,10 +212,7 @@ def run_subprocess(command, env=None, timeout=3600):
 
 
 def single_thread_env():
-    env = dict(os.environ)
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        env[name] = "1"
-    return env
+    return harness.environment()
 
 
 def run_ours(n, method, ranks=1):

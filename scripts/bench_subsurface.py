@@ -21,9 +21,9 @@ import json
 import os
 import resource
 import statistics
-import subprocess
-import sys
 import time
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -33,7 +33,6 @@ def peak_mb():
 
 
 def case(n, layers, mu):
-    sys.path.insert(0, ROOT)
     import numpy as np
     from mpi4py import MPI
 
@@ -107,18 +106,13 @@ def main():
     if args.case:
         n, layers, mu = args.case.split(":")
         return case(int(n), int(layers), float(mu))
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     lines = ["| n x n x layers | mu | solve s | solve peak MB | layer s | bare FFT pair s | bare pairs a layer | "
              "operator pair s | operator pairs a layer | tables a layer s | peak MB after the volume | "
              "+ MB (one layer = 6 fields) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for spec in args.cases:
         for mu in args.mu:
-            command = [sys.executable, os.path.abspath(__file__), "--case", f"{spec}:{mu}"]
-            completed = subprocess.run(command, capture_output=True, text=True, env=env)
-            if completed.returncode:
-                raise RuntimeError(completed.stderr[-3000:])
-            row = json.loads(completed.stdout.strip().splitlines()[-1])
+            row = harness.case_process(__file__, f"{spec}:{mu}")
             lines.append(f"| {row['n']} x {row['n']} x {row['layers']} | {mu:g} | {row['solve_time']:.2f} | "
                          f"{row['solve_peak_mb']:.0f} | {row['per_layer']:.3f} | {row['bare_pair']:.4f} | "
                          f"{row['pairs_per_layer']:.1f} | {row['pair']:.4f} | {row['operator_pairs_per_layer']:.1f} | "

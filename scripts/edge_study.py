@@ -20,7 +20,6 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 from mpi4py import MPI  # noqa: E402
 
@@ -28,6 +27,8 @@ from contactpetsc.builders import build, roller  # noqa: E402
 from contactpetsc.influence.singular import EdgeWeight  # noqa: E402
 from contactpetsc.scene import Analysis  # noqa: E402
 from contactpetsc.solver import solve  # noqa: E402
+
+import harness
 
 COMM = MPI.COMM_WORLD
 
@@ -104,6 +105,7 @@ def slope_table(grids):
 
 
 def main(argv=None):
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="coarse grids only (a minute)")
     parser.add_argument("--out", default=os.path.join(ROOT, "docs", "edge_study.md"))

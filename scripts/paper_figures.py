@@ -20,7 +20,6 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 import matplotlib  # noqa: E402
 
@@ -32,6 +31,8 @@ from contactpetsc import load_scene, solve  # noqa: E402
 from contactpetsc.materials import contact_modulus  # noqa: E402
 from contactpetsc.reference import hertz_elliptic  # noqa: E402
 from contactpetsc.scene import Friction  # noqa: E402
+
+import harness
 
 COMM = MPI.COMM_WORLD
 DEFAULT_OUT = os.path.join(ROOT, "docs", "figures")
@@ -400,6 +401,7 @@ def write_numbers(out, table):
 
 
 def main(argv=None):
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only", nargs="*", default=None, help="figure names (prefixes) to make")
     parser.add_argument("--out", default=DEFAULT_OUT,

@@ -29,6 +29,8 @@ import time
 
 import numpy as np
 
+import harness
+
 
 def run_tamaas(args, x, y, gap):
     import tamaas as tm
@@ -74,6 +76,7 @@ def run_contactmechanics(args, x, y, gap):
 
 
 def main(argv=None):
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--solver", choices=("tamaas", "contactmechanics"), required=True)
     parser.add_argument("--n", type=int, required=True)

@@ -10,12 +10,12 @@ for patches_y = 64 .. 512 (patches_x = 64 over 4 mm), with the differences betwe
 """
 import argparse
 import os
-import sys
 
 import numpy as np
 
+import harness
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 DISTANCES = (0.05, 0.1, 0.25, 0.5, 1.0)  # mm from the end along the axis
 DEPTHS = (0.02, 0.05, 0.1, 0.2, 0.5)  # mm
@@ -46,6 +46,7 @@ def values(ny):
 
 
 def main():
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ny", type=int, nargs="+", default=[64, 128, 256, 512])
     parser.add_argument("--markdown")

@@ -11,12 +11,12 @@
 """
 import argparse
 import os
-import sys
 
 import numpy as np
 
+import harness
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 
 def volume_plane(scene, result, depths, axis, index):
@@ -41,6 +41,7 @@ def volume_plane(scene, result, depths, axis, index):
 
 
 def main():
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--outdir", default=os.path.join(ROOT, "docs"))
     args = parser.parse_args()

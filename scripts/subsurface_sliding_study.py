@@ -20,8 +20,9 @@ One rank, threads pinned (``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``).
 """
 import argparse
 import os
-import sys
 import time
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EPSILONS = (1e-3, 1e-4, 1e-5)
@@ -62,12 +63,12 @@ def case(n, mu):
 
 
 def main():
+    harness.require_pinned()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--mu", type=float, default=0.4)
     parser.add_argument("--sizes", type=int, nargs="+", default=[255, 511, 1023, 2047])
     parser.add_argument("--markdown")
     args = parser.parse_args()
-    sys.path.insert(0, ROOT)
     rows = [case(n, args.mu) for n in args.sizes]
     a, p0 = rows[0]["a"], rows[0]["p0"]
     from contactpetsc.reference import sliding_sphere_edge_von_mises

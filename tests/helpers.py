@@ -7,6 +7,7 @@ import numpy as np
 from mpi4py import MPI
 
 from contactpetsc import builders
+from contactpetsc.builders import to_toml  # noqa: F401  (the tests write scenes with it)
 from contactpetsc.envcheck import launch_environment, mpi_launcher
 
 # the repository's root: the tests' scenes, scripts and docs are found from it
@@ -47,34 +48,6 @@ def hertz_scene(n=20, size=10.16, operator="dense", linear_solver="gmres", rtol=
 
 def global_norm(comm, local):
     return float(np.sqrt(comm.allreduce(float(np.sum(np.asarray(local) ** 2)), op=MPI.SUM)))
-
-
-def to_toml(data, prefix=""):
-    """A small TOML writer for test scenes (tables, strings, numbers, booleans, lists)."""
-    import math
-
-    def value(item):
-        if isinstance(item, bool):
-            return "true" if item else "false"
-        if isinstance(item, float) and math.isnan(item):
-            return "nan"
-        if isinstance(item, float) and math.isinf(item):
-            return "inf" if item > 0 else "-inf"
-        if isinstance(item, (int, float)):
-            return repr(item)
-        if isinstance(item, str):
-            return '"' + item.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(item, list):
-            return "[" + ", ".join(value(v) for v in item) + "]"
-        raise TypeError(type(item))
-
-    lines = [f"{key} = {value(item)}" for key, item in data.items() if not isinstance(item, dict)]
-    for key, item in data.items():
-        if isinstance(item, dict):
-            name = f"{prefix}.{key}" if prefix else key
-            lines.append(f"\n[{name}]")
-            lines.append(to_toml(item, name))
-    return "\n".join(lines)
 
 
 def small_scene_dict(output="output/test"):

@@ -1,5 +1,6 @@
 """The package's shape: an acyclic import graph, a CG without PETSc, short functions, no cross imports."""
 import ast
+import glob
 import os
 import re
 import subprocess
@@ -279,3 +280,23 @@ def test_methods_and_domains_follow_their_contracts():
         assert issubclass(method, Method) and method.name == name, (name, method)
     for domain in (WholeBlanket, MirrorReduced):
         assert issubclass(domain, Domain) and "solve" not in vars(domain), domain
+
+
+def test_every_script_uses_the_harness_and_none_inserts_into_sys_path():
+    """Issue 24, item 5: the benchmark and study scripts share the harness module (pinned threads, cases in
+    processes of their own, tables) and import the installed package, never by editing ``sys.path``."""
+    scripts = sorted(glob.glob(os.path.join(ROOT, "scripts", "*.py")))
+    assert len(scripts) >= 10
+    for path in scripts:
+        tree = ast.parse(open(path).read())
+        edits = [node.lineno for node in ast.walk(tree) if isinstance(node, ast.Attribute)
+                 and node.attr in ("insert", "append") and isinstance(node.value, ast.Attribute)
+                 and node.value.attr == "path" and getattr(node.value.value, "id", None) == "sys"]
+        assert not edits, f"{path}:{edits}: sys.path edited"
+        if os.path.basename(path) == "harness.py":
+            continue
+        imported = any(isinstance(node, ast.Import) and any(alias.name == "harness" for alias in node.names)
+                       for node in tree.body)
+        used = any(isinstance(node, ast.Attribute) and getattr(node.value, "id", None) == "harness"
+                   for node in ast.walk(tree))
+        assert imported and used, f"{path} does not use the harness"

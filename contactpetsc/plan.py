@@ -11,6 +11,7 @@ rules whether an explicit choice is possible.
 
 Plain Python and numpy: no PETSc.
 """
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,8 +19,10 @@ from scipy.fft import next_fast_len
 
 from .errors import SceneError
 from .geometry import QuadraticGap
+from .grid import Grid
 from .influence.kernels import ContactKernel
 from .materials import elastic_constant_k1, elastic_constant_k2
+from .option_rules import method_problem
 from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
 
@@ -36,6 +39,11 @@ TRIM_COARSE = 64
 TRIM_SAFETY = 1.1
 TRIM_MARGIN = 2
 TRIM_WORTH = 0.7
+TRIM_COARSE_RTOL = 1e-8
+# the constrained CG's nested start: the coarsest grid solved from a uniform pressure, and the tolerance of the
+# coarse solves (solver/cg.py)
+NESTED_COARSEST = 64
+NESTED_COARSE_RTOL = 1e-6
 
 
 def contact_kernel(scene):
@@ -164,11 +172,9 @@ def make_plan(scene, comm, kernel=None, trim=True):
     preconditioner, reasons["preconditioner"] = resolve_preconditioner(settings, grid)
     symmetry, reasons["symmetry"] = _symmetry(scene, kernel, operator, comm)
     method, reasons["method"] = _method(scene, kernel, reduced=bool(symmetry))
-    if method in ("cg", "fixed-point") and settings.petsc_options:
-        first = sorted(settings.petsc_options)[0]
-        raise SceneError(f"solver.petsc_options.{first}",
-                         f"PETSc options apply to the KSP of the active-set method, but solver.method resolves "
-                         f"to '{method}' here: set solver.method = 'active-set'")
+    problem = method_problem(method, settings.petsc_options)
+    if problem:
+        raise SceneError(*problem)
     trimmed, reasons["trim"] = _trim(scene, kernel, operator) if trim else (False, "a solve made by trimming")
     comparison, reasons["frictionless_comparison"] = _comparison(scene, kernel)
     # a method chosen by "auto" may hand over to the reference; one the scene names reports its failure
@@ -267,6 +273,17 @@ def _skipped(scene, kernel):
 
 def _first_reason(conditions):
     return next((reason for condition, reason in conditions if condition), None)
+
+
+def trim_coarse_scene(scene):
+    """The coarse scene whose approach bounds a trimmed solve's: ``TRIM_COARSE`` patches a side on the same
+    blanket, the FFT and the plan's method, neither trimmed nor mirror-reduced, contact on its edge a
+    warning, ``rtol`` at most ``TRIM_COARSE_RTOL``."""
+    grid, settings = scene.grid, scene.solver
+    coarse_grid = Grid(TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
+    coarse_solver = dataclasses.replace(settings, trim="none", symmetry="none", on_edge_contact="warn",
+                                        operator="fft", method="auto", rtol=max(settings.rtol, TRIM_COARSE_RTOL))
+    return dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver)
 
 
 def trim_box(possible_rows, possible_columns, margin=TRIM_MARGIN, worth=TRIM_WORTH):

@@ -20,6 +20,7 @@ from .errors import SceneError
 from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
 from .grid import SPACINGS, Grid
 from .materials import Material, elastic_constant_k2
+from .option_rules import scene_option_problem
 from .plan import METHOD_NAMES, cg_unavailable, resolve_operator
 
 OPERATORS = ("auto", "dense", "fft")
@@ -483,8 +484,9 @@ def _read_petsc_options(table):
     options = {}
     for name, value in table.data.items():
         key = table.key(name)
-        if not (name.startswith("ksp_") or name.startswith("pc_")):
-            raise SceneError(key, "unknown solver option: PETSc options of the contact solve start with 'ksp_' or 'pc_'")
+        problem = scene_option_problem(name)
+        if problem:
+            raise SceneError(key, problem)
         if isinstance(value, bool):
             text = "" if value else None
         elif isinstance(value, (int, float, str)):

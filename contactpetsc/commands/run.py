@@ -141,15 +141,10 @@ def _solved(scene, comm, say, plan):
 
 
 def _check_command_line_options(petsc_args, plan):
-    """Before the solve: a ``--flag`` is not ours nor PETSc's; ``-cs_`` options need a KSP to read them."""
+    """Before the solve: the command line's PETSc options (:func:`~contactpetsc.option_rules.command_line_problem`)."""
     from ..errors import UsageError
+    from ..option_rules import command_line_problem
 
-    flags = [arg for arg in petsc_args if arg.startswith("--")]
-    if flags:
-        raise UsageError(f"unknown option {flags[0]} (see contactpetsc run --help; PETSc options start with one "
-                         f"dash)")
-    contact = [arg for arg in petsc_args if arg.startswith("-cs_")]
-    if contact and plan.method != "active-set":
-        raise UsageError(f"{contact[0]}: the -cs_ options configure the contact KSP of the active-set method, and "
-                         f"this scene is solved by '{plan.method}', which has none (set solver.method = "
-                         f"'active-set' to use them)")
+    problem = command_line_problem(petsc_args, plan.method)
+    if problem:
+        raise UsageError(problem)

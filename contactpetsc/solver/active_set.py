@@ -20,11 +20,11 @@ from petsc4py import PETSc
 from ..errors import ConvergenceError, SceneError, UsageError
 from ..influence.fourier import FourierInverse
 from ..influence.petsc import ContactSystem, FourierPreconditioner, assemble_system, system_sizes
+from ..option_rules import unread_problem
 from .base import Method
 from .gap_scale import gap_scale, tolerance
 from .petsc_options import PREFIX, ScopedOptions, unused_options
 from .records import IterationRecord, MethodOutcome
-
 
 # tighter KSP solves of the settled set, at most, until its largest gap is within rtol (see _refine)
 REFINEMENTS = 3
@@ -125,19 +125,15 @@ class ActiveSetSolver(Method):
 
     def _check_options_used(self):
         """Raise if PETSc ignored a contact-KSP option of the scene or of the command line (after the first solve,
-        when the KSP has read all of them, ``-ksp_view`` included)."""
+        when the KSP has read all of them, ``-ksp_view`` included; the rule: ``option_rules.unread_problem``)."""
         left = unused_options() or []
         names = sorted(name[len(PREFIX):] for name in left if name.startswith(PREFIX))
         # every rank read the same options, but agree anyway before raising
-        names = self.comm.bcast(names, root=0)
-        scene_names = [name for name in names if name in self.settings.petsc_options]
-        if scene_names:
-            raise SceneError(f"solver.petsc_options.{scene_names[0]}",
-                             "unknown solver option: PETSc did not use it for the contact KSP "
-                             "(check the name against the KSP/PC manual pages)")
-        if names:
-            raise UsageError(f"unknown PETSc option -{PREFIX}{names[0]}: PETSc did not use it for the contact KSP "
-                             f"(check the name against the KSP/PC manual pages)")
+        problem = unread_problem(self.comm.bcast(names, root=0), self.settings.petsc_options)
+        if problem is None:
+            return
+        field, message = problem
+        raise SceneError(field, message) if field else UsageError(message)
 
     def _create_vectors(self):
         sizes = system_sizes(self.operator)

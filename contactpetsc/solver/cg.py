@@ -38,14 +38,15 @@ from ..errors import ConvergenceError
 from ..grid import Grid, RowLayout
 from ..influence.fft import FFTInfluence
 from ..influence.fourier import FourierInverse
+from ..plan import NESTED_COARSE_RTOL, NESTED_COARSEST
 from .base import Method
 from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .records import IterationRecord, MethodOutcome
 
-# nested iteration: the coarsest grid solved from a uniform pressure, and
-# the tolerance of the coarse solves
-COARSEST = 64
-COARSE_RTOL = 1e-6
+# nested iteration: the coarsest grid solved from a uniform pressure, and the tolerance of the coarse solves
+# (the plan's settings)
+COARSEST = NESTED_COARSEST
+COARSE_RTOL = NESTED_COARSE_RTOL
 
 
 @dataclass

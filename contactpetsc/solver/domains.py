@@ -25,7 +25,7 @@ from ..geometry import gap_on_block, gap_on_layout
 from ..grid import Grid, RowLayout
 from ..influence import make_operator
 from ..memory import fallback_fits
-from ..plan import TRIM_COARSE, TRIM_SAFETY, make_plan, trim_box
+from ..plan import TRIM_SAFETY, trim_box
 from ..summary import FallbackDetails, SymmetryDetails, TrimDetails
 from ..symmetry import Reduction
 from .checks import edge_contact
@@ -270,21 +270,16 @@ class TrimmedPart:
         self.part_scene = dataclasses.replace(scene, grid=self.part_grid, solver=solver)
 
     @classmethod
-    def open(cls, scene, plan, comm, solve_normal):
-        """The part, or None when it is not worth it. Collective (one coarse solve).
+    def open(cls, scene, plan, comm, coarse):
+        """The part, or None when it is not worth it. Collective.
 
-        ``solve_normal(scene, plan, comm)`` solves the coarse scene that
-        bounds the approach.
+        ``coarse``: the solved result of ``plan.trim_coarse_scene(scene)``
+        (the pipeline solves it), whose approach bounds the part's.
         """
-        grid, settings = scene.grid, scene.solver
-        coarse_grid = Grid(TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
-        coarse_solver = dataclasses.replace(settings, trim="none", symmetry="none", on_edge_contact="warn",
-                                            operator="fft", method="auto", rtol=max(settings.rtol, 1e-8))
-        coarse_scene = dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver)
-        coarse = solve_normal(coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm)
+        grid = scene.grid
         lift = 0.0
         if not plan.kernel.is_even:
-            cerruti = make_operator("fft", coarse_grid, comm, plan.kernel.cerruti_part()).apply(coarse.unknown)
+            cerruti = make_operator("fft", coarse.grid, comm, plan.kernel.cerruti_part()).apply(coarse.unknown)
             lift = max(0.0, comm.allreduce(-float(np.min(cerruti, initial=0.0)), op=MPI.MAX))
         bound = TRIM_SAFETY * (coarse.approach + lift)
         # each rank its own rows; the rows and columns where contact is possible, reduced
@@ -296,8 +291,9 @@ class TrimmedPart:
         box = trim_box(rows.astype(bool), columns.astype(bool))
         return None if box is None else cls(scene, plan, comm, box, float(bound))
 
-    def solve(self, monitor=None):
-        part_plan = make_plan(self.part_scene, self.comm, self.plan.kernel, trim=False)
+    def solve(self, part_plan, monitor=None):
+        """The part solved as ``part_plan`` (the pipeline's plan of ``part_scene``) says, embedded in the whole
+        blanket; None when the answer is not the whole blanket's (see the class doc). Collective."""
         part_domain = domain_for(self.part_scene, part_plan, self.comm)
         part = part_domain.solve(monitor)
         touching = edge_contact(part_domain.layout, part.contact, self.part_scene.geometry, self.comm)

@@ -40,8 +40,9 @@ from mpi4py import MPI
 from ..errors import ConvergenceError
 from ..influence import make_operator
 from ..influence.fourier import FourierInverse
+from ..plan import NESTED_COARSE_RTOL
 from .base import Method
-from .cg import COARSE_RTOL, ConstrainedCG, nested_start
+from .cg import ConstrainedCG, nested_start
 from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 from .records import IterationRecord, MethodOutcome
 
@@ -136,7 +137,7 @@ class CerrutiFixedPoint(Method):
 
     def _solve_coarse(self, coarse_grid, coarse_gap):
         coarse_operator = make_operator("fft", coarse_grid, self.comm, self.operator.kernel, split=True)
-        loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, COARSE_RTOL))
+        loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, NESTED_COARSE_RTOL))
         coarse = CerrutiFixedPoint(coarse_operator, coarse_gap, self.normal_force, loose, self.preconditioner)
         outcome = coarse.solve()
         self.coarse_iterations = coarse.coarse_iterations + [outcome.counters["inner_iterations"]]

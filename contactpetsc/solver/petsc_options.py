@@ -2,10 +2,9 @@
 import ctypes
 
 import numpy as np
-
 from petsc4py import PETSc
 
-PREFIX = "cs_"
+from ..option_rules import PREFIX
 
 
 class ScopedOptions:

@@ -19,7 +19,7 @@ from mpi4py import MPI
 from ..grid import RowLayout
 from ..influence import ContactKernel
 from ..memory import check_fits, estimate
-from ..plan import make_plan
+from ..plan import make_plan, trim_coarse_scene
 from ..plausibility import input_warnings, result_warnings
 from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
 from ..scene import Analysis
@@ -111,10 +111,7 @@ def solve_normal(scene, plan, comm, monitor=None, cache=None):
     operators already built for the same blanket and kernel.
     """
     started = time.perf_counter()
-    surface = None
-    if plan.trim:
-        part = TrimmedPart.open(scene, plan, comm, solve_normal)
-        surface = part.solve(monitor) if part is not None else None
+    surface = _solve_trimmed(scene, plan, comm, monitor) if plan.trim else None
     if surface is None:
         surface = domain_for(scene, plan, comm, cache).solve(monitor)
     timings = surface.timings
@@ -123,6 +120,17 @@ def solve_normal(scene, plan, comm, monitor=None, cache=None):
     result = assemble_result(scene, plan, comm, surface)
     check_final_state(result, scene.solver, verify(scene, plan, comm, result.layout, surface, surface.displacement))
     return result
+
+
+def _solve_trimmed(scene, plan, comm, monitor):
+    """Trimming: the coarse solve that bounds the approach, the part and its plan, the part solved and
+    embedded; None when trimming does not apply or its answer is not the whole blanket's. Collective."""
+    coarse_scene = trim_coarse_scene(scene)
+    coarse = solve_normal(coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm)
+    part = TrimmedPart.open(scene, plan, comm, coarse)
+    if part is None:
+        return None
+    return part.solve(make_plan(part.part_scene, comm, plan.kernel, trim=False), monitor)
 
 
 def assemble_result(scene, plan, comm, surface):

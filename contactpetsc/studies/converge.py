@@ -13,7 +13,7 @@ import dataclasses
 import time
 
 from ..convergence import FORMAL_ORDER, quantities, study
-from ..errors import BlanketTooSmallError, ConvergenceError, SceneError, UnderResolvedError
+from ..errors import SceneError
 from ..geometry import HeightMapGap
 from ..memory import check_fits
 from ..plan import make_plan

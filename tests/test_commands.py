@@ -58,3 +58,19 @@ def test_stress_writes_its_table(tmp_path):
     text = table.read_text()
     assert "silent wrong answers: 0" in text and "| routes |" in text
     assert "fft/cg vs dense/active-set" in text and "exact: Hertz (elliptic)" in text
+
+
+def test_compare_takes_a_profile_entry_on_the_profile_scale():
+    """An entry where a profile falls to zero (the end measure of a trial near the critical slope, K near the
+    contact's edge) matches within rtol of the profile's largest entry, and only that: fig10's trial 8 differed
+    by 1.3e-10 of itself, 1.5e-14 of the first trial's measure, between the stacks."""
+    from contactpetsc.studies.compare import matches, scales
+
+    leaves = {"critical_slope.trials[0].end_measure": 3304.38, "critical_slope.trials[8].end_measure": 0.37992448853,
+              "critical_slope.trials[8].slope": 0.003, "patch_size[0]": 0.05}
+    scale = scales(leaves)["critical_slope.trials[8].end_measure"]
+    assert scale == 3304.38
+    key = "critical_slope.trials[8].end_measure"
+    assert matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key, scale)
+    assert not matches(0.3799244885326063, 0.38, 1e-10, 1e-12, key, scale)  # 7.6e-5: beyond 3.3e-7
+    assert not matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key)  # on its own size it fails

@@ -29,11 +29,12 @@ are compared for what they are:
   say how far an iteration went, not what it found: their differences are
   listed, not counted.  The checks' verdicts (``checks.*.passed``) are
   compared like every other leaf;
-* an entry of a profile along a line (:data:`PROFILES`: the stress
-  intensity factor at every x-row) matches within ``--rtol`` of the
-  profile's largest magnitude: an entry near the contact's edge, where the
-  profile falls to zero, is known to the solve's tolerance times that scale,
-  not to its own size;
+* an entry of a profile (:data:`PROFILES`: the stress intensity factor at
+  every x-row, the critical-slope search's end measure at every trial)
+  matches within ``--rtol`` of the profile's largest magnitude: an entry
+  where the profile falls to zero (near the contact's edge, near the
+  critical slope) is known to the solve's tolerance times that scale, not
+  to its own size;
 * a position (:data:`POSITIONS`, mm: a centre, a location, a shift)
   matches within ``--rtol`` times the patch size, the length on which the
   grid locates anything (a symmetric scene's centre is 0 but for round-off).
@@ -53,7 +54,8 @@ DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applic
 # relative errors against an exact solution: compared in absolute terms (module doc)
 RELATIVE_ERRORS = re.compile(r"(^|\.)error_\w+(\[\d+\])*$")
 # profiles along a line and positions: compared on their own scale (module doc)
-PROFILES = re.compile(r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$")
+PROFILES = re.compile(r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$"
+                      r"|^critical_slope\.trials\[\d+\]\.end_measure$")
 POSITIONS = re.compile(r"(centre|location|shift)\[\d+\]$|range_location\.[yz]$")
 
 
@@ -104,10 +106,16 @@ def scales(leaves):
         if POSITIONS.search(key) and patch > 0:
             found[key] = patch
         elif PROFILES.search(key):
-            base = key[:key.rindex("[")]
+            family = _family(key)
             found[key] = max(abs(item) for name, item in leaves.items()
-                             if name.startswith(base + "[") and isinstance(item, (int, float)))
+                             if _family(name) == family and isinstance(item, (int, float)))
     return found
+
+
+def _family(key):
+    """A leaf's name with its list indices blanked: the entries of one profile (``stress_intensity.upper[]``,
+    ``critical_slope.trials[].end_measure``) share it."""
+    return re.sub(r"\[\d+\]", "[]", key)
 
 
 def matches(old, new, rtol, floor, key="", scale=None):

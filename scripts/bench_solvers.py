@@ -218,7 +218,9 @@ def single_thread_env():
 def run_ours(n, method, ranks=1):
     command = [sys.executable, os.path.abspath(__file__), "--case", method, "--n", str(n)]
     if ranks > 1:
-        command = ["mpiexec", "-n", str(ranks)] + command
+        from contactpetsc.envcheck import mpi_launcher
+
+        command = [mpi_launcher(), "-n", str(ranks)] + command
     return run_subprocess(command, env=single_thread_env())
 
 

@@ -327,7 +327,6 @@ def fig11_tilted_0006(out):
 def fig12_conical(out):
     result = solve(config("fig12_conical_roller.toml"), comm=COMM)
     _roller_figure(result, out, "fig12_conical_roller", "Fig. 12: conical roller, R 5.08 -> 12.7 mm (log colour)")
-    grid = result.grid
     p = result.allgather("pressure")
     ends = [float(p[:, 0].max()), float(p[:, -1].max())]
     return numbers(result, end_max_pressures=ends)

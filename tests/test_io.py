@@ -144,7 +144,7 @@ def test_traction_vectors_round_trip(tmp_path):
     scene["materials"]["body1"] = {"rigid": True}
     scene["friction"] = {"coefficient": 0.5, "sliding_direction": 30.0, "compare_frictionless": False}
     result = solve(scene_from_text(to_toml(scene)), comm=MPI.COMM_SELF)
-    paths = write_result(result)
+    write_result(result)
     expected = result.fields["traction"].reshape(-1, 3)
     assert_allclose(expected[:, 1], np.tan(np.radians(30.0)) * expected[:, 0], rtol=1e-12, atol=1e-12)
     for name in ("contact.xdmf", "contact.vtu"):

@@ -1,7 +1,6 @@
 """The exact Hertz solution, checked by independent numerical integration."""
 import math
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import quad

@@ -185,7 +185,6 @@ class ConstrainedCG(Method):
         iteration then mostly adjusts the contact boundary, so its count
         hardly grows with the grid.
         """
-        grid = self.operator.grid
         fine = None
         if self.nested:
             try:

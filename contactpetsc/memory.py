@@ -23,6 +23,7 @@ where ``scripts/bench_memory.py`` compares this estimate with the measured peak 
 ``configs/`` and the benchmark sizes.  :func:`check_fits` refuses only what cannot fit: the estimate of
 the ranks of a node against that node's available memory (``MemAvailable``).
 """
+import dataclasses
 from dataclasses import dataclass, field
 
 from .errors import SceneError
@@ -74,8 +75,6 @@ def method_bytes(grid, plan, ranks, method=None, settings=None):
 
 def estimate(scene, plan, ranks):
     """The :class:`MemoryEstimate` of a rank for a solve of ``scene`` as ``plan`` says on ``ranks`` ranks."""
-    import dataclasses
-
     grid, settings = scene.grid, scene.solver
     patches = grid.size / ranks
     fields = FIELD_BYTES_A_PATCH * patches

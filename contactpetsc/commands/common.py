@@ -87,3 +87,17 @@ def stopped(comm):
                            "run are moved into the output folder when all are complete)",
                            label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
                            seconds=INTERRUPT_AGREEMENT_SECONDS)
+
+
+def report(line):
+    """A line of a one-process command, printed at once (a long study shows its progress)."""
+    print(line, flush=True)
+
+
+def one_process(comm, command, why):
+    """A UsageError on every rank when ``command`` is started on more than one rank (``why`` it runs on
+    one)."""
+    from ..errors import UsageError
+
+    if comm.Get_size() > 1:
+        raise UsageError(f"contactpetsc {command} {why}: run it without mpiexec")

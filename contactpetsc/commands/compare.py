@@ -3,6 +3,7 @@ saved ones (:mod:`contactpetsc.studies.compare`; ``.ci/run`` compares the two st
 import json
 
 from ..errors import UsageError
+from .common import one_process, report
 
 NAME = "compare"
 HELP = "solve configs/*.toml on this process and save or compare their summaries"
@@ -21,13 +22,8 @@ def add_arguments(parser):
 def run(args, comm):
     from ..studies.compare import compare, solve_configs
 
-    if comm.Get_size() > 1:
-        raise UsageError("contactpetsc compare solves on one process (the numbers must not depend on the rank "
-                         "count; tests/mpi checks that): run it without mpiexec")
-
-    def report(line):
-        print(line, flush=True)
-
+    one_process(comm, "compare", "solves on one process (the numbers must not depend on the rank count; "
+                                 "tests/mpi checks that)")
     saved = None
     if args.against:
         try:

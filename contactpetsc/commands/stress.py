@@ -1,6 +1,6 @@
 """``contactpetsc stress``: the numerical-stability suite (:mod:`contactpetsc.studies.stress`), each case
 against an exact solution or a solve on another route; exit 1 if any case fails."""
-from ..errors import UsageError
+from .common import one_process, report
 
 NAME = "stress"
 HELP = "run the numerical-stability suite (each case against an exact solution or another route)"
@@ -14,13 +14,7 @@ def add_arguments(parser):
 def run(args, comm):
     from ..studies import stress
 
-    if comm.Get_size() > 1:
-        raise UsageError("contactpetsc stress runs on one process (its two-rank cases start mpiexec "
-                         "themselves): run it without mpiexec")
-
-    def report(line):
-        print(line, flush=True)
-
+    one_process(comm, "stress", "runs on one process (its two-rank cases start mpiexec themselves)")
     rows = stress.run_all(args.reduced, report=report)
     conditions = stress.condition_numbers((8, 16, 32) if args.reduced else (8, 16, 32, 48, 64))
     for row in conditions:

@@ -298,6 +298,8 @@ class ActiveSetSolver(Method):
             negative = pressure is None or self._global_sum(int(np.count_nonzero(pressure[active] <= 0.0))) > 0
             if negative:
                 kept.copy(self.x)
+            kept.destroy()
+            if negative:
                 break
             displacement, _, _, worst = self._measure(pressure, approach, active)
             outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach

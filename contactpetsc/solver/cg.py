@@ -43,10 +43,6 @@ from .base import Method
 from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .records import IterationRecord, MethodOutcome
 
-# nested iteration: the coarsest grid solved from a uniform pressure, and the tolerance of the coarse solves
-# (the plan's settings)
-COARSEST = NESTED_COARSEST
-COARSE_RTOL = NESTED_COARSE_RTOL
 
 
 @dataclass
@@ -68,11 +64,11 @@ def nested_start(layout, comm, gap, solve_coarse):
     The coarse problem has the 2 x 2 averages of the gap ``gap`` (local flat
     rows of ``layout``); ``solve_coarse(coarse_grid, coarse_gap)`` returns
     its local pressure.  Each coarse patch's pressure goes on its four
-    children (the same load).  Applies from ``2 * COARSEST`` patches a side
+    children (the same load).  Applies from ``2 * NESTED_COARSEST`` patches a side
     with even counts.  Collective.
     """
     grid = layout.grid
-    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * COARSEST):
+    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * NESTED_COARSEST):
         return None
     coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
     coarse_layout = RowLayout.for_comm(coarse_grid, comm)
@@ -181,7 +177,7 @@ class ConstrainedCG(Method):
         """Uniform, or (nested iteration) the solution on the grid with half the patches, prolonged.
 
         The coarse problem is solved to a loose tolerance, itself starting
-        from a coarser one, down to ``COARSEST`` patches a side.  The fine
+        from a coarser one, down to ``NESTED_COARSEST`` (the plan's) patches a side.  The fine
         iteration then mostly adjusts the contact boundary, so its count
         hardly grows with the grid.
         """
@@ -202,7 +198,7 @@ class ConstrainedCG(Method):
 
     def _solve_coarse(self, coarse_grid, coarse_gap):
         coarse_operator = FFTInfluence(coarse_grid, self.comm, self.operator.kernel)
-        loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, COARSE_RTOL))
+        loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, NESTED_COARSE_RTOL))
         coarse = ConstrainedCG(coarse_operator, coarse_gap, self.normal_force, loose, self.preconditioner)
         outcome = coarse.solve()
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]

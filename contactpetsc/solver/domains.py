@@ -65,17 +65,19 @@ class OperatorCache:
 
     The critical-slope search solves one roller at many slopes: the gap
     changes, the operator (for singular edge elements an ``nx ny^2`` table)
-    does not.  Keys name everything an operator depends on.
+    does not.  Keys name everything an operator depends on.  ``built``
+    counts the solves' operators; the post-solve checks' (``verify``) are
+    held too, with ``counted=False``.
     """
 
     def __init__(self):
         self._operators = {}
         self.built = 0
 
-    def get(self, key, build):
+    def get(self, key, build, counted=True):
         if key not in self._operators:
             self._operators[key] = build()
-            self.built += 1
+            self.built += counted
         return self._operators[key]
 
 

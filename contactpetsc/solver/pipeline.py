@@ -118,7 +118,8 @@ def solve_normal(scene, plan, comm, monitor=None, cache=None):
     timings["total"] = time.perf_counter() - started
     timings["setup"] = timings["total"] - timings["solve"]
     result = assemble_result(scene, plan, comm, surface)
-    check_final_state(result, scene.solver, verify(scene, plan, comm, result.layout, surface, surface.displacement))
+    checked = verify(scene, plan, comm, result.layout, surface, surface.displacement, cache)
+    check_final_state(result, scene.solver, checked)
     return result
 
 

@@ -61,19 +61,28 @@ def route(scene, plan):
     return "fft" if plan.operator == "dense" else "sampled"
 
 
-def recomputed_displacement(scene, plan, comm, layout, unknown):
+def recomputed_displacement(scene, plan, comm, layout, unknown, cache=None):
     """``K unknown`` on the local rows of the whole blanket on the check's route (None for the sampled
-    routes), and the route. Collective."""
+    routes), and the route.  ``cache`` (``domains.OperatorCache``) lends a check operator built for an
+    earlier solve of the same blanket and kernel (the critical-slope trials). Collective."""
     kind = route(scene, plan)
     if kind == "direct":
         return direct_product(scene.grid, comm, layout, plan.kernel, unknown), kind
-    if kind == "fft":
-        return make_operator("fft", scene.grid, comm, plan.kernel).apply(unknown), kind
-    if kind == "table":
+    if kind not in ("fft", "table"):
+        return None, kind
+
+    def build():
+        if kind == "fft":
+            return make_operator("fft", scene.grid, comm, plan.kernel)
         from ..influence.singular import SingularFFTInfluence
 
-        return SingularFFTInfluence(scene.grid, comm, plan.kernel, _edge_weight(scene)).apply(unknown), kind
-    return None, kind
+        return SingularFFTInfluence(scene.grid, comm, plan.kernel, _edge_weight(scene))
+
+    kernel = plan.kernel
+    key = ("check", kind, scene.grid, getattr(scene.geometry, "half_length", None), kernel.k1, kernel.k2,
+           kernel.direction)
+    operator = build() if cache is None else cache.get(key, build, counted=False)
+    return operator.apply(unknown), kind
 
 
 def _edge_weight(scene):
@@ -202,15 +211,13 @@ class Verification:
     floor: float
 
 
-def verify(scene, plan, comm, layout, surface, displacement):
+def verify(scene, plan, comm, layout, surface, displacement, cache=None):
     """The :class:`Verification` of a solved ``surface`` (whole-blanket local rows) whose method gave
-    ``displacement``. Collective."""
-    checked, kind = recomputed_displacement(scene, plan, comm, layout, surface.unknown)
+    ``displacement``; ``cache`` as for :func:`recomputed_displacement`. Collective."""
+    checked, kind = recomputed_displacement(scene, plan, comm, layout, surface.unknown, cache)
     measured = displacement if checked is None else checked
     scale = gap_scale(comm, measured)
     approach = surface.approach_less_offset
-    if approach is None:
-        approach = surface.approach - surface.gap_offset
     contact = np.asarray(surface.contact, dtype=bool)
     gap = surface.initial_gap - surface.gap_offset  # exact where the offset dominates (Sterbenz)
     magnitude = _largest_on(comm, gap, contact)

@@ -96,11 +96,6 @@ def scene(n=16, ny=None, size_x=10.16, size_y=None, radius_x=50.8, radius_y=101.
                        body2=RIGID if rigid2 else body, friction=friction, title="stress", solver=solver))
 
 
-def with_route(case_scene, route):
-    """``case_scene`` solved on ``route``."""
-    return dataclasses.replace(case_scene, solver=dataclasses.replace(case_scene.solver, **route.settings()))
-
-
 def residual_checks(result):
     normal, residuals = result.summary.normal, result.summary.residuals
     problems = []

@@ -4,6 +4,7 @@ PETSc, petsc4py and mpi4py are not listed in ``install_requires``: they must
 be built against the system MPI (see README, "Installation"), which a plain
 ``pip install`` would not do.  ``scripts/with-env`` builds them.
 """
+
 from setuptools import find_packages, setup
 
 
@@ -18,7 +19,7 @@ setup(
     name="contactpetsc",
     version=read_version(),
     description="Non-Hertzian elastic contact with PETSc: influence matrices, "
-                "FFT operators, active-set solver, MPI, XDMF/VTK output",
+    "FFT operators, active-set solver, MPI, XDMF/VTK output",
     long_description=open("README.md").read(),
     long_description_content_type="text/markdown",
     python_requires=">=3.10",

@@ -10,13 +10,20 @@ Units: lengths in mm, forces in N, stresses in MPa (N/mm^2).
 PETSc is imported on first use, so that the command line can initialise it
 with its options first.
 """
+
 # first, before numpy loads its BLAS: one BLAS thread per rank under mpirun (see threads.py)
 from . import threads  # noqa: F401  isort: skip
+
 # large arrays are returned to the system when freed (see allocator.py)
 from . import allocator  # noqa: F401  isort: skip
 from ._version import __version__
-from .errors import (BlanketTooSmallError, ContactPetscError, ConvergenceError,
-                     EnvironmentCheckError, SceneError)
+from .errors import (
+    BlanketTooSmallError,
+    ContactPetscError,
+    ConvergenceError,
+    EnvironmentCheckError,
+    SceneError,
+)
 from .scene import load_scene, scene_from_dict, scene_from_text
 
 
@@ -38,6 +45,16 @@ def write_result(result, settings=None, progress=None):
     return _write(result, settings, progress)
 
 
-__all__ = ["__version__", "load_scene", "scene_from_text", "scene_from_dict", "solve", "write_result",
-           "ContactPetscError", "SceneError", "ConvergenceError", "BlanketTooSmallError",
-           "EnvironmentCheckError"]
+__all__ = [
+    "__version__",
+    "load_scene",
+    "scene_from_text",
+    "scene_from_dict",
+    "solve",
+    "write_result",
+    "ContactPetscError",
+    "SceneError",
+    "ConvergenceError",
+    "BlanketTooSmallError",
+    "EnvironmentCheckError",
+]

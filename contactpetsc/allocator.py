@@ -22,6 +22,7 @@ rank: a padded FFT pair 0.40 s with 336 000 page faults a subsurface layer,
 layer 3.0 s -> 2.05 s.  So the trim threshold is fixed too (unless the user
 set ``MALLOC_TRIM_THRESHOLD_``): at most that much free heap stays resident.
 """
+
 import ctypes
 import ctypes.util
 import os
@@ -33,23 +34,28 @@ _M_MMAP_THRESHOLD = -3
 
 
 def fix_mmap_threshold(environ=os.environ):
-    """Fix glibc's mmap threshold at :data:`MMAP_THRESHOLD` and its trim threshold at :data:`TRIM_THRESHOLD`
-    (each unless the user set it); what was decided (for ``contactpetsc info``)."""
+    """Fix glibc's mmap threshold at :data:`MMAP_THRESHOLD` and its trim threshold at
+    :data:`TRIM_THRESHOLD` (each unless the user set it); what was decided (for
+    ``contactpetsc info``)."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return "the C library has no mallopt: its default"
     decisions = []
-    for name, option, value in (("mmap", _M_MMAP_THRESHOLD, MMAP_THRESHOLD),
-                                ("trim", _M_TRIM_THRESHOLD, TRIM_THRESHOLD)):
+    for name, option, value in (
+        ("mmap", _M_MMAP_THRESHOLD, MMAP_THRESHOLD),
+        ("trim", _M_TRIM_THRESHOLD, TRIM_THRESHOLD),
+    ):
         variable = f"MALLOC_{name.upper()}_THRESHOLD_"
         if variable in environ:
             decisions.append(f"{name} threshold set by the user: {variable}={environ[variable]}")
         elif mallopt(option, value) != 1:
             decisions.append(f"{name} threshold: mallopt refused, the C library's default")
         else:
-            decisions.append(f"{name} threshold fixed at {value >> 20} MiB (contactpetsc's default)")
+            decisions.append(
+                f"{name} threshold fixed at {value >> 20} MiB (contactpetsc's default)"
+            )
     return "; ".join(decisions)
 
 

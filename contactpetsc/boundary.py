@@ -20,6 +20,7 @@ and those of the axis-aligned ellipse fitted to all of them by least squares
 On the paper's 20 x 20 Hertz blanket the ellipse fit is within 0.3 % of
 the exact semi-axes; the half-extents are within 2.3 %.
 """
+
 import math
 
 import numpy as np
@@ -29,7 +30,7 @@ def _runs(mask):
     """``(start, stop)`` of each maximal run of True in a 1-D mask."""
     padded = np.concatenate([[False], mask, [False]])
     changes = np.flatnonzero(padded[1:] != padded[:-1])
-    return list(zip(changes[::2], changes[1::2]))
+    return list(zip(changes[::2], changes[1::2], strict=True))
 
 
 def _end_root(coords, values, outer, inner, beyond, centre):
@@ -81,40 +82,57 @@ def fit_ellipse(points):
     if not (a > 0 and b > 0):
         return None
     centre_x, centre_y = -c / (2 * a), -d / (2 * b)
-    scale = 1.0 + a * centre_x ** 2 + b * centre_y ** 2
+    scale = 1.0 + a * centre_x**2 + b * centre_y**2
     semi_x, semi_y = math.sqrt(scale / a), math.sqrt(scale / b)
     radial = np.sqrt(((x - centre_x) / semi_x) ** 2 + ((y - centre_y) / semi_y) ** 2)
-    return {"centre": [centre_x + shift[0], centre_y + shift[1]], "semi_axis_x": semi_x,
-            "semi_axis_y": semi_y, "rms_residual": float(np.sqrt(np.mean((radial - 1.0) ** 2)))}
+    return {
+        "centre": [centre_x + shift[0], centre_y + shift[1]],
+        "semi_axis_x": semi_x,
+        "semi_axis_y": semi_y,
+        "rms_residual": float(np.sqrt(np.mean((radial - 1.0) ** 2))),
+    }
 
 
 def points_along_x(grid, columns, column_start=0):
-    """Boundary points of the lines along x through the columns ``column_start ..``: array ``(k, 2)``.
+    """Boundary points of the lines along x through the columns ``column_start ..``: array
+    ``(k, 2)``.
 
     ``columns`` is the pressure on every x of those y-columns, shape
     ``(nx, count)`` (a column slab: each rank fits its own lines).
     """
-    points = [(x0, grid.y[column_start + j]) for j in range(columns.shape[1])
-              for x0 in line_boundary(grid.x, grid.x_edges, columns[:, j])]
+    points = [
+        (x0, grid.y[column_start + j])
+        for j in range(columns.shape[1])
+        for x0 in line_boundary(grid.x, grid.x_edges, columns[:, j])
+    ]
     return np.array(points, dtype=float).reshape(-1, 2)
 
 
 def points_along_y(grid, rows, row_start=0):
-    """Boundary points of the lines along y through the x-rows ``row_start ..``: array ``(k, 2)``."""
-    points = [(grid.x[row_start + i], y0) for i in range(rows.shape[0])
-              for y0 in line_boundary(grid.y, grid.y_edges, rows[i])]
+    """Boundary points of the lines along y through the x-rows ``row_start ..``: array
+    ``(k, 2)``."""
+    points = [
+        (grid.x[row_start + i], y0)
+        for i in range(rows.shape[0])
+        for y0 in line_boundary(grid.y, grid.y_edges, rows[i])
+    ]
     return np.array(points, dtype=float).reshape(-1, 2)
 
 
 def boundary_from_points(from_x, from_y, along_x=True, along_y=True):
-    """The semi-axes and ellipse of the boundary points of both line families (see :func:`contact_boundary`)."""
+    """The semi-axes and ellipse of the boundary points of both line families (see
+    :func:`contact_boundary`)."""
 
     def half_extent(values):
         return 0.5 * float(values.max() - values.min()) if values.size else None
 
     points = np.concatenate([from_x, from_y])
-    return {"points": points, "semi_axis_x": half_extent(from_x[:, 0]), "semi_axis_y": half_extent(from_y[:, 1]),
-            "ellipse": fit_ellipse(points) if (along_x and along_y) else None}
+    return {
+        "points": points,
+        "semi_axis_x": half_extent(from_x[:, 0]),
+        "semi_axis_y": half_extent(from_y[:, 1]),
+        "ellipse": fit_ellipse(points) if (along_x and along_y) else None,
+    }
 
 
 def contact_boundary(grid, pressure, along_x=True, along_y=True):

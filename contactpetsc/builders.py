@@ -1,4 +1,5 @@
-"""Scene builders for the standard cases, as the tables that :func:`~contactpetsc.scene.scene_from_dict` reads.
+"""Scene builders for the standard cases, as the tables that
+:func:`~contactpetsc.scene.scene_from_dict` reads.
 
 Tests, benchmarks and scripts build their scenes here instead of writing
 TOML strings: each function returns a fresh dict (change it freely), and
@@ -8,6 +9,7 @@ Units: mm, N, MPa.
     >>> from contactpetsc.builders import build, hertz
     >>> scene = build(hertz(n=64, solver={"operator": "fft"}))
 """
+
 import math
 
 import numpy as np
@@ -30,73 +32,195 @@ ROLLER_FORCE = 26700.0
 
 
 def build(data, **options):
-    """The :class:`~contactpetsc.scene.Scene` of a builder's dict (options go to ``scene_from_dict``)."""
+    """The :class:`~contactpetsc.scene.Scene` of a builder's dict (options go to
+    ``scene_from_dict``)."""
     return scene_from_dict(data, **options)
 
 
 def _scene(title, geometry, blanket, force, body1, body2, solver, friction, output, analysis=None):
-    data = {"title": title, "geometry": geometry,
-            "materials": {"body1": dict(body1), "body2": dict(body2)},
-            "load": {"normal_force": force}, "blanket": blanket}
-    for name, table in (("solver", solver), ("friction", friction), ("output", output), ("analysis", analysis)):
+    data = {
+        "title": title,
+        "geometry": geometry,
+        "materials": {"body1": dict(body1), "body2": dict(body2)},
+        "load": {"normal_force": force},
+        "blanket": blanket,
+    }
+    for name, table in (
+        ("solver", solver),
+        ("friction", friction),
+        ("output", output),
+        ("analysis", analysis),
+    ):
         if table:
             data[name] = dict(table)
     return data
 
 
-def hertz(n=20, ny=None, size=HERTZ_BLANKET, size_y=None, radius_x=HERTZ_RADII[0], radius_y=HERTZ_RADII[1],
-          force=HERTZ_FORCE, body1=STEEL, body2=STEEL, solver=None, friction=None, output=None, title=None):
-    """Two quadratic bodies, ``f = x^2/(2Rx) + y^2/(2Ry)``: by default the paper's Hertz case on ``n x n`` patches."""
+def hertz(
+    n=20,
+    ny=None,
+    size=HERTZ_BLANKET,
+    size_y=None,
+    radius_x=HERTZ_RADII[0],
+    radius_y=HERTZ_RADII[1],
+    force=HERTZ_FORCE,
+    body1=STEEL,
+    body2=STEEL,
+    solver=None,
+    friction=None,
+    output=None,
+    title=None,
+):
+    """Two quadratic bodies, ``f = x^2/(2Rx) + y^2/(2Ry)``: by default the paper's Hertz case on
+    ``n x n`` patches."""
     blanket = {"size_x": size, "size_y": size_y or size, "patches_x": n, "patches_y": ny or n}
     geometry = {"type": "quadratic", "radius_x": radius_x, "radius_y": radius_y}
-    return _scene(title or f"Hertz {n}", geometry, blanket, force, body1, body2, solver, friction, output)
+    return _scene(
+        title or f"Hertz {n}", geometry, blanket, force, body1, body2, solver, friction, output
+    )
 
 
-def roller(nx, ny, size_x=3.2, length=ROLLER_LENGTH, radius=ROLLER_RADIUS, edge_elements="constant",
-           spacing_y="uniform", slope=0.0, crown_radius=math.inf, force=ROLLER_FORCE, body2=STEEL, solver=None,
-           friction=None, output=None, analysis=None, title=None):
-    """A rigid finite roller (axis along y, sharp ends at ``y = +-length/2``) on an elastic half-space."""
-    blanket = {"size_x": size_x, "size_y": length, "patches_x": nx, "patches_y": ny, "spacing_y": spacing_y,
-               "edge_elements": edge_elements}
-    geometry = {"type": "cylinder", "radius": radius, "length": length, "slope": slope,
-                "crown_radius": crown_radius}
-    return _scene(title or f"roller {nx} x {ny} {edge_elements} {spacing_y}", geometry, blanket, force, RIGID,
-                  body2, solver, friction, output, analysis)
+def roller(
+    nx,
+    ny,
+    size_x=3.2,
+    length=ROLLER_LENGTH,
+    radius=ROLLER_RADIUS,
+    edge_elements="constant",
+    spacing_y="uniform",
+    slope=0.0,
+    crown_radius=math.inf,
+    force=ROLLER_FORCE,
+    body2=STEEL,
+    solver=None,
+    friction=None,
+    output=None,
+    analysis=None,
+    title=None,
+):
+    """A rigid finite roller (axis along y, sharp ends at ``y = +-length/2``) on an elastic
+    half-space."""
+    blanket = {
+        "size_x": size_x,
+        "size_y": length,
+        "patches_x": nx,
+        "patches_y": ny,
+        "spacing_y": spacing_y,
+        "edge_elements": edge_elements,
+    }
+    geometry = {
+        "type": "cylinder",
+        "radius": radius,
+        "length": length,
+        "slope": slope,
+        "crown_radius": crown_radius,
+    }
+    return _scene(
+        title or f"roller {nx} x {ny} {edge_elements} {spacing_y}",
+        geometry,
+        blanket,
+        force,
+        RIGID,
+        body2,
+        solver,
+        friction,
+        output,
+        analysis,
+    )
 
 
-def flat_punch(nx, ny, length=40.0, width=2.0, force=1000.0, edge_elements="singular", body2=STEEL, solver=None,
-               output=None, title=None):
-    """A rigid flat rectangular punch ``length x width`` (its face is the blanket) on an elastic half-space."""
-    blanket = {"size_x": length, "size_y": width, "patches_x": nx, "patches_y": ny, "edge_elements": edge_elements}
-    return _scene(title or f"flat punch {nx} x {ny}", {"type": "flat_punch"}, blanket, force, RIGID, body2, solver,
-                  None, output)
+def flat_punch(
+    nx,
+    ny,
+    length=40.0,
+    width=2.0,
+    force=1000.0,
+    edge_elements="singular",
+    body2=STEEL,
+    solver=None,
+    output=None,
+    title=None,
+):
+    """A rigid flat rectangular punch ``length x width`` (its face is the blanket) on an elastic
+    half-space."""
+    blanket = {
+        "size_x": length,
+        "size_y": width,
+        "patches_x": nx,
+        "patches_y": ny,
+        "edge_elements": edge_elements,
+    }
+    return _scene(
+        title or f"flat punch {nx} x {ny}",
+        {"type": "flat_punch"},
+        blanket,
+        force,
+        RIGID,
+        body2,
+        solver,
+        None,
+        output,
+    )
 
 
 def rough_heights(nx, ny, rms, exponent=1.6, seed=3):
-    """A random self-affine height field of ``rms`` (mm) on ``nx x ny`` points: spectrum ``|k|^-exponent``."""
+    """A random self-affine height field of ``rms`` (mm) on ``nx x ny`` points: spectrum
+    ``|k|^-exponent``."""
     rng = np.random.default_rng(seed)
     k = np.hypot(*np.meshgrid(np.fft.fftfreq(nx), np.fft.fftfreq(ny), indexing="ij"))
-    spectrum = (rng.normal(size=k.shape) + 1j * rng.normal(size=k.shape)) * np.where(k > 0, k, np.inf) ** -exponent
+    spectrum = (rng.normal(size=k.shape) + 1j * rng.normal(size=k.shape)) * np.where(
+        k > 0, k, np.inf
+    ) ** -exponent
     heights = np.fft.ifft2(spectrum).real
     return heights * (rms / heights.std())
 
 
-def rough_surface(n, rms, ny=None, size=HERTZ_BLANKET, size_y=None, radius_x=HERTZ_RADII[0],
-                  radius_y=HERTZ_RADII[1], force=HERTZ_FORCE, seed=3, body1=STEEL, body2=STEEL, solver=None,
-                  friction=None, output=None, title=None):
+def rough_surface(
+    n,
+    rms,
+    ny=None,
+    size=HERTZ_BLANKET,
+    size_y=None,
+    radius_x=HERTZ_RADII[0],
+    radius_y=HERTZ_RADII[1],
+    force=HERTZ_FORCE,
+    seed=3,
+    body1=STEEL,
+    body2=STEEL,
+    solver=None,
+    friction=None,
+    output=None,
+    title=None,
+):
     """The Hertz bodies with a rough surface of ``rms`` (mm) added: a height map given inline."""
-    scene = hertz(n, ny, size, size_y, radius_x, radius_y, force, body1, body2, solver, friction, output,
-                  title or f"rough {n}")
+    scene = hertz(
+        n,
+        ny,
+        size,
+        size_y,
+        radius_x,
+        radius_y,
+        force,
+        body1,
+        body2,
+        solver,
+        friction,
+        output,
+        title or f"rough {n}",
+    )
     blanket = scene["blanket"]
     grid = Grid(blanket["patches_x"], blanket["patches_y"], blanket["size_x"], blanket["size_y"])
     smooth = QuadraticGap(radius_x, radius_y).gap(grid.x[:, None], grid.y[None, :])
-    scene["geometry"] = {"type": "height_map", "heights": smooth + rough_heights(grid.nx, grid.ny, rms, seed=seed)}
+    scene["geometry"] = {
+        "type": "height_map",
+        "heights": smooth + rough_heights(grid.nx, grid.ny, rms, seed=seed),
+    }
     return scene
 
 
 def to_toml(data, prefix=""):
-    """A scene table as TOML text (tables, strings, numbers, booleans, lists, infinities): what a scene
-    file of the builders' tables says."""
+    """A scene table as TOML text (tables, strings, numbers, booleans, lists, infinities): what a
+    scene file of the builders' tables says."""
     import math
 
     def value(item):

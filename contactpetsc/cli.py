@@ -1,4 +1,5 @@
-"""Command line: ``contactpetsc run SCENE``, ``converge``, ``sweep``, ``stress``, ``compare`` and ``info``.
+"""Command line: ``contactpetsc run SCENE``, ``converge``, ``sweep``, ``stress``, ``compare`` and
+``info``.
 
 Each command is a module of :mod:`contactpetsc.commands` (``NAME``, ``HELP``,
 ``add_arguments(parser)``, ``run(args, comm)``); this module builds the
@@ -8,6 +9,7 @@ command line does not know and that start with ``-`` are PETSc options
 with them before anything else imports it.  Errors become one message and
 an exit code; progress and the summary are printed on rank 0.
 """
+
 import argparse
 import signal
 import sys
@@ -22,16 +24,20 @@ from .errors import EnvironmentCheckError
 
 def _parser():
     parser = argparse.ArgumentParser(
-        prog="contactpetsc", allow_abbrev=False,
+        prog="contactpetsc",
+        allow_abbrev=False,
         description="Non-Hertzian elastic contact (units: mm, N, MPa).",
         epilog="Unrecognised options starting with '-' are passed to PETSc, "
-               "e.g. -cs_ksp_monitor or -cs_ksp_type fgmres.")
+        "e.g. -cs_ksp_monitor or -cs_ksp_type fgmres.",
+    )
     from ._version import __version__
 
     parser.add_argument("--version", action="version", version=f"contactpetsc {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
-        command.add_arguments(commands.add_parser(command.NAME, help=command.HELP, allow_abbrev=False))
+        command.add_arguments(
+            commands.add_parser(command.NAME, help=command.HELP, allow_abbrev=False)
+        )
     return parser
 
 
@@ -54,15 +60,18 @@ def main(argv=None):
 
         petsc4py.init([sys.argv[0]] + petsc_args)
         from mpi4py import MPI
-    except Exception as error:  # a broken stack (another numpy's ABI, a missing library): no MPI to agree over
-        sys.stderr.write(f"contactpetsc: the PETSc stack does not load in {sys.prefix}: "
-                         f"{type(error).__name__}: {error}; rebuild it with scripts/with-env "
-                         f"(README, 'Installation')\n")
+    # a broken stack (another numpy's ABI, a missing library): no MPI to agree over
+    except Exception as error:
+        sys.stderr.write(
+            f"contactpetsc: the PETSc stack does not load in {sys.prefix}: {type(error).__name__}: "
+            f"{error}; rebuild it with scripts/with-env (README, 'Installation')\n"
+        )
         return EnvironmentCheckError.exit_code
 
     from .errors import ContactPetscError, ContactWarning
 
-    # the summary's warnings are printed once, at the end: not also as Python warnings with a source path
+    # the summary's warnings are printed once, at the end: not also as Python warnings with a source
+    # path
     warnings.simplefilter("ignore", ContactWarning)
     comm = MPI.COMM_WORLD
     # Ctrl-C and a batch system's kill stop every rank (mpiexec forwards them) with a message

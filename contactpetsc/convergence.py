@@ -21,6 +21,7 @@ With four levels or more a least-squares fit over all of them is reported
 beside the triplet (:func:`least_squares`): contact series, whose edge
 crosses patches as the grid is refined, are often not monotone.
 """
+
 import math
 
 import numpy as np
@@ -31,7 +32,8 @@ SAFETY_FAR = 3.0
 
 
 def triplet(coarse, medium, fine, h_coarse, h_medium, h_fine, formal_order=FORMAL_ORDER):
-    """The observed order, extrapolated value and GCI of one triplet (a dict; ``None`` where undefined)."""
+    """The observed order, extrapolated value and GCI of one triplet (a dict; ``None`` where
+    undefined)."""
     e21, e32 = medium - fine, coarse - medium
     r21, r32 = h_medium / h_fine, h_coarse / h_medium
     scale = max(abs(fine), abs(medium), abs(coarse), 1e-300)
@@ -42,8 +44,10 @@ def triplet(coarse, medium, fine, h_coarse, h_medium, h_fine, formal_order=FORMA
         return entry
     if still_fine or still_coarse:
         between = "the two finer" if still_fine else "the two coarser"
-        entry["reason"] = (f"the values are equal on {between} levels and differ on the other pair (a quantity "
-                           f"that moves in steps, such as patches in contact): no order")
+        entry["reason"] = (
+            f"the values are equal on {between} levels and differ on the other pair (a quantity "
+            "that moves in steps, such as patches in contact): no order"
+        )
         return entry
     ratio = e32 / e21
     if ratio < 0:
@@ -54,37 +58,45 @@ def triplet(coarse, medium, fine, h_coarse, h_medium, h_fine, formal_order=FORMA
         return entry
     order = math.log(ratio) / math.log(r21)
     for _ in range(100):  # fixed point for unequal ratios (converges at once for equal ones)
-        q = math.log((r21 ** order - 1.0) / (r32 ** order - 1.0))
+        q = math.log((r21**order - 1.0) / (r32**order - 1.0))
         updated = abs(math.log(ratio) + q) / math.log(r21)
         if abs(updated - order) < 1e-12 * max(1.0, order):
             order = updated
             break
         order = updated
-    growth = r21 ** order
+    growth = r21**order
     extrapolated = (growth * fine - medium) / (growth - 1.0)
     safety = SAFETY_NEAR if abs(order - formal_order) <= 0.1 * formal_order else SAFETY_FAR
     gci = safety * abs((fine - medium) / fine) / (growth - 1.0) if fine != 0 else None
-    entry.update(observed_order=order, extrapolated=extrapolated, gci_fine=gci, safety_factor=safety,
-                 asymptotic=True, reason="monotone convergence")
+    entry.update(
+        observed_order=order,
+        extrapolated=extrapolated,
+        gci_fine=gci,
+        safety_factor=safety,
+        asymptotic=True,
+        reason="monotone convergence",
+    )
     return entry
 
 
-# the orders a free least-squares fit may take, and the band around the formal order where its estimate is
-# trusted (Eca & Hoekstra: 0.5 <= p < formal + 0.1)
+# the orders a free least-squares fit may take, and the band around the formal order where its
+# estimate is trusted (Eca & Hoekstra: 0.5 <= p < formal + 0.1)
 ORDER_RANGE = (0.05, 8.0)
 TRUSTED_LOWEST = 0.5
 
 
 def _fit(h, values, powers):
-    """Least squares of ``values = phi0 + sum_k a_k h^powers[k]``: ``(phi0, coefficients, fitted, squares)``."""
-    design = np.column_stack([np.ones_like(h)] + [h ** power for power in powers])
+    """Least squares of ``values = phi0 + sum_k a_k h^powers[k]``:
+    ``(phi0, coefficients, fitted, squares)``."""
+    design = np.column_stack([np.ones_like(h)] + [h**power for power in powers])
     coefficients, *_ = np.linalg.lstsq(design, values, rcond=None)
     fitted = design @ coefficients
     return coefficients[0], coefficients[1:], fitted, float(np.sum((values - fitted) ** 2))
 
 
 def _free_order_fit(h, values):
-    """The order ``p`` of ``phi0 + a h^p`` that fits best (a scan in log p, then a golden-section refinement)."""
+    """The order ``p`` of ``phi0 + a h^p`` that fits best (a scan in log p, then a golden-section
+    refinement)."""
     low, high = ORDER_RANGE
     orders = np.exp(np.linspace(math.log(low), math.log(high), 241))
     squares = [_fit(h, values, [p])[3] for p in orders]
@@ -101,7 +113,8 @@ def _free_order_fit(h, values):
 
 
 def least_squares(values, patch_sizes, formal_order=FORMAL_ORDER):
-    """The discretisation uncertainty of the finest value from a least-squares fit over all levels (a dict).
+    """The discretisation uncertainty of the finest value from a least-squares fit over all levels
+    (a dict).
 
     After Eca & Hoekstra, "A procedure for the estimation of the numerical
     uncertainty of CFD calculations based on grid refinement studies", J.
@@ -121,19 +134,7 @@ def least_squares(values, patch_sizes, formal_order=FORMAL_ORDER):
     h = h / h.min()  # the finest level's patch is 1: the coefficients are on the data's scale
     finest = int(np.argmin(h))
     order = _free_order_fit(h, values)
-    if TRUSTED_LOWEST <= order < formal_order + 0.1:
-        models = {f"phi0 + a h^p, p = {order:.3g}": ([order], len(values) - 3)}
-        safety, reason = SAFETY_NEAR, f"the fitted order {order:.3g} is near or below the formal {formal_order:g}"
-    elif order >= formal_order + 0.1:
-        models = {f"phi0 + a h^{formal_order:g}": ([formal_order], len(values) - 2)}
-        safety, reason = SAFETY_NEAR, (f"the fitted order {order:.3g} is above the formal {formal_order:g}: the "
-                                       f"formal order's fit, which estimates a larger error")
-    else:
-        models = {"phi0 + a h": ([1.0], len(values) - 2), f"phi0 + a h^{formal_order:g}": ([formal_order],
-                                                                                       len(values) - 2),
-                  "phi0 + a1 h + a2 h^2": ([1.0, 2.0], len(values) - 3)}
-        safety, reason = SAFETY_FAR, (f"the fitted order {order:.3g} is below {TRUSTED_LOWEST}: the fixed-order fit "
-                                      f"with the smallest standard deviation, safety factor {SAFETY_FAR:g}")
+    models, safety, reason = _candidate_models(order, formal_order, len(values))
     fits = {}
     for name, (powers, freedom) in models.items():
         phi0, _, fitted, squares = _fit(h, values, powers)
@@ -147,38 +148,108 @@ def least_squares(values, patch_sizes, formal_order=FORMAL_ORDER):
         uncertainty = safety * error + sigma + misfit
     else:
         uncertainty = 3.0 * sigma / spread * (error + sigma + misfit)
-    return {"method": "least squares over all levels (Eca & Hoekstra 2014, unweighted)", "model": name,
-            "fitted_order": order, "extrapolated": float(phi0), "standard_deviation": sigma,
-            "safety_factor": safety, "uncertainty": float(uncertainty),
-            "band": [float(values[finest] - uncertainty), float(values[finest] + uncertainty)], "reason": reason}
+    return {
+        "method": "least squares over all levels (Eca & Hoekstra 2014, unweighted)",
+        "model": name,
+        "fitted_order": order,
+        "extrapolated": float(phi0),
+        "standard_deviation": sigma,
+        "safety_factor": safety,
+        "uncertainty": float(uncertainty),
+        "band": [float(values[finest] - uncertainty), float(values[finest] + uncertainty)],
+        "reason": reason,
+    }
+
+
+def _candidate_models(order, formal_order, count):
+    """The error models to fit ``{name: (powers, degrees of freedom)}`` for a free-order fit of
+    order ``order`` over ``count`` levels, the safety factor and the reason."""
+    if TRUSTED_LOWEST <= order < formal_order + 0.1:
+        models = {f"phi0 + a h^p, p = {order:.3g}": ([order], count - 3)}
+        safety, reason = (
+            SAFETY_NEAR,
+            f"the fitted order {order:.3g} is near or below the formal {formal_order:g}",
+        )
+    elif order >= formal_order + 0.1:
+        models = {f"phi0 + a h^{formal_order:g}": ([formal_order], count - 2)}
+        safety, reason = (
+            SAFETY_NEAR,
+            (
+                f"the fitted order {order:.3g} is above the formal {formal_order:g}: the formal "
+                "order's fit, which estimates a larger error"
+            ),
+        )
+    else:
+        models = {
+            "phi0 + a h": ([1.0], count - 2),
+            f"phi0 + a h^{formal_order:g}": ([formal_order], count - 2),
+            "phi0 + a1 h + a2 h^2": ([1.0, 2.0], count - 3),
+        }
+        safety, reason = (
+            SAFETY_FAR,
+            (
+                f"the fitted order {order:.3g} is below {TRUSTED_LOWEST}: the fixed-order fit with "
+                f"the smallest standard deviation, safety factor {SAFETY_FAR:g}"
+            ),
+        )
+    return models, safety, reason
 
 
 def study(values, patch_sizes, formal_order=FORMAL_ORDER):
-    """Every triplet of a quantity's values (coarse to fine), the finest one's estimate and, from four levels,
-    the least-squares fit's uncertainty (a dict)."""
+    """Every triplet of a quantity's values (coarse to fine), the finest one's estimate and, from
+    four levels, the least-squares fit's uncertainty (a dict)."""
     triplets = []
     for k in range(len(values) - 2):
-        entry = triplet(values[k], values[k + 1], values[k + 2], patch_sizes[k], patch_sizes[k + 1],
-                        patch_sizes[k + 2], formal_order)
+        entry = triplet(
+            values[k],
+            values[k + 1],
+            values[k + 2],
+            patch_sizes[k],
+            patch_sizes[k + 1],
+            patch_sizes[k + 2],
+            formal_order,
+        )
         entry["levels"] = [k, k + 1, k + 2]
         triplets.append(entry)
-    final = triplets[-1] if triplets else {"observed_order": None, "extrapolated": None, "gci_fine": None,
-                                           "asymptotic": False, "reason": "fewer than three levels"}
+    final = (
+        triplets[-1]
+        if triplets
+        else {
+            "observed_order": None,
+            "extrapolated": None,
+            "gci_fine": None,
+            "asymptotic": False,
+            "reason": "fewer than three levels",
+        }
+    )
     fitted = least_squares(values, patch_sizes, formal_order)
     reason = final["reason"]
     if fitted is not None and not final["asymptotic"]:
-        reason += f"; the least-squares fit over all levels gives the uncertainty: +-{fitted['uncertainty']:.3g}"
-    return {"values": list(values), "patch_size": list(patch_sizes), "observed_order": final["observed_order"],
-            "extrapolated": final["extrapolated"], "gci_fine": final["gci_fine"], "asymptotic": final["asymptotic"],
-            "reason": reason, "triplets": triplets, "least_squares": fitted}
+        reason += (
+            "; the least-squares fit over all levels gives the uncertainty: "
+            f"+-{fitted['uncertainty']:.3g}"
+        )
+    return {
+        "values": list(values),
+        "patch_size": list(patch_sizes),
+        "observed_order": final["observed_order"],
+        "extrapolated": final["extrapolated"],
+        "gci_fine": final["gci_fine"],
+        "asymptotic": final["asymptotic"],
+        "reason": reason,
+        "triplets": triplets,
+        "least_squares": fitted,
+    }
 
 
 def quantities(summary):
     """The scalar results of a run's :class:`~contactpetsc.summary.Summary` that a study follows:
     ``name -> value`` (names as in summary.json)."""
     normal = summary.normal
-    found = {name: float(getattr(normal, name))
-             for name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y")}
+    found = {
+        name: float(getattr(normal, name))
+        for name in ("max_pressure", "approach", "contact_area", "semi_axis_x", "semi_axis_y")
+    }
     boundary = summary.contact_boundary
     if boundary is not None:
         for axis in ("semi_axis_x", "semi_axis_y"):
@@ -197,7 +268,7 @@ def quantities(summary):
     if friction is not None:
         for name in ("pressure_centre_shift", "max_pressure_shift"):
             if getattr(friction, name) is not None:
-                for axis, value in zip("xy", getattr(friction, name)):
+                for axis, value in zip("xy", getattr(friction, name), strict=True):
                     found[f"friction_{name}_{axis}"] = float(value)
     if summary.subsurface is not None:
         for name, entry in summary.subsurface.maxima.items():

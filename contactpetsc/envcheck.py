@@ -9,6 +9,7 @@ what a component not loaded yet, such as Debian's MPI h5py on one rank,
 would load) and the MPI libraries mapped into this process after importing
 all of them.
 """
+
 import glob
 import os
 import re
@@ -37,7 +38,11 @@ STACK_FILE = "contactpetsc-stack"
 
 
 def _core_mpi(paths):
-    return None if paths is None else [path for path in paths if not _MPI_BINDINGS.match(os.path.basename(path))]
+    return (
+        None
+        if paths is None
+        else [path for path in paths if not _MPI_BINDINGS.match(os.path.basename(path))]
+    )
 
 
 def loaded_libraries(pattern, maps="/proc/self/maps"):
@@ -62,8 +67,9 @@ def loaded_mpi_libraries(maps="/proc/self/maps"):
 
 
 def linked_mpi_libraries(path, run=subprocess.run):
-    """Real paths of the MPI core libraries that the dynamic loader resolves for the shared object ``path``
-    (``ldd``, all dependencies), None if that cannot be told (no ``ldd``, not a shared object)."""
+    """Real paths of the MPI core libraries that the dynamic loader resolves for the shared object
+    ``path`` (``ldd``, all dependencies), None if that cannot be told (no ``ldd``, not a shared
+    object)."""
     try:
         completed = run(["ldd", path], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.SubprocessError):
@@ -81,7 +87,8 @@ def linked_mpi_libraries(path, run=subprocess.run):
 
 
 def _extension(package, pattern):
-    """The first extension module of an installed package matching ``pattern`` (a glob below it), or None."""
+    """The first extension module of an installed package matching ``pattern`` (a glob below it), or
+    None."""
     import importlib.util
 
     try:
@@ -98,22 +105,28 @@ def _extension(package, pattern):
 
 
 def component_mpi(run=subprocess.run):
-    """``{component: MPI library}`` of the stack's compiled parts: the real path of the MPI core library
-    each links, ``none`` (serial h5py), ``through mpi4py`` (mpi4py-fft), or ``unknown``.
+    """``{component: MPI library}`` of the stack's compiled parts: the real path of the MPI core
+    library each links, ``none`` (serial h5py), ``through mpi4py`` (mpi4py-fft), or ``unknown``.
 
     Read from the extension modules' files without importing them: a process that loads two MPIs may
     crash in PETSc's initialisation before any check could speak.
     """
+
     def linked(path):
         libraries = linked_mpi_libraries(path, run) if path else None
         if libraries is None:
             return "unknown"
         return ", ".join(libraries) or "none"
 
-    report = {"mpi4py": linked(_extension("mpi4py", "MPI*.so")),
-              "petsc": linked(_extension("petsc4py", "lib/PETSc*.so") or _extension("petsc4py", "lib/*/PETSc*.so"))}
-    # Debian's h5py holds a serial and an MPI build and imports the MPI one under a multi-rank launch
-    # (its defs module declares all of HDF5: it links the HDF5 library, and that library the MPI)
+    report = {
+        "mpi4py": linked(_extension("mpi4py", "MPI*.so")),
+        "petsc": linked(
+            _extension("petsc4py", "lib/PETSc*.so") or _extension("petsc4py", "lib/*/PETSc*.so")
+        ),
+    }
+    # Debian's h5py holds a serial and an MPI build and imports the MPI one under a multi-rank
+    # launch (its defs module declares all of HDF5: it links the HDF5 library, and that library the
+    # MPI)
     h5_mpi = _extension("h5py._debian_h5py_mpi", "defs*.so")
     if h5_mpi:
         report["h5py"] = f"{linked(h5_mpi)} (Debian's MPI build, loaded under a multi-rank launch)"
@@ -125,19 +138,24 @@ def component_mpi(run=subprocess.run):
 
 
 def linked_check(report):
-    """The message of components that link different MPI libraries (``report``: :func:`component_mpi`'s),
-    or None."""
+    """The message of components that link different MPI libraries (``report``:
+    :func:`component_mpi`'s), or None."""
     linked = distinct_mpis(report)
     if len(linked) < 2:
         return None
-    return ("the components link different MPI libraries, two of which would be loaded in one process: "
-            + "; ".join(f"{', '.join(components)} -> {library}" for library, components in linked.items())
-            + "; use one stack's environment (scripts/with-env, CONTACTPETSC_STACK; README, 'Installation')")
+    return (
+        "the components link different MPI libraries, two of which would be loaded in one process: "
+        + "; ".join(
+            f"{', '.join(components)} -> {library}" for library, components in linked.items()
+        )
+        + "; use one stack's environment (scripts/with-env, CONTACTPETSC_STACK; README, "
+        "'Installation')"
+    )
 
 
 def stack():
-    """Which stack this environment is: what ``scripts/with-env`` recorded in it, else a guess from where
-    petsc4py is installed."""
+    """Which stack this environment is: what ``scripts/with-env`` recorded in it, else a guess from
+    where petsc4py is installed."""
     try:
         with open(os.path.join(sys.prefix, STACK_FILE)) as stream:
             return stream.read().strip()
@@ -153,26 +171,36 @@ def stack():
 
 
 def root_note(library_version, environ=os.environ, uid=None):
-    """For Open MPI run as root: whether its launcher's two permissions are set (it refuses root without)."""
+    """For Open MPI run as root: whether its launcher's two permissions are set (it refuses root
+    without)."""
     uid = os.geteuid() if uid is None else uid
     if uid != 0 or "Open MPI" not in library_version:
         return None
     names = ("OMPI_ALLOW_RUN_AS_ROOT", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM")
     missing = [name for name in names if environ.get(name) != "1"]
     if not missing:
-        return "running as root: OMPI_ALLOW_RUN_AS_ROOT=1 and OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 are set"
-    return (f"running as root: Open MPI's mpiexec refuses root unless OMPI_ALLOW_RUN_AS_ROOT=1 and "
-            f"OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 (not set: {', '.join(missing)}; scripts/with-env sets them)")
+        return (
+            "running as root: OMPI_ALLOW_RUN_AS_ROOT=1 and OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 are set"
+        )
+    return (
+        "running as root: Open MPI's mpiexec refuses root unless OMPI_ALLOW_RUN_AS_ROOT=1 and "
+        f"OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 (not set: {', '.join(missing)}; scripts/with-env sets "
+        "them)"
+    )
 
 
-# each MPI's own launcher before the plain ``mpiexec``, which Debian's alternatives switch to whichever MPI
-# was installed last (installing Open MPI's packages points it away from a source stack's MPICH)
-LAUNCHERS = (("Open MPI", ("mpiexec.openmpi", "mpirun.openmpi")), ("MPICH", ("mpiexec.mpich", "mpiexec.hydra")))
+# each MPI's own launcher before the plain ``mpiexec``, which Debian's alternatives switch to
+# whichever MPI was installed last (installing Open MPI's packages points it away from a source
+# stack's MPICH)
+LAUNCHERS = (
+    ("Open MPI", ("mpiexec.openmpi", "mpirun.openmpi")),
+    ("MPICH", ("mpiexec.mpich", "mpiexec.hydra")),
+)
 
 
 def mpi_launcher(library_version=None, environ=os.environ, which=shutil.which):
-    """The ``mpiexec`` of the MPI this process uses: ``CONTACTPETSC_MPIEXEC`` if set, else that MPI's own
-    launcher (:data:`LAUNCHERS`, found on ``PATH``), else ``mpiexec``."""
+    """The ``mpiexec`` of the MPI this process uses: ``CONTACTPETSC_MPIEXEC`` if set, else that
+    MPI's own launcher (:data:`LAUNCHERS`, found on ``PATH``), else ``mpiexec``."""
     if environ.get("CONTACTPETSC_MPIEXEC"):
         return environ["CONTACTPETSC_MPIEXEC"]
     if library_version is None:
@@ -189,9 +217,10 @@ def mpi_launcher(library_version=None, environ=os.environ, which=shutil.which):
 
 
 def launch_environment():
-    """The environment for a job started from this process: Python's view of it (what the process started
-    with, and its own changes), not the C environment, where Open MPI's singleton ``MPI_Init`` puts
-    ``OMPI_*`` and ``PMIX_*`` variables that make an ``mpiexec`` started under them fail without a word."""
+    """The environment for a job started from this process: Python's view of it (what the process
+    started with, and its own changes), not the C environment, where Open MPI's singleton
+    ``MPI_Init`` puts ``OMPI_*`` and ``PMIX_*`` variables that make an ``mpiexec`` started under
+    them fail without a word."""
     return dict(os.environ)
 
 
@@ -247,12 +276,13 @@ def environment_report():
 
 
 def distinct_mpis(report):
-    """``{MPI core library: [components]}`` of a report's ``mpi_of_*`` entries that name a library."""
+    """``{MPI core library: [components]}`` of a report's ``mpi_of_*`` entries that name a
+    library."""
     libraries = {}
     for key, value in report.items():
         if key.startswith("mpi_of_") and value.startswith("/"):
             for library in value.split(" (")[0].split(", "):
-                libraries.setdefault(library, []).append(key[len("mpi_of_"):])
+                libraries.setdefault(library, []).append(key[len("mpi_of_") :])
     return libraries
 
 
@@ -267,7 +297,8 @@ def check_environment():
         raise EnvironmentCheckError(
             f"expected exactly one MPI library in the process, found {len(libraries)}: "
             f"{', '.join(libraries) or 'none'}; rebuild mpi4py, PETSc and petsc4py against one MPI "
-            f"(README, 'Installation')")
+            "(README, 'Installation')"
+        )
     if str(report["mpi4py_fft"]).startswith("missing"):
         raise EnvironmentCheckError(f"mpi4py-fft is {report['mpi4py_fft']}")
     return report

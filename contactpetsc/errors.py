@@ -81,8 +81,8 @@ class UnderResolvedError(ContactPetscError):
 
 
 class ContactWarning(RuntimeWarning):
-    """A solved state that holds but deserves a look (contact on the blanket's edge, a fallback's penetration);
-    the summary's ``warnings`` lists it too (the command line prints those, once)."""
+    """A solved state that holds but deserves a look (contact on the blanket's edge, a fallback's
+    penetration); the summary's ``warnings`` lists it too (the command line prints those, once)."""
 
 
 class EnvironmentCheckError(ContactPetscError):

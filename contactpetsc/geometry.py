@@ -4,6 +4,7 @@ Plain numpy: each geometry evaluates the initial separation at given points.
 Only the shape of ``f`` matters; a constant offset is absorbed by the
 approach ``delta``.
 """
+
 import math
 from dataclasses import dataclass
 
@@ -36,7 +37,10 @@ class QuadraticGap:
     def gap(self, x, y):
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        return self.curvature_x * (x - self.origin_x) ** 2 + self.curvature_y * (y - self.origin_y) ** 2
+        return (
+            self.curvature_x * (x - self.origin_x) ** 2
+            + self.curvature_y * (y - self.origin_y) ** 2
+        )
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ class FiniteCylinderGap:
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         crown = 0.0 if math.isinf(self.crown_radius) else 0.5 / self.crown_radius
-        return (x - self.origin_x) ** 2 / (2.0 * self.radius_at(y)) + crown * y ** 2 + self.slope * y
+        return (x - self.origin_x) ** 2 / (2.0 * self.radius_at(y)) + crown * y**2 + self.slope * y
 
 
 @dataclass(frozen=True)
@@ -120,7 +124,8 @@ class HeightMapGap:
 
 
 def gap_on_block(geometry, grid, rows, columns):
-    """The initial gap on the patches ``[rows, columns]`` (two slices) of ``grid``. Not collective."""
+    """The initial gap on the patches ``[rows, columns]`` (two slices) of ``grid``. Not
+    collective."""
     if isinstance(geometry, HeightMapGap):
         return geometry.scale * np.asarray(geometry.values[rows, columns], dtype=float)
     return geometry.gap(grid.x[rows][:, None], grid.y[columns][None, :])

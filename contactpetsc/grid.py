@@ -12,6 +12,7 @@ distribution that mpi4py-fft uses for its first (y-aligned) pencil, so the
 PETSc vector layout, the dense matrix rows and the FFT input all coincide and
 no data is moved between them.
 """
+
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -190,17 +191,23 @@ class RowLayout:
 
     def counts(self):
         """Number of values each rank owns (for ``Gatherv``)."""
-        return [block_distribution(self.grid.nx, self.size, r)[1] * self.grid.ny
-                for r in range(self.size)]
+        return [
+            block_distribution(self.grid.nx, self.size, r)[1] * self.grid.ny
+            for r in range(self.size)
+        ]
 
     def _buffers(self, local, whole_wanted):
         """Send buffer, receive buffer (or None) and global shape for a field of local rows."""
         local = np.ascontiguousarray(local)
         if local.shape[0] != self.row_count:
-            raise ValueError(f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}")
+            raise ValueError(
+                f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}"
+            )
         trailing = local.shape[1:]
         per_row = int(np.prod(trailing, dtype=int))
-        counts = [block_distribution(self.grid.nx, self.size, r)[1] * per_row for r in range(self.size)]
+        counts = [
+            block_distribution(self.grid.nx, self.size, r)[1] * per_row for r in range(self.size)
+        ]
         whole = np.empty(sum(counts), dtype=local.dtype) if whole_wanted else None
         return local.ravel(), whole, counts, (self.grid.nx,) + trailing
 
@@ -232,7 +239,9 @@ class RowLayout:
         """
         local = np.ascontiguousarray(local)
         if local.shape[0] != self.row_count:
-            raise ValueError(f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}")
+            raise ValueError(
+                f"a field of {local.shape[0]} rows on a rank that owns {self.row_count}"
+            )
         trailing = local.shape[1:]
         per_row = int(np.prod(trailing, dtype=int))
         start, stop = int(start), max(int(start), int(stop))
@@ -251,14 +260,22 @@ class RowLayout:
         send_counts = [(high - low) * per_row for low, high in sends]
         send_displacements = [(low - mine[0]) * per_row if high > low else 0 for low, high in sends]
         receive_counts = [(high - low) * per_row for low, high in receives]
-        receive_displacements = np.concatenate([[0], np.cumsum(receive_counts)[:-1]]).astype(int).tolist()
+        receive_displacements = (
+            np.concatenate([[0], np.cumsum(receive_counts)[:-1]]).astype(int).tolist()
+        )
         received = np.empty((stop - start,) + trailing, dtype=local.dtype)
         # bytes: any dtype (bool included) travels the same way
         size = local.itemsize
-        comm.Alltoallv([local.reshape(-1).view(np.uint8),
-                        ([c * size for c in send_counts], [d * size for d in send_displacements])],
-                       [received.reshape(-1).view(np.uint8),
-                        ([c * size for c in receive_counts], [d * size for d in receive_displacements])])
+        comm.Alltoallv(
+            [
+                local.reshape(-1).view(np.uint8),
+                ([c * size for c in send_counts], [d * size for d in send_displacements]),
+            ],
+            [
+                received.reshape(-1).view(np.uint8),
+                ([c * size for c in receive_counts], [d * size for d in receive_displacements]),
+            ],
+        )
         return received
 
     def local_x(self):

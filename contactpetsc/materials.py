@@ -1,4 +1,5 @@
 """Elastic constants of the two bodies (stresses in MPa, lengths in mm)."""
+
 import math
 from dataclasses import dataclass
 
@@ -79,17 +80,22 @@ def dundurs_beta(body1, body2):
     The sign is chosen so that friction on body 2 in +x shifts the pressure to
     -x when ``beta > 0`` (see :func:`contactpetsc.reference.sliding_cylinder_plane`).
     """
-    return (cerruti_compliance(body2) - cerruti_compliance(body1)) / elastic_constant_k1(body1, body2)
+    return (cerruti_compliance(body2) - cerruti_compliance(body1)) / elastic_constant_k1(
+        body1, body2
+    )
 
 
 def combined_shear_modulus(body1, body2):
-    """The combined shear modulus ``G`` of the tangential problem, ``2/G = 1/G1 + 1/G2`` (MPa; Kalker's, as
-    CONTACT's user guide defines it; a rigid body adds nothing)."""
+    """The combined shear modulus ``G`` of the tangential problem, ``2/G = 1/G1 + 1/G2`` (MPa;
+    Kalker's, as CONTACT's user guide defines it; a rigid body adds nothing)."""
     compliance = sum(0.0 if body.is_rigid else 1.0 / body.shear_modulus for body in (body1, body2))
     return 2.0 / compliance
 
 
 def combined_poisson_ratio(body1, body2):
-    """The combined Poisson ratio ``nu = G/2 (nu1/G1 + nu2/G2)`` with :func:`combined_shear_modulus` ``G``."""
-    weighted = sum(0.0 if body.is_rigid else body.poisson_ratio / body.shear_modulus for body in (body1, body2))
+    """The combined Poisson ratio ``nu = G/2 (nu1/G1 + nu2/G2)`` with :func:`combined_shear_modulus`
+    ``G``."""
+    weighted = sum(
+        0.0 if body.is_rigid else body.poisson_ratio / body.shear_modulus for body in (body1, body2)
+    )
     return 0.5 * combined_shear_modulus(body1, body2) * weighted

@@ -4,8 +4,8 @@ A rank's peak is the process (Python, numpy, scipy, PETSc, MPI: ``PROCESS_BYTES`
 ``contact.png`` on top) and the largest of the stages of a solve, each what it holds at once:
 
 * ``solve``: the method's working set on the blanket (or the trimmed part) with its operator: the
-  constrained CG ``BYTES_A_PATCH["cg"]`` a patch, the fixed point its split operator and inner CG, the
-  active set its GMRES basis, all ``solver.gmres_restart`` vectors (allocated at set-up:
+  constrained CG ``BYTES_A_PATCH["cg"]`` a patch, the fixed point its split operator and inner CG,
+  the active set its GMRES basis, all ``solver.gmres_restart`` vectors (allocated at set-up:
   ``active_set._set_from_options``) and 30 more; the dense matrix twice over (its rows and PETSc's
   copy; five times on a graded blanket, whose kernel is evaluated with temporaries of the matrix's
   size), the singular edge elements' fast operator ``SINGULAR_BYTES_A_PATCH``, their dense table;
@@ -14,30 +14,40 @@ A rank's peak is the process (Python, numpy, scipy, PETSc, MPI: ``PROCESS_BYTES`
 * ``subsurface``: the fields, the layers' spectra and tables and, when kept for XDMF, the volume;
 * ``output``: the fields and the writers' copies of them.
 
-The fallback (the active set after a fixed point that does not converge) is not part of the peak: it runs
-only when the plan's method fails, and is checked against the memory available before it starts
+The fallback (the active set after a fixed point that does not converge) is not part of the peak: it
+runs only when the plan's method fails, and is checked against the memory available before it starts
 (``fallback``; :func:`fallback_fits`, called by ``solver/domains.solve_on``).
 
-The rates were measured on one rank of the machine of ``docs/memory.md`` (GNU time, the packaged stack),
-where ``scripts/bench_memory.py`` compares this estimate with the measured peak of every scene of
-``configs/`` and the benchmark sizes.  :func:`check_fits` refuses only what cannot fit: the estimate of
-the ranks of a node against that node's available memory (``MemAvailable``).
+The rates were measured on one rank of the machine of ``docs/memory.md`` (GNU time, the packaged
+stack), where ``scripts/bench_memory.py`` compares this estimate with the measured peak of every
+scene of ``configs/`` and the benchmark sizes. :func:`check_fits` refuses only what cannot fit: the
+estimate of the ranks of a node against that node's available memory (``MemAvailable``).
 """
+
 import dataclasses
 from dataclasses import dataclass, field
 
 from .errors import SceneError
 
-MIB = 2 ** 20
+MIB = 2**20
 PROCESS_BYTES = 102 * MIB
 PICTURE_BYTES = 34 * MIB  # matplotlib, imported for contact.png
-# a method's working set a patch, its operator and the result's fields included (one rank, FFT operator)
+# a method's working set a patch, its operator and the result's fields included (one rank, FFT
+# operator)
 BYTES_A_PATCH = {"cg": 115.0, "fixed-point": 160.0}
-KRYLOV_EXTRA_VECTORS = 30  # the active set's vectors beyond the GMRES restart (system, work, operator)
+KRYLOV_EXTRA_VECTORS = (
+    30  # the active set's vectors beyond the GMRES restart (system, work, operator)
+)
 SINGULAR_BYTES_A_PATCH = 215.0  # the fast singular-edge operator's near part and far-field spectra
-FIELD_BYTES_A_PATCH = 60.0  # the result's fields (pressure, displacement, gap, initial gap, contact, ...)
+FIELD_BYTES_A_PATCH = (
+    60.0  # the result's fields (pressure, displacement, gap, initial gap, contact, ...)
+)
 OUTPUT_BYTES_A_PATCH = {"xdmf": 24.0, "vtk": 40.0, "png": 0.0, "summary": 0.0, "boundary": 0.0}
-DENSE_COPIES = {True: 2.0, False: 5.0}  # the dense matrix's copies at assembly: uniform, graded blanket
+# the dense matrix's copies at assembly: uniform, graded blanket
+DENSE_COPIES = {
+    True: 2.0,
+    False: 5.0,
+}
 
 
 @dataclass(frozen=True)
@@ -55,7 +65,8 @@ class MemoryEstimate:
 
 
 def method_bytes(grid, plan, ranks, method=None, settings=None):
-    """A rank's working set of ``method`` (the plan's by default) on ``grid``, its operator included, bytes."""
+    """A rank's working set of ``method`` (the plan's by default) on ``grid``, its operator
+    included, bytes."""
     method = plan.method if method is None else method
     patches = grid.size / ranks
     restart = getattr(settings, "gmres_restart", 200)
@@ -65,7 +76,11 @@ def method_bytes(grid, plan, ranks, method=None, settings=None):
         held = DENSE_COPIES[grid.is_uniform] * 8.0 * unknowns * unknowns / ranks
         if plan.singular_edges:
             held += 8.0 * grid.nx * grid.ny * grid.ny  # the F'' table, on every rank
-        vectors = krylov * unknowns / ranks if method == "active-set" else BYTES_A_PATCH.get(method, 0.0) * patches
+        vectors = (
+            krylov * unknowns / ranks
+            if method == "active-set"
+            else BYTES_A_PATCH.get(method, 0.0) * patches
+        )
         return held + vectors + FIELD_BYTES_A_PATCH * patches
     working = krylov if method == "active-set" else BYTES_A_PATCH.get(method, krylov)
     if plan.singular_edges:
@@ -74,7 +89,8 @@ def method_bytes(grid, plan, ranks, method=None, settings=None):
 
 
 def estimate(scene, plan, ranks):
-    """The :class:`MemoryEstimate` of a rank for a solve of ``scene`` as ``plan`` says on ``ranks`` ranks."""
+    """The :class:`MemoryEstimate` of a rank for a solve of ``scene`` as ``plan`` says on ``ranks``
+    ranks."""
     grid, settings = scene.grid, scene.solver
     patches = grid.size / ranks
     fields = FIELD_BYTES_A_PATCH * patches
@@ -88,14 +104,23 @@ def estimate(scene, plan, ranks):
     if subsurface is not None:
         stages["subsurface"] = fields + _subsurface_bytes(scene, ranks)
     formats = scene.output.formats
-    stages["output"] = fields + sum(OUTPUT_BYTES_A_PATCH.get(name, 0.0) for name in formats) * patches
+    stages["output"] = (
+        fields + sum(OUTPUT_BYTES_A_PATCH.get(name, 0.0) for name in formats) * patches
+    )
     process = PROCESS_BYTES + (PICTURE_BYTES if "png" in formats else 0.0)
-    fallback = process + method_bytes(grid, plan, ranks, plan.fallback, settings) if plan.fallback else None
-    return MemoryEstimate(bytes=process + max(stages.values()), process=process, stages=stages, fallback=fallback)
+    fallback = (
+        process + method_bytes(grid, plan, ranks, plan.fallback, settings)
+        if plan.fallback
+        else None
+    )
+    return MemoryEstimate(
+        bytes=process + max(stages.values()), process=process, stages=stages, fallback=fallback
+    )
 
 
 def _subsurface_bytes(scene, ranks):
-    """The layers' transforms, and the volume when it is kept for the XDMF writer (``subsurface``)."""
+    """The layers' transforms, and the volume when it is kept for the XDMF writer
+    (``subsurface``)."""
     from .subsurface import KEPT_VOLUME_BYTES
     from .subsurface.volume import TABLES_PER_PASS, layer_depths, output_arrays
 
@@ -103,7 +128,9 @@ def _subsurface_bytes(scene, ranks):
     spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / ranks
     quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / ranks
     layer = 6 * 8 * grid.size / ranks
-    volume = len(layer_depths(settings)) * sum(output_arrays(settings).values()) * 8 * grid.size / ranks
+    volume = (
+        len(layer_depths(settings)) * sum(output_arrays(settings).values()) * 8 * grid.size / ranks
+    )
     kept = volume if "xdmf" in scene.output.formats and volume <= KEPT_VOLUME_BYTES else 0.0
     return spectra + quarters + layer + kept
 
@@ -114,8 +141,9 @@ def estimated_bytes(scene, plan, ranks):
 
 
 def dense_lower_bound(grid, ranks):
-    """The least a rank needs for the dense operator on ``grid`` (its matrix with the largest mirror reduction,
-    a quarter of the unknowns), bytes: what can be checked before the plan looks at the gap."""
+    """The least a rank needs for the dense operator on ``grid`` (its matrix with the largest mirror
+    reduction, a quarter of the unknowns), bytes: what can be checked before the plan looks at the
+    gap."""
     reduced = grid.size / 4.0
     return PROCESS_BYTES + 2.0 * 8.0 * reduced * reduced / ranks
 
@@ -133,8 +161,8 @@ def available_bytes():
 
 
 def _short(need, comm):
-    """``(available, ranks)`` of a node whose ranks' ``need`` exceeds its available memory, or None, the same
-    on every rank. Collective."""
+    """``(available, ranks)`` of a node whose ranks' ``need`` exceeds its available memory, or None,
+    the same on every rank. Collective."""
     from mpi4py import MPI
 
     node = comm.Split_type(MPI.COMM_TYPE_SHARED)
@@ -153,12 +181,15 @@ def fallback_fits(scene, plan, comm):
     if short is None:
         return None
     available, here = short
-    return (f"its fallback, {plan.fallback}, would need about {need / 2 ** 30:.3g} GiB a rank ({here} rank(s) on a "
-            f"node with {available / 2 ** 30:.3g} GiB available) and was not started")
+    return (
+        f"its fallback, {plan.fallback}, would need about {need / 2**30:.3g} GiB a rank ({here} "
+        f"rank(s) on a node with {available / 2**30:.3g} GiB available) and was not started"
+    )
 
 
 def check_fits(scene_or_grid, plan, comm, what=None, need=None):
-    """Raise a SceneError naming the blanket when the estimate exceeds the memory available. Collective.
+    """Raise a SceneError naming the blanket when the estimate exceeds the memory available.
+    Collective.
 
     ``scene_or_grid``: the scene (its :func:`estimate`), or with ``need``
     (bytes a rank, which then replaces the estimate) its grid; ``plan``
@@ -172,8 +203,11 @@ def check_fits(scene_or_grid, plan, comm, what=None, need=None):
     short = _short(need, comm)
     if short is not None:
         available, here = short
-        raise SceneError("blanket", f"{what or f'{grid.nx} x {grid.ny} patches'} ({plan.operator} operator, "
-                                    f"{plan.method}) need about {need / 2 ** 30:.3g} GiB a rank; {here} rank(s) "
-                                    f"on a node with {available / 2 ** 30:.3g} GiB available: fewer patches, or "
-                                    f"more nodes (each rank holds 1/P of the fields)")
+        raise SceneError(
+            "blanket",
+            f"{what or f'{grid.nx} x {grid.ny} patches'} ({plan.operator} operator, {plan.method}) "
+            f"need about {need / 2**30:.3g} GiB a rank; {here} rank(s) on a node with "
+            f"{available / 2**30:.3g} GiB available: fewer patches, or more nodes (each rank holds "
+            "1/P of the fields)",
+        )
     return need

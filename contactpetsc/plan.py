@@ -11,6 +11,7 @@ rules whether an explicit choice is possible.
 
 Plain Python and numpy: no PETSc.
 """
+
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -26,7 +27,8 @@ from .option_rules import method_problem
 from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
 
-# the iteration methods, by the names the scene, the plan and the summary use (solver/methods.py builds them)
+# the iteration methods, by the names the scene, the plan and the summary use (solver/methods.py
+# builds them)
 METHOD_NAMES = ("active-set", "cg", "fixed-point")
 
 # "auto" picks the dense operator up to this many patches
@@ -40,8 +42,8 @@ TRIM_SAFETY = 1.1
 TRIM_MARGIN = 2
 TRIM_WORTH = 0.7
 TRIM_COARSE_RTOL = 1e-8
-# the constrained CG's nested start: the coarsest grid solved from a uniform pressure, and the tolerance of the
-# coarse solves (solver/cg.py)
+# the constrained CG's nested start: the coarsest grid solved from a uniform pressure, and the
+# tolerance of the coarse solves (solver/cg.py)
 NESTED_COARSEST = 64
 NESTED_COARSE_RTOL = 1e-6
 
@@ -72,7 +74,8 @@ def resolve_operator(settings, grid):
 
 
 def resolve_preconditioner(settings, grid):
-    """``(preconditioner, reason)``: ``auto`` is the Fourier one on a uniform blanket, none on a graded one."""
+    """``(preconditioner, reason)``: ``auto`` is the Fourier one on a uniform blanket, none on a
+    graded one."""
     if settings.preconditioner != "auto":
         return settings.preconditioner, "solver.preconditioner"
     if grid.is_uniform:
@@ -138,14 +141,24 @@ class SolvePlan:
     skipped: tuple = ()
 
     def summary(self):
-        """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with its reason, and
-        what is skipped."""
-        choices = {"operator": self.operator, "preconditioner": self.preconditioner, "method": self.method,
-                   "fallback": self.fallback,
-                   "symmetry": list(self.symmetry), "trim": self.trim,
-                   "frictionless_comparison": self.frictionless_comparison}
-        return PlanReport(**{name: PlanChoice(choice=value, reason=self.reasons.get(name, ""))
-                             for name, value in choices.items()}, skipped=list(self.skipped))
+        """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with
+        its reason, and what is skipped."""
+        choices = {
+            "operator": self.operator,
+            "preconditioner": self.preconditioner,
+            "method": self.method,
+            "fallback": self.fallback,
+            "symmetry": list(self.symmetry),
+            "trim": self.trim,
+            "frictionless_comparison": self.frictionless_comparison,
+        }
+        return PlanReport(
+            **{
+                name: PlanChoice(choice=value, reason=self.reasons.get(name, ""))
+                for name, value in choices.items()
+            },
+            skipped=list(self.skipped),
+        )
 
 
 def make_plan(scene, comm, kernel=None, trim=True):
@@ -175,15 +188,34 @@ def make_plan(scene, comm, kernel=None, trim=True):
     problem = method_problem(method, settings.petsc_options)
     if problem:
         raise SceneError(*problem)
-    trimmed, reasons["trim"] = _trim(scene, kernel, operator) if trim else (False, "a solve made by trimming")
+    trimmed, reasons["trim"] = (
+        _trim(scene, kernel, operator) if trim else (False, "a solve made by trimming")
+    )
     comparison, reasons["frictionless_comparison"] = _comparison(scene, kernel)
-    # a method chosen by "auto" may hand over to the reference; one the scene names reports its failure
+    # a method chosen by "auto" may hand over to the reference; one the scene names reports its
+    # failure
     fallback = "active-set" if method == "fixed-point" and settings.method == "auto" else None
-    reasons["fallback"] = ("the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
-                           if fallback else "none")
-    return SolvePlan(kernel, operator, preconditioner, method, symmetry, method == "fixed-point", fallback, trimmed,
-                     scene.singular_edges, comparison, scene.analysis.critical_slope,
-                     scene.analysis.edge_extrapolation, reasons, _skipped(scene, kernel))
+    reasons["fallback"] = (
+        "the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
+        if fallback
+        else "none"
+    )
+    return SolvePlan(
+        kernel,
+        operator,
+        preconditioner,
+        method,
+        symmetry,
+        method == "fixed-point",
+        fallback,
+        trimmed,
+        scene.singular_edges,
+        comparison,
+        scene.analysis.critical_slope,
+        scene.analysis.edge_extrapolation,
+        reasons,
+        _skipped(scene, kernel),
+    )
 
 
 def _method(scene, kernel, reduced):
@@ -196,28 +228,41 @@ def _method(scene, kernel, reduced):
     if reason:
         return "active-set", reason
     if not kernel.is_even:
-        return "fixed-point", ("friction coupled into the normal problem (K2 != 0): the Cerruti term lagged, "
-                               "each step a constrained CG")
+        return "fixed-point", (
+            "friction coupled into the normal problem (K2 != 0): the Cerruti term lagged, each "
+            "step a constrained CG"
+        )
     return "cg", "a symmetric positive definite operator"
 
 
 def _symmetry(scene, kernel, operator, comm):
     grid, settings = scene.grid, scene.solver
-    why_not = _first_reason((
-        (settings.symmetry != "auto", "solver.symmetry = 'none'"),
-        (not kernel.is_even, "friction coupled into the normal problem (the kernel is not even)"),
-        (scene.singular_edges, "singular edge elements"),
-        (not grid.is_uniform, "a graded blanket"),
-        (operator != "dense", "the FFT operator costs the same transforms on the whole blanket"),
-        (settings.method == "cg", "solver.method = 'cg' (the folded matrix is not symmetric)"),
-    ))
+    why_not = _first_reason(
+        (
+            (settings.symmetry != "auto", "solver.symmetry = 'none'"),
+            (
+                not kernel.is_even,
+                "friction coupled into the normal problem (the kernel is not even)",
+            ),
+            (scene.singular_edges, "singular edge elements"),
+            (not grid.is_uniform, "a graded blanket"),
+            (
+                operator != "dense",
+                "the FFT operator costs the same transforms on the whole blanket",
+            ),
+            (settings.method == "cg", "solver.method = 'cg' (the folded matrix is not symmetric)"),
+        )
+    )
     if why_not:
         return (), why_not
-    # the symmetry test needs the whole blanket's gap on every rank: first make sure that even the smallest
-    # dense matrix (a quarter's) fits, so that an impossible dense scene is refused before anything is allocated
+    # the symmetry test needs the whole blanket's gap on every rank: first make sure that even the
+    # smallest dense matrix (a quarter's) fits, so that an impossible dense scene is refused before
+    # anything is allocated
     from .memory import check_fits, dense_lower_bound
 
-    check_fits(grid, _Named(operator, settings.method), comm, need=dense_lower_bound(grid, comm.Get_size()))
+    check_fits(
+        grid, _Named(operator, settings.method), comm, need=dense_lower_bound(grid, comm.Get_size())
+    )
     # every rank computed the same gap; agree anyway
     axes = comm.bcast(mirror_axes(global_gap(scene.geometry, grid)), root=0)
     if not axes:
@@ -235,20 +280,27 @@ class _Named:
 
 def _trim(scene, kernel, operator):
     grid = scene.grid
-    why_not = _first_reason((
-        (scene.solver.trim != "auto", "solver.trim = 'none'"),
-        (not grid.is_uniform, "a graded blanket"),
-        (min(grid.nx, grid.ny) < TRIM_MIN, f"fewer than {TRIM_MIN} patches a side"),
-        (scene.singular_edges, "singular edge elements"),
-        (not isinstance(scene.geometry, QuadraticGap), "the approach bound needs a quadratic gap"),
-        (operator != "fft", "the dense operator"),
-    ))
+    why_not = _first_reason(
+        (
+            (scene.solver.trim != "auto", "solver.trim = 'none'"),
+            (not grid.is_uniform, "a graded blanket"),
+            (min(grid.nx, grid.ny) < TRIM_MIN, f"fewer than {TRIM_MIN} patches a side"),
+            (scene.singular_edges, "singular edge elements"),
+            (
+                not isinstance(scene.geometry, QuadraticGap),
+                "the approach bound needs a quadratic gap",
+            ),
+            (operator != "fft", "the dense operator"),
+        )
+    )
     if why_not:
         return False, why_not
-    return True, (f"tried (summary 'trim' says whether it was worth it): a quadratic gap on {grid.nx} x {grid.ny} "
-                  f"patches is solved where f is below {TRIM_SAFETY} times the approach (plus, with coupled friction, "
-                  f"the largest Cerruti lift) of a {TRIM_COARSE}^2 solve, when that is under {TRIM_WORTH:.0%} of the "
-                  f"blanket")
+    return True, (
+        f"tried (summary 'trim' says whether it was worth it): a quadratic gap on {grid.nx} x "
+        f"{grid.ny} patches is solved where f is below {TRIM_SAFETY} times the approach (plus, "
+        f"with coupled friction, the largest Cerruti lift) of a {TRIM_COARSE}^2 solve, when that "
+        f"is under {TRIM_WORTH:.0%} of the blanket"
+    )
 
 
 def _comparison(scene, kernel):
@@ -265,7 +317,9 @@ def _comparison(scene, kernel):
 def _skipped(scene, kernel):
     skipped = []
     if scene.friction.coefficient > 0.0 and kernel.is_even:
-        skipped.append("Cerruti term: K2 = 0 (the friction does not couple into the normal problem)")
+        skipped.append(
+            "Cerruti term: K2 = 0 (the friction does not couple into the normal problem)"
+        )
     if not scene.singular_edges:
         skipped.append("singular-edge coefficient table: constant edge elements")
     return tuple(skipped)
@@ -276,18 +330,28 @@ def _first_reason(conditions):
 
 
 def trim_coarse_scene(scene):
-    """The coarse scene whose approach bounds a trimmed solve's: ``TRIM_COARSE`` patches a side on the same
-    blanket, the FFT and the plan's method, neither trimmed nor mirror-reduced, contact on its edge a
-    warning, ``rtol`` at most ``TRIM_COARSE_RTOL``."""
+    """The coarse scene whose approach bounds a trimmed solve's: ``TRIM_COARSE`` patches a side on
+    the same blanket, the FFT and the plan's method, neither trimmed nor mirror-reduced, contact on
+    its edge a warning, ``rtol`` at most ``TRIM_COARSE_RTOL``."""
     grid, settings = scene.grid, scene.solver
-    coarse_grid = Grid(TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
-    coarse_solver = dataclasses.replace(settings, trim="none", symmetry="none", on_edge_contact="warn",
-                                        operator="fft", method="auto", rtol=max(settings.rtol, TRIM_COARSE_RTOL))
+    coarse_grid = Grid(
+        TRIM_COARSE, TRIM_COARSE, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y
+    )
+    coarse_solver = dataclasses.replace(
+        settings,
+        trim="none",
+        symmetry="none",
+        on_edge_contact="warn",
+        operator="fft",
+        method="auto",
+        rtol=max(settings.rtol, TRIM_COARSE_RTOL),
+    )
     return dataclasses.replace(scene, grid=coarse_grid, solver=coarse_solver)
 
 
 def trim_box(possible_rows, possible_columns, margin=TRIM_MARGIN, worth=TRIM_WORTH):
-    """``(i0, i1, j0, j1)`` of the rows and columns where contact is possible, with a margin, or None.
+    """``(i0, i1, j0, j1)`` of the rows and columns where contact is possible, with a margin, or
+    None.
 
     ``possible_rows`` (length ``nx``) and ``possible_columns`` (length
     ``ny``) say whether contact is possible anywhere on that x-row or
@@ -308,13 +372,16 @@ def trim_box(possible_rows, possible_columns, margin=TRIM_MARGIN, worth=TRIM_WOR
 
 
 def _fast_count(needed, count):
-    """The smallest count >= ``needed`` (and <= ``count``) whose padded FFT length ``2 n`` is 5-smooth.
+    """The smallest count >= ``needed`` (and <= ``count``) whose padded FFT length ``2 n`` is
+    5-smooth.
 
     Preferably a multiple of 16, so that four nested levels halve evenly; a
     prime factor in ``2 n`` (a part of 692 rows: 1384 = 8 * 173) makes the
     transforms several times slower.
     """
-    candidates = [n for n in range(needed, count + 1) if n % 2 == 0 and next_fast_len(2 * n) == 2 * n]
+    candidates = [
+        n for n in range(needed, count + 1) if n % 2 == 0 and next_fast_len(2 * n) == 2 * n
+    ]
     preferred = [n for n in candidates if n % 16 == 0]
     return (preferred or candidates or [count])[0]
 
@@ -326,5 +393,13 @@ def _fast_span(start, stop, count):
     return start, start + length
 
 
-__all__ = ["SolvePlan", "make_plan", "contact_kernel", "resolve_operator", "resolve_preconditioner",
-           "cg_unavailable", "trim_box", "AUTO_DENSE_LIMIT"]
+__all__ = [
+    "SolvePlan",
+    "make_plan",
+    "contact_kernel",
+    "resolve_operator",
+    "resolve_preconditioner",
+    "cg_unavailable",
+    "trim_box",
+    "AUTO_DENSE_LIMIT",
+]

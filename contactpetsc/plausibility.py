@@ -1,10 +1,12 @@
-"""Plausibility of a scene's numbers: one warning line for a value outside any physical range, never an error.
+"""Plausibility of a scene's numbers: one warning line for a value outside any physical range, never
+an error.
 
 The usual mistake is a unit: a modulus in Pa (2.1e11 "MPa"), radii in
 metres, a load in kN.  Each check names the field and the range it expects
 (README, "Units"); the resolution check (``solver/checks.py``) catches the
 consequence, a contact of a few patches, and these name the likely cause.
 """
+
 import math
 
 # MPa: diamond's Young's modulus is about 1.05e6 MPa; the softest gels about 1e-3 MPa
@@ -24,25 +26,35 @@ def input_warnings(scene):
         if math.isinf(modulus):
             continue
         if modulus > high:
-            found.append(f"materials.{name}.young_modulus = {modulus:g} MPa is above any solid's ({high:g} MPa, "
-                         f"diamond): was it given in Pa? (units are mm, N, MPa)")
+            found.append(
+                f"materials.{name}.young_modulus = {modulus:g} MPa is above any solid's ({high:g} "
+                "MPa, diamond): was it given in Pa? (units are mm, N, MPa)"
+            )
         elif modulus < low:
-            found.append(f"materials.{name}.young_modulus = {modulus:g} MPa is below any solid's ({low:g} MPa): "
-                         f"was it given in GPa? (units are mm, N, MPa)")
+            found.append(
+                f"materials.{name}.young_modulus = {modulus:g} MPa is below any solid's ({low:g} "
+                "MPa): was it given in GPa? (units are mm, N, MPa)"
+            )
     low, high = RADIUS_RANGE
     geometry = scene.geometry
     for field in ("radius", "crown_radius", "radius_x", "radius_y"):
         value = getattr(geometry, field, None)
-        if value is not None and math.isfinite(value) and not low <= abs(value) <= high:  # a concave one < 0
-            found.append(f"geometry.{field} = {value:g} mm is outside {low:g} .. {high:g} mm: was it given in m? "
-                         f"(units are mm, N, MPa)")
+        # a concave one < 0
+        if value is not None and math.isfinite(value) and not low <= abs(value) <= high:
+            found.append(
+                f"geometry.{field} = {value:g} mm is outside {low:g} .. {high:g} mm: was it given "
+                "in m? (units are mm, N, MPa)"
+            )
     return found
 
 
 def result_warnings(summary):
-    """Warnings about a solved summary's numbers (a pressure above any solid's strength). Not collective."""
+    """Warnings about a solved summary's numbers (a pressure above any solid's strength). Not
+    collective."""
     pressure = summary.normal.max_pressure
     if pressure > LARGEST_PRESSURE:
-        return [f"the largest pressure, {pressure:g} MPa, is above what any solid carries ({LARGEST_PRESSURE:g} "
-                f"MPa): check the units of the moduli (MPa) and the load (N)"]
+        return [
+            f"the largest pressure, {pressure:g} MPa, is above what any solid carries "
+            f"({LARGEST_PRESSURE:g} MPa): check the units of the moduli (MPa) and the load (N)"
+        ]
     return []

@@ -2,6 +2,7 @@
 
 Pure functions of numpy and scipy; units mm, N, MPa.
 """
+
 import math
 from dataclasses import dataclass
 
@@ -94,8 +95,9 @@ def hertz_elliptic(curvature_x, curvature_y, normal_force, contact_modulus):
         m = 0.0
     else:
         m = _bisect(lambda m: curvature_ratio(m) - ratio, 0.0, 1.0 - 1e-15)
-    major = (normal_force * elliprd(0.0, 1.0 - m, 1.0)
-             / (2.0 * math.pi * contact_modulus * small)) ** (1.0 / 3.0)
+    major = (
+        normal_force * elliprd(0.0, 1.0 - m, 1.0) / (2.0 * math.pi * contact_modulus * small)
+    ) ** (1.0 / 3.0)
     minor = major * math.sqrt(1.0 - m)
     max_pressure = 3.0 * normal_force / (2.0 * math.pi * major * minor)
     approach = max_pressure * minor * ellipk(m) / contact_modulus
@@ -127,7 +129,9 @@ class SlidingCylinderSolution:
         inside = (x > self.x_left) & (x < self.x_right)
         left = np.where(inside, x - self.x_left, 0.0)
         right = np.where(inside, self.x_right - x, 0.0)
-        return np.where(inside, self.amplitude * left ** (0.5 - self.gamma) * right ** (0.5 + self.gamma), 0.0)
+        return np.where(
+            inside, self.amplitude * left ** (0.5 - self.gamma) * right ** (0.5 + self.gamma), 0.0
+        )
 
     @property
     def peak_location(self):
@@ -168,7 +172,7 @@ def sliding_cylinder_plane(line_load, radius, contact_modulus, kappa):
         ``mu * beta``.
     """
     gamma = math.atan(kappa) / math.pi
-    width = math.sqrt(4.0 * radius * line_load / (math.pi * contact_modulus * (0.25 - gamma ** 2)))
+    width = math.sqrt(4.0 * radius * line_load / (math.pi * contact_modulus * (0.25 - gamma**2)))
     x_left = -(0.5 + gamma) * width
     x_right = (0.5 - gamma) * width
     amplitude = contact_modulus / (2.0 * radius) * math.cos(math.pi * gamma)
@@ -189,16 +193,18 @@ def hertz_sphere_axis_stresses(z, a, p0, nu):
     ratio = np.asarray(z, dtype=float) / a
     with np.errstate(divide="ignore", invalid="ignore"):
         term = np.where(ratio > 0.0, ratio * np.arctan2(1.0, ratio), 0.0)
-    sigma_z = -p0 / (1.0 + ratio ** 2)
-    sigma_r = -p0 * ((1.0 + nu) * (1.0 - term) - 0.5 / (1.0 + ratio ** 2))
+    sigma_z = -p0 / (1.0 + ratio**2)
+    sigma_r = -p0 * ((1.0 + nu) * (1.0 - term) - 0.5 / (1.0 + ratio**2))
     return sigma_z, sigma_r, 0.5 * (sigma_r - sigma_z)
 
 
 def point_load_displacement(x, y, z, nu, load):
-    """Boussinesq (normal P, into the body) plus Cerruti (tangential Q_x, Q_y) displacements, times 4 pi G.
+    """Boussinesq (normal P, into the body) plus Cerruti (tangential Q_x, Q_y) displacements, times
+    4 pi G.
 
-    The classical point-load solutions (Johnson, Contact Mechanics, eqs. (3.19), (3.34)); the Q_y field
-    is the Q_x field with x and y exchanged.  Works for complex arguments (complex-step derivatives).
+    The classical point-load solutions (Johnson, Contact Mechanics, eqs. (3.19), (3.34)); the Q_y
+    field is the Q_x field with x and y exchanged. Works for complex arguments (complex-step
+    derivatives).
     """
     P, Qx, Qy = load
     rho = np.sqrt(x * x + y * y + z * z)
@@ -206,14 +212,14 @@ def point_load_displacement(x, y, z, nu, load):
     c = 1.0 - 2.0 * nu
 
     def cerruti(a, b):  # along a, the other in-plane coordinate b
-        ua = 1 / rho + a * a / rho ** 3 + c * (1 / rz - a * a / (rho * rz ** 2))
-        ub = a * b / rho ** 3 - c * a * b / (rho * rz ** 2)
-        uz = a * z / rho ** 3 + c * a / (rho * rz)
+        ua = 1 / rho + a * a / rho**3 + c * (1 / rz - a * a / (rho * rz**2))
+        ub = a * b / rho**3 - c * a * b / (rho * rz**2)
+        uz = a * z / rho**3 + c * a / (rho * rz)
         return ua, ub, uz
 
-    ux = P * (x * z / rho ** 3 - c * x / (rho * rz))
-    uy = P * (y * z / rho ** 3 - c * y / (rho * rz))
-    uz = P * (z * z / rho ** 3 + 2 * (1 - nu) / rho)
+    ux = P * (x * z / rho**3 - c * x / (rho * rz))
+    uy = P * (y * z / rho**3 - c * y / (rho * rz))
+    uz = P * (z * z / rho**3 + 2 * (1 - nu) / rho)
     a, b, w = cerruti(x, y)
     ux, uy, uz = ux + Qx * a, uy + Qx * b, uz + Qx * w
     a, b, w = cerruti(y, x)
@@ -221,7 +227,8 @@ def point_load_displacement(x, y, z, nu, load):
 
 
 def point_load_stress(x, y, z, nu, load):
-    """Stress (order xx, yy, zz, xy, xz, yz) of a unit point load: Hooke's law on complex-step gradients."""
+    """Stress (order xx, yy, zz, xy, xz, yz) of a unit point load: Hooke's law on complex-step
+    gradients."""
     step = 1e-30
     x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
     gradient = np.empty((3, 3) + x.shape)  # gradient[i, j] = d u_i / d x_j
@@ -235,22 +242,35 @@ def point_load_stress(x, y, z, nu, load):
     trace = gradient[0, 0] + gradient[1, 1] + gradient[2, 2]
     strain = 0.5 * (gradient + np.swapaxes(gradient, 0, 1))
     s = 2 * strain
-    return np.array([s[0, 0] + lam * trace, s[1, 1] + lam * trace, s[2, 2] + lam * trace, s[0, 1], s[0, 2], s[1, 2]])
+    return np.array(
+        [
+            s[0, 0] + lam * trace,
+            s[1, 1] + lam * trace,
+            s[2, 2] + lam * trace,
+            s[0, 1],
+            s[0, 2],
+            s[1, 2],
+        ]
+    )
 
 
 def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
-    """Stress (the order of :func:`point_load_stress`, MPa) at (x0, y0, z), (x0, y0) inside the contact, of the
-    Hertz pressure p0 sqrt(1 - r^2/a^2) and the shear mu p along +x on the body's surface, by quadrature
-    of the point-load fields (the exact field of Hamilton's (1983) closed form, computed independently of the
-    patch coefficients): polar coordinates about the field point's projection (inside the contact), Gauss
-    panels graded geometrically towards it (width of the point-load kernel: z) and a square-root substitution
-    at the contact's edge, the trapezoidal rule in the angle (smooth and periodic)."""
+    """Stress (the order of :func:`point_load_stress`, MPa) at (x0, y0, z), (x0, y0) inside the
+    contact, of the Hertz pressure p0 sqrt(1 - r^2/a^2) and the shear mu p along +x on the body's
+    surface, by quadrature of the point-load fields (the exact field of Hamilton's (1983) closed
+    form, computed independently of the patch coefficients): polar coordinates about the field
+    point's projection (inside the contact), Gauss panels graded geometrically towards it (width of
+    the point-load kernel: z) and a square-root substitution at the contact's edge, the trapezoidal
+    rule in the angle (smooth and periodic)."""
     if not x0 * x0 + y0 * y0 < a * a:
-        raise ValueError(f"the quadrature is about a point inside the contact: (x0, y0) = ({x0}, {y0}), a = {a}")
+        raise ValueError(
+            f"the quadrature is about a point inside the contact: (x0, y0) = ({x0}, {y0}), a = {a}"
+        )
     psi = (np.arange(angles) + 0.5) * 2 * np.pi / angles
     cos_p, sin_p = np.cos(psi), np.sin(psi)
     toward = x0 * cos_p + y0 * sin_p
-    reach = -toward + np.sqrt(toward ** 2 - (x0 * x0 + y0 * y0 - a * a))  # the ray's exit from the contact
+    # the ray's exit from the contact
+    reach = -toward + np.sqrt(toward**2 - (x0 * x0 + y0 * y0 - a * a))
     nodes, weights = np.polynomial.legendre.leggauss(order)
     z_scale = max(z, 1e-7 * a)
     s_parts, w_parts = [], []
@@ -276,22 +296,31 @@ def hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=256, order=24):
         s, w = s_parts[k], w_parts[k]
         xi, eta = x0 + s * cos_p[k], y0 + s * sin_p[k]
         pressure = p0 * np.sqrt(np.clip(1.0 - (xi * xi + eta * eta) / (a * a), 0.0, None))
-        kernel = point_load_stress(x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0))
+        kernel = point_load_stress(
+            x0 - xi, y0 - eta, np.full_like(s, z_scale if z == 0 else z), nu, (1.0, mu, 0.0)
+        )
         total += kernel @ (pressure * w * s)
     return total * (2 * np.pi / angles)
 
 
 def sliding_sphere_edge_von_mises(a, p0, mu, nu, epsilons=(1e-4, 1e-5), angles=256):
-    """The limit r -> a at the trailing edge (x = -a, y = 0, on the surface) of the von Mises stress of
-    :func:`hertz_traction_stress`, and the values at ``x = -a (1 - eps)`` it is extrapolated from.
+    """The limit r -> a at the trailing edge (x = -a, y = 0, on the surface) of the von Mises stress
+    of :func:`hertz_traction_stress`, and the values at ``x = -a (1 - eps)`` it is extrapolated
+    from.
 
-    Near the edge the field goes like ``V0 - C sqrt(eps)``: the limit ``V0`` from the last two of ``epsilons``.
-    Above mu = 0.3 that limit is the field's largest von Mises stress (a cusp).
+    Near the edge the field goes like ``V0 - C sqrt(eps)``: the limit ``V0`` from the last two of
+    ``epsilons``. Above mu = 0.3 that limit is the field's largest von Mises stress (a cusp).
     """
     values = []
     for eps in epsilons:
-        xx, yy, zz, xy, xz, yz = hertz_traction_stress(-(1.0 - eps) * a, 0.0, 0.0, a, p0, mu, nu, angles=angles)
-        values.append(math.sqrt(0.5 * ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2)
-                                + 3.0 * (xy * xy + xz * xz + yz * yz)))
+        xx, yy, zz, xy, xz, yz = hertz_traction_stress(
+            -(1.0 - eps) * a, 0.0, 0.0, a, p0, mu, nu, angles=angles
+        )
+        values.append(
+            math.sqrt(
+                0.5 * ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2)
+                + 3.0 * (xy * xy + xz * xz + yz * yz)
+            )
+        )
     far, near = math.sqrt(epsilons[-2]), math.sqrt(epsilons[-1])
     return values[-1] + (values[-1] - values[-2]) * near / (far - near), values

@@ -4,6 +4,7 @@ Fields are the local rows of the blanket (shape ``(row_count, ny)``); the
 scalar summary is reduced over all ranks when the result is built, so every
 rank holds the same numbers.
 """
+
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -14,11 +15,30 @@ from mpi4py import MPI
 from .boundary import boundary_from_points, points_along_x, points_along_y
 from .geometry import QuadraticGap
 from .influence.transpose import Transpose
-from .materials import (combined_poisson_ratio, combined_shear_modulus, contact_modulus, dundurs_beta,
-                        elastic_constant_k1, elastic_constant_k2)
+from .materials import (
+    combined_poisson_ratio,
+    combined_shear_modulus,
+    contact_modulus,
+    dundurs_beta,
+    elastic_constant_k1,
+    elastic_constant_k2,
+)
 from .reference import hertz_elliptic
-from .summary import (BoundaryFit, Constants, Discretization, EdgeExtrapolation, Ellipse, EndExtrapolation, FrictionSummary,
-                      NormalSummary, ReferenceErrors, Residuals, SolveSummary, StressIntensity, Summary)
+from .summary import (
+    BoundaryFit,
+    Constants,
+    Discretization,
+    EdgeExtrapolation,
+    Ellipse,
+    EndExtrapolation,
+    FrictionSummary,
+    NormalSummary,
+    ReferenceErrors,
+    Residuals,
+    SolveSummary,
+    StressIntensity,
+    Summary,
+)
 
 FIELD_UNITS = {
     "pressure": "MPa",
@@ -92,7 +112,8 @@ class Result:
         return self.fields["contact"].astype(bool)
 
     def gather(self, name, root=0):
-        """The global field ``name`` (shape ``(nx, ny, ...)``, float) on ``root``, None elsewhere. Collective."""
+        """The global field ``name`` (shape ``(nx, ny, ...)``, float) on ``root``, None elsewhere.
+        Collective."""
         return self.layout.gather(self.comm, np.asarray(self.fields[name], dtype=float), root)
 
     def allgather(self, name):
@@ -100,8 +121,9 @@ class Result:
         return self.layout.allgather(self.comm, np.asarray(self.fields[name], dtype=float))
 
 
-# relative closeness to the largest value below which two values are a tie (_extreme_location): the mirror
-# points of a symmetric roller solved to rtol 1e-12 differed by more than 1e-12; 1e-9 is below any solve's accuracy
+# relative closeness to the largest value below which two values are a tie (_extreme_location): the
+# mirror points of a symmetric roller solved to rtol 1e-12 differed by more than 1e-12; 1e-9 is
+# below any solve's accuracy
 TIE = 1e-9
 
 
@@ -115,7 +137,13 @@ def _extreme_location(comm, values, x, y, near=None):
     depend on the last bits of the sums (another BLAS, FFT or rank count).
     """
     top = comm.allreduce(float(np.max(values, initial=-math.inf)), op=MPI.MAX)
-    best = (math.inf, comm.Get_size(), math.nan, math.nan)  # (distance, rank, x, y): the smallest wins
+    # (distance, rank, x, y): the smallest wins
+    best = (
+        math.inf,
+        comm.Get_size(),
+        math.nan,
+        math.nan,
+    )
     if values.size and math.isfinite(top):
         rows, cols = np.nonzero(values >= top - TIE * abs(top))
         if rows.size:
@@ -153,17 +181,34 @@ def _contact_summary(result):
     comm, grid, layout = result.comm, result.grid, result.layout
     contact, x, y = result.contact, layout.local_x(), grid.y
     row_loads, column_loads = _loads(result)
-    contact_area = float(grid.sides_x[layout.rows] @ (contact @ grid.sides_y)) if not grid.is_uniform else \
-        np.count_nonzero(contact) * grid.patch_area
-    sums = comm.allreduce(np.array([row_loads.sum(), np.count_nonzero(contact), contact_area,
-                                    row_loads @ x, column_loads @ y]), op=MPI.SUM)
+    contact_area = (
+        float(grid.sides_x[layout.rows] @ (contact @ grid.sides_y))
+        if not grid.is_uniform
+        else np.count_nonzero(contact) * grid.patch_area
+    )
+    sums = comm.allreduce(
+        np.array(
+            [
+                row_loads.sum(),
+                np.count_nonzero(contact),
+                contact_area,
+                row_loads @ x,
+                column_loads @ y,
+            ]
+        ),
+        op=MPI.SUM,
+    )
     total_load, n_contact = sums[0], int(round(sums[1]))
     # the extent of the contact patches, edge to edge
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     in_row, in_column = contact.any(axis=1), contact.any(axis=0)
-    x_low, x_high = _extent(comm, np.concatenate([grid.x_edges[rows[in_row]], grid.x_edges[rows[in_row] + 1]]))
+    x_low, x_high = _extent(
+        comm, np.concatenate([grid.x_edges[rows[in_row]], grid.x_edges[rows[in_row] + 1]])
+    )
     y_columns = np.flatnonzero(in_column)
-    y_low, y_high = _extent(comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]]))
+    y_low, y_high = _extent(
+        comm, np.concatenate([grid.y_edges[y_columns], grid.y_edges[y_columns + 1]])
+    )
     normal_force = result.scene.normal_force
     return dict(
         total_load=total_load,
@@ -173,7 +218,9 @@ def _contact_summary(result):
         contact_patches=n_contact,
         semi_axis_x=0.5 * (x_high - x_low) if n_contact else 0.0,
         semi_axis_y=0.5 * (y_high - y_low) if n_contact else 0.0,
-        contact_centre=[0.5 * (x_low + x_high), 0.5 * (y_low + y_high)] if n_contact else [math.nan] * 2,
+        contact_centre=[0.5 * (x_low + x_high), 0.5 * (y_low + y_high)]
+        if n_contact
+        else [math.nan] * 2,
         pressure_centre=[sums[3] / sums[0], sums[4] / sums[0]] if sums[0] > 0 else [math.nan] * 2,
     )
 
@@ -183,8 +230,9 @@ def _residual_summary(result, gap_scale, max_pressure):
     comm, pressure, gap = result.comm, result.fields["pressure"], result.fields["gap"]
     penetration = comm.allreduce(max(-float(np.min(gap, initial=0.0)), 0.0), op=MPI.MAX)
     product = pressure * gap
-    complementarity = comm.allreduce(max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))),
-                                     op=MPI.MAX)
+    complementarity = comm.allreduce(
+        max(float(np.max(product, initial=0.0)), -float(np.min(product, initial=0.0))), op=MPI.MAX
+    )
     del product
     contact = result.fields["contact"].astype(bool)
     contact_gap = comm.allreduce(float(np.max(np.abs(gap), where=contact, initial=0.0)), op=MPI.MAX)
@@ -194,7 +242,9 @@ def _residual_summary(result, gap_scale, max_pressure):
         relative_contact_gap=contact_gap / gap_scale if gap_scale > 0 else 0.0,
         max_penetration=penetration,
         relative_penetration=penetration / gap_scale if gap_scale > 0 else 0.0,
-        relative_complementarity=complementarity / (max_pressure * gap_scale) if gap_scale > 0 else 0.0,
+        relative_complementarity=complementarity / (max_pressure * gap_scale)
+        if gap_scale > 0
+        else 0.0,
     )
 
 
@@ -224,7 +274,8 @@ def _method_summary(result):
 
 
 def summarize(result, gap_scale):
-    """Reduce the :class:`~contactpetsc.summary.Summary` of ``result`` over its communicator. Collective.
+    """Reduce the :class:`~contactpetsc.summary.Summary` of ``result`` over its communicator.
+    Collective.
 
     Parameters
     ----------
@@ -232,30 +283,51 @@ def summarize(result, gap_scale):
         Length against which gap residuals are made relative (mm).
     """
     comm, grid = result.comm, result.grid
-    max_pressure, max_x, max_y = _extreme_location(comm, result.fields["pressure"], result.layout.local_x(), grid.y)
-    normal = NormalSummary(title=result.scene.title, max_pressure=max_pressure, max_pressure_location=[max_x, max_y],
-                           approach=result.approach, **_contact_summary(result))
-    discretization = Discretization(grid=[grid.nx, grid.ny], patch_size=[grid.patch_size_x, grid.patch_size_y],
-                                    spacing=[grid.spacing_x, grid.spacing_y],
-                                    edge_elements=result.scene.edge_elements, mpi_ranks=comm.Get_size())
+    max_pressure, max_x, max_y = _extreme_location(
+        comm, result.fields["pressure"], result.layout.local_x(), grid.y
+    )
+    normal = NormalSummary(
+        title=result.scene.title,
+        max_pressure=max_pressure,
+        max_pressure_location=[max_x, max_y],
+        approach=result.approach,
+        **_contact_summary(result),
+    )
+    discretization = Discretization(
+        grid=[grid.nx, grid.ny],
+        patch_size=[grid.patch_size_x, grid.patch_size_y],
+        spacing=[grid.spacing_x, grid.spacing_y],
+        edge_elements=result.scene.edge_elements,
+        mpi_ranks=comm.Get_size(),
+    )
     boundary = boundary_summary(result)
-    return Summary(normal=normal, residuals=_residual_summary(result, gap_scale, max_pressure),
-                   solve=_method_summary(result), discretization=discretization, constants=constants(result.scene),
-                   contact_boundary=boundary, reference=reference_errors(result, normal, boundary))
+    return Summary(
+        normal=normal,
+        residuals=_residual_summary(result, gap_scale, max_pressure),
+        solve=_method_summary(result),
+        discretization=discretization,
+        constants=constants(result.scene),
+        contact_boundary=boundary,
+        reference=reference_errors(result, normal, boundary),
+    )
 
 
 def constants(scene):
     """The elastic constants of ``scene``'s bodies (a :class:`~contactpetsc.summary.Constants`)."""
     body1, body2 = scene.body1, scene.body2
-    return Constants(contact_modulus=contact_modulus(body1, body2), k1=elastic_constant_k1(body1, body2),
-                     k2=elastic_constant_k2(body1, body2, scene.friction.coefficient) + 0.0,  # not -0.0
-                     combined_shear_modulus=combined_shear_modulus(body1, body2),
-                     combined_poisson_ratio=combined_poisson_ratio(body1, body2),
-                     dundurs_beta=dundurs_beta(body1, body2))
+    return Constants(
+        contact_modulus=contact_modulus(body1, body2),
+        k1=elastic_constant_k1(body1, body2),
+        k2=elastic_constant_k2(body1, body2, scene.friction.coefficient) + 0.0,  # not -0.0
+        combined_shear_modulus=combined_shear_modulus(body1, body2),
+        combined_poisson_ratio=combined_poisson_ratio(body1, body2),
+        dundurs_beta=dundurs_beta(body1, body2),
+    )
 
 
 def boundary_summary(result):
-    """Fit the contact boundary (eqs. (31)-(32)); the points go to ``result.boundary_points``. Collective.
+    """Fit the contact boundary (eqs. (31)-(32)); the points go to ``result.boundary_points``.
+    Collective.
 
     Each rank fits the lines along y through its own x-rows and the lines
     along x through its columns of the transposed pressure; only the points
@@ -268,7 +340,9 @@ def boundary_summary(result):
     comm, grid, layout = result.comm, result.grid, result.layout
     fitted = None
     if along_x or along_y:
-        rows = np.ascontiguousarray(result.fields["pressure"], dtype=float).reshape(layout.local_shape)
+        rows = np.ascontiguousarray(result.fields["pressure"], dtype=float).reshape(
+            layout.local_shape
+        )
         empty = np.empty((0, 2))
         from_y = points_along_y(grid, rows, layout.row_start) if along_y else empty
         from_x = empty
@@ -278,18 +352,23 @@ def boundary_summary(result):
             from_x = points_along_x(grid, columns, transpose.col_start)
         from_x, from_y = comm.gather(from_x, root=0), comm.gather(from_y, root=0)
         if comm.Get_rank() == 0:
-            fitted = boundary_from_points(np.concatenate(from_x), np.concatenate(from_y), along_x, along_y)
+            fitted = boundary_from_points(
+                np.concatenate(from_x), np.concatenate(from_y), along_x, along_y
+            )
         fitted = comm.bcast(fitted, root=0)
     if fitted is None:
         result.boundary_points = np.empty((0, 2))
         return None
     result.boundary_points = fitted["points"]
     ellipse = fitted["ellipse"]
-    return BoundaryFit(semi_axis_x=fitted["semi_axis_x"], semi_axis_y=fitted["semi_axis_y"],
-                       ellipse=Ellipse(**ellipse) if ellipse is not None else None,
-                       point_count=len(result.boundary_points),
-                       method="eqs. (31)-(32) with N = 2 per run of contact; ellipse: least squares through the "
-                              "points")
+    return BoundaryFit(
+        semi_axis_x=fitted["semi_axis_x"],
+        semi_axis_y=fitted["semi_axis_y"],
+        ellipse=Ellipse(**ellipse) if ellipse is not None else None,
+        point_count=len(result.boundary_points),
+        method="eqs. (31)-(32) with N = 2 per run of contact; ellipse: least squares through the "
+        "points",
+    )
 
 
 def reference_errors(result, normal, boundary):
@@ -299,19 +378,26 @@ def reference_errors(result, normal, boundary):
     """
     scene = result.scene
     geometry = scene.geometry
-    if not (isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0):
+    if not (
+        isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0
+    ):
         return None
     if elastic_constant_k2(scene.body1, scene.body2, scene.friction.coefficient) != 0.0:
         return None  # friction couples into the normal problem: Hertz is no longer exact
-    exact = hertz_elliptic(geometry.curvature_x, geometry.curvature_y, scene.normal_force,
-                           contact_modulus(scene.body1, scene.body2))
+    exact = hertz_elliptic(
+        geometry.curvature_x,
+        geometry.curvature_y,
+        scene.normal_force,
+        contact_modulus(scene.body1, scene.body2),
+    )
     x = result.layout.local_x()[:, None] - geometry.origin_x
     y = result.grid.y[None, :] - geometry.origin_y
     exact_pressure = np.ascontiguousarray(exact.pressure(x, y)).ravel()
     reference_square = float(np.dot(exact_pressure, exact_pressure))
     exact_pressure -= result.pressure.ravel()
-    squares = result.comm.allreduce(np.array([float(np.dot(exact_pressure, exact_pressure)), reference_square]),
-                                    op=MPI.SUM)
+    squares = result.comm.allreduce(
+        np.array([float(np.dot(exact_pressure, exact_pressure)), reference_square]), op=MPI.SUM
+    )
     del exact_pressure
 
     def relative(value, reference):
@@ -330,11 +416,15 @@ def reference_errors(result, normal, boundary):
         error_contact_area=relative(normal.contact_area, exact.contact_area),
         error_semi_axis_x=relative(normal.semi_axis_x, exact.semi_axis_x),
         error_semi_axis_y=relative(normal.semi_axis_y, exact.semi_axis_y),
-        # undefined (None) when no patch centre lies inside the exact contact (a load far below the grid's
-        # reach; the resolution check says so)
+        # undefined (None) when no patch centre lies inside the exact contact (a load far below the
+        # grid's reach; the resolution check says so)
         error_pressure_l2=math.sqrt(squares[0] / squares[1]) if squares[1] > 0 else None,
-        error_boundary_semi_axis_x=relative(ellipse.semi_axis_x, exact.semi_axis_x) if ellipse else None,
-        error_boundary_semi_axis_y=relative(ellipse.semi_axis_y, exact.semi_axis_y) if ellipse else None,
+        error_boundary_semi_axis_x=relative(ellipse.semi_axis_x, exact.semi_axis_x)
+        if ellipse
+        else None,
+        error_boundary_semi_axis_y=relative(ellipse.semi_axis_y, exact.semi_axis_y)
+        if ellipse
+        else None,
     )
 
 
@@ -356,7 +446,9 @@ def add_friction(result, kernel, frictionless=None):
     friction = result.scene.friction
     cos_t, sin_t = friction.direction_vector
     traction = friction.coefficient * result.pressure
-    result.fields["traction"] = np.stack([traction * cos_t, traction * sin_t, np.zeros_like(traction)], axis=-1)
+    result.fields["traction"] = np.stack(
+        [traction * cos_t, traction * sin_t, np.zeros_like(traction)], axis=-1
+    )
     normal = result.summary.normal
     total = friction.coefficient * normal.total_load
     shifts = {}
@@ -367,24 +459,43 @@ def add_friction(result, kernel, frictionless=None):
             frictionless_max_pressure_location=reference.max_pressure_location,
             frictionless_pressure_centre=reference.pressure_centre,
             frictionless_approach=reference.approach,
-            # from the frictionless maximum nearest to this one (a symmetric frictionless maximum is a tie
-            # of mirror points, and its reported location only the first of them)
-            max_pressure_shift=[a - b for a, b in zip(normal.max_pressure_location,
-                                                      _nearest_maximum(frictionless, normal))],
-            pressure_centre_shift=[a - b for a, b in zip(normal.pressure_centre, reference.pressure_centre)],
+            # from the frictionless maximum nearest to this one (a symmetric frictionless maximum is
+            # a tie of mirror points, and its reported location only the first of them)
+            max_pressure_shift=[
+                a - b
+                for a, b in zip(
+                    normal.max_pressure_location,
+                    _nearest_maximum(frictionless, normal),
+                    strict=True,
+                )
+            ],
+            pressure_centre_shift=[
+                a - b
+                for a, b in zip(normal.pressure_centre, reference.pressure_centre, strict=True)
+            ],
         )
-    block = FrictionSummary(coefficient=friction.coefficient, sliding_direction=friction.sliding_direction,
-                            k2=kernel.k2, k2_over_k1=kernel.k2 / kernel.k1, tangential_force=[total * cos_t,
-                                                                                             total * sin_t],
-                            tangential_force_magnitude=total, **shifts)
+    block = FrictionSummary(
+        coefficient=friction.coefficient,
+        sliding_direction=friction.sliding_direction,
+        k2=kernel.k2,
+        k2_over_k1=kernel.k2 / kernel.k1,
+        tangential_force=[total * cos_t, total * sin_t],
+        tangential_force_magnitude=total,
+        **shifts,
+    )
     result.summary = dataclasses.replace(result.summary, friction=block)
 
 
 def _nearest_maximum(frictionless, normal):
-    """The location of the frictionless result's largest pressure (of its ties) nearest to ``normal``'s."""
-    _, x, y = _extreme_location(frictionless.comm, frictionless.fields["pressure"],
-                                frictionless.layout.local_x(), frictionless.grid.y,
-                                near=normal.max_pressure_location)
+    """The location of the frictionless result's largest pressure (of its ties) nearest to
+    ``normal``'s."""
+    _, x, y = _extreme_location(
+        frictionless.comm,
+        frictionless.fields["pressure"],
+        frictionless.layout.local_x(),
+        frictionless.grid.y,
+        near=normal.max_pressure_location,
+    )
     return [x, y]
 
 
@@ -397,8 +508,7 @@ def edge_intensity(unknown, y, half_length):
     (clipped at 0: a row whose contact ends before the edge has ``K = 0``).
     Returns ``(lower, upper)``, MPa mm^0.5.
     """
-    l = half_length
-    root = math.sqrt(math.pi * l)
+    root = math.sqrt(math.pi * half_length)
     if unknown.shape[1] < 2:
         edge = unknown[:, 0]
         return edge * root, edge * root
@@ -406,8 +516,8 @@ def edge_intensity(unknown, y, half_length):
     def extrapolate(first, second, y_first, y_second, y_edge):
         return first + (first - second) * (y_edge - y_first) / (y_first - y_second)
 
-    lower = extrapolate(unknown[:, 0], unknown[:, 1], y[0], y[1], -l)
-    upper = extrapolate(unknown[:, -1], unknown[:, -2], y[-1], y[-2], l)
+    lower = extrapolate(unknown[:, 0], unknown[:, 1], y[0], y[1], -half_length)
+    upper = extrapolate(unknown[:, -1], unknown[:, -2], y[-1], y[-2], half_length)
     # a patch out of contact next to the edge means the row does not reach it
     lower = np.where(unknown[:, 0] > 0, np.maximum(lower, 0.0), 0.0)
     upper = np.where(unknown[:, -1] > 0, np.maximum(upper, 0.0), 0.0)
@@ -418,17 +528,23 @@ def add_edge_intensity(result, half_length):
     """Add the stress intensity factors along both roller ends to the summary. Collective."""
     lower, upper = edge_intensity(result.unknown, result.grid.y, half_length)
     lower, upper = (result.layout.allgather(result.comm, values) for values in (lower, upper))
-    block = StressIntensity(units="MPa mm^0.5",
-                            definition="K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",
-                            x=result.grid.x.tolist(), lower=lower.tolist(), upper=upper.tolist(),
-                            max_lower=float(lower.max()), max_upper=float(upper.max()))
+    block = StressIntensity(
+        units="MPa mm^0.5",
+        definition="K(x) = lim sqrt(2 pi r) p at y = -l (lower) and y = +l (upper)",
+        x=result.grid.x.tolist(),
+        lower=lower.tolist(),
+        upper=upper.tolist(),
+        max_lower=float(lower.max()),
+        max_upper=float(upper.max()),
+    )
     result.summary = dataclasses.replace(result.summary, stress_intensity=block)
 
 
 def _middle(values):
-    """The value at the middle of an end (x = 0 on a centred blanket): the mean of the central row(s)."""
+    """The value at the middle of an end (x = 0 on a centred blanket): the mean of the central
+    row(s)."""
     count = len(values)
-    return float(np.mean(values[(count - 1) // 2:count // 2 + 1]))
+    return float(np.mean(values[(count - 1) // 2 : count // 2 + 1]))
 
 
 def add_edge_extrapolation(result, coarser):
@@ -459,10 +575,17 @@ def add_edge_extrapolation(result, coarser):
         previous = 2.0 * values[1] - values[2]
         ends[end] = extrapolated.tolist()
         ends[f"middle_{end}"] = EndExtrapolation(
-            value=_middle(extrapolated), grids=values, observed_order_of_k=order,
+            value=_middle(extrapolated),
+            grids=values,
+            observed_order_of_k=order,
             asymptotic=order is not None and 0.5 <= order <= 1.5,
-            error_estimate=abs(_middle(extrapolated) - previous) / 3.0)
-    block = EdgeExtrapolation(method="Richardson, order 1 in the patch length along y, from patches_y, /2 and /4",
-                              patches_y=[result.grid.ny, coarser[0].grid.ny, coarser[1].grid.ny], **ends)
-    result.summary = dataclasses.replace(result.summary,
-                                         stress_intensity=dataclasses.replace(intensity, extrapolated=block))
+            error_estimate=abs(_middle(extrapolated) - previous) / 3.0,
+        )
+    block = EdgeExtrapolation(
+        method="Richardson, order 1 in the patch length along y, from patches_y, /2 and /4",
+        patches_y=[result.grid.ny, coarser[0].grid.ny, coarser[1].grid.ny],
+        **ends,
+    )
+    result.summary = dataclasses.replace(
+        result.summary, stress_intensity=dataclasses.replace(intensity, extrapolated=block)
+    )

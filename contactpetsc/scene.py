@@ -7,6 +7,7 @@ raises :class:`~contactpetsc.errors.SceneError` naming the field and what is
 allowed.  Under MPI rank 0 reads the files and broadcasts their bytes, so all
 ranks validate the same input and fail together.
 """
+
 import difflib
 import importlib.util
 import math
@@ -35,9 +36,25 @@ FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
 # the picture (contact.png) is drawn with matplotlib: written by default where it is installed
 HAS_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
 DEFAULT_FORMATS = FORMATS if HAS_MATPLOTLIB else tuple(name for name in FORMATS if name != "png")
-FIELDS = ("pressure", "pressure_coefficient", "displacement", "gap", "initial_gap", "contact", "traction")
+FIELDS = (
+    "pressure",
+    "pressure_coefficient",
+    "displacement",
+    "gap",
+    "initial_gap",
+    "contact",
+    "traction",
+)
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
-SUBSURFACE_FIELDS = ("von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear", "stress")
+SUBSURFACE_FIELDS = (
+    "von_mises",
+    "tresca",
+    "max_shear",
+    "principal",
+    "hydrostatic",
+    "orthogonal_shear",
+    "stress",
+)
 SUBSURFACE_SPACINGS = ("uniform", "geometric")
 # how alike a key must be to a known one to be named as its misspelling (difflib's ratio)
 SPELLING_CUTOFF = 0.8
@@ -165,20 +182,32 @@ class _Table:
         return self.data[name]
 
     def _missing(self, name):
-        """A required field is absent: name a misspelling of it if the table has one, else say it is missing."""
+        """A required field is absent: name a misspelling of it if the table has one, else say it is
+        missing."""
         unread = [key for key in self.data if key not in self.seen]
         typo = difflib.get_close_matches(name, unread, n=1, cutoff=SPELLING_CUTOFF)
         if typo:
-            raise SceneError(self.key(typo[0]), f"is not a known field: did you mean '{name}'? ('{self.key(name)}' "
-                                                f"is required)")
+            raise SceneError(
+                self.key(typo[0]),
+                f"is not a known field: did you mean '{name}'? ('{self.key(name)}' is required)",
+            )
         raise SceneError(self.key(name), "is required but missing")
 
     def table(self, name, required=True):
         value = self.raw(name, default=None, required=required)
         return None if value is None else _Table(value, self.key(name))
 
-    def number(self, name, default=None, required=False, positive=False,
-               minimum=None, maximum=None, below=None, allow_inf=False):
+    def number(
+        self,
+        name,
+        default=None,
+        required=False,
+        positive=False,
+        minimum=None,
+        maximum=None,
+        below=None,
+        allow_inf=False,
+    ):
         value = self.raw(name, default=default, required=required)
         if value is None:
             return None
@@ -204,7 +233,9 @@ class _Table:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int):
-            raise SceneError(self.key(name), f"must be an integer, got {_type_name(value)} {value!r}")
+            raise SceneError(
+                self.key(name), f"must be an integer, got {_type_name(value)} {value!r}"
+            )
         if minimum is not None and value < minimum:
             raise SceneError(self.key(name), f"must be an integer >= {minimum}, got {value}")
         return value
@@ -216,13 +247,17 @@ class _Table:
         if not isinstance(value, str):
             raise SceneError(self.key(name), f"must be a string, got {_type_name(value)} {value!r}")
         if choices is not None and value not in choices:
-            raise SceneError(self.key(name), f"must be one of {', '.join(map(repr, choices))}; got {value!r}")
+            raise SceneError(
+                self.key(name), f"must be one of {', '.join(map(repr, choices))}; got {value!r}"
+            )
         return value
 
     def boolean(self, name, default=None):
         value = self.raw(name, default=default)
         if value is not None and not isinstance(value, bool):
-            raise SceneError(self.key(name), f"must be true or false, got {_type_name(value)} {value!r}")
+            raise SceneError(
+                self.key(name), f"must be true or false, got {_type_name(value)} {value!r}"
+            )
         return value
 
     def string_list(self, name, default, choices):
@@ -233,7 +268,9 @@ class _Table:
             raise SceneError(self.key(name), f"must be a list of strings, got {value!r}")
         for item in value:
             if item not in choices:
-                raise SceneError(self.key(name), f"has {item!r}; allowed: {', '.join(map(repr, choices))}")
+                raise SceneError(
+                    self.key(name), f"has {item!r}; allowed: {', '.join(map(repr, choices))}"
+                )
         if len(set(value)) != len(value):
             raise SceneError(self.key(name), f"lists an entry twice: {value!r}")
         return tuple(value)
@@ -242,15 +279,29 @@ class _Table:
         unknown = sorted(set(self.data) - self.seen)
         if unknown:
             allowed = ", ".join(sorted(self.seen))
-            nearest = difflib.get_close_matches(unknown[0], sorted(self.seen), n=1, cutoff=SPELLING_CUTOFF)
+            nearest = difflib.get_close_matches(
+                unknown[0], sorted(self.seen), n=1, cutoff=SPELLING_CUTOFF
+            )
             hint = f"did you mean '{nearest[0]}'? " if nearest else ""
-            others = f" (and {', '.join(repr(self.key(name)) for name in unknown[1:])})" if unknown[1:] else ""
-            raise SceneError(self.key(unknown[0]), f"is not a known field{others}: {hint}known here: {allowed}")
+            others = (
+                f" (and {', '.join(repr(self.key(name)) for name in unknown[1:])})"
+                if unknown[1:]
+                else ""
+            )
+            raise SceneError(
+                self.key(unknown[0]), f"is not a known field{others}: {hint}known here: {allowed}"
+            )
 
 
 def _type_name(value):
-    return {bool: "boolean", int: "integer", float: "number", str: "string",
-            list: "list", dict: "table"}.get(type(value), type(value).__name__)
+    return {
+        bool: "boolean",
+        int: "integer",
+        float: "number",
+        str: "string",
+        list: "list",
+        dict: "table",
+    }.get(type(value), type(value).__name__)
 
 
 def _read_material(table):
@@ -258,7 +309,9 @@ def _read_material(table):
     if rigid:
         for name in ("young_modulus", "poisson_ratio"):
             if table.has(name):
-                raise SceneError(table.key(name), "must not be given for a rigid body (rigid = true)")
+                raise SceneError(
+                    table.key(name), "must not be given for a rigid body (rigid = true)"
+                )
         table.finish()
         return Material.rigid()
     young = table.number("young_modulus", required=True, positive=True)
@@ -269,32 +322,36 @@ def _read_material(table):
     return Material(young, nu)
 
 
-# lengths (mm) whose squares and products (patch areas, the kernels' r^2) double precision holds with room
-# to spare; a mean pressure (MPa) it holds likewise
+# lengths (mm) whose squares and products (patch areas, the kernels' r^2) double precision holds
+# with room to spare; a mean pressure (MPa) it holds likewise
 LENGTH_RANGE = (1e-100, 1e100)
 PRESSURE_RANGE = (1e-200, 1e200)
 
 
 def _check_length(table, name, size, what, patch):
-    """Refuse a blanket whose size or patches fall outside :data:`LENGTH_RANGE` (their areas would under- or
-    overflow), naming the field."""
+    """Refuse a blanket whose size or patches fall outside :data:`LENGTH_RANGE` (their areas would
+    under- or overflow), naming the field."""
     low, high = LENGTH_RANGE
     for value, label in ((size, f"{size:g} mm"), (patch, what)):
         if not low <= value <= high:
-            raise SceneError(table.key(name), f"gives {label}, outside the {low:g} .. {high:g} mm that the patch "
-                                              f"areas and influence coefficients can be computed in (double "
-                                              f"precision); use lengths in mm")
+            raise SceneError(
+                table.key(name),
+                f"gives {label}, outside the {low:g} .. {high:g} mm that the patch areas and "
+                "influence coefficients can be computed in (double precision); use lengths in mm",
+            )
 
 
 def _check_mean_pressure(grid, normal_force):
-    """The load over the blanket must be a pressure double precision holds (a load of 1e-300 N on 1 mm^2 is
-    not): a scene error naming the load."""
+    """The load over the blanket must be a pressure double precision holds (a load of 1e-300 N on 1
+    mm^2 is not): a scene error naming the load."""
     mean = normal_force / (grid.size_x * grid.size_y)
     low, high = PRESSURE_RANGE
     if not (math.isfinite(mean) and low <= mean <= high):
-        raise SceneError("load.normal_force", f"{normal_force:g} N over the {grid.size_x:g} x {grid.size_y:g} mm "
-                                              f"blanket is a mean pressure of {mean:g} MPa, outside {low:g} .. "
-                                              f"{high:g} MPa: use N and mm")
+        raise SceneError(
+            "load.normal_force",
+            f"{normal_force:g} N over the {grid.size_x:g} x {grid.size_y:g} mm blanket is a mean "
+            f"pressure of {mean:g} MPa, outside {low:g} .. {high:g} MPa: use N and mm",
+        )
 
 
 def _read_grid(table):
@@ -304,13 +361,18 @@ def _read_grid(table):
     for axis, size in (("x", size_x), ("y", size_y)):
         count_key, patch_key = f"patches_{axis}", f"patch_size_{axis}"
         if table.has(count_key) and table.has(patch_key):
-            raise SceneError(table.key(patch_key), f"give either {count_key} or {patch_key}, not both")
+            raise SceneError(
+                table.key(patch_key), f"give either {count_key} or {patch_key}, not both"
+            )
         if table.has(patch_key):
             patch = table.number(patch_key, positive=True)
             count = round(size / patch)
             if count < 1 or abs(count * patch - size) > 1e-9 * size:
-                raise SceneError(table.key(patch_key),
-                                 f"must divide size_{axis} = {size:g} into a whole number of patches, got {patch:g}")
+                raise SceneError(
+                    table.key(patch_key),
+                    f"must divide size_{axis} = {size:g} into a whole number of patches, got "
+                    f"{patch:g}",
+                )
         else:
             count = table.integer(count_key, required=True, minimum=1)
         counts.append(count)
@@ -321,17 +383,23 @@ def _read_grid(table):
     spacing_y = table.string("spacing_y", default="uniform", choices=SPACINGS)
     edge_elements = table.string("edge_elements", default="constant", choices=EDGE_ELEMENTS)
     table.finish()
-    return Grid(counts[0], counts[1], size_x, size_y, centre_x, centre_y, spacing_x, spacing_y), edge_elements
+    return Grid(
+        counts[0], counts[1], size_x, size_y, centre_x, centre_y, spacing_x, spacing_y
+    ), edge_elements
 
 
 def _read_geometry(table, grid, base_dir, comm):
-    kind = table.string("type", required=True, choices=("quadratic", "cylinder", "flat_punch", "height_map"))
+    kind = table.string(
+        "type", required=True, choices=("quadratic", "cylinder", "flat_punch", "height_map")
+    )
     if kind == "cylinder":
         return _read_cylinder(table, grid)
     if kind == "flat_punch":
         table.finish()
         if abs(grid.centre_y) > 1e-12 * grid.size_y:
-            raise SceneError("blanket.centre_y", "must be 0 for a flat punch (its ends are at y = +-size_y/2)")
+            raise SceneError(
+                "blanket.centre_y", "must be 0 for a flat punch (its ends are at y = +-size_y/2)"
+            )
         return FlatPunchGap(grid.size_y)
     if kind == "quadratic":
         radius_x = table.number("radius_x", required=True, positive=True, allow_inf=True)
@@ -347,11 +415,16 @@ def _read_geometry(table, grid, base_dir, comm):
         values = _inline_heights(key, table.raw("heights"))
     else:
         key = table.key("file")
-        values = _read_height_map(key, os.path.join(base_dir, table.string("file", required=True)), comm)
+        values = _read_height_map(
+            key, os.path.join(base_dir, table.string("file", required=True)), comm
+        )
     scale = table.number("scale", default=1.0, positive=True)
     table.finish()
     if values.shape != grid.shape:
-        raise SceneError(key, f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}")
+        raise SceneError(
+            key,
+            f"has shape {values.shape}; the blanket needs (patches_x, patches_y) = {grid.shape}",
+        )
     if not _all_finite(values, comm):
         raise SceneError(key, "contains NaN or infinite values")
     return HeightMapGap(values, scale)
@@ -364,7 +437,9 @@ def _inline_heights(key, raw):
     except ValueError as error:  # ragged nested lists
         raise SceneError(key, f"must be a 2-D array of numbers: {error}") from None
     if values.dtype.kind not in "iuf":
-        raise SceneError(key, f"must be a 2-D array of real numbers, got values of type {values.dtype}")
+        raise SceneError(
+            key, f"must be a 2-D array of real numbers, got values of type {values.dtype}"
+        )
     if values.ndim != 2:
         raise SceneError(key, f"must hold a 2-D array, got {values.ndim} dimension(s)")
     return values.astype(float)
@@ -382,11 +457,16 @@ def _read_cylinder(table, grid):
     table.finish()
     if cylinder.crown_radius == 0.0:
         raise SceneError(table.key("crown_radius"), "must be non-zero (inf for no crown)")
-    if abs(grid.size_y - cylinder.length) > 1e-9 * cylinder.length or abs(grid.centre_y) > 1e-9 * cylinder.length:
-        raise SceneError("blanket.size_y",
-                         f"must equal geometry.length = {cylinder.length:g} with blanket.centre_y = 0: the "
-                         f"blanket covers the roller's footprint only; got size_y = {grid.size_y:g}, "
-                         f"centre_y = {grid.centre_y:g}")
+    if (
+        abs(grid.size_y - cylinder.length) > 1e-9 * cylinder.length
+        or abs(grid.centre_y) > 1e-9 * cylinder.length
+    ):
+        raise SceneError(
+            "blanket.size_y",
+            f"must equal geometry.length = {cylinder.length:g} with blanket.centre_y = 0: the "
+            f"blanket covers the roller's footprint only; got size_y = {grid.size_y:g}, centre_y = "
+            f"{grid.centre_y:g}",
+        )
     return cylinder
 
 
@@ -403,7 +483,11 @@ def _read_height_map(key, path, comm):
     if suffix == ".npy":
         status, content = _open_npy(path)
         if comm is not None:  # one rank's failure is every rank's
-            failed = [message for message in comm.allgather(content if status == "error" else None) if message]
+            failed = [
+                message
+                for message in comm.allgather(content if status == "error" else None)
+                if message
+            ]
             if failed:
                 status, content = "error", failed[0]
     else:
@@ -436,12 +520,16 @@ def _open_npy(path):
 
 
 def _all_finite(values, comm, block_bytes=8 << 20):
-    """Whether every value is finite; each rank checks a share of the rows, a block at a time. Collective."""
+    """Whether every value is finite; each rank checks a share of the rows, a block at a time.
+    Collective."""
     rank, size = (0, 1) if comm is None else (comm.Get_rank(), comm.Get_size())
     rows = values.shape[0]
     start, stop = rank * rows // size, (rank + 1) * rows // size
     step = max(1, block_bytes // max(1, values[0].nbytes))
-    finite = all(np.all(np.isfinite(values[first:min(first + step, stop)])) for first in range(start, stop, step))
+    finite = all(
+        np.all(np.isfinite(values[first : min(first + step, stop)]))
+        for first in range(start, stop, step)
+    )
     return finite if comm is None else comm.allreduce(0 if finite else 1) == 0
 
 
@@ -452,20 +540,34 @@ def _read_solver(table):
     settings = SolverSettings(
         method=table.string("method", default=defaults.method, choices=METHODS),
         operator=table.string("operator", default=defaults.operator, choices=OPERATORS),
-        linear_solver=table.string("linear_solver", default=defaults.linear_solver, choices=LINEAR_SOLVERS),
-        preconditioner=table.string("preconditioner", default=defaults.preconditioner, choices=PRECONDITIONERS),
+        linear_solver=table.string(
+            "linear_solver", default=defaults.linear_solver, choices=LINEAR_SOLVERS
+        ),
+        preconditioner=table.string(
+            "preconditioner", default=defaults.preconditioner, choices=PRECONDITIONERS
+        ),
         rtol=table.number("rtol", default=defaults.rtol, positive=True, below=1.0),
-        max_linear_iterations=table.integer("max_linear_iterations", default=defaults.max_linear_iterations, minimum=1),
+        max_linear_iterations=table.integer(
+            "max_linear_iterations", default=defaults.max_linear_iterations, minimum=1
+        ),
         gmres_restart=table.integer("gmres_restart", default=defaults.gmres_restart, minimum=1),
-        max_active_set_iterations=table.integer("max_active_set_iterations",
-                                                default=defaults.max_active_set_iterations, minimum=1),
-        max_cg_iterations=table.integer("max_cg_iterations", default=defaults.max_cg_iterations, minimum=1),
+        max_active_set_iterations=table.integer(
+            "max_active_set_iterations", default=defaults.max_active_set_iterations, minimum=1
+        ),
+        max_cg_iterations=table.integer(
+            "max_cg_iterations", default=defaults.max_cg_iterations, minimum=1
+        ),
         symmetry=table.string("symmetry", default=defaults.symmetry, choices=SYMMETRY),
         trim=table.string("trim", default=defaults.trim, choices=SYMMETRY),
-        gap_tolerance=table.number("gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0),
-        on_edge_contact=table.string("on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES),
-        on_underresolved=table.string("on_underresolved", default=defaults.on_underresolved,
-                                      choices=RESOLUTION_POLICIES),
+        gap_tolerance=table.number(
+            "gap_tolerance", default=defaults.gap_tolerance, positive=True, below=1.0
+        ),
+        on_edge_contact=table.string(
+            "on_edge_contact", default=defaults.on_edge_contact, choices=EDGE_POLICIES
+        ),
+        on_underresolved=table.string(
+            "on_underresolved", default=defaults.on_underresolved, choices=RESOLUTION_POLICIES
+        ),
         petsc_options=_read_petsc_options(table.table("petsc_options", required=False)),
     )
     table.finish()
@@ -525,10 +627,15 @@ def _read_output(table, override_directory):
         basename=table.string("basename", default=defaults.basename),
     )
     if "png" in settings.formats and not HAS_MATPLOTLIB:
-        raise SceneError(table.key("formats"), "'png' needs matplotlib (pip install matplotlib), which this "
-                                               "environment lacks: leave 'png' out, or install it")
+        raise SceneError(
+            table.key("formats"),
+            "'png' needs matplotlib (pip install matplotlib), which this environment lacks: leave "
+            "'png' out, or install it",
+        )
     if not settings.basename or os.sep in settings.basename:
-        raise SceneError(table.key("basename"), f"must be a plain file name, got {settings.basename!r}")
+        raise SceneError(
+            table.key("basename"), f"must be a plain file name, got {settings.basename!r}"
+        )
     table.finish()
     return settings
 
@@ -539,7 +646,9 @@ def scene_from_text(text, base_dir=".", source="<string>", comm=None, output_dir
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SceneError("<file>", f"is not valid TOML: {error}") from None
-    return scene_from_dict(data, base_dir=base_dir, source=source, comm=comm, output_directory=output_directory)
+    return scene_from_dict(
+        data, base_dir=base_dir, source=source, comm=comm, output_directory=output_directory
+    )
 
 
 def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_directory=None):
@@ -572,8 +681,21 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
     _check_edge_extrapolation(analysis, grid, edge_elements)
-    return Scene(title, geometry, body1, body2, normal_force, grid, solver, output, source, friction,
-                 edge_elements, analysis, subsurface)
+    return Scene(
+        title,
+        geometry,
+        body1,
+        body2,
+        normal_force,
+        grid,
+        solver,
+        output,
+        source,
+        friction,
+        edge_elements,
+        analysis,
+        subsurface,
+    )
 
 
 def _read_subsurface(table, grid, body1, body2):
@@ -589,16 +711,27 @@ def _read_subsurface(table, grid, body1, body2):
     )
     table.finish()
     if settings.body not in (1, 2):
-        raise SceneError(table.key("body"), f"must be 1 or 2 (the body whose stresses are computed), "
-                                            f"got {settings.body}")
+        raise SceneError(
+            table.key("body"),
+            f"must be 1 or 2 (the body whose stresses are computed), got {settings.body}",
+        )
     if (body1, body2)[settings.body - 1].is_rigid:
-        raise SceneError(table.key("body"), f"body {settings.body} is rigid: it has no stress field; "
-                                            f"choose the elastic body ({default_body})")
+        raise SceneError(
+            table.key("body"),
+            f"body {settings.body} is rigid: it has no stress field; choose the elastic body "
+            f"({default_body})",
+        )
     if settings.spacing == "geometric" and settings.layers < 3:
-        raise SceneError(table.key("layers"), f"must be at least 3 with spacing = 'geometric', got {settings.layers}")
+        raise SceneError(
+            table.key("layers"),
+            f"must be at least 3 with spacing = 'geometric', got {settings.layers}",
+        )
     if not grid.is_uniform:
-        raise SceneError("subsurface", "needs a uniform blanket (blanket.spacing_x and blanket.spacing_y = "
-                                       "'uniform'): the stresses are convolutions by FFT")
+        raise SceneError(
+            "subsurface",
+            "needs a uniform blanket (blanket.spacing_x and blanket.spacing_y = 'uniform'): the "
+            "stresses are convolutions by FFT",
+        )
     return settings
 
 
@@ -614,20 +747,29 @@ def _read_materials(materials):
 def _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver):
     """Fields that are valid alone but not together."""
     if isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)) and not body1.is_rigid:
-        raise SceneError("materials.body1", "a roller or punch (body 1) has sharp ends and must be rigid (set "
-                                            "rigid = true for it): the half-space solution cannot describe the edge "
-                                            "of an elastic body (the paper's remark; that needs a quarter-space "
-                                            "solution); body 2 is the elastic half-space")
+        raise SceneError(
+            "materials.body1",
+            "a roller or punch (body 1) has sharp ends and must be rigid (set rigid = true for "
+            "it): the half-space solution cannot describe the edge of an elastic body (the paper's "
+            "remark; that needs a quarter-space solution); body 2 is the elastic half-space",
+        )
     if solver.linear_solver == "direct" and resolve_operator(solver, grid)[0] != "dense":
-        raise SceneError("solver.linear_solver",
-                         f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "
-                         f"resolves to 'fft' for {grid.size} patches: set solver.operator = 'dense'")
+        raise SceneError(
+            "solver.linear_solver",
+            f"'direct' needs the dense operator, but solver.operator = '{solver.operator}' "
+            f"resolves to 'fft' for {grid.size} patches: set solver.operator = 'dense'",
+        )
     if not grid.is_uniform:
         if solver.operator == "fft":
-            raise SceneError("solver.operator", "'fft' needs a uniform blanket (blanket.spacing_x and "
-                                                "blanket.spacing_y = 'uniform'); use 'dense' or 'auto'")
+            raise SceneError(
+                "solver.operator",
+                "'fft' needs a uniform blanket (blanket.spacing_x and blanket.spacing_y = "
+                "'uniform'); use 'dense' or 'auto'",
+            )
         if solver.preconditioner == "fourier":
-            raise SceneError("solver.preconditioner", "'fourier' needs a uniform blanket; use 'auto' or 'none'")
+            raise SceneError(
+                "solver.preconditioner", "'fourier' needs a uniform blanket; use 'auto' or 'none'"
+            )
     if edge_elements == "singular":
         _check_singular_edges(geometry, grid, body1, body2, friction)
     if solver.method == "cg":
@@ -635,8 +777,11 @@ def _check_combinations(geometry, grid, edge_elements, body1, body2, friction, s
     if solver.method == "fixed-point":
         reason = cg_unavailable(solver, grid, edge_elements, coupled=False)
         if reason:
-            raise SceneError("solver.method", f"'fixed-point' solves a constrained CG per step, which needs a "
-                                              f"symmetric frictionless part: {reason}; use 'active-set' or 'auto'")
+            raise SceneError(
+                "solver.method",
+                "'fixed-point' solves a constrained CG per step, which needs a symmetric "
+                f"frictionless part: {reason}; use 'active-set' or 'auto'",
+            )
 
 
 def _read_analysis(table, geometry):
@@ -644,41 +789,66 @@ def _read_analysis(table, geometry):
         return Analysis()
     analysis = Analysis(
         critical_slope=table.boolean("critical_slope", default=False),
-        critical_slope_rtol=table.number("critical_slope_rtol", default=1e-3, positive=True, below=1.0),
+        critical_slope_rtol=table.number(
+            "critical_slope_rtol", default=1e-3, positive=True, below=1.0
+        ),
         edge_extrapolation=table.boolean("edge_extrapolation", default=False),
     )
     table.finish()
     if analysis.critical_slope and not isinstance(geometry, FiniteCylinderGap):
-        raise SceneError("analysis.critical_slope", "needs geometry.type = 'cylinder' (a roller whose axis is tilted)")
+        raise SceneError(
+            "analysis.critical_slope",
+            "needs geometry.type = 'cylinder' (a roller whose axis is tilted)",
+        )
     return analysis
 
 
 def _check_edge_extrapolation(analysis, grid, edge_elements):
     if analysis.edge_extrapolation and (edge_elements != "singular" or grid.ny % 4 or grid.ny < 32):
-        raise SceneError("analysis.edge_extrapolation", "needs blanket.edge_elements = 'singular' and "
-                                                       "blanket.patches_y a multiple of 4, at least 32 (the "
-                                                       f"stress intensity is also solved with patches_y / 2 and / 4); "
-                                                       f"got {edge_elements!r} with {grid.ny}")
+        raise SceneError(
+            "analysis.edge_extrapolation",
+            "needs blanket.edge_elements = 'singular' and blanket.patches_y a multiple of 4, at "
+            "least 32 (the stress intensity is also solved with patches_y / 2 and / 4); got "
+            f"{edge_elements!r} with {grid.ny}",
+        )
 
 
 def _check_cg(solver, grid, edge_elements, body1, body2, friction):
-    coupled = friction.coefficient > 0.0 and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
+    coupled = (
+        friction.coefficient > 0.0
+        and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
+    )
     reason = cg_unavailable(solver, grid, edge_elements, coupled)
     if reason:
-        raise SceneError("solver.method", f"'cg' needs a symmetric operator: {reason}; use 'active-set' or 'auto'")
+        raise SceneError(
+            "solver.method",
+            f"'cg' needs a symmetric operator: {reason}; use 'active-set' or 'auto'",
+        )
 
 
 def _check_singular_edges(geometry, grid, body1, body2, friction):
     key = "blanket.edge_elements"
     if not isinstance(geometry, (FiniteCylinderGap, FlatPunchGap)):
-        raise SceneError(key, "'singular' needs geometry.type = 'cylinder' or 'flat_punch' (flat ends at y = +-l)")
+        raise SceneError(
+            key,
+            "'singular' needs geometry.type = 'cylinder' or 'flat_punch' (flat ends at y = +-l)",
+        )
     if not grid.is_uniform:
-        raise SceneError(key, "'singular' needs a uniform blanket: the singular elements replace the graded "
-                              "patches (blanket.spacing_y = 'cosine'); choose one of the two")
-    if friction.coefficient > 0.0 and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0:
-        raise SceneError(key, "'singular' assumes the frictionless edge singularity (l^2 - y^2)^(-1/2) of "
-                              "eq. (25); with friction coupled into the normal problem (K2 != 0) the "
-                              "exponent differs: use 'constant' edge elements")
+        raise SceneError(
+            key,
+            "'singular' needs a uniform blanket: the singular elements replace the graded patches "
+            "(blanket.spacing_y = 'cosine'); choose one of the two",
+        )
+    if (
+        friction.coefficient > 0.0
+        and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
+    ):
+        raise SceneError(
+            key,
+            "'singular' assumes the frictionless edge singularity (l^2 - y^2)^(-1/2) of eq. (25); "
+            "with friction coupled into the normal problem (K2 != 0) the exponent differs: use "
+            "'constant' edge elements",
+        )
 
 
 def load_scene(path, comm=None, output_directory=None):
@@ -708,5 +878,6 @@ def load_scene(path, comm=None, output_directory=None):
     if status == "error":
         raise SceneError("<file>", content)
     base_dir = os.path.dirname(os.path.abspath(path))
-    return scene_from_text(content, base_dir=base_dir, source=path, comm=comm,
-                           output_directory=output_directory)
+    return scene_from_text(
+        content, base_dir=base_dir, source=path, comm=comm, output_directory=output_directory
+    )

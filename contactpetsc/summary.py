@@ -15,6 +15,7 @@ Blocks are frozen: a step that adds to the summary makes a new one with
 :func:`dataclasses.replace` (``Summary.with_warning`` for a warning).
 Not collective: everything here is already reduced.
 """
+
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -74,7 +75,8 @@ class NormalSummary(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class Residuals(Block):
-    """How far the final state is from the contact conditions (relative to the largest displacement)."""
+    """How far the final state is from the contact conditions (relative to the largest
+    displacement)."""
 
     min_pressure: float
     max_contact_gap: float
@@ -86,7 +88,8 @@ class Residuals(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class FallbackDetails(Block):
-    """The plan's method gave up and its fallback solved (``from`` is a keyword: ``source`` here)."""
+    """The plan's method gave up and its fallback solved (``from`` is a keyword: ``source``
+    here)."""
 
     source: str
     to: str
@@ -98,7 +101,8 @@ class FallbackDetails(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class SymmetryDetails(Block):
-    """The mirror reduction that was solved: its axes and unknowns of the whole blanket's patches."""
+    """The mirror reduction that was solved: its axes and unknowns of the whole blanket's
+    patches."""
 
     axes: list
     unknowns: int
@@ -107,7 +111,8 @@ class SymmetryDetails(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class TrimDetails(Block):
-    """The trimmed part that was solved: its rows and columns of the blanket, and the bound's solve."""
+    """The trimmed part that was solved: its rows and columns of the blanket, and the bound's
+    solve."""
 
     rows: list
     columns: list
@@ -155,7 +160,8 @@ class Discretization(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class Ellipse(Block):
-    """An axis-aligned ellipse fitted to the boundary points, with the RMS of the relative radial residual."""
+    """An axis-aligned ellipse fitted to the boundary points, with the RMS of the relative radial
+    residual."""
 
     centre: list
     semi_axis_x: float
@@ -223,16 +229,18 @@ class Check(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class RouteCheck(Check):
-    """The method's final displacement against the one recomputed on ``route`` (``solver/verify.py``):
-    ``value`` is their largest difference relative to the largest displacement."""
+    """The method's final displacement against the one recomputed on ``route``
+    (``solver/verify.py``): ``value`` is their largest difference relative to the largest
+    displacement."""
 
     route: str
 
 
 @dataclass(frozen=True, kw_only=True)
 class Resolution(Block):
-    """How many patches the contact spans: x-rows and y-columns with contact, patches in contact; ``passed``
-    when the fewer of rows and columns is at least ``limit`` (``solver/checks.RESOLUTION_ACROSS``)."""
+    """How many patches the contact spans: x-rows and y-columns with contact, patches in contact;
+    ``passed`` when the fewer of rows and columns is at least ``limit``
+    (``solver/checks.RESOLUTION_ACROSS``)."""
 
     rows: int
     columns: int
@@ -243,9 +251,9 @@ class Resolution(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class Checks(Block):
-    """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a fallback;
-    ``displacement`` the method's displacement against an independent product (``solver/verify.py``), whose
-    displacement ``penetration`` and ``contact_gap`` then measure."""
+    """What the final state must satisfy (``solver/checks.py``); ``fallback_penetration`` after a
+    fallback; ``displacement`` the method's displacement against an independent product
+    (``solver/verify.py``), whose displacement ``penetration`` and ``contact_gap`` then measure."""
 
     penetration: Check
     contact_gap: Check
@@ -257,13 +265,17 @@ class Checks(Block):
 
     def items(self):
         """``(name, check)`` of the checks made, in order."""
-        return [(item.name, getattr(self, item.name)) for item in dataclasses.fields(self)
-                if getattr(self, item.name) is not None]
+        return [
+            (item.name, getattr(self, item.name))
+            for item in dataclasses.fields(self)
+            if getattr(self, item.name) is not None
+        ]
 
 
 @dataclass(frozen=True, kw_only=True)
 class FrictionSummary(Block):
-    """Full sliding: the traction's force and, with the frictionless comparison, the shifts it causes."""
+    """Full sliding: the traction's force and, with the frictionless comparison, the shifts it
+    causes."""
 
     coefficient: float
     sliding_direction: float
@@ -281,7 +293,8 @@ class FrictionSummary(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class EndExtrapolation(Block):
-    """An end's stress intensity at its middle: the three grids, the observed order, the estimate."""
+    """An end's stress intensity at its middle: the three grids, the observed order, the
+    estimate."""
 
     value: float
     grids: list
@@ -372,8 +385,8 @@ class SubsurfaceSummary(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class Constants(Block):
-    """The elastic constants the solve used (``materials.py``): ``E*`` (MPa), ``K1 = 1/(pi E*)`` and ``K2``
-    (1/MPa, eqs. (9), (19)), Kalker's combined ``G`` (MPa) and ``nu``, Dundurs' ``beta``."""
+    """The elastic constants the solve used (``materials.py``): ``E*`` (MPa), ``K1 = 1/(pi E*)`` and
+    ``K2`` (1/MPa, eqs. (9), (19)), Kalker's combined ``G`` (MPa) and ``nu``, Dundurs' ``beta``."""
 
     contact_modulus: float
     k1: float
@@ -385,10 +398,10 @@ class Constants(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class MemorySummary(Block):
-    """The memory a rank was estimated to need before the solve (``memory.estimate``), bytes: the process
-    and each stage (``solve``, ``comparison``, ``extrapolation``, ``subsurface``, ``output``); the peak is
-    the process and the largest stage; ``fallback`` the process and the fallback method's set, checked
-    before the fallback starts."""
+    """The memory a rank was estimated to need before the solve (``memory.estimate``), bytes: the
+    process and each stage (``solve``, ``comparison``, ``extrapolation``, ``subsurface``,
+    ``output``); the peak is the process and the largest stage; ``fallback`` the process and the
+    fallback method's set, checked before the fallback starts."""
 
     estimate: float
     process: float
@@ -412,7 +425,8 @@ class Summary(Block):
     stress_intensity: StressIntensity = _optional()
     checks: Checks = _optional()
     warnings: tuple = ()
-    error: str = _optional()  # what stopped the run after its solve (the contact on the blanket's edge)
+    # what stopped the run after its solve (the contact on the blanket's edge)
+    error: str = _optional()
     friction: FrictionSummary = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()

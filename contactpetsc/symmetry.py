@@ -1,4 +1,5 @@
-"""Symmetry reduction: a scene symmetric about its blanket's centre lines solves on a half or a quarter.
+"""Symmetry reduction: a scene symmetric about its blanket's centre lines solves on a half or a
+quarter.
 
 The paper notes that symmetry reduces the unknowns.  When the gap is even
 about the blanket's centre line in x and/or y (checked on the patch
@@ -10,6 +11,7 @@ solved with the dense operator (for the FFT operator the full problem costs
 the same transforms), and the fields are unfolded onto the whole blanket
 for the output.  ``solver.symmetry = "none"`` turns it off.
 """
+
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -47,7 +49,9 @@ class Reduction:
         nx = math.ceil(full.nx / 2) if "x" in self.axes else full.nx
         ny = math.ceil(full.ny / 2) if "y" in self.axes else full.ny
         size_x, size_y = nx * full.patch_size_x, ny * full.patch_size_y
-        return Grid(nx, ny, size_x, size_y, full.x_edges[0] + 0.5 * size_x, full.y_edges[0] + 0.5 * size_y)
+        return Grid(
+            nx, ny, size_x, size_y, full.x_edges[0] + 0.5 * size_x, full.y_edges[0] + 0.5 * size_y
+        )
 
     def multiplicity(self):
         """Images of each reduced patch (itself included): 1, 2 or 4, shape ``(nx_r, ny_r)``."""
@@ -68,12 +72,12 @@ class Reduction:
         """Sum the columns of ``block`` (..., nx, ny) over the mirror images: (..., nx_r, ny_r)."""
         full, grid = self.full, self.grid
         if "x" in self.axes:
-            folded = block[..., :grid.nx, :] + block[..., ::-1, :][..., :grid.nx, :]
+            folded = block[..., : grid.nx, :] + block[..., ::-1, :][..., : grid.nx, :]
             if full.nx % 2:
                 folded[..., -1, :] = block[..., grid.nx - 1, :]
             block = folded
         if "y" in self.axes:
-            folded = block[..., :grid.ny] + block[..., ::-1][..., :grid.ny]
+            folded = block[..., : grid.ny] + block[..., ::-1][..., : grid.ny]
             if full.ny % 2:
                 folded[..., -1] = block[..., grid.ny - 1]
             block = folded
@@ -81,7 +85,7 @@ class Reduction:
 
     def restrict(self, full_field):
         """The reduced part of a global field."""
-        return np.ascontiguousarray(full_field[:self.grid.nx, :self.grid.ny])
+        return np.ascontiguousarray(full_field[: self.grid.nx, : self.grid.ny])
 
     def unfold(self, reduced):
         """The global field from the reduced one (leading axes ``(nx_r, ny_r)``)."""

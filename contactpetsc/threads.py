@@ -10,11 +10,23 @@ by ``contactpetsc/__init__.py``.  Setting any of them yourself (e.g.
 ``OPENBLAS_NUM_THREADS=4``) keeps your choice for all of them; importing numpy
 before contactpetsc leaves the BLAS as it was started.
 """
+
 import os
 
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
+THREAD_VARIABLES = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+)
 # world sizes that MPICH (hydra, PMI), Open MPI and Slurm's launchers put into the environment
-LAUNCHER_SIZES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS", "SLURM_NTASKS")
+LAUNCHER_SIZES = (
+    "PMI_SIZE",
+    "OMPI_COMM_WORLD_SIZE",
+    "PMIX_SIZE",
+    "MPI_LOCALNRANKS",
+    "SLURM_NTASKS",
+)
 
 
 def launcher_world_size(environ=os.environ):

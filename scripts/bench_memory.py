@@ -1,13 +1,17 @@
 #!/usr/bin/env python
-"""The memory estimate (contactpetsc/memory.py, in summary.json's ``memory``) against the measured peak.
+"""The memory estimate (contactpetsc/memory.py, in summary.json's ``memory``) against the measured
+peak.
 
-    python scripts/bench_memory.py [--repeats 1] [--markdown docs/memory.md] [--json docs/memory.json]
+    python scripts/bench_memory.py [--repeats 1] [--markdown docs/memory.md] [--json
+    docs/memory.json]
 
-Every scene of ``configs/`` as it is (its own output formats) and the benchmark sizes (Hertz with the CG to
-2048², the active set and the fixed point to 1024², the dense operator at 64², a dense graded roller), each
-``contactpetsc run`` in a process of its own under GNU time (``%M``, the peak resident set), one rank,
-pinned threads.  A row passes when the estimate is within 30 % of the measured peak.
+Every scene of ``configs/`` as it is (its own output formats) and the benchmark sizes (Hertz with
+the CG to 2048², the active set and the fixed point to 1024², the dense operator at 64², a dense
+graded roller), each ``contactpetsc run`` in a process of its own under GNU time (``%M``, the peak
+resident set), one rank, pinned threads. A row passes when the estimate is within 30 % of the
+measured peak.
 """
+
 import glob
 import json
 import os
@@ -30,23 +34,45 @@ def benchmark_scenes():
         ("hertz cg 512²", builders.hertz(512, solver={"operator": "fft", "method": "cg"})),
         ("hertz cg 1024²", builders.hertz(1024, solver={"operator": "fft", "method": "cg"})),
         ("hertz cg 2048²", builders.hertz(2048, solver={"operator": "fft", "method": "cg"})),
-        ("hertz active set 256²", builders.hertz(256, solver={"operator": "fft", "method": "active-set"})),
-        ("hertz active set 512²", builders.hertz(512, solver={"operator": "fft", "method": "active-set"})),
-        ("hertz dense 64²", builders.hertz(64, solver={"operator": "dense", "symmetry": "none",
-                                                        "method": "active-set"})),
-        ("sliding fixed point 512²", builders.hertz(512, body2=rigid, solver={"operator": "fft"},
-                                                    friction={"coefficient": 0.5})),
-        ("sliding fixed point 1024²", builders.hertz(1024, body2=rigid, solver={"operator": "fft"},
-                                                     friction={"coefficient": 0.5})),
+        (
+            "hertz active set 256²",
+            builders.hertz(256, solver={"operator": "fft", "method": "active-set"}),
+        ),
+        (
+            "hertz active set 512²",
+            builders.hertz(512, solver={"operator": "fft", "method": "active-set"}),
+        ),
+        (
+            "hertz dense 64²",
+            builders.hertz(
+                64, solver={"operator": "dense", "symmetry": "none", "method": "active-set"}
+            ),
+        ),
+        (
+            "sliding fixed point 512²",
+            builders.hertz(
+                512, body2=rigid, solver={"operator": "fft"}, friction={"coefficient": 0.5}
+            ),
+        ),
+        (
+            "sliding fixed point 1024²",
+            builders.hertz(
+                1024, body2=rigid, solver={"operator": "fft"}, friction={"coefficient": 0.5}
+            ),
+        ),
         ("graded roller dense 48x96", builders.roller(48, 96, spacing_y="cosine")),
     ]
 
 
 def cases(folder):
-    """``[(name, scene path)]``: the configs, then the benchmark scenes written as TOML into ``folder``."""
+    """``[(name, scene path)]``: the configs, then the benchmark scenes written as TOML into
+    ``folder``."""
     from contactpetsc.builders import to_toml
 
-    found = [(os.path.basename(path), path) for path in sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))]
+    found = [
+        (os.path.basename(path), path)
+        for path in sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))
+    ]
     for name, data in benchmark_scenes():
         path = os.path.join(folder, name.replace(" ", "_").replace("²", "") + ".toml")
         with open(path, "w") as stream:
@@ -56,18 +82,29 @@ def cases(folder):
 
 
 def measure(name, path, folder, repeats):
-    output = os.path.join(folder, "out_" + name.replace(" ", "_").replace("²", "").replace(".toml", ""))
-    measured, completed = harness.repeated(harness.contactpetsc("run", path, "--output", output, "--quiet"),
-                                           repeats)
+    output = os.path.join(
+        folder, "out_" + name.replace(" ", "_").replace("²", "").replace(".toml", "")
+    )
+    measured, completed = harness.repeated(
+        harness.contactpetsc("run", path, "--output", output, "--quiet"), repeats
+    )
     if completed.returncode:
         return {"case": name, "error": completed.stderr.strip()[-300:]}
     with open(os.path.join(output, "summary.json")) as stream:
         summary = json.load(stream)
     memory = summary["memory"]
     peak = measured["peak_kb"] * 1024.0
-    return {"case": name, "grid": summary["grid"], "method": summary["method"], "operator": summary["operator"],
-            "estimate": memory["estimate"], "stage": memory["peak_stage"], "measured": peak,
-            "ratio": memory["estimate"] / peak, "seconds": measured["seconds"]}
+    return {
+        "case": name,
+        "grid": summary["grid"],
+        "method": summary["method"],
+        "operator": summary["operator"],
+        "estimate": memory["estimate"],
+        "stage": memory["peak_stage"],
+        "measured": peak,
+        "ratio": memory["estimate"] / peak,
+        "seconds": measured["seconds"],
+    }
 
 
 def main(argv=None):
@@ -81,17 +118,41 @@ def main(argv=None):
                 rows.append((name, "", "", "", "", "", f"error: {record['error']}"))
                 continue
             passed = abs(record["ratio"] - 1.0) <= TOLERANCE
-            rows.append((name, f"{record['grid'][0]} x {record['grid'][1]}", f"{record['operator']}, {record['method']}",
-                         f"{record['estimate'] / 2 ** 20:.0f} ({record['stage']})",
-                         f"{record['measured'] / 2 ** 20:.0f}", f"{record['ratio']:.2f}", "yes" if passed else "NO"))
-            print(f"{name}: estimate {record['estimate'] / 2 ** 20:.0f} MiB, measured {record['measured'] / 2 ** 20:.0f}"
-                  f" MiB, ratio {record['ratio']:.2f}", flush=True)
-    text = ("Estimated against measured peak memory of one rank (GNU time `%M`), `scripts/bench_memory.py`, "
-            "pinned threads, the packaged stack; the estimate is `summary.json`'s `memory.estimate`, computed "
-            "before the solve (`contactpetsc/memory.py`: the process and the largest stage). A row is within "
-            "the tolerance when the estimate is within 30 % of the measured peak.")
-    headers = ["case", "blanket", "operator, method", "estimate MiB (stage)", "measured MiB", "ratio", "within 30 %"]
-    harness.write(args, "Memory: the estimate against the measured peak", text, headers, rows, records)
+            rows.append(
+                (
+                    name,
+                    f"{record['grid'][0]} x {record['grid'][1]}",
+                    f"{record['operator']}, {record['method']}",
+                    f"{record['estimate'] / 2**20:.0f} ({record['stage']})",
+                    f"{record['measured'] / 2**20:.0f}",
+                    f"{record['ratio']:.2f}",
+                    "yes" if passed else "NO",
+                )
+            )
+            print(
+                f"{name}: estimate {record['estimate'] / 2**20:.0f} MiB, measured "
+                f"{record['measured'] / 2**20:.0f} MiB, ratio {record['ratio']:.2f}",
+                flush=True,
+            )
+    text = (
+        "Estimated against measured peak memory of one rank (GNU time `%M`), "
+        "`scripts/bench_memory.py`, pinned threads, the packaged stack; the estimate is "
+        "`summary.json`'s `memory.estimate`, computed before the solve (`contactpetsc/memory.py`: "
+        "the process and the largest stage). A row is within the tolerance when the estimate is "
+        "within 30 % of the measured peak."
+    )
+    headers = [
+        "case",
+        "blanket",
+        "operator, method",
+        "estimate MiB (stage)",
+        "measured MiB",
+        "ratio",
+        "within 30 %",
+    ]
+    harness.write(
+        args, "Memory: the estimate against the measured peak", text, headers, rows, records
+    )
     return 0 if all("error" not in r and abs(r["ratio"] - 1.0) <= TOLERANCE for r in records) else 1
 
 

@@ -2,7 +2,8 @@
 """Benchmark: strong and weak scaling under mpiexec, with every rank's peak memory.
 
     python scripts/bench_scaling.py [--strong 2048 4096] [--weak 1024] [--ranks 1 2 4] [--repeat 3]
-                                    [--launcher mpiexec] [--markdown FILE] [--json FILE] [--plot FILE]
+                                    [--launcher mpiexec] [--markdown FILE] [--json FILE] [--plot
+                                    FILE]
 
 The paper's Hertz scene (frictionless, FFT operator, constrained CG from its
 nested start, summary only), each case in its own ``mpiexec -n P`` with one
@@ -15,6 +16,7 @@ per-rank peak resident memory (``getrusage``: what GNU ``time -f %M`` prints
 for each process), with its ratio to the one-rank peak.  On a machine with
 fewer cores than ranks the runs are oversubscribed: the table says so.
 """
+
 import argparse
 import json
 import math
@@ -35,8 +37,13 @@ def case(n, output):
     from contactpetsc.solver import solve
 
     comm = MPI.COMM_WORLD
-    scene = build(hertz(n, solver={"operator": "fft", "method": "cg"},
-                        output={"directory": output} if output else None))
+    scene = build(
+        hertz(
+            n,
+            solver={"operator": "fft", "method": "cg"},
+            output={"directory": output} if output else None,
+        )
+    )
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)
@@ -56,31 +63,55 @@ def case(n, output):
     before = comm.gather(memory_before, root=0)
     if comm.Get_rank() == 0:
         summary = result.summary
-        print(json.dumps({"n": n, "ranks": comm.Get_size(), "time": elapsed, "write_time": written,
-                          "iterations": summary.solve.iterations, "max_pressure": summary.normal.max_pressure,
-                          "approach": summary.normal.approach, "peak_memory_mb": memory,
-                          "peak_before_writing_mb": before}))
+        print(
+            json.dumps(
+                {
+                    "n": n,
+                    "ranks": comm.Get_size(),
+                    "time": elapsed,
+                    "write_time": written,
+                    "iterations": summary.solve.iterations,
+                    "max_pressure": summary.normal.max_pressure,
+                    "approach": summary.normal.approach,
+                    "peak_memory_mb": memory,
+                    "peak_before_writing_mb": before,
+                }
+            )
+        )
 
 
 def run(n, ranks, launcher, output=None):
-    return harness.case_process(__file__, n, *(["--output", output] if output else []),
-                                launcher=[launcher, "-n", str(ranks)])
+    return harness.case_process(
+        __file__,
+        n,
+        *(["--output", output] if output else []),
+        launcher=[launcher, "-n", str(ranks)],
+    )
 
 
 def measure(n, ranks, args):
     rows = [run(n, ranks, args.launcher) for _ in range(args.repeat)]
     times = [r["time"] for r in rows]
-    return {"n": n, "ranks": ranks, "time": statistics.median(times), "runs": times,
-            "iterations": rows[0]["iterations"], "max_pressure": rows[0]["max_pressure"],
-            "peak_max": max(max(r["peak_memory_mb"]) for r in rows),
-            "peak_min": min(min(r["peak_memory_mb"]) for r in rows)}
+    return {
+        "n": n,
+        "ranks": ranks,
+        "time": statistics.median(times),
+        "runs": times,
+        "iterations": rows[0]["iterations"],
+        "max_pressure": rows[0]["max_pressure"],
+        "peak_max": max(max(r["peak_memory_mb"]) for r in rows),
+        "peak_min": min(min(r["peak_memory_mb"]) for r in rows),
+    }
 
 
 def table(title, rows, weak):
-    lines = [f"### {title}", "",
-             "| n x n | ranks | patches a rank | solve s (median) | runs | efficiency | CG iterations | "
-             "peak MB a rank (max, min) | max / one-rank peak |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"### {title}",
+        "",
+        "| n x n | ranks | patches a rank | solve s (median) | runs | efficiency | CG iterations | "
+        "peak MB a rank (max, min) | max / one-rank peak |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     base = {}
     for row in rows:
         key = None if weak else row["n"]
@@ -93,15 +124,19 @@ def table(title, rows, weak):
             speedup = one["time"] / row["time"]
             efficiency = f"{speedup if weak else speedup / row['ranks']:.2f}"
             memory = f"{row['peak_max'] / one['peak_max']:.2f}"
-        lines.append(f"| {row['n']} | {row['ranks']} | {row['n'] ** 2 // row['ranks']} | {row['time']:.2f} | "
-                     f"{', '.join(f'{t:.2f}' for t in row['runs'])} | {efficiency} | {row['iterations']} | "
-                     f"{row['peak_max']:.0f}, {row['peak_min']:.0f} | {memory} |")
+        lines.append(
+            f"| {row['n']} | {row['ranks']} | {row['n'] ** 2 // row['ranks']} | {row['time']:.2f} "
+            f"| {', '.join(f'{t:.2f}' for t in row['runs'])} | {efficiency} | {row['iterations']} "
+            f"| {row['peak_max']:.0f}, {row['peak_min']:.0f} | {memory} |"
+        )
         print(lines[-1], flush=True)
     return lines
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--case", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--output", help=argparse.SUPPRESS)
     parser.add_argument("--strong", type=int, nargs="*", default=[2048, 4096])
@@ -116,8 +151,12 @@ def main():
     if args.case:
         return case(args.case, args.output)
     cores = os.cpu_count()
-    lines = [f"Machine: {cores} cores; one BLAS thread per rank (`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`); "
-             f"runs with more ranks than cores are oversubscribed. Medians of {args.repeat}.", ""]
+    lines = [
+        f"Machine: {cores} cores; one BLAS thread per rank (`OMP_NUM_THREADS=1 "
+        "OPENBLAS_NUM_THREADS=1`); runs with more ranks than cores are oversubscribed. Medians of "
+        f"{args.repeat}.",
+        "",
+    ]
     results = {"strong": [], "weak": []}
     for n in args.strong:
         rows = [measure(n, ranks, args) for ranks in args.ranks]
@@ -126,7 +165,7 @@ def main():
     for n in args.weak:
         rows = [measure(16 * round(n * math.sqrt(ranks) / 16), ranks, args) for ranks in args.ranks]
         results["weak"] += rows
-        lines += table(f"Weak scaling, {n ** 2} patches a rank", rows, weak=True) + [""]
+        lines += table(f"Weak scaling, {n**2} patches a rank", rows, weak=True) + [""]
     text = "\n".join(lines)
     if args.markdown:
         with open(args.markdown, "w") as handle:
@@ -146,8 +185,10 @@ def plot(results, path, cores):
     import matplotlib.pyplot as plt
 
     figure, (times, memory) = plt.subplots(1, 2, figsize=(10, 4))
-    series = [(f"strong {n}²", [r for r in results["strong"] if r["n"] == n])
-              for n in sorted({r["n"] for r in results["strong"]})]
+    series = [
+        (f"strong {n}²", [r for r in results["strong"] if r["n"] == n])
+        for n in sorted({r["n"] for r in results["strong"]})
+    ]
     series.append(("weak", results["weak"]))
     for label, rows in series:
         if not rows:

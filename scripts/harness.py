@@ -1,9 +1,11 @@
-"""The benchmarks' shared harness: each case in a process of its own with pinned threads, medians of repeats,
-peak memory by GNU time, a markdown table, and JSON with the machine and the stack.
+"""The benchmarks' shared harness: each case in a process of its own with pinned threads, medians of
+repeats, peak memory by GNU time, a markdown table, and JSON with the machine and the stack.
 
-A benchmark script imports it (``import harness``: the script's own folder is on ``sys.path``), builds its
-cases and calls :func:`main`; nothing here inserts paths or imports the package at import time.
+A benchmark script imports it (``import harness``: the script's own folder is on ``sys.path``),
+builds its cases and calls :func:`main`; nothing here inserts paths or imports the package at import
+time.
 """
+
 import argparse
 import json
 import os
@@ -15,7 +17,12 @@ import tempfile
 import time
 
 # one BLAS/OpenMP thread in every timing: OpenBLAS spins a second thread on one rank
-PINNED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "BLIS_NUM_THREADS": "1"}
+PINNED = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "BLIS_NUM_THREADS": "1",
+}
 GNU_TIME = "/usr/bin/time"
 
 
@@ -25,23 +32,34 @@ def environment():
 
 
 def require_pinned():
-    """For a script that measures in its own process: say so when its BLAS threads were not pinned before it
-    started (they cannot be pinned once numpy has loaded its BLAS); True when they are."""
-    unpinned = [name for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS") if os.environ.get(name) != "1"]
+    """For a script that measures in its own process: say so when its BLAS threads were not pinned
+    before it started (they cannot be pinned once numpy has loaded its BLAS); True when they are."""
+    unpinned = [
+        name for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS") if os.environ.get(name) != "1"
+    ]
     if unpinned:
-        print(f"note: {', '.join(unpinned)} not 1: run as "
-              f"`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python {os.path.basename(sys.argv[0])} ...` "
-              f"for timings that compare (a second BLAS thread spins on one rank)", file=sys.stderr)
+        print(
+            f"note: {', '.join(unpinned)} not 1: run as `OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "
+            f"python {os.path.basename(sys.argv[0])} ...` for timings that compare (a second BLAS "
+            "thread spins on one rank)",
+            file=sys.stderr,
+        )
     return not unpinned
 
 
 def parser(description):
     """The options every benchmark has: ``--repeats``, ``--markdown``, ``--json``, ``--only``."""
-    made = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
-    made.add_argument("--repeats", type=int, default=3, help="runs of each case; the median is reported")
+    made = argparse.ArgumentParser(
+        description=description, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    made.add_argument(
+        "--repeats", type=int, default=3, help="runs of each case; the median is reported"
+    )
     made.add_argument("--markdown", help="write the table here (a docs/*.md file)")
     made.add_argument("--json", help="write the rows, the machine and the stack here")
-    made.add_argument("--only", action="append", help="run only the cases whose name contains this (repeatable)")
+    made.add_argument(
+        "--only", action="append", help="run only the cases whose name contains this (repeatable)"
+    )
     return made
 
 
@@ -49,8 +67,13 @@ def run(command, timeout=3600):
     """Run ``command`` pinned; ``(seconds, peak kB by GNU time, completed process)``."""
     with tempfile.NamedTemporaryFile("r", suffix=".time") as peak:
         started = time.perf_counter()
-        completed = subprocess.run([GNU_TIME, "-f", "%M", "-o", peak.name, *command], capture_output=True,
-                                   text=True, timeout=timeout, env=environment())
+        completed = subprocess.run(
+            [GNU_TIME, "-f", "%M", "-o", peak.name, *command],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=environment(),
+        )
         elapsed = time.perf_counter() - started
         lines = peak.read().split()
     kilobytes = int(lines[-1]) if lines and lines[-1].isdigit() else None
@@ -58,11 +81,23 @@ def run(command, timeout=3600):
 
 
 def case_process(script, *args, launcher=(), timeout=3600, env=None):
-    """``script --case ARGS`` in a process of its own, pinned (under ``launcher``, e.g. ``[mpiexec, -n, 2]``):
-    the JSON of the last line it prints; its error output in a RuntimeError if it fails."""
-    command = [*launcher, sys.executable, os.path.abspath(script), "--case", *(str(arg) for arg in args)]
-    completed = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
-                               env=environment() if env is None else env)
+    """``script --case ARGS`` in a process of its own, pinned (under ``launcher``, e.g.
+    ``[mpiexec, -n, 2]``): the JSON of the last line it prints; its error output in a RuntimeError
+    if it fails."""
+    command = [
+        *launcher,
+        sys.executable,
+        os.path.abspath(script),
+        "--case",
+        *(str(arg) for arg in args),
+    ]
+    completed = subprocess.run(
+        command,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=environment() if env is None else env,
+    )
     if completed.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{completed.stderr[-2000:]}")
     return json.loads(completed.stdout.strip().splitlines()[-1])
@@ -78,7 +113,8 @@ def median(values):
 
 
 def repeated(command, repeats, timeout=3600):
-    """``repeats`` runs of ``command``: ``{seconds, peak_kb}`` as medians, and the last completed process."""
+    """``repeats`` runs of ``command``: ``{seconds, peak_kb}`` as medians, and the last completed
+    process."""
     times, peaks, completed = [], [], None
     for _ in range(repeats):
         elapsed, kilobytes, completed = run(command, timeout)
@@ -98,14 +134,21 @@ def markdown_table(headers, rows):
 
 def machine():
     """The machine and the stack the numbers were measured on."""
-    info = {"host": platform.node(), "cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-            "python": platform.python_version(), "pinned": PINNED}
+    info = {
+        "host": platform.node(),
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "pinned": PINNED,
+    }
     try:
         with open("/proc/meminfo") as stream:
             info["memory_kb"] = int(stream.readline().split()[1])
     except (OSError, ValueError, IndexError):
         pass
-    completed = subprocess.run(contactpetsc("info", "--json"), capture_output=True, text=True, env=environment())
+    completed = subprocess.run(
+        contactpetsc("info", "--json"), capture_output=True, text=True, env=environment()
+    )
     try:
         info["stack"] = json.loads(completed.stdout)
     except ValueError:
@@ -119,7 +162,8 @@ def selected(cases, only):
 
 
 def write(args, title, text, headers, rows, records):
-    """Print the table; write it (``--markdown``, with ``text`` above) and the records (``--json``)."""
+    """Print the table; write it (``--markdown``, with ``text`` above) and the records
+    (``--json``)."""
     table = markdown_table(headers, rows)
     print(table)
     if args.markdown:

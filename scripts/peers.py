@@ -22,14 +22,14 @@ same exact solution as for contactpetsc.
 Both use point-collocation kernels on the grid's points; one thread each
 (OMP_NUM_THREADS=1 is set by the caller).
 """
+
 import argparse
 import json
 import sys
 import time
 
-import numpy as np
-
 import harness
+import numpy as np
 
 
 def run_tamaas(args, x, y, gap):
@@ -37,7 +37,9 @@ def run_tamaas(args, x, y, gap):
 
     tm.set_log_level(tm.LogLevel.error)
     started = time.perf_counter()
-    model = tm.ModelFactory.createModel(tm.model_type.basic_2d, [args.size, args.size], [args.n, args.n])
+    model = tm.ModelFactory.createModel(
+        tm.model_type.basic_2d, [args.size, args.size], [args.n, args.n]
+    )
     model.E, model.nu = args.modulus, 0.0  # E* = E / (1 - nu^2)
     tm.ModelFactory.registerNonPeriodic(model, "boussinesq")
     surface = -gap
@@ -56,7 +58,9 @@ def run_tamaas(args, x, y, gap):
 
 def run_contactmechanics(args, x, y, gap):
     from ContactMechanics import FreeFFTElasticHalfSpace
-    from ContactMechanics.Optimization.ConstrainedConjugateGradients import constrained_conjugate_gradients
+    from ContactMechanics.Optimization.ConstrainedConjugateGradients import (
+        constrained_conjugate_gradients,
+    )
     from SurfaceTopography import Topography
 
     started = time.perf_counter()
@@ -64,20 +68,23 @@ def run_contactmechanics(args, x, y, gap):
     topography = Topography(-gap, physical_sizes=(args.size, args.size))
     set_up = time.perf_counter()
     scale = float(np.max(gap))
-    outcome = constrained_conjugate_gradients(substrate, topography, external_force=args.force,
-                                              pentol=args.tol * scale, maxiter=100000)
+    outcome = constrained_conjugate_gradients(
+        substrate, topography, external_force=args.force, pentol=args.tol * scale, maxiter=100000
+    )
     solved = time.perf_counter()
     area = (args.size / args.n) ** 2
     forces = np.asarray(outcome.jac)
     pressure = -forces / area if forces.sum() < 0 else forces / area
-    pressure = pressure[:args.n, :args.n]
+    pressure = pressure[: args.n, : args.n]
     approach = float(outcome.offset)
     return pressure, abs(approach), set_up - started, solved - set_up, int(outcome.nit)
 
 
 def main(argv=None):
     harness.require_pinned()
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--solver", choices=("tamaas", "contactmechanics"), required=True)
     parser.add_argument("--n", type=int, required=True)
     parser.add_argument("--size", type=float, required=True)
@@ -93,11 +100,22 @@ def main(argv=None):
     gap = x[:, None] ** 2 / (2 * args.radius_x) + x[None, :] ** 2 / (2 * args.radius_y)
     runner = run_tamaas if args.solver == "tamaas" else run_contactmechanics
     pressure, approach, set_up, solve, iterations = runner(args, x, x, gap)
-    print(json.dumps({"solver": args.solver, "n": args.n, "setup": set_up, "solve": solve,
-                      "time": set_up + solve, "iterations": iterations,
-                      "max_pressure": float(pressure.max()), "approach": approach,
-                      "contact_area": float(np.count_nonzero(pressure > 0) * spacing ** 2),
-                      "load": float(pressure.sum() * spacing ** 2)}))
+    print(
+        json.dumps(
+            {
+                "solver": args.solver,
+                "n": args.n,
+                "setup": set_up,
+                "solve": solve,
+                "time": set_up + solve,
+                "iterations": iterations,
+                "max_pressure": float(pressure.max()),
+                "approach": approach,
+                "contact_area": float(np.count_nonzero(pressure > 0) * spacing**2),
+                "load": float(pressure.sum() * spacing**2),
+            }
+        )
+    )
     np.save(args.out, pressure)
     return 0
 

@@ -9,20 +9,21 @@
 
     python scripts/subsurface_figures.py [--outdir docs]
 """
+
 import argparse
 import os
 
-import numpy as np
-
 import harness
+import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def volume_plane(scene, result, depths, axis, index):
-    """von Mises on the plane through patch row (axis "x": x-row ``index``) or column (axis "y") at ``depths``."""
-    from contactpetsc.subsurface.derived import von_mises
+    """von Mises on the plane through patch row (axis "x": x-row ``index``) or column (axis "y") at
+    ``depths``."""
     from contactpetsc.subsurface import surface_pressure
+    from contactpetsc.subsurface.derived import von_mises
     from contactpetsc.subsurface.volume import StressLayers
 
     settings = scene.subsurface
@@ -31,8 +32,13 @@ def volume_plane(scene, result, depths, axis, index):
     if scene.friction.coefficient > 0:
         cos_t, sin_t = scene.friction.direction_vector
         sign = 1.0 if settings.body == 2 else -1.0
-        shear = (sign * scene.friction.coefficient * cos_t, sign * scene.friction.coefficient * sin_t)
-    layers = StressLayers(scene.grid, result.comm, body.poisson_ratio, surface_pressure(result), shear)
+        shear = (
+            sign * scene.friction.coefficient * cos_t,
+            sign * scene.friction.coefficient * sin_t,
+        )
+    layers = StressLayers(
+        scene.grid, result.comm, body.poisson_ratio, surface_pressure(result), shear
+    )
     rows = []
     for z in depths:
         field = von_mises(layers(float(z)))
@@ -42,7 +48,9 @@ def volume_plane(scene, result, depths, axis, index):
 
 def main():
     harness.require_pinned()
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--outdir", default=os.path.join(ROOT, "docs"))
     args = parser.parse_args()
     import matplotlib
@@ -57,9 +65,16 @@ def main():
     comm = MPI.COMM_SELF
     depths = np.linspace(0.0, 2.5, 101)
     figure, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
-    for ax, (mu, title) in zip(axes, ((0.0, "frictionless"), (0.5, "sliding along +x, mu = 0.5"))):
-        data = hertz(128, body1=STEEL, body2=RIGID if mu else STEEL, solver={"operator": "fft"},
-                     friction={"coefficient": mu, "compare_frictionless": False} if mu else None)
+    for ax, (mu, title) in zip(
+        axes, ((0.0, "frictionless"), (0.5, "sliding along +x, mu = 0.5")), strict=True
+    ):
+        data = hertz(
+            128,
+            body1=STEEL,
+            body2=RIGID if mu else STEEL,
+            solver={"operator": "fft"},
+            friction={"coefficient": mu, "compare_frictionless": False} if mu else None,
+        )
         data["subsurface"] = {"depth": 2.5, "layers": 101, "fields": ["von_mises"]}
         scene = build(data)
         result = solve(scene, comm=comm)
@@ -67,12 +82,21 @@ def main():
         plane = volume_plane(scene, result, depths, "y", column)
         p0 = result.summary.normal.max_pressure
         image = ax.pcolormesh(scene.grid.x, depths, plane / p0, shading="auto", cmap="viridis")
-        ax.contour(scene.grid.x, depths, plane / p0, levels=[0.3, 0.4, 0.5, 0.6], colors="w", linewidths=0.6)
+        ax.contour(
+            scene.grid.x,
+            depths,
+            plane / p0,
+            levels=[0.3, 0.4, 0.5, 0.6],
+            colors="w",
+            linewidths=0.6,
+        )
         peak = np.unravel_index(int(np.argmax(plane)), plane.shape)
         ax.plot(scene.grid.x[peak[1]], depths[peak[0]], "r+", ms=10)
-        ax.set_title(f"Hertz case, {title}: max {plane.max() / p0:.3f} p0 at z = {depths[peak[0]]:.2f} mm",
-                     fontsize=9)
-        ax.set_xlabel("x (mm), plane y = %.3f mm" % scene.grid.y[column])
+        ax.set_title(
+            f"Hertz case, {title}: max {plane.max() / p0:.3f} p0 at z = {depths[peak[0]]:.2f} mm",
+            fontsize=9,
+        )
+        ax.set_xlabel(f"x (mm), plane y = {scene.grid.y[column]:.3f} mm")
         ax.set_xlim(-4, 4)
         figure.colorbar(image, ax=ax, label="von Mises / p0")
     axes[0].set_ylabel("depth z (mm)")
@@ -81,7 +105,9 @@ def main():
     figure.savefig(os.path.join(args.outdir, "subsurface_hertz.png"), dpi=110)
     plt.close(figure)
 
-    data = roller(64, 256, size_x=4.0, edge_elements="singular", slope=0.003, solver={"operator": "fft"})
+    data = roller(
+        64, 256, size_x=4.0, edge_elements="singular", slope=0.003, solver={"operator": "fft"}
+    )
     data["subsurface"] = {"depth": 1.5, "layers": 76, "fields": ["von_mises"]}
     scene = build(data)
     result = solve(scene, comm=comm)
@@ -97,11 +123,18 @@ def main():
     ax.set_xlabel("y (mm) along the axis from the loaded end y = -l, plane x = 0")
     ax.set_ylabel("depth z (mm)")
     peak = np.unravel_index(int(np.argmax(plane)), plane.shape)
-    ax.set_title(f"Tilted roller (Fig. 10, slope 0.003), singular ends: max {plane.max():.0f} MPa at "
-                 f"y = {scene.grid.y[peak[1]]:.3f} mm, z = {depths[peak[0]]:.3f} mm", fontsize=9)
+    ax.set_title(
+        f"Tilted roller (Fig. 10, slope 0.003), singular ends: max {plane.max():.0f} MPa at y = "
+        f"{scene.grid.y[peak[1]]:.3f} mm, z = {depths[peak[0]]:.3f} mm",
+        fontsize=9,
+    )
     figure.tight_layout()
     figure.savefig(os.path.join(args.outdir, "subsurface_roller.png"), dpi=110)
-    print("wrote", os.path.join(args.outdir, "subsurface_hertz.png"), os.path.join(args.outdir, "subsurface_roller.png"))
+    print(
+        "wrote",
+        os.path.join(args.outdir, "subsurface_hertz.png"),
+        os.path.join(args.outdir, "subsurface_roller.png"),
+    )
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""The surface maximum of the von Mises stress under a sliding sphere against refinement (issue 13, acceptance 3).
+"""The surface maximum of the von Mises stress under a sliding sphere against refinement (issue 13,
+acceptance 3).
 
 Above mu = 0.3 the exact field of the Hertz pressure with the shear mu p along
 +x (Hamilton 1983) has its largest von Mises stress on the surface at the
@@ -14,10 +15,12 @@ largest von Mises sample and its location against
   (:func:`contactpetsc.reference.sliding_sphere_edge_von_mises`), and
 * the exact field at the sample point found.
 
-    python scripts/subsurface_sliding_study.py [--mu 0.4] [--sizes 255 511 1023 2047] [--markdown FILE]
+    python scripts/subsurface_sliding_study.py [--mu 0.4] [--sizes 255 511 1023 2047] [--markdown
+    FILE]
 
 One rank, threads pinned (``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``).
 """
+
 import argparse
 import os
 import time
@@ -48,8 +51,17 @@ def case(n, mu):
     radius, force = 20.0, 2000.0
     exact = hertz_elliptic(0.5 / radius, 0.5 / radius, force, contact_modulus(steel, steel))
     a, p0 = exact.semi_axis_x, exact.max_pressure
-    data = hertz(n, size=2.9 * a, radius_x=radius, radius_y=radius, force=force, body1=STEEL, body2=STEEL,
-                 solver={"operator": "fft"}, friction={"coefficient": mu, "compare_frictionless": False})
+    data = hertz(
+        n,
+        size=2.9 * a,
+        radius_x=radius,
+        radius_y=radius,
+        force=force,
+        body1=STEEL,
+        body2=STEEL,
+        solver={"operator": "fft"},
+        friction={"coefficient": mu, "compare_frictionless": False},
+    )
     data["subsurface"] = {"depth": 0.001 * a, "layers": 2, "fields": ["von_mises"]}
     started = time.perf_counter()
     result = solve(build(data), comm=MPI.COMM_SELF)
@@ -58,13 +70,25 @@ def case(n, mu):
     x, y, z = found.location
     # the exact field at the sample (the quadrature is about points inside the contact)
     here = exact_von_mises(x, y, a, p0, mu) if z == 0.0 and x * x + y * y < a * a else float("nan")
-    return {"n": n, "a_over_h": n / 2.9, "a": a, "p0": p0, "value": found.value / p0, "x": x / a, "y": y / a,
-            "z": z / a, "exact_here": here / p0, "time": elapsed}
+    return {
+        "n": n,
+        "a_over_h": n / 2.9,
+        "a": a,
+        "p0": p0,
+        "value": found.value / p0,
+        "x": x / a,
+        "y": y / a,
+        "z": z / a,
+        "exact_here": here / p0,
+        "time": elapsed,
+    }
 
 
 def main():
     harness.require_pinned()
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--mu", type=float, default=0.4)
     parser.add_argument("--sizes", type=int, nargs="+", default=[255, 511, 1023, 2047])
     parser.add_argument("--markdown")
@@ -76,21 +100,30 @@ def main():
     limit, values = sliding_sphere_edge_von_mises(a, p0, args.mu, 0.3, EPSILONS)
     limit, values = limit / p0, [value / p0 for value in values]
     finer = sliding_sphere_edge_von_mises(a, p0, args.mu, 0.3, EPSILONS, angles=1024)[0] / p0
-    lines = ["# The sliding sphere's surface maximum against refinement", "",
-             "`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/subsurface_sliding_study.py "
-             + f"--mu {args.mu:g} --sizes {' '.join(str(n) for n in args.sizes)}` (one rank; the blanket 2.9 a "
-             "wide, steel on steel, sliding along +x; layers at z = 0 and 0.001 a). Background: "
-             "`docs/subsurface.md`, \"Checks\".", "",
-             f"mu = {args.mu:g}: exact von Mises at x = -a (1 - eps), eps = "
-             + ", ".join(f"{eps:g}: {value:.5f} p0" for eps, value in zip(EPSILONS, values))
-             + f"; limit (extrapolated in sqrt(eps)) {limit:.5f} p0 ({finer:.5f} p0 with 1024 angles)", "",
-             "| n | a / h | largest sample / p0 | location (x, y, z) / a | vs the limit | exact field there / p0 | "
-             "vs the field there | solve + layers s |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# The sliding sphere's surface maximum against refinement",
+        "",
+        "`OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/subsurface_sliding_study.py "
+        + f"--mu {args.mu:g} --sizes {' '.join(str(n) for n in args.sizes)}` (one rank; the "
+        "blanket 2.9 a wide, steel on steel, sliding along +x; layers at z = 0 and 0.001 a). "
+        "Background: "
+        '`docs/subsurface.md`, "Checks".',
+        "",
+        f"mu = {args.mu:g}: exact von Mises at x = -a (1 - eps), eps = "
+        + ", ".join(f"{eps:g}: {value:.5f} p0" for eps, value in zip(EPSILONS, values, strict=True))
+        + f"; limit (extrapolated in sqrt(eps)) {limit:.5f} p0 ({finer:.5f} p0 with 1024 angles)",
+        "",
+        "| n | a / h | largest sample / p0 | location (x, y, z) / a | vs the limit | exact field "
+        "there / p0 | vs the field there | solve + layers s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for row in rows:
-        lines.append(f"| {row['n']} | {row['a_over_h']:.0f} | {row['value']:.5f} | ({row['x']:.4f}, {row['y']:.4f}, "
-                     f"{row['z']:.4f}) | {100 * (row['value'] / limit - 1):+.2f} % | {row['exact_here']:.5f} | "
-                     f"{100 * (row['value'] / row['exact_here'] - 1):+.2f} % | {row['time']:.1f} |")
+        lines.append(
+            f"| {row['n']} | {row['a_over_h']:.0f} | {row['value']:.5f} | ({row['x']:.4f}, "
+            f"{row['y']:.4f}, {row['z']:.4f}) | {100 * (row['value'] / limit - 1):+.2f} % | "
+            f"{row['exact_here']:.5f} | {100 * (row['value'] / row['exact_here'] - 1):+.2f} % | "
+            f"{row['time']:.1f} |"
+        )
         print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"
     if args.markdown:

@@ -8,15 +8,21 @@
 
 The repository's root is ``tests.helpers.ROOT``.
 """
+
 import inspect
 
 import pytest
 
 # the tests that take about ten seconds or more here (measured with --durations)
-SLOW = {"test_mpi_suite", "test_every_hard_case_is_right_or_a_clear_error",
-        "test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_over_h_706",
-        "test_an_interrupted_run_stops_every_rank_with_a_message", "test_bad_fields_through_the_command_line",
-        "test_a_sweep_keeps_what_it_solved_when_a_run_fails", "test_fine_blanket_256x256"}
+SLOW = {
+    "test_mpi_suite",
+    "test_every_hard_case_is_right_or_a_clear_error",
+    "test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_over_h_706",
+    "test_an_interrupted_run_stops_every_rank_with_a_message",
+    "test_bad_fields_through_the_command_line",
+    "test_a_sweep_keeps_what_it_solved_when_a_run_fails",
+    "test_fine_blanket_256x256",
+}
 
 
 def pytest_configure(config):

@@ -1,4 +1,5 @@
 """The contact boundary fit of eqs. (31)-(32)."""
+
 import numpy as np
 from mpi4py import MPI
 from numpy.testing import assert_allclose
@@ -17,7 +18,9 @@ def test_two_point_fit_is_exact_for_an_elliptical_profile():
     # the run must be centred on c for x_c to be the ellipse's centre: choose c on a patch centre
     centre = coords[np.argmin(np.abs(coords - centre))]
     values = np.sqrt(np.clip(1.0 - ((coords - centre) / half) ** 2, 0.0, None)) * 1234.0
-    assert_allclose(line_boundary(coords, edges, values), [centre - half, centre + half], rtol=1e-12)
+    assert_allclose(
+        line_boundary(coords, edges, values), [centre - half, centre + half], rtol=1e-12
+    )
 
 
 def test_separate_runs_give_separate_boundaries():
@@ -26,8 +29,11 @@ def test_separate_runs_give_separate_boundaries():
     values = np.zeros_like(coords)
     for c, half in ((4.25, 2.1), (14.75, 3.3)):
         values += np.sqrt(np.clip(1.0 - ((coords - c) / half) ** 2, 0.0, None))
-    assert_allclose(line_boundary(coords, edges, values), [4.25 - 2.1, 4.25 + 2.1, 14.75 - 3.3, 14.75 + 3.3],
-                    rtol=1e-12)
+    assert_allclose(
+        line_boundary(coords, edges, values),
+        [4.25 - 2.1, 4.25 + 2.1, 14.75 - 3.3, 14.75 + 3.3],
+        rtol=1e-12,
+    )
 
 
 def test_ellipse_fit_recovers_an_ellipse():
@@ -43,7 +49,8 @@ def test_hertz_semi_axes_within_one_percent_on_the_papers_blanket():
     result = solve(hertz_scene(n=20))
     reference = result.summary.reference
     boundary = result.summary.contact_boundary
-    # acceptance: within 1 % on the paper's 20 x 20 blanket (the paper's own were 1.2 % and 2.8 % off)
+    # acceptance: within 1 % on the paper's 20 x 20 blanket (the paper's own were 1.2 % and 2.8 %
+    # off)
     assert reference.error_boundary_semi_axis_x < 0.01
     assert reference.error_boundary_semi_axis_y < 0.01
     # closer than counting patches in contact
@@ -68,12 +75,20 @@ def test_roller_boundary_is_fitted_across_the_axis_only():
 
 
 def test_no_fit_for_a_flat_punch():
-    """A rigid flat punch touches everywhere and all four blanket edges are its own: nothing to fit."""
-    result = solve(build(flat_punch(12, 8, length=6.0, width=2.0, edge_elements="constant")), comm=MPI.COMM_SELF)
+    """A rigid flat punch touches everywhere and all four blanket edges are its own: nothing to
+    fit."""
+    result = solve(
+        build(flat_punch(12, 8, length=6.0, width=2.0, edge_elements="constant")),
+        comm=MPI.COMM_SELF,
+    )
     assert result.summary.normal.contact_patches == result.grid.size  # the whole face carries load
     assert result.summary.contact_boundary is None
     assert result.boundary_points.shape == (0, 2)
     # the same fit on a Hertz contact of the same blanket does find a boundary
-    hertz = contact_boundary(result.grid, np.maximum(1.0 - result.grid.x[:, None] ** 2 / 4.0
-                                                     - result.grid.y[None, :] ** 2, 0.0), True, True)
+    hertz = contact_boundary(
+        result.grid,
+        np.maximum(1.0 - result.grid.x[:, None] ** 2 / 4.0 - result.grid.y[None, :] ** 2, 0.0),
+        True,
+        True,
+    )
     assert len(hertz["points"]) > 0

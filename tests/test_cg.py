@@ -1,4 +1,5 @@
 """Constrained conjugate gradients against the paper's active-set method."""
+
 import dataclasses
 
 import numpy as np
@@ -20,20 +21,26 @@ def assert_same_solution(cg, reference, rtol=1e-9):
     np.testing.assert_array_equal(cg.contact, reference.contact)
     assert_allclose(cg.approach, reference.approach, rtol=rtol)
     assert cg.summary.normal.load_error < 1e-12
-    assert cg.summary.residuals.relative_penetration < 1e-9 and cg.summary.residuals.min_pressure >= 0.0
+    assert (
+        cg.summary.residuals.relative_penetration < 1e-9
+        and cg.summary.residuals.min_pressure >= 0.0
+    )
 
 
 @pytest.mark.parametrize("operator, n, ny", [("dense", 20, 20), ("fft", 64, 64), ("fft", 48, 31)])
 def test_cg_matches_the_active_set_method(operator, n, ny):
-    scenes = [hertz_scene(n=n, ny=ny, operator=operator, method=method)
-              for method in ("cg", "active-set")]
+    scenes = [
+        hertz_scene(n=n, ny=ny, operator=operator, method=method) for method in ("cg", "active-set")
+    ]
     cg, reference = (solve(scene, comm=SELF) for scene in scenes)
     assert_same_solution(cg, reference)
 
 
 def rough_scene(method, n=64, seed=7):
     """A nearly flat body with random roughness: tens of separate contact spots."""
-    scene = hertz_scene(n=n, operator="fft", method=method, radius_x=2000.0, radius_y=2000.0, force=2000.0)
+    scene = hertz_scene(
+        n=n, operator="fft", method=method, radius_x=2000.0, radius_y=2000.0, force=2000.0
+    )
     rng = np.random.default_rng(seed)
     spectrum = rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))
     k = np.hypot(*np.meshgrid(np.fft.fftfreq(n), np.fft.fftfreq(n), indexing="ij"))
@@ -56,20 +63,29 @@ def test_cg_matches_the_active_set_method_on_a_rough_surface():
 
 
 def test_cg_iterations_barely_grow_with_the_grid():
-    results = {n: solve(hertz_scene(n=n, operator="fft", method="cg"), comm=SELF) for n in (128, 256, 512)}
+    results = {
+        n: solve(hertz_scene(n=n, operator="fft", method="cg"), comm=SELF) for n in (128, 256, 512)
+    }
     counts = {n: result.summary.solve.iterations for n, result in results.items()}
-    # 16 times the unknowns: at most 30 % more iterations (16, 17, 17 measured with the nested start)
+    # 16 times the unknowns: at most 30 % more iterations (16, 17, 17 measured with the nested
+    # start)
     assert counts[512] <= 1.3 * counts[128], counts
-    assert results[512].summary.solve.coarse_iterations[-1] > 0  # it did start from the 256 x 256 solution
+    # it did start from the 256 x 256 solution
+    assert results[512].summary.solve.coarse_iterations[-1] > 0
     assert results[512].summary.reference.error_max_pressure < 1e-5
-    unpreconditioned = solve(hertz_scene(n=256, operator="fft", method="cg",
-                                         extra_solver='preconditioner = "none"'), comm=SELF)
+    unpreconditioned = solve(
+        hertz_scene(n=256, operator="fft", method="cg", extra_solver='preconditioner = "none"'),
+        comm=SELF,
+    )
     assert unpreconditioned.summary.solve.iterations > 2 * counts[256]
     assert unpreconditioned.summary.reference.error_max_pressure < 1e-4
 
 
 def test_auto_uses_cg_where_it_applies():
-    assert solve(hertz_scene(n=16, method="auto", operator="fft"), comm=SELF).summary.solve.method == "cg"
+    assert (
+        solve(hertz_scene(n=16, method="auto", operator="fft"), comm=SELF).summary.solve.method
+        == "cg"
+    )
     direct = hertz_scene(n=16, method="auto", linear_solver="direct")
     assert solve(direct, comm=SELF).summary.solve.method == "active-set"
     # a symmetric dense scene: the reduced (folded) problem, by the active set
@@ -78,13 +94,20 @@ def test_auto_uses_cg_where_it_applies():
 
 
 def _hertz_in_units(unit, n=128, offset=0.0):
-    """The paper's Hertz case with lengths in units of ``unit`` mm (forces in N, so moduli in N per unit^2),
-    the gap as a height map with ``offset`` (in the unit) added: absolute heights."""
+    """The paper's Hertz case with lengths in units of ``unit`` mm (forces in N, so moduli in N per
+    unit^2), the gap as a height map with ``offset`` (in the unit) added: absolute heights."""
     from contactpetsc.builders import STEEL, build, hertz
 
-    material = dict(STEEL, young_modulus=STEEL["young_modulus"] * unit ** 2)
-    data = hertz(n, size=10.16 / unit, radius_x=50.8 / unit, radius_y=101.6 / unit, body1=material,
-                 body2=material, solver={"method": "cg", "operator": "fft"})
+    material = dict(STEEL, young_modulus=STEEL["young_modulus"] * unit**2)
+    data = hertz(
+        n,
+        size=10.16 / unit,
+        radius_x=50.8 / unit,
+        radius_y=101.6 / unit,
+        body1=material,
+        body2=material,
+        solver={"method": "cg", "operator": "fft"},
+    )
     scene = build(data)
     if offset:
         grid = scene.grid
@@ -101,33 +124,37 @@ def test_cg_takes_the_same_path_in_any_unit_of_length(unit):
     assert other.summary.solve.iterations == mm.summary.solve.iterations
     assert other.summary.solve.coarse_iterations == mm.summary.solve.coarse_iterations
     # pressures in N per unit^2, displacements in the unit
-    assert_allclose(other.pressure / unit ** 2, mm.pressure, rtol=0, atol=1e-10 * mm.pressure.max())
+    assert_allclose(other.pressure / unit**2, mm.pressure, rtol=0, atol=1e-10 * mm.pressure.max())
     assert_allclose(other.approach * unit, mm.approach, rtol=1e-10)
     np.testing.assert_array_equal(other.contact, mm.contact)
 
 
 def test_cg_does_not_depend_on_a_constant_offset_of_the_heights():
-    """Issue 15: a height map given as absolute heights (10 mm offset, µm deformations) takes the same
-    iterations to the same pressure, and the approach shifts by the offset."""
-    plain, offset = (solve(_hertz_in_units(1.0, offset=value), comm=SELF) for value in (1e-12, 10.0))
+    """Issue 15: a height map given as absolute heights (10 mm offset, µm deformations) takes the
+    same iterations to the same pressure, and the approach shifts by the offset."""
+    plain, offset = (
+        solve(_hertz_in_units(1.0, offset=value), comm=SELF) for value in (1e-12, 10.0)
+    )
     assert offset.summary.solve.iterations == plain.summary.solve.iterations
     assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-9 * plain.pressure.max())
     assert_allclose(offset.approach - 10.0, plain.approach, rtol=0, atol=1e-9 * abs(plain.approach))
 
 
 def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step():
-    """Issue 15: re-entry gives a penetrating point outside the contact set the pressure -g / lambda (lambda
-    the operator's Rayleigh quotient along the direction: a pressure with or without the preconditioner,
-    positive; never -tau g, a gap in a pressure's place with the preconditioner and negative for tau < 0),
-    and the iterate stays non-negative and carries the load. Issue 25, item 6: the step and the re-entry
-    factor come from the solver's own _step_length (the fix), checked against lambda from the assembled
-    matrix, for a step of either sign."""
-    from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
+    """Issue 15: re-entry gives a penetrating point outside the contact set the pressure -g / lambda
+    (lambda the operator's Rayleigh quotient along the direction: a pressure with or without the
+    preconditioner, positive; never -tau g, a gap in a pressure's place with the preconditioner and
+    negative for tau < 0), and the iterate stays non-negative and carries the load. Issue 25, item
+    6: the step and the re-entry factor come from the solver's own _step_length (the fix), checked
+    against lambda from the assembled matrix, for a step of either sign."""
     from contactpetsc.influence import make_operator
     from contactpetsc.materials import elastic_constant_k1
+    from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
 
     scene = hertz_scene(n=16, operator="dense", method="cg")
-    operator = make_operator("dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2))
+    operator = make_operator(
+        "dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2)
+    )
     matrix = operator.local_rows()
     gap = scene.geometry.gap(scene.grid.x[:, None], scene.grid.y[None, :]).ravel()
     solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
@@ -136,22 +163,31 @@ def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step
     state = _State(contact, float(contact.sum()), 0.0, 1.0, 0.0, 0.0, 0.0)
     residual = np.linspace(-1e-3, 1e-3, gap.size)
     signs = []
-    for sign in (1.0, -1.0):  # a direction along the residual on the contact, or against it: tau > 0, tau < 0
+    # a direction along the residual on the contact, or against it: tau > 0, tau < 0
+    for sign in (
+        1.0,
+        -1.0,
+    ):
         direction = np.where(contact, sign * residual, 0.0)
-        direction[contact] -= direction[contact].mean()  # zero mean on the contact, as the CG keeps it
+        # zero mean on the contact, as the CG keeps it
+        direction[contact] -= direction[contact].mean()
         work = _Work(pressure.copy())
         work.residual[:], work.direction[:] = residual, direction
         tau, entry = solver._step_length(state, work, [])
         product = matrix @ direction
-        rayleigh = (direction @ product - product[contact].sum() * direction.sum() / contact.sum()) / (
-            direction @ direction)
+        rayleigh = (
+            direction @ product - product[contact].sum() * direction.sum() / contact.sum()
+        ) / (direction @ direction)
         assert_allclose(entry, 1.0 / rayleigh, rtol=1e-12)
         assert entry > 0.0
         signs.append(np.sign(tau))
         solver._advance(state, work, tau, {"conjugate": True}, entry)
         new = work.pressure
         assert np.all(new >= 0.0)
-        assert abs(new.sum() * operator.grid.patch_area - scene.normal_force) <= 1e-9 * scene.normal_force
+        assert (
+            abs(new.sum() * operator.grid.patch_area - scene.normal_force)
+            <= 1e-9 * scene.normal_force
+        )
         entering = ~contact & (residual < 0.0) & (new > 0.0)
         assert entering.any()
         ratio = new[entering] / (-residual[entering] * entry)
@@ -160,14 +196,16 @@ def test_a_penetrating_point_reenters_with_a_positive_pressure_whatever_the_step
 
 
 def test_the_search_direction_has_zero_mean_on_the_contact_set():
-    """Issue 15: the last direction masked to a changed contact set is projected to zero mean again, so that
-    the step's denominator is t K t > 0 for the SPD operator."""
+    """Issue 15: the last direction masked to a changed contact set is projected to zero mean again,
+    so that the step's denominator is t K t > 0 for the SPD operator."""
     from contactpetsc.influence import make_operator
     from contactpetsc.materials import elastic_constant_k1
     from contactpetsc.solver.cg import ConstrainedCG, _State, _Work
 
     scene = hertz_scene(n=12, operator="dense", method="cg")
-    operator = make_operator("dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2))
+    operator = make_operator(
+        "dense", scene.grid, SELF, elastic_constant_k1(scene.body1, scene.body2)
+    )
     gap = scene.geometry.gap(scene.grid.x[:, None], scene.grid.y[None, :]).ravel()
     solver = ConstrainedCG(operator, gap, scene.normal_force, scene.solver)
     rng = np.random.default_rng(2)
@@ -183,8 +221,8 @@ def test_the_search_direction_has_zero_mean_on_the_contact_set():
 
 
 def test_a_failed_nested_start_falls_back_to_the_uniform_start(monkeypatch):
-    """Issue 15: a coarse grid that does not converge does not abort the fine solve: it starts uniform, says
-    so in the summary and converges to the same answer."""
+    """Issue 15: a coarse grid that does not converge does not abort the fine solve: it starts
+    uniform, says so in the summary and converges to the same answer."""
     from contactpetsc.errors import ConvergenceError
     from contactpetsc.solver import cg
 
@@ -192,20 +230,25 @@ def test_a_failed_nested_start_falls_back_to_the_uniform_start(monkeypatch):
     assert nested.summary.solve.start == "nested"
 
     def fail(self, coarse_grid, coarse_gap):
-        raise ConvergenceError(f"constrained CG did not converge on {coarse_grid.nx} x {coarse_grid.ny}", [])
+        raise ConvergenceError(
+            f"constrained CG did not converge on {coarse_grid.nx} x {coarse_grid.ny}", []
+        )
 
     monkeypatch.setattr(cg.ConstrainedCG, "_solve_coarse", fail)
     uniform = solve(hertz_scene(n=128, operator="fft", method="cg"), comm=SELF)
-    assert uniform.summary.solve.start.startswith("uniform (the nested start failed: constrained CG did not "
-                                               "converge on 64 x 64")
+    assert uniform.summary.solve.start.startswith(
+        "uniform (the nested start failed: constrained CG did not converge on 64 x 64"
+    )
     assert uniform.summary.solve.coarse_iterations == []
     assert_allclose(uniform.pressure, nested.pressure, rtol=0, atol=1e-8 * nested.pressure.max())
 
 
 def test_heights_far_above_the_deformation_converge_at_the_rounding_floor():
-    """Issue 15: with 1 m of absolute heights against ~0.1 mm of deformation no residual below eps * 1000 mm
-    can be measured; the CG stops at that floor (it ran 2000 iterations and failed) with the pressure to the
-    precision double precision allows."""
-    plain, offset = (solve(_hertz_in_units(1.0, n=48, offset=value), comm=SELF) for value in (1e-12, 1000.0))
+    """Issue 15: with 1 m of absolute heights against ~0.1 mm of deformation no residual below eps *
+    1000 mm can be measured; the CG stops at that floor (it ran 2000 iterations and failed) with the
+    pressure to the precision double precision allows."""
+    plain, offset = (
+        solve(_hertz_in_units(1.0, n=48, offset=value), comm=SELF) for value in (1e-12, 1000.0)
+    )
     assert offset.summary.solve.iterations < 3 * plain.summary.solve.iterations
     assert_allclose(offset.pressure, plain.pressure, rtol=0, atol=1e-7 * plain.pressure.max())

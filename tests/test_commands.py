@@ -1,5 +1,7 @@
-"""The command line's commands as modules (issue 24, items 4 and 5): the parser lists them, ``compare`` saves and
-compares summaries (what .ci/run does between the stacks), ``stress`` runs the suite."""
+"""The command line's commands as modules (issue 24, items 4 and 5): the parser lists them,
+``compare`` saves and compares summaries (what .ci/run does between the stacks), ``stress`` runs the
+suite."""
+
 import json
 import os
 
@@ -28,17 +30,24 @@ def test_compare_saves_and_finds_a_changed_value(tmp_path):
     summaries = json.loads(saved.read_text())
     assert list(summaries) == ["hertz.toml"] and summaries["hertz.toml"]["max_pressure"] > 0
     same = run(["compare", "--configs", HERTZ, "--against", str(saved)])
-    assert same.returncode == 0 and "0 mismatches (rtol 1e-12" in same.stdout, same.stdout + same.stderr
+    assert same.returncode == 0 and "0 mismatches (rtol 1e-12" in same.stdout, (
+        same.stdout + same.stderr
+    )
     summaries["hertz.toml"]["max_pressure"] *= 1.0 + 1e-9
     saved.write_text(json.dumps(summaries))
     changed = run(["compare", "--configs", HERTZ, "--against", str(saved)])
-    assert changed.returncode == 1 and "hertz.toml: max_pressure was" in changed.stdout, changed.stdout
+    assert changed.returncode == 1 and "hertz.toml: max_pressure was" in changed.stdout, (
+        changed.stdout
+    )
 
 
-@pytest.mark.parametrize("args, words", [
-    (["compare", "--configs", "nothing/*.toml", "--save", "x.json"], "matches no scene file"),
-    (["compare", "--against", "no-such-file.json"], "cannot read saved summaries"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["compare", "--configs", "nothing/*.toml", "--save", "x.json"], "matches no scene file"),
+        (["compare", "--against", "no-such-file.json"], "cannot read saved summaries"),
+    ],
+)
 def test_compare_names_what_is_wrong(tmp_path, args, words):
     completed = run(args)
     assert completed.returncode == 2 and words in completed.stderr, completed.stderr
@@ -48,7 +57,9 @@ def test_compare_names_what_is_wrong(tmp_path, args, words):
 def test_compare_and_stress_refuse_mpiexec_on_every_rank():
     for command in (["compare", "--configs", HERTZ, "--save", "x.json"], ["stress", "--reduced"]):
         completed = run(command, ranks=2)
-        assert completed.returncode == 2 and "run it without mpiexec" in completed.stderr, completed.stderr
+        assert completed.returncode == 2 and "run it without mpiexec" in completed.stderr, (
+            completed.stderr
+        )
 
 
 def test_stress_writes_its_table(tmp_path):
@@ -61,16 +72,22 @@ def test_stress_writes_its_table(tmp_path):
 
 
 def test_compare_takes_a_profile_entry_on_the_profile_scale():
-    """An entry where a profile falls to zero (the end measure of a trial near the critical slope, K near the
-    contact's edge) matches within rtol of the profile's largest entry, and only that: fig10's trial 8 differed
-    by 1.3e-10 of itself, 1.5e-14 of the first trial's measure, between the stacks."""
+    """An entry where a profile falls to zero (the end measure of a trial near the critical slope, K
+    near the contact's edge) matches within rtol of the profile's largest entry, and only that:
+    fig10's trial 8 differed by 1.3e-10 of itself, 1.5e-14 of the first trial's measure, between the
+    stacks."""
     from contactpetsc.studies.compare import matches, scales
 
-    leaves = {"critical_slope.trials[0].end_measure": 3304.38, "critical_slope.trials[8].end_measure": 0.37992448853,
-              "critical_slope.trials[8].slope": 0.003, "patch_size[0]": 0.05}
+    leaves = {
+        "critical_slope.trials[0].end_measure": 3304.38,
+        "critical_slope.trials[8].end_measure": 0.37992448853,
+        "critical_slope.trials[8].slope": 0.003,
+        "patch_size[0]": 0.05,
+    }
     scale = scales(leaves)["critical_slope.trials[8].end_measure"]
     assert scale == 3304.38
     key = "critical_slope.trials[8].end_measure"
     assert matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key, scale)
     assert not matches(0.3799244885326063, 0.38, 1e-10, 1e-12, key, scale)  # 7.6e-5: beyond 3.3e-7
-    assert not matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key)  # on its own size it fails
+    # on its own size it fails
+    assert not matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key)

@@ -1,9 +1,12 @@
-"""Convergence studies (issue 14): the GCI arithmetic, and `contactpetsc converge` on the Hertz case."""
+"""Convergence studies (issue 14): the GCI arithmetic, and `contactpetsc converge` on the Hertz
+case."""
+
 import json
 import os
 import re
 import subprocess
 import sys
+from itertools import pairwise
 
 import pytest
 from mpi4py import MPI
@@ -12,12 +15,15 @@ from contactpetsc.convergence import study, triplet
 from tests.helpers import LAUNCH, ROOT, mpiexec
 
 
-@pytest.mark.parametrize("order, sizes", [(2.0, (0.4, 0.2, 0.1)), (1.5, (0.3, 0.2, 0.12)), (0.8, (1.0, 0.5, 0.25))])
+@pytest.mark.parametrize(
+    "order, sizes", [(2.0, (0.4, 0.2, 0.1)), (1.5, (0.3, 0.2, 0.12)), (0.8, (1.0, 0.5, 0.25))]
+)
 def test_triplet_recovers_order_and_limit_of_a_power_law(order, sizes):
-    """f(h) = f0 + C h^p on three grids (equal and unequal ratios): the observed order is p and the extrapolated
-    value f0, to round-off; the GCI band holds the fine grid's error with Roache's factor."""
+    """f(h) = f0 + C h^p on three grids (equal and unequal ratios): the observed order is p and the
+    extrapolated value f0, to round-off; the GCI band holds the fine grid's error with Roache's
+    factor."""
     f0, c = 3.25, -0.7
-    values = [f0 + c * h ** order for h in sizes]
+    values = [f0 + c * h**order for h in sizes]
     entry = triplet(*values, *sizes)
     assert entry["asymptotic"] and abs(entry["observed_order"] - order) < 1e-9
     assert abs(entry["extrapolated"] - f0) < 1e-12
@@ -30,7 +36,8 @@ def test_triplet_says_when_it_is_not_in_the_asymptotic_range():
     assert not triplet(1.0, 1.01, 1.05, 0.4, 0.2, 0.1)["asymptotic"]  # growing differences
     flat = triplet(2.0, 2.0, 2.0, 0.4, 0.2, 0.1)
     assert flat["extrapolated"] is None and "do not change" in flat["reason"]
-    # a semi-axis of patches in contact, 0.45, 0.45, 0.4375 (issue 30, item 7): it changed, between two levels
+    # a semi-axis of patches in contact, 0.45, 0.45, 0.4375 (issue 30, item 7): it changed, between
+    # two levels
     step = triplet(0.45, 0.45, 0.4375, 0.4, 0.2, 0.1)
     assert step["extrapolated"] is None and "do not change" not in step["reason"], step["reason"]
     assert "equal on the two coarser levels" in step["reason"], step["reason"]
@@ -47,12 +54,20 @@ def _run(args, ranks=None):
 
 
 def test_converge_hertz_four_levels(tmp_path):
-    """Acceptance 1 of issue 14: configs/hertz.toml, 20^2 to 160^2: the observed orders of the maximum pressure
-    and the approach from the three finest grids in [1.5, 2.5], every triplet reported (the approach's first
-    is non-monotone), the extrapolated values within 2e-5 of Hertz's, and the finest grid's exact error inside
-    its GCI band."""
-    completed = _run(["converge", os.path.join(ROOT, "configs", "hertz.toml"), "--levels", "4", "--output",
-                      str(tmp_path)])
+    """Acceptance 1 of issue 14: configs/hertz.toml, 20^2 to 160^2: the observed orders of the
+    maximum pressure and the approach from the three finest grids in [1.5, 2.5], every triplet
+    reported (the approach's first is non-monotone), the extrapolated values within 2e-5 of Hertz's,
+    and the finest grid's exact error inside its GCI band."""
+    completed = _run(
+        [
+            "converge",
+            os.path.join(ROOT, "configs", "hertz.toml"),
+            "--levels",
+            "4",
+            "--output",
+            str(tmp_path),
+        ]
+    )
     assert completed.returncode == 0, completed.stderr
     assert "level 3: 160 x 160 patches" in completed.stdout
     with open(tmp_path / "convergence.json") as stream:
@@ -69,14 +84,31 @@ def test_converge_hertz_four_levels(tmp_path):
 
 
 def test_converge_under_mpi_equals_one_rank(tmp_path):
-    """Acceptance 3 of issue 14 (3 levels, 24^2 to 96^2, FFT): the JSON of 2 ranks equals one rank's to 1e-10."""
+    """Acceptance 3 of issue 14 (3 levels, 24^2 to 96^2, FFT): the JSON of 2 ranks equals one rank's
+    to 1e-10."""
     scene = tmp_path / "scene.toml"
-    text = open(os.path.join(ROOT, "configs", "hertz.toml")).read().replace('operator = "dense"', 'operator = "fft"')
-    scene.write_text(text.replace("patches_x = 20", "patches_x = 24").replace("patches_y = 20", "patches_y = 24"))
+    text = (
+        open(os.path.join(ROOT, "configs", "hertz.toml"))
+        .read()
+        .replace('operator = "dense"', 'operator = "fft"')
+    )
+    scene.write_text(
+        text.replace("patches_x = 20", "patches_x = 24").replace("patches_y = 20", "patches_y = 24")
+    )
     documents = []
     for ranks, folder in ((None, "one"), (2, "two")):
-        completed = _run(["converge", str(scene), "--levels", "3", "--output", str(tmp_path / folder), "--quiet"],
-                         ranks)
+        completed = _run(
+            [
+                "converge",
+                str(scene),
+                "--levels",
+                "3",
+                "--output",
+                str(tmp_path / folder),
+                "--quiet",
+            ],
+            ranks,
+        )
         assert completed.returncode == 0, completed.stderr
         documents.append(json.loads((tmp_path / folder / "convergence.json").read_text()))
 
@@ -93,10 +125,11 @@ def test_converge_under_mpi_equals_one_rank(tmp_path):
 
     one, two = (dict(numbers(document)) for document in documents)
     assert sorted(one) == sorted(two)
-    # issue 25, item 6: each number to what its kind allows (an absolute 1e-10 floor let values below 1 differ
-    # by more): values to 1e-10 relative; relative errors, GCIs and uncertainties (differences of the values
-    # over a value) to 1e-10 absolute, which is the values' 1e-10; observed orders, logarithms of ratios of
-    # differences, to 1e-6 absolute (a difference of 1e-3 of a value known to 1e-10 is known to 1e-7)
+    # issue 25, item 6: each number to what its kind allows (an absolute 1e-10 floor let values
+    # below 1 differ by more): values to 1e-10 relative; relative errors, GCIs and uncertainties
+    # (differences of the values over a value) to 1e-10 absolute, which is the values' 1e-10;
+    # observed orders, logarithms of ratios of differences, to 1e-6 absolute (a difference of 1e-3
+    # of a value known to 1e-10 is known to 1e-7)
     leaf = re.compile(r"\.(\w+)(\[\d+\])*$")
     for key, value in one.items():
         name = leaf.search(key).group(1)
@@ -109,26 +142,36 @@ def test_converge_under_mpi_equals_one_rank(tmp_path):
         assert abs(two[key] - value) <= limit, (key, value, two[key])
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--levels", "2"], "--levels must be at least 3"),
-    (["--ratio", "1"], "--ratio must be > 1"),
-    (["--coarsest", "10y5"], "--coarsest must be NX or NXxNY"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--levels", "2"], "--levels must be at least 3"),
+        (["--ratio", "1"], "--ratio must be > 1"),
+        (["--coarsest", "10y5"], "--coarsest must be NX or NXxNY"),
+    ],
+)
 def test_bad_options_are_clear_errors_before_any_solve(tmp_path, args, expected):
-    completed = _run(["converge", os.path.join(ROOT, "configs", "hertz.toml"), "--output", str(tmp_path), *args])
-    assert completed.returncode == 2 and expected in completed.stderr and "Traceback" not in completed.stderr
+    completed = _run(
+        ["converge", os.path.join(ROOT, "configs", "hertz.toml"), "--output", str(tmp_path), *args]
+    )
+    assert (
+        completed.returncode == 2
+        and expected in completed.stderr
+        and "Traceback" not in completed.stderr
+    )
     assert not os.path.exists(tmp_path / "convergence.json")
 
 
 def test_a_study_that_would_not_fit_in_memory_is_refused(monkeypatch):
-    """The finest level's memory is estimated before any solve; a study that would not fit names the blanket."""
+    """The finest level's memory is estimated before any solve; a study that would not fit names the
+    blanket."""
     from contactpetsc import studies
     from contactpetsc.errors import SceneError
     from contactpetsc.scene import load_scene
 
     scene = load_scene(os.path.join(ROOT, "configs", "hertz.toml"))
     solved = []
-    monkeypatch.setattr("contactpetsc.memory.available_bytes", lambda: 50 * 2 ** 20)
+    monkeypatch.setattr("contactpetsc.memory.available_bytes", lambda: 50 * 2**20)
     monkeypatch.setattr("contactpetsc.solver.solve", lambda *a, **k: solved.append(1))
     with pytest.raises(SceneError) as failure:
         studies.converge(scene, MPI.COMM_SELF, levels=4)
@@ -136,8 +179,9 @@ def test_a_study_that_would_not_fit_in_memory_is_refused(monkeypatch):
 
 
 def test_sweep_over_two_parameters(tmp_path):
-    """`contactpetsc sweep` over a grid (load x friction): every combination solved once, its quantities in the
-    JSON; Hertz's maximum pressure grows as the load's cube root (within the 12^2 grid's discretisation)."""
+    """`contactpetsc sweep` over a grid (load x friction): every combination solved once, its
+    quantities in the JSON; Hertz's maximum pressure grows as the load's cube root (within the 12^2
+    grid's discretisation)."""
     from tests.helpers import small_scene_dict, to_toml
 
     scene = tmp_path / "scene.toml"
@@ -145,44 +189,81 @@ def test_sweep_over_two_parameters(tmp_path):
     data["materials"]["body1"] = {"rigid": True}
     data["blanket"].update(patches_x=12, patches_y=12)
     scene.write_text(to_toml(data))
-    completed = _run(["sweep", str(scene), "--set", "load.normal_force=44480,88960,177920",
-                      "--set", "friction.coefficient=0,0.3", "--output", str(tmp_path / "sweep")])
+    completed = _run(
+        [
+            "sweep",
+            str(scene),
+            "--set",
+            "load.normal_force=44480,88960,177920",
+            "--set",
+            "friction.coefficient=0,0.3",
+            "--output",
+            str(tmp_path / "sweep"),
+        ]
+    )
     assert completed.returncode == 0, completed.stderr
     assert "run 6/6" in completed.stdout
     document = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
-    assert document["parameters"] == ["load.normal_force", "friction.coefficient"] and len(document["runs"]) == 6
+    assert (
+        document["parameters"] == ["load.normal_force", "friction.coefficient"]
+        and len(document["runs"]) == 6
+    )
     frictionless = [run for run in document["runs"] if run["values"]["friction.coefficient"] == 0]
     pressures = [run["quantities"]["max_pressure"] for run in frictionless]
-    for low, high in zip(pressures, pressures[1:]):
+    for low, high in pairwise(pressures):
         assert abs(high / low - 2 ** (1 / 3)) < 0.02, pressures
     sliding = [run for run in document["runs"] if run["values"]["friction.coefficient"] == 0.3]
     assert all("friction_pressure_centre_shift_x" in run["quantities"] for run in sliding)
     assert os.path.getsize(tmp_path / "sweep" / "sweep.png") > 1000
 
 
-@pytest.mark.parametrize("setting, key", [
-    ("geometry.radius_z=1,2", "geometry.radius_z"),
-    ("load.normal_force=100,abc", "load.normal_force"),
-    ("load.normal_force=100,-5", "load.normal_force"),
-    ("friction.coefficient=0.2,true", "friction.coefficient"),
-])
+@pytest.mark.parametrize(
+    "setting, key",
+    [
+        ("geometry.radius_z=1,2", "geometry.radius_z"),
+        ("load.normal_force=100,abc", "load.normal_force"),
+        ("load.normal_force=100,-5", "load.normal_force"),
+        ("friction.coefficient=0.2,true", "friction.coefficient"),
+    ],
+)
 def test_sweep_bad_values_are_named_before_any_solve(tmp_path, setting, key):
-    completed = _run(["sweep", os.path.join(ROOT, "configs", "hertz.toml"), "--set", setting, "--output",
-                      str(tmp_path)])
+    completed = _run(
+        [
+            "sweep",
+            os.path.join(ROOT, "configs", "hertz.toml"),
+            "--set",
+            setting,
+            "--output",
+            str(tmp_path),
+        ]
+    )
     assert completed.returncode == 2, completed.stderr
-    assert key in completed.stderr and "Traceback" not in completed.stderr and "run 1/" not in completed.stdout
+    assert (
+        key in completed.stderr
+        and "Traceback" not in completed.stderr
+        and "run 1/" not in completed.stdout
+    )
     assert not os.path.exists(tmp_path / "sweep.json")
 
 
 def test_sweep_malformed_setting_is_a_usage_error(tmp_path):
-    completed = _run(["sweep", os.path.join(ROOT, "configs", "hertz.toml"), "--set", "slope", "--output",
-                      str(tmp_path)])
+    completed = _run(
+        [
+            "sweep",
+            os.path.join(ROOT, "configs", "hertz.toml"),
+            "--set",
+            "slope",
+            "--output",
+            str(tmp_path),
+        ]
+    )
     assert completed.returncode == 2 and "--set must be KEY=V1,V2" in completed.stderr
 
 
 def test_roller_stress_intensity_extrapolates_consistently():
-    """Acceptance 2 of issue 14: the aligned roller with singular edges refined along y: the extrapolated stress
-    intensity factor from ny 64..512 agrees with the one from ny 128..1024 within 0.2 % (measured: 0.07 %)."""
+    """Acceptance 2 of issue 14: the aligned roller with singular edges refined along y: the
+    extrapolated stress intensity factor from ny 64..512 agrees with the one from ny 128..1024
+    within 0.2 % (measured: 0.07 %)."""
     from contactpetsc import studies
     from contactpetsc.scene import load_scene
 
@@ -199,8 +280,9 @@ def test_roller_stress_intensity_extrapolates_consistently():
 
 
 def test_a_sweep_keeps_what_it_solved_when_a_run_fails(tmp_path):
-    """Issue 30, item 1: a run whose contact reaches the blanket's edge is recorded with its error, the others
-    are solved and written (sweep.json, .md, .png), the command names the failed run and exits 7."""
+    """Issue 30, item 1: a run whose contact reaches the blanket's edge is recorded with its error,
+    the others are solved and written (sweep.json, .md, .png), the command names the failed run and
+    exits 7."""
     from tests.helpers import small_scene_dict, to_toml
 
     scene = tmp_path / "scene.toml"
@@ -208,11 +290,22 @@ def test_a_sweep_keeps_what_it_solved_when_a_run_fails(tmp_path):
     data["materials"]["body1"] = {"rigid": True}
     data["blanket"].update(patches_x=12, patches_y=12)
     scene.write_text(to_toml(data))
-    completed = _run(["sweep", str(scene), "--set", "load.normal_force=44480,8896000,88960", "--output",
-                      str(tmp_path / "sweep")])
+    completed = _run(
+        [
+            "sweep",
+            str(scene),
+            "--set",
+            "load.normal_force=44480,8896000,88960",
+            "--output",
+            str(tmp_path / "sweep"),
+        ]
+    )
     assert completed.returncode == 7, completed.stderr
     assert "run 3/3" in completed.stdout and "Traceback" not in completed.stderr
-    assert "failed: load.normal_force = 8896000" in completed.stdout and "1 of 3 runs failed" in completed.stdout
+    assert (
+        "failed: load.normal_force = 8896000" in completed.stdout
+        and "1 of 3 runs failed" in completed.stdout
+    )
     document = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
     assert document["failed"] == 1 and len(document["runs"]) == 3
     first, failed, last = document["runs"]
@@ -227,8 +320,10 @@ def test_least_squares_recovers_a_second_order_series_and_flags_an_oscillating_o
     from contactpetsc.convergence import least_squares
 
     sizes = [0.8, 0.4, 0.2, 0.1]
-    smooth = least_squares([1.0 + 0.3 * h ** 2 for h in sizes], sizes)
-    assert abs(smooth["fitted_order"] - 2.0) < 1e-3 and abs(smooth["extrapolated"] - 1.0) < 1e-9, smooth
+    smooth = least_squares([1.0 + 0.3 * h**2 for h in sizes], sizes)
+    assert abs(smooth["fitted_order"] - 2.0) < 1e-3 and abs(smooth["extrapolated"] - 1.0) < 1e-9, (
+        smooth
+    )
     assert smooth["safety_factor"] == 1.25 and smooth["uncertainty"] >= abs(1.0 + 0.3 * 0.01 - 1.0)
     wobbly = least_squares([1.02, 0.99, 1.005, 0.998], sizes)
     assert wobbly["band"][0] <= 1.0 <= wobbly["band"][1], wobbly
@@ -236,9 +331,10 @@ def test_least_squares_recovers_a_second_order_series_and_flags_an_oscillating_o
 
 
 def test_a_non_monotone_study_gets_an_uncertainty_band_that_covers_hertz():
-    """Issue 25, item 8: an elliptic Hertz contact (relative radii 30 and 12 mm, steel, 1000 N) on a square blanket
-    1.25 times the larger semi-axis a side of the centre, 24^2 to 192^2: the approach's triplets are not monotone
-    (the contact edge crosses patches), so no triplet extrapolates; the least-squares band covers Hertz's value."""
+    """Issue 25, item 8: an elliptic Hertz contact (relative radii 30 and 12 mm, steel, 1000 N) on a
+    square blanket 1.25 times the larger semi-axis a side of the centre, 24^2 to 192^2: the
+    approach's triplets are not monotone (the contact edge crosses patches), so no triplet
+    extrapolates; the least-squares band covers Hertz's value."""
     from contactpetsc.builders import STEEL, build, hertz
     from contactpetsc.materials import Material, contact_modulus
     from contactpetsc.reference import hertz_elliptic
@@ -247,7 +343,9 @@ def test_a_non_monotone_study_gets_an_uncertainty_band_that_covers_hertz():
     steel = Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
     exact = hertz_elliptic(0.5 / 30.0, 0.5 / 12.0, 1000.0, contact_modulus(steel, steel))
     size = 2.0 * 1.25 * max(exact.semi_axis_x, exact.semi_axis_y)
-    scene = build(hertz(24, size=size, radius_x=30.0, radius_y=12.0, force=1000.0, solver={"operator": "fft"}))
+    scene = build(
+        hertz(24, size=size, radius_x=30.0, radius_y=12.0, force=1000.0, solver={"operator": "fft"})
+    )
     approach = converge(scene, MPI.COMM_SELF, levels=4)["quantities"]["approach"]
     assert approach["extrapolated"] is None and not approach["asymptotic"], approach["reason"]
     band = approach["least_squares"]["band"]

@@ -1,4 +1,6 @@
-"""The environment check (contactpetsc info): one MPI for every component, which stack, Open MPI as root."""
+"""The environment check (contactpetsc info): one MPI for every component, which stack, Open MPI as
+root."""
+
 import subprocess
 
 import pytest
@@ -20,42 +22,62 @@ def fake_ldd(stdout, returncode=0):
     def run(command, **kwargs):
         assert command[0] == "ldd"
         return subprocess.CompletedProcess(command, returncode, stdout, "")
+
     return run
 
 
 def test_open_mpi_bindings_are_not_a_second_mpi(tmp_path):
     maps = tmp_path / "maps"
-    maps.write_text("".join(f"7f-7f r-xp 0 08:01 1 /usr/lib/x86_64-linux-gnu/{name}\n" for name in
-                            ("libmpi.so.40.30.4", "libmpi_cxx.so.40.30.1", "libmpi_mpifh.so.40.30.0",
-                             "libopen-pal.so.40")))
-    assert envcheck.loaded_mpi_libraries(str(maps)) == ["/usr/lib/x86_64-linux-gnu/libmpi.so.40.30.4"]
+    maps.write_text(
+        "".join(
+            f"7f-7f r-xp 0 08:01 1 /usr/lib/x86_64-linux-gnu/{name}\n"
+            for name in (
+                "libmpi.so.40.30.4",
+                "libmpi_cxx.so.40.30.1",
+                "libmpi_mpifh.so.40.30.0",
+                "libopen-pal.so.40",
+            )
+        )
+    )
+    assert envcheck.loaded_mpi_libraries(str(maps)) == [
+        "/usr/lib/x86_64-linux-gnu/libmpi.so.40.30.4"
+    ]
     maps.write_text(maps.read_text() + "7f-7f r-xp 0 08:01 1 /opt/mpich/lib/libmpich.so.12\n")
     assert len(envcheck.loaded_mpi_libraries(str(maps))) == 2
 
 
 def test_linked_mpi_is_read_from_ldd():
     assert envcheck.linked_mpi_libraries("x.so", fake_ldd(OPEN_MPI_LDD)) == [
-        "/opt/fake/lib/libmpi.so.40"]
-    assert envcheck.linked_mpi_libraries("x.so", fake_ldd("\tlibc.so.6 => /lib/libc.so.6 (0x7f)\n")) == []
+        "/opt/fake/lib/libmpi.so.40"
+    ]
+    assert (
+        envcheck.linked_mpi_libraries("x.so", fake_ldd("\tlibc.so.6 => /lib/libc.so.6 (0x7f)\n"))
+        == []
+    )
     assert envcheck.linked_mpi_libraries("x.so", fake_ldd("", returncode=1)) is None
 
     def missing(command, **kwargs):
         raise FileNotFoundError("ldd")
+
     assert envcheck.linked_mpi_libraries("x.so", missing) is None
 
 
 def test_components_on_two_mpis_fail_the_check_naming_each(monkeypatch):
-    """What the extension modules link, read from ldd (faked: mpi4py's resolves MPICH, PETSc's Open MPI), fails
-    the check naming each component and its library; the same stack on one MPI passes. Issue 25, item 6: the
-    report goes through component_mpi and linked_check (it was a report the test wrote and read back)."""
+    """What the extension modules link, read from ldd (faked: mpi4py's resolves MPICH, PETSc's Open
+    MPI), fails the check naming each component and its library; the same stack on one MPI passes.
+    Issue 25, item 6: the report goes through component_mpi and linked_check (it was a report the
+    test wrote and read back)."""
     mpich = "\tlibmpich.so.12 => /opt/mpich/lib/libmpich.so.12 (0x7f)\n"
     open_mpi = "\tlibmpi.so.40 => /opt/openmpi/lib/libmpi.so.40 (0x7f)\n"
 
     def ldd(petsc_links):
         def run(command, **kwargs):
             assert command[0] == "ldd"
-            linked = petsc_links if "petsc4py" in command[1] else mpich if "mpi4py" in command[1] else ""
+            linked = (
+                petsc_links if "petsc4py" in command[1] else mpich if "mpi4py" in command[1] else ""
+            )
             return subprocess.CompletedProcess(command, 0, linked, "")
+
         return run
 
     real = envcheck.component_mpi
@@ -96,33 +118,48 @@ def test_jobs_start_with_pythons_environment(monkeypatch):
 
 
 def test_a_stack_that_does_not_load_is_one_clear_message(tmp_path):
-    """A petsc4py that fails to import (another numpy's ABI, say) is exit 5 with one line, no traceback."""
+    """A petsc4py that fails to import (another numpy's ABI, say) is exit 5 with one line, no
+    traceback."""
     import os
     import sys
 
     package = tmp_path / "petsc4py"
     package.mkdir()
     (package / "__init__.py").write_text(
-        "raise ValueError('numpy.dtype size changed, may indicate binary incompatibility')\n")
+        "raise ValueError('numpy.dtype size changed, may indicate binary incompatibility')\n"
+    )
     environment = dict(os.environ, PYTHONPATH=str(tmp_path))
-    completed = subprocess.run([sys.executable, "-m", "contactpetsc", "info"], capture_output=True, text=True,
-                               timeout=120, env=environment)
+    completed = subprocess.run(
+        [sys.executable, "-m", "contactpetsc", "info"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=environment,
+    )
     assert completed.returncode == 5, completed.stderr
     assert "Traceback" not in completed.stderr, completed.stderr
-    assert completed.stderr.count("contactpetsc: the PETSc stack does not load") == 1, completed.stderr
+    assert completed.stderr.count("contactpetsc: the PETSc stack does not load") == 1, (
+        completed.stderr
+    )
     assert "numpy.dtype size changed" in completed.stderr and "scripts/with-env" in completed.stderr
 
 
 def test_info_refuses_two_mpis_before_loading_either(monkeypatch, capsys):
-    """Two MPIs in one process may crash PETSc's initialisation: info reads the links first and stops."""
+    """Two MPIs in one process may crash PETSc's initialisation: info reads the links first and
+    stops."""
     from contactpetsc import cli
 
-    mixed = {"mpi_of_mpi4py": "/opt/mpich/lib/libmpich.so.12", "mpi_of_petsc": "/usr/lib/libmpi.so.40",
-             "mpi_of_h5py": "none (serial HDF5)", "mpi_of_mpi4py_fft": "through mpi4py"}
+    mixed = {
+        "mpi_of_mpi4py": "/opt/mpich/lib/libmpich.so.12",
+        "mpi_of_petsc": "/usr/lib/libmpi.so.40",
+        "mpi_of_h5py": "none (serial HDF5)",
+        "mpi_of_mpi4py_fft": "through mpi4py",
+    }
     monkeypatch.setattr(envcheck, "component_mpi", lambda: dict(mixed))
 
     def loaded(*args):
         raise AssertionError("petsc4py.init must not be reached")
+
     monkeypatch.setattr("petsc4py.init", loaded)
     assert cli.main(["info"]) == 5
     captured = capsys.readouterr()

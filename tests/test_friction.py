@@ -1,5 +1,7 @@
 """Sliding contact: the Cerruti coefficient, K2, and the physics of eqs. (17)-(24)."""
+
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -19,15 +21,31 @@ PATCHES = [(1.0, 1.0), (1.0, 10.0), (5.0, 0.5)]
 
 
 def integrate(integrand, offset_x, offset_y, half_x, half_y):
-    xs = sorted({offset_x - half_x, offset_x + half_x} | ({0.0} if abs(offset_x) < half_x else set()))
-    ys = sorted({offset_y - half_y, offset_y + half_y} | ({0.0} if abs(offset_y) < half_y else set()))
-    return sum(dblquad(lambda y, x: integrand(x, y), x0, x1, y0, y1, epsabs=0.0, epsrel=1e-13)[0]
-               for x0, x1 in zip(xs[:-1], xs[1:]) for y0, y1 in zip(ys[:-1], ys[1:]))
+    xs = sorted(
+        {offset_x - half_x, offset_x + half_x} | ({0.0} if abs(offset_x) < half_x else set())
+    )
+    ys = sorted(
+        {offset_y - half_y, offset_y + half_y} | ({0.0} if abs(offset_y) < half_y else set())
+    )
+    return sum(
+        dblquad(lambda y, x: integrand(x, y), x0, x1, y0, y1, epsabs=0.0, epsrel=1e-13)[0]
+        for x0, x1 in pairwise(xs)
+        for y0, y1 in pairwise(ys)
+    )
 
 
 def offsets(a, b):
-    return [(0.0, 0.0), (0.3 * a, -0.55 * b), (0.5 * a, 0.0), (2 * a, 0.0), (0.0, 2 * b), (2 * a, -2 * b),
-            (-4 * a, 2 * b), (30 * a, -17 * b), (-80 * a, 60 * b)]
+    return [
+        (0.0, 0.0),
+        (0.3 * a, -0.55 * b),
+        (0.5 * a, 0.0),
+        (2 * a, 0.0),
+        (0.0, 2 * b),
+        (2 * a, -2 * b),
+        (-4 * a, 2 * b),
+        (30 * a, -17 * b),
+        (-80 * a, 60 * b),
+    ]
 
 
 @pytest.mark.parametrize("half_x, half_y", PATCHES)
@@ -36,11 +54,14 @@ def test_cerruti_coefficient_matches_numerical_integration(half_x, half_y):
         expected = integrate(lambda x, y: x / (x * x + y * y), ox, oy, half_x, half_y)
         scale = integrate(lambda x, y: 1 / math.hypot(x, y), ox, oy, half_x, half_y)
         # relative 1e-9; where F' vanishes by symmetry, 1e-9 of the Boussinesq size
-        assert abs(cerruti_patch(ox, oy, half_x, half_y) - expected) <= 1e-9 * max(abs(expected), 1e-3 * scale), \
-            f"F'({ox}, {oy}) of a {2*half_x} x {2*half_y} patch"
+        assert abs(cerruti_patch(ox, oy, half_x, half_y) - expected) <= 1e-9 * max(
+            abs(expected), 1e-3 * scale
+        ), f"F'({ox}, {oy}) of a {2 * half_x} x {2 * half_y} patch"
         # the y-shear coefficient is the transpose
         expected_y = integrate(lambda x, y: y / (x * x + y * y), ox, oy, half_x, half_y)
-        assert abs(cerruti_patch(oy, ox, half_y, half_x) - expected_y) <= 1e-9 * max(abs(expected_y), 1e-3 * scale)
+        assert abs(cerruti_patch(oy, ox, half_y, half_x) - expected_y) <= 1e-9 * max(
+            abs(expected_y), 1e-3 * scale
+        )
 
 
 def test_cerruti_coefficient_is_antisymmetric():
@@ -62,11 +83,16 @@ def test_k2_from_materials():
     assert_allclose(elastic_constant_k2(steel, rigid, 0.8), 0.8 * compliance, rtol=1e-15)
     assert_allclose(dundurs_beta(rigid, steel), (1 - 2 * 0.3) / (2 * (1 - 0.3)), rtol=1e-14)
     # K2 / K1 = -mu beta
-    assert_allclose(elastic_constant_k2(rubber, steel, 0.3) / elastic_constant_k1(rubber, steel),
-                    -0.3 * dundurs_beta(rubber, steel), rtol=1e-14)
+    assert_allclose(
+        elastic_constant_k2(rubber, steel, 0.3) / elastic_constant_k1(rubber, steel),
+        -0.3 * dundurs_beta(rubber, steel),
+        rtol=1e-14,
+    )
 
 
-def friction_scene(coefficient, direction=0.0, body1=None, body2=None, n=24, operator="fft", compare=True):
+def friction_scene(
+    coefficient, direction=0.0, body1=None, body2=None, n=24, operator="fft", compare=True
+):
     scene = small_scene_dict()
     scene["blanket"].update(patches_x=n, patches_y=n)
     scene["solver"] = {"operator": operator, "rtol": 1e-13}
@@ -74,8 +100,11 @@ def friction_scene(coefficient, direction=0.0, body1=None, body2=None, n=24, ope
         scene["materials"]["body1"] = body1
     if body2 is not None:
         scene["materials"]["body2"] = body2
-    scene["friction"] = {"coefficient": coefficient, "sliding_direction": direction,
-                         "compare_frictionless": compare}
+    scene["friction"] = {
+        "coefficient": coefficient,
+        "sliding_direction": direction,
+        "compare_frictionless": compare,
+    }
     return scene_from_text(to_toml(scene))
 
 
@@ -109,11 +138,17 @@ def test_friction_machinery_is_skipped_when_k2_is_zero():
 def test_reversing_the_sliding_direction_mirrors_the_pressure():
     forward = solve(friction_scene(0.5, 0.0, body1=RIGID, body2=STEEL), comm=SELF)
     backward = solve(friction_scene(0.5, 180.0, body1=RIGID, body2=STEEL), comm=SELF)
-    assert_allclose(backward.pressure, forward.pressure[::-1, :], rtol=1e-9,
-                    atol=1e-9 * forward.pressure.max())
+    assert_allclose(
+        backward.pressure, forward.pressure[::-1, :], rtol=1e-9, atol=1e-9 * forward.pressure.max()
+    )
     sideways = solve(friction_scene(0.5, 90.0, body1=RIGID, body2=STEEL, n=16), comm=SELF)
     opposite = solve(friction_scene(0.5, 270.0, body1=RIGID, body2=STEEL, n=16), comm=SELF)
-    assert_allclose(opposite.pressure, sideways.pressure[:, ::-1], rtol=1e-9, atol=1e-9 * sideways.pressure.max())
+    assert_allclose(
+        opposite.pressure,
+        sideways.pressure[:, ::-1],
+        rtol=1e-9,
+        atol=1e-9 * sideways.pressure.max(),
+    )
 
 
 @pytest.mark.parametrize("direction", [0.0, 90.0, 210.0])
@@ -148,9 +183,18 @@ def cylinder_scene(coefficient, patches_x=72, patches_y=33):
     scene["geometry"] = {"type": "quadratic", "radius_x": 50.8, "radius_y": math.inf}
     scene["materials"] = {"body1": RIGID, "body2": STEEL}
     scene["load"] = {"normal_force": 26700.0}
-    scene["blanket"] = {"size_x": 3.6, "size_y": 12.7, "patches_x": patches_x, "patches_y": patches_y}
+    scene["blanket"] = {
+        "size_x": 3.6,
+        "size_y": 12.7,
+        "patches_x": patches_x,
+        "patches_y": patches_y,
+    }
     scene["solver"] = {"operator": "fft", "on_edge_contact": "warn"}
-    scene["friction"] = {"coefficient": coefficient, "sliding_direction": 0.0, "compare_frictionless": False}
+    scene["friction"] = {
+        "coefficient": coefficient,
+        "sliding_direction": 0.0,
+        "compare_frictionless": False,
+    }
     return scene_from_text(to_toml(scene))
 
 
@@ -168,18 +212,24 @@ def test_long_cylinder_centre_section_matches_the_plane_solution(coefficient):
     line_load = section.sum() * grid.patch_size_x
     body1, body2 = scene.body1, scene.body2
     kappa = coefficient * dundurs_beta(body1, body2)
-    exact = sliding_cylinder_plane(line_load, 50.8, 1.0 / (math.pi * elastic_constant_k1(body1, body2)), kappa)
+    exact = sliding_cylinder_plane(
+        line_load, 50.8, 1.0 / (math.pi * elastic_constant_k1(body1, body2)), kappa
+    )
     expected = exact.pressure(grid.x)
     # collocation at patch centres: compare point values; the patch holding
     # each contact end samples the steep (x - x1)^(1/2 - gamma) rise and is
     # reported separately
-    inner = (grid.x > exact.x_left + grid.patch_size_x) & (grid.x < exact.x_right - grid.patch_size_x)
+    inner = (grid.x > exact.x_left + grid.patch_size_x) & (
+        grid.x < exact.x_right - grid.patch_size_x
+    )
     error_l2 = np.linalg.norm(section - expected) / np.linalg.norm(expected)
     error_inner = np.abs(section - expected)[inner].max() / expected.max()
     error_max = np.abs(section - expected).max() / expected.max()
     peak_offset = grid.x[np.argmax(section)] - exact.peak_location
-    print(f"mu = {coefficient}: gamma = {exact.gamma:.4f}, L2 error {error_l2:.2%}, interior max {error_inner:.2%}, "
-          f"max {error_max:.2%}, peak offset {peak_offset:+.4f} mm")
+    print(
+        f"mu = {coefficient}: gamma = {exact.gamma:.4f}, L2 error {error_l2:.2%}, interior max "
+        f"{error_inner:.2%}, max {error_max:.2%}, peak offset {peak_offset:+.4f} mm"
+    )
     assert error_l2 < 0.03, f"centre-section L2 error {error_l2:.2%} against the plane solution"
     assert error_inner < 0.03, f"centre-section interior error {error_inner:.2%} of the peak"
     assert error_max < 0.05, f"centre-section error {error_max:.2%} of the peak at a contact end"

@@ -1,4 +1,5 @@
 """The paper's Hertz case against the exact solution (issue acceptance 3 and 4)."""
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -9,7 +10,9 @@ from tests.helpers import hertz_scene
 SELF = MPI.COMM_SELF
 
 
-@pytest.mark.parametrize("operator, linear_solver", [("dense", "direct"), ("dense", "gmres"), ("fft", "gmres")])
+@pytest.mark.parametrize(
+    "operator, linear_solver", [("dense", "direct"), ("dense", "gmres"), ("fft", "gmres")]
+)
 def test_paper_blanket_20x20(operator, linear_solver):
     result = solve(hertz_scene(n=20, operator=operator, linear_solver=linear_solver), comm=SELF)
     summary, reference = result.summary, result.summary.reference
@@ -22,8 +25,11 @@ def test_paper_blanket_20x20(operator, linear_solver):
 def test_fine_blanket_256x256():
     result = solve(hertz_scene(n=256, operator="fft"), comm=SELF)
     summary, reference = result.summary, result.summary.reference
-    print({key: value for key, value in reference.as_dict().items() if key.startswith("error")},
-          summary.solve.active_set_iterations, summary.solve.ksp_iterations)
+    print(
+        {key: value for key, value in reference.as_dict().items() if key.startswith("error")},
+        summary.solve.active_set_iterations,
+        summary.solve.ksp_iterations,
+    )
     assert reference.error_max_pressure < 2e-4, reference
     assert reference.error_approach < 1e-4, reference
     assert reference.error_contact_area < 5e-3, reference

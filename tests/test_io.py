@@ -1,4 +1,5 @@
 """Write-then-read round trips of the XDMF/HDF5, VTK and JSON outputs."""
+
 import json
 import os
 
@@ -12,9 +13,19 @@ from contactpetsc.io import write_result
 from contactpetsc.solver import solve
 from tests.helpers import hertz_scene
 
-REQUIRED_SUMMARY_KEYS = ["max_pressure", "approach", "total_load", "contact_area", "semi_axis_x",
-                         "semi_axis_y", "active_set_iterations", "ksp_iterations", "wall_time",
-                         "contactpetsc_version", "petsc_version"]
+REQUIRED_SUMMARY_KEYS = [
+    "max_pressure",
+    "approach",
+    "total_load",
+    "contact_area",
+    "semi_axis_x",
+    "semi_axis_y",
+    "active_set_iterations",
+    "ksp_iterations",
+    "wall_time",
+    "contactpetsc_version",
+    "petsc_version",
+]
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +33,9 @@ def written(tmp_path_factory):
     directory = tmp_path_factory.mktemp("out")
     scene = hertz_scene(n=12, ny=9, size=10.16, size_y=12.0, output=str(directory))
     monitored = []
-    result = solve(scene, comm=MPI.COMM_SELF, monitor=lambda record: monitored.append(record.as_dict()))
+    result = solve(
+        scene, comm=MPI.COMM_SELF, monitor=lambda record: monitored.append(record.as_dict())
+    )
     result.monitored = monitored  # what the monitor saw, while the solve ran
     paths = write_result(result)
     return result, directory, paths
@@ -40,8 +53,14 @@ def test_files_written(written):
     result, directory, paths = written
     names = sorted(os.path.basename(p) for p in paths)
     # the picture by default where matplotlib is installed (the tests' environments have it)
-    assert names == ["contact.h5", "contact.png", "contact.vtu", "contact.xdmf", "contact_boundary.csv",
-                     "summary.json"]
+    assert names == [
+        "contact.h5",
+        "contact.png",
+        "contact.vtu",
+        "contact.xdmf",
+        "contact_boundary.csv",
+        "summary.json",
+    ]
 
 
 def test_boundary_points_read_back(written):
@@ -72,8 +91,10 @@ def _vtk_cell_arrays(output):
     cell_data = output.GetCellData()
     from vtk.util.numpy_support import vtk_to_numpy
 
-    return {cell_data.GetArrayName(i): vtk_to_numpy(cell_data.GetArray(i)).ravel()
-            for i in range(cell_data.GetNumberOfArrays())}
+    return {
+        cell_data.GetArrayName(i): vtk_to_numpy(cell_data.GetArray(i)).ravel()
+        for i in range(cell_data.GetNumberOfArrays())
+    }
 
 
 def test_vtk_xdmf_reader_reads_fields_back(written):
@@ -117,8 +138,9 @@ def test_summary_json_has_the_documented_keys(written):
     assert summary["history"][-1]["approach"] == summary["approach"]
     ksp = sum(step["ksp_iterations"] for step in result.monitored)
     assert summary["ksp_iterations"] == ksp > 0
-    # independently of the records, from the operator's own counter: GMRES applies the operator once per
-    # KSP iteration and at most once for its initial residual, each step once more for the displacement
+    # independently of the records, from the operator's own counter: GMRES applies the operator once
+    # per KSP iteration and at most once for its initial residual, each step once more for the
+    # displacement
     steps = len(result.monitored)
     assert ksp + steps <= summary["matvecs"] <= ksp + 2 * steps, (summary["matvecs"], ksp, steps)
 
@@ -137,16 +159,22 @@ def test_only_requested_outputs_are_written(tmp_path):
 
 
 def test_traction_vectors_round_trip(tmp_path):
-    from tests.helpers import small_scene_dict, to_toml
     from contactpetsc.scene import scene_from_text
+    from tests.helpers import small_scene_dict, to_toml
 
     scene = small_scene_dict(output=str(tmp_path))
     scene["materials"]["body1"] = {"rigid": True}
-    scene["friction"] = {"coefficient": 0.5, "sliding_direction": 30.0, "compare_frictionless": False}
+    scene["friction"] = {
+        "coefficient": 0.5,
+        "sliding_direction": 30.0,
+        "compare_frictionless": False,
+    }
     result = solve(scene_from_text(to_toml(scene)), comm=MPI.COMM_SELF)
     write_result(result)
     expected = result.fields["traction"].reshape(-1, 3)
-    assert_allclose(expected[:, 1], np.tan(np.radians(30.0)) * expected[:, 0], rtol=1e-12, atol=1e-12)
+    assert_allclose(
+        expected[:, 1], np.tan(np.radians(30.0)) * expected[:, 0], rtol=1e-12, atol=1e-12
+    )
     for name in ("contact.xdmf", "contact.vtu"):
         mesh = meshio.read(os.path.join(tmp_path, name))
         traction = np.concatenate(mesh.cell_data["traction"])
@@ -161,28 +189,39 @@ def test_files_streamed_in_many_small_blocks_read_back_exactly(tmp_path, monkeyp
     """The writers make their data a few rows at a time and VTK compresses it in fixed-size blocks:
     with blocks far smaller than the fields (several per row, a partial last one), meshio and VTK's
     readers still read back every point, cell and value (a vector field too)."""
-    from contactpetsc.io import mesh, vtk as vtk_writer
+    from contactpetsc.io import mesh
+    from contactpetsc.io import vtk as vtk_writer
     from contactpetsc.io.mesh import blanket_points, blanket_quads
-    from tests.helpers import small_scene_dict, to_toml
     from contactpetsc.scene import scene_from_text
+    from tests.helpers import small_scene_dict, to_toml
 
     scene = small_scene_dict(output=str(tmp_path))
     scene["materials"]["body1"] = {"rigid": True}
-    scene["friction"] = {"coefficient": 0.4, "sliding_direction": 20.0, "compare_frictionless": False}
+    scene["friction"] = {
+        "coefficient": 0.4,
+        "sliding_direction": 20.0,
+        "compare_frictionless": False,
+    }
     result = solve(scene_from_text(to_toml(scene)), comm=MPI.COMM_SELF)
     monkeypatch.setattr(mesh, "BLOCK_BYTES", 100)  # about one row of points, a few of cells
     monkeypatch.setattr(vtk_writer, "ZLIB_BLOCK", 333)  # not a multiple of any item size
     write_result(result)
     grid = result.grid
-    expected = {name: np.asarray(values, dtype=float).reshape(grid.size, -1).squeeze()
-                for name, values in result.fields.items()}
+    expected = {
+        name: np.asarray(values, dtype=float).reshape(grid.size, -1).squeeze()
+        for name, values in result.fields.items()
+    }
     assert "traction" in expected and grid.nx > 4
     for name in ("contact.xdmf", "contact.vtu"):
         read = meshio.read(os.path.join(tmp_path, name))
         assert_array_equal(read.points, blanket_points(grid), err_msg=name)
-        assert_array_equal(np.concatenate([block.data for block in read.cells]), blanket_quads(grid), err_msg=name)
+        assert_array_equal(
+            np.concatenate([block.data for block in read.cells]), blanket_quads(grid), err_msg=name
+        )
         for field, values in expected.items():
-            assert_array_equal(np.concatenate(read.cell_data[field]).squeeze(), values, err_msg=f"{name}: {field}")
+            assert_array_equal(
+                np.concatenate(read.cell_data[field]).squeeze(), values, err_msg=f"{name}: {field}"
+            )
     vtk = pytest.importorskip("vtk")
     reader = vtk.vtkXMLUnstructuredGridReader()
     reader.SetFileName(os.path.join(tmp_path, "contact.vtu"))
@@ -193,11 +232,13 @@ def test_files_streamed_in_many_small_blocks_read_back_exactly(tmp_path, monkeyp
         assert_array_equal(arrays[field], values.ravel(), err_msg=field)
 
 
-@pytest.mark.parametrize("failure", [OSError("disk full"), KeyboardInterrupt()], ids=["error", "interrupt"])
+@pytest.mark.parametrize(
+    "failure", [OSError("disk full"), KeyboardInterrupt()], ids=["error", "interrupt"]
+)
 def test_a_failed_or_interrupted_write_leaves_the_earlier_result(tmp_path, monkeypatch, failure):
-    """Issue 15: the files go to a staging folder and are moved into place only when all are complete; a
-    write that fails (or is interrupted) after some files removes its staging folder, leaves no partial
-    file, and the folder keeps the earlier run's files byte for byte."""
+    """Issue 15: the files go to a staging folder and are moved into place only when all are
+    complete; a write that fails (or is interrupted) after some files removes its staging folder,
+    leaves no partial file, and the folder keeps the earlier run's files byte for byte."""
     from dataclasses import replace
 
     import contactpetsc.io as io
@@ -215,15 +256,19 @@ def test_a_failed_or_interrupted_write_leaves_the_earlier_result(tmp_path, monke
         raise failure
 
     monkeypatch.setitem(io.FIELD_WRITERS, "vtk", broken)
-    other = replace(result, summary=replace(result.summary, normal=replace(result.summary.normal, title="second run")))
+    other = replace(
+        result,
+        summary=replace(result.summary, normal=replace(result.summary.normal, title="second run")),
+    )
     with pytest.raises(type(failure)):
         write_result(other, settings)
     assert {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)} == before
 
 
 def test_the_picture_shows_the_pressure_the_centre_lines_and_the_section(tmp_path):
-    """Issue 24, item 7: contact.png (matplotlib, on by default where it is installed) with the pressure map
-    sampled from the solved field, the centre lines and, with stresses under the surface, a third panel."""
+    """Issue 24, item 7: contact.png (matplotlib, on by default where it is installed) with the
+    pressure map sampled from the solved field, the centre lines and, with stresses under the
+    surface, a third panel."""
     from dataclasses import replace
 
     from contactpetsc.io import picture
@@ -269,8 +314,9 @@ def test_png_without_matplotlib_is_a_scene_error_naming_the_field(monkeypatch):
 
 
 def test_files_carry_their_units_and_the_summary_what_was_solved(written):
-    """Issue 30, item 5: a units attribute on every HDF5 dataset; summary.json echoes the resolved scene (its
-    defaults filled in) and the elastic constants, checked against the materials' own formulas."""
+    """Issue 30, item 5: a units attribute on every HDF5 dataset; summary.json echoes the resolved
+    scene (its defaults filled in) and the elastic constants, checked against the materials' own
+    formulas."""
     import h5py
 
     from contactpetsc.materials import Material
@@ -278,29 +324,41 @@ def test_files_carry_their_units_and_the_summary_what_was_solved(written):
     result, directory, _ = written
     with h5py.File(os.path.join(directory, "contact.h5"), "r") as h5:
         assert h5["mesh/points"].attrs["units"] == "mm"
-        assert h5["fields/pressure"].attrs["units"] == "MPa" and h5["fields/gap"].attrs["units"] == "mm"
+        assert (
+            h5["fields/pressure"].attrs["units"] == "MPa"
+            and h5["fields/gap"].attrs["units"] == "mm"
+        )
         assert h5["fields/contact"].attrs["units"] == "1"
     with open(os.path.join(directory, "summary.json")) as stream:
         summary = json.load(stream)
     scene = summary["scene"]
     assert scene["normal_force"] == result.scene.normal_force and scene["grid"]["nx"] == 12
-    assert scene["solver"]["gmres_restart"] == result.scene.solver.gmres_restart  # a default, filled in
-    assert scene["geometry"]["kind"] == "QuadraticGap" and scene["source"] is None  # built in memory
+    # a default, filled in
+    assert scene["solver"]["gmres_restart"] == result.scene.solver.gmres_restart
+    # built in memory
+    assert scene["geometry"]["kind"] == "QuadraticGap" and scene["source"] is None
     constants = summary["constants"]
-    body1, body2 = (Material(**{key: float(value) for key, value in scene[name].items()})
-                    for name in ("body1", "body2"))
-    e_star = 1.0 / ((1 - body1.poisson_ratio ** 2) / body1.young_modulus
-                    + (1 - body2.poisson_ratio ** 2) / body2.young_modulus)
+    body1, body2 = (
+        Material(**{key: float(value) for key, value in scene[name].items()})
+        for name in ("body1", "body2")
+    )
+    e_star = 1.0 / (
+        (1 - body1.poisson_ratio**2) / body1.young_modulus
+        + (1 - body2.poisson_ratio**2) / body2.young_modulus
+    )
     assert constants["contact_modulus"] == pytest.approx(e_star, rel=1e-12)
     assert constants["k1"] == pytest.approx(1.0 / (np.pi * e_star), rel=1e-12)
     assert constants["k2"] == 0.0  # no friction
     g1, g2 = body1.shear_modulus, body2.shear_modulus
-    assert constants["combined_shear_modulus"] == pytest.approx(2.0 / (1.0 / g1 + 1.0 / g2), rel=1e-12)
+    assert constants["combined_shear_modulus"] == pytest.approx(
+        2.0 / (1.0 / g1 + 1.0 / g2), rel=1e-12
+    )
 
 
 def test_the_combined_constants_of_contacts_guide_case():
-    """CONTACT's user guide, the Cattaneo case: identical bodies of G = 200 N/mm^2 (E = 2 G (1 + nu)), nu 0.42;
-    and an elastic sphere on a rigid plane: G = 2 G1, nu = nu1 (Kalker's definitions)."""
+    """CONTACT's user guide, the Cattaneo case: identical bodies of G = 200 N/mm^2 (E = 2 G (1 +
+    nu)), nu 0.42; and an elastic sphere on a rigid plane: G = 2 G1, nu = nu1 (Kalker's
+    definitions)."""
     from contactpetsc.materials import Material, combined_poisson_ratio, combined_shear_modulus
 
     steel = Material(2 * 200.0 * 1.42, 0.42)
@@ -312,9 +370,13 @@ def test_the_combined_constants_of_contacts_guide_case():
 
 
 def test_the_vtu_file_carries_the_units_as_field_data(written):
-    """Issue 30, item 5: the VTU's field data name each field's unit (ASCII codes: meshio and VTK read them)."""
+    """Issue 30, item 5: the VTU's field data name each field's unit (ASCII codes: meshio and VTK
+    read them)."""
     _, directory, _ = written
     mesh = meshio.read(os.path.join(directory, "contact.vtu"))
-    units = {name[len("units_"):]: bytes(values.astype(np.uint8)).decode() for name, values in mesh.field_data.items()}
+    units = {
+        name[len("units_") :]: bytes(values.astype(np.uint8)).decode()
+        for name, values in mesh.field_data.items()
+    }
     assert units["points"] == "mm" and units["pressure"] == "MPa" and units["gap"] == "mm"
     assert units["contact"] == "1"

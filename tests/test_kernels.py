@@ -1,4 +1,7 @@
 """F_ij of eqs. (13)-(14) against brute-force numerical integration."""
+
+from itertools import pairwise
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -11,13 +14,18 @@ PATCHES = [(1.0, 1.0), (1.0, 10.0), (5.0, 0.5), (0.254, 0.0397)]
 
 def integrate_patch(offset_x, offset_y, half_x, half_y):
     """int int dx dy / R over the patch, split so the singular point is a corner."""
-    xs = sorted({offset_x - half_x, offset_x + half_x} | ({0.0} if abs(offset_x) < half_x else set()))
-    ys = sorted({offset_y - half_y, offset_y + half_y} | ({0.0} if abs(offset_y) < half_y else set()))
+    xs = sorted(
+        {offset_x - half_x, offset_x + half_x} | ({0.0} if abs(offset_x) < half_x else set())
+    )
+    ys = sorted(
+        {offset_y - half_y, offset_y + half_y} | ({0.0} if abs(offset_y) < half_y else set())
+    )
     total = 0.0
-    for x0, x1 in zip(xs[:-1], xs[1:]):
-        for y0, y1 in zip(ys[:-1], ys[1:]):
-            value, _ = dblquad(lambda y, x: 1.0 / np.hypot(x, y), x0, x1, y0, y1,
-                               epsabs=0.0, epsrel=1e-13)
+    for x0, x1 in pairwise(xs):
+        for y0, y1 in pairwise(ys):
+            value, _ = dblquad(
+                lambda y, x: 1.0 / np.hypot(x, y), x0, x1, y0, y1, epsabs=0.0, epsrel=1e-13
+            )
             total += value
     return total
 
@@ -39,8 +47,12 @@ def offsets(half_x, half_y):
 def test_patch_coefficient_matches_numerical_integration(half_x, half_y):
     for name, (ox, oy) in offsets(half_x, half_y).items():
         expected = integrate_patch(ox, oy, half_x, half_y)
-        assert_allclose(boussinesq_patch(ox, oy, half_x, half_y), expected, rtol=1e-9,
-                        err_msg=f"F at {name} offset ({ox}, {oy}) of a {2*half_x} x {2*half_y} patch")
+        assert_allclose(
+            boussinesq_patch(ox, oy, half_x, half_y),
+            expected,
+            rtol=1e-9,
+            err_msg=f"F at {name} offset ({ox}, {oy}) of a {2 * half_x} x {2 * half_y} patch",
+        )
 
 
 def test_patch_coefficient_is_even_and_swaps_axes():
@@ -60,6 +72,7 @@ def test_far_field_tends_to_point_load():
 
 def test_antiderivative_matches_paper_f1_in_the_corner_sum():
     """Eq. (14)'s f1 = x log(R+y) + y log(R+x) gives the same corner sum where it is defined."""
+
     def f1(x, y):
         r = np.hypot(x, y)
         return x * np.log(r + y) + y * np.log(r + x)
@@ -68,5 +81,8 @@ def test_antiderivative_matches_paper_f1_in_the_corner_sum():
         return g(ox + a, oy + b) + g(ox - a, oy - b) - g(ox - a, oy + b) - g(ox + a, oy - b)
 
     for ox, oy in [(3.0, 2.0), (5.0, 7.0), (2.5, 1.5)]:
-        assert_allclose(corner_sum(boussinesq_antiderivative, ox, oy, 1.0, 0.5),
-                        corner_sum(f1, ox, oy, 1.0, 0.5), rtol=1e-12)
+        assert_allclose(
+            corner_sum(boussinesq_antiderivative, ox, oy, 1.0, 0.5),
+            corner_sum(f1, ox, oy, 1.0, 0.5),
+            rtol=1e-12,
+        )

@@ -1,6 +1,7 @@
-"""The memory estimate (issue 25, item 3): each stage of a solve that the scene asks for, the GMRES restart,
-the fallback, and the estimate in the summary.  Its agreement with measured peaks is a benchmark
-(scripts/bench_memory.py, docs/memory.md), not a test."""
+"""The memory estimate (issue 25, item 3): each stage of a solve that the scene asks for, the GMRES
+restart, the fallback, and the estimate in the summary. Its agreement with measured peaks is a
+benchmark (scripts/bench_memory.py, docs/memory.md), not a test."""
+
 import dataclasses
 
 from mpi4py import MPI
@@ -20,7 +21,9 @@ def _planned(data):
 def test_the_active_set_counts_every_restart_vector():
     scene, plan = _planned(builders.hertz(256, solver={"operator": "fft", "method": "active-set"}))
     full = memory.method_bytes(scene.grid, plan, 1, settings=scene.solver)
-    short = memory.method_bytes(scene.grid, plan, 1, settings=dataclasses.replace(scene.solver, gmres_restart=50))
+    short = memory.method_bytes(
+        scene.grid, plan, 1, settings=dataclasses.replace(scene.solver, gmres_restart=50)
+    )
     assert full - short == 8.0 * 150 * scene.grid.size
     assert full == 8.0 * (200 + memory.KRYLOV_EXTRA_VECTORS) * scene.grid.size
     # two ranks hold half each
@@ -28,19 +31,25 @@ def test_the_active_set_counts_every_restart_vector():
 
 
 def test_each_stage_the_scene_asks_for_is_estimated():
-    scene, plan = _planned(builders.hertz(128, body2=builders.RIGID, solver={"operator": "fft"},
-                                          friction={"coefficient": 0.5}))
+    scene, plan = _planned(
+        builders.hertz(
+            128, body2=builders.RIGID, solver={"operator": "fft"}, friction={"coefficient": 0.5}
+        )
+    )
     estimated = memory.estimate(scene, plan, 1)
     stages = estimated.stages
     assert plan.frictionless_comparison and plan.fallback == "active-set"
     assert set(stages) == {"solve", "comparison", "output"}
     assert stages["solve"] == memory.method_bytes(scene.grid, plan, 1, "fixed-point", scene.solver)
-    # the fixed point's fallback (the active set with its GMRES basis) is estimated apart: it runs only if needed
-    assert estimated.fallback == estimated.process + memory.method_bytes(scene.grid, plan, 1, "active-set",
-                                                                         scene.solver)
+    # the fixed point's fallback (the active set with its GMRES basis) is estimated apart: it runs
+    # only if needed
+    assert estimated.fallback == estimated.process + memory.method_bytes(
+        scene.grid, plan, 1, "active-set", scene.solver
+    )
     assert estimated.fallback > estimated.bytes
-    roller, roller_plan = _planned(builders.roller(32, 128, edge_elements="singular",
-                                                   analysis={"edge_extrapolation": True}))
+    roller, roller_plan = _planned(
+        builders.roller(32, 128, edge_elements="singular", analysis={"edge_extrapolation": True})
+    )
     assert "extrapolation" in memory.estimate(roller, roller_plan, 1).stages
     data = builders.hertz(64)
     data["subsurface"] = {"depth": 2.0, "layers": 16}
@@ -49,16 +58,20 @@ def test_each_stage_the_scene_asks_for_is_estimated():
     kept = memory.estimate(deep, deep_plan, 1).stages["subsurface"]
     data["output"] = {"formats": ["summary"]}
     shallow, shallow_plan = _planned(data)
-    assert kept > memory.estimate(shallow, shallow_plan, 1).stages["subsurface"]  # the volume kept for XDMF
+    # the volume kept for XDMF
+    assert kept > memory.estimate(shallow, shallow_plan, 1).stages["subsurface"]
 
 
 def test_the_dense_matrix_is_counted_twice_and_five_times_on_a_graded_blanket():
     uniform, plan = _planned(builders.hertz(40, solver={"operator": "dense", "symmetry": "none"}))
-    matrix = 8.0 * uniform.grid.size ** 2
+    matrix = 8.0 * uniform.grid.size**2
     assert memory.method_bytes(uniform.grid, plan, 1, settings=uniform.solver) >= 2 * matrix
     graded, graded_plan = _planned(builders.roller(20, 40, spacing_y="cosine"))
     assert graded_plan.operator == "dense"
-    assert memory.method_bytes(graded.grid, graded_plan, 1, settings=graded.solver) >= 5 * 8.0 * graded.grid.size ** 2
+    assert (
+        memory.method_bytes(graded.grid, graded_plan, 1, settings=graded.solver)
+        >= 5 * 8.0 * graded.grid.size**2
+    )
 
 
 def test_the_summary_reports_the_estimate_made_before_the_solve():
@@ -72,13 +85,16 @@ def test_the_summary_reports_the_estimate_made_before_the_solve():
 
 
 def test_a_fallback_that_cannot_fit_is_not_started(monkeypatch):
-    """The fixed point fails; its fallback, the active set, would need more than is available: the error says
-    both, and no KSP is made."""
+    """The fixed point fails; its fallback, the active set, would need more than is available: the
+    error says both, and no KSP is made."""
     from contactpetsc.errors import ConvergenceError
     from contactpetsc.solver import active_set, fixed_point
 
-    scene = builders.build(builders.hertz(48, body2=builders.RIGID, solver={"operator": "fft"},
-                                          friction={"coefficient": 0.5}))
+    scene = builders.build(
+        builders.hertz(
+            48, body2=builders.RIGID, solver={"operator": "fft"}, friction={"coefficient": 0.5}
+        )
+    )
     estimated = memory.estimate(scene, make_plan(scene, SELF), 1)
 
     def fails(self):
@@ -90,7 +106,9 @@ def test_a_fallback_that_cannot_fit_is_not_started(monkeypatch):
     monkeypatch.setattr(fixed_point.CerrutiFixedPoint, "solve", fails)
     monkeypatch.setattr(active_set.ActiveSetSolver, "__init__", never)
     # more than the estimate of the main solve, less than the fallback's
-    monkeypatch.setattr(memory, "available_bytes", lambda: 0.5 * (estimated.bytes + estimated.fallback))
+    monkeypatch.setattr(
+        memory, "available_bytes", lambda: 0.5 * (estimated.bytes + estimated.fallback)
+    )
     try:
         solve(scene, comm=SELF)
     except ConvergenceError as error:

@@ -1,4 +1,5 @@
-"""A constant offset of the heights (absolute heights) changes nothing but the approach, for every method.
+"""A constant offset of the heights (absolute heights) changes nothing but the approach, for every
+method.
 
 Issue 25, item 2: the stopping scale of each method is the largest
 displacement (``solver/gap_scale.py``) and every method solves the gap less
@@ -8,6 +9,7 @@ its smallest value (``solver/domains._without_constant``), so offsets of
 point took 13 / 11 / 9 outer iterations and the active set's pressure was
 7.5e-8 away at 1 m (a 48^2 scene, rtol 1e-12).
 """
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -19,7 +21,8 @@ SLIDING = {"coefficient": 0.5, "compare_frictionless": False}
 
 
 def offset_scene(method, offset, n=48, friction=None):
-    """The paper's Hertz gap as a height map plus ``offset`` (mm); with friction a rigid body 1 (K2 != 0)."""
+    """The paper's Hertz gap as a height map plus ``offset`` (mm); with friction a rigid body 1 (K2
+    != 0)."""
     data = hertz(n, solver={"method": method, "operator": "fft", "rtol": 1e-12}, friction=friction)
     x = (np.arange(n) + 0.5 - n / 2) * (10.16 / n)
     heights = 0.5 * x[:, None] ** 2 / 25.4 + 0.5 * x[None, :] ** 2 / 50.8 + offset
@@ -29,7 +32,9 @@ def offset_scene(method, offset, n=48, friction=None):
     return build(data)
 
 
-@pytest.mark.parametrize("method, friction", [("cg", None), ("active-set", None), ("fixed-point", SLIDING)])
+@pytest.mark.parametrize(
+    "method, friction", [("cg", None), ("active-set", None), ("fixed-point", SLIDING)]
+)
 def test_an_offset_of_the_heights_changes_only_the_approach(method, friction):
     base = solve(offset_scene(method, 0.0, friction=friction), comm=MPI.COMM_SELF)
     assert base.summary.solve.method == method
@@ -37,7 +42,10 @@ def test_an_offset_of_the_heights_changes_only_the_approach(method, friction):
         shifted = solve(offset_scene(method, offset, friction=friction), comm=MPI.COMM_SELF)
         assert shifted.summary.solve.method == method
         assert abs(shifted.summary.solve.iterations - base.summary.solve.iterations) <= 1, (
-            offset, shifted.summary.solve.iterations, base.summary.solve.iterations)
+            offset,
+            shifted.summary.solve.iterations,
+            base.summary.solve.iterations,
+        )
         difference = np.max(np.abs(shifted.pressure - base.pressure)) / np.max(base.pressure)
         assert difference < 1e-9, (offset, difference)
         assert shifted.approach - base.approach == pytest.approx(offset, rel=1e-12)

@@ -1,4 +1,5 @@
-"""The contract every influence operator passes (issue 24), run over all of them; PyLops' dot test is the model.
+"""The contract every influence operator passes (issue 24), run over all of them; PyLops' dot test
+is the model.
 
 For each operator on a small blanket (7 x 6 patches, not square; one rank):
 
@@ -18,6 +19,7 @@ A new operator is done when it is in :data:`OPERATORS` and passes.  Three
 broken operators (a transposed table, a PETSc Mat of another operator, a
 false symmetry claim) fail it.
 """
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -26,23 +28,27 @@ from contactpetsc.grid import Grid
 from contactpetsc.influence import ContactKernel, make_operator
 from contactpetsc.influence.dense import DenseInfluence
 from contactpetsc.influence.fft import FFTInfluence
-from contactpetsc.influence.singular import (EdgeWeight, SingularDenseInfluence, SingularFFTInfluence,
-                                             singular_coefficients)
+from contactpetsc.influence.singular import (
+    EdgeWeight,
+    SingularDenseInfluence,
+    SingularFFTInfluence,
+    singular_coefficients,
+)
 from contactpetsc.influence.split import SplitInfluence
 
 SELF = MPI.COMM_SELF
 UNIFORM = Grid(7, 6, 3.5, 2.4)
 GRADED = Grid(7, 6, 3.5, 2.4, spacing_y="cosine")
-# the y-extent is the roller's length (the singular ends at y = -1.2, +1.2); 16 patches along y put pairs
-# beyond the fast operator's exact band (4 patches), where its Gauss rule applies
+# the y-extent is the roller's length (the singular ends at y = -1.2, +1.2); 16 patches along y put
+# pairs beyond the fast operator's exact band (4 patches), where its Gauss rule applies
 ROLLER = Grid(12, 16, 3.5, 2.4)
 FRICTIONLESS = ContactKernel(2.76e-6)
 COUPLED = ContactKernel(2.76e-6, 0.9e-6, (0.6, 0.8))
-# the products agree with the reference to this, relative to its largest entry (round-off of the sums
-# and of the FFT; the quadrature of F'' is the same numbers on both sides)
+# the products agree with the reference to this, relative to its largest entry (round-off of the
+# sums and of the FFT; the quadrature of F'' is the same numbers on both sides)
 TOLERANCE = 1e-12
-# the fast singular operator's far part is a 4-point Gauss rule in y: its error bound (4 r)^(-2 G) with r = 4
-# (singular_fast's module doc), 2.3e-10 of a coefficient; measured 2.6e-12 here
+# the fast singular operator's far part is a 4-point Gauss rule in y: its error bound (4 r)^(-2 G)
+# with r = 4 (singular_fast's module doc), 2.3e-10 of a coefficient; measured 2.6e-12 here
 FAR_RULE_TOLERANCE = 1e-10
 
 
@@ -51,11 +57,14 @@ def weight(grid):
 
 
 def pair_matrix(kernel, grid):
-    """``K_ij = kernel(x_j - x_i, y_j - y_i, A_j, B_j)``, every pair evaluated: the reference of a plain kernel."""
+    """``K_ij = kernel(x_j - x_i, y_j - y_i, A_j, B_j)``, every pair evaluated: the reference of a
+    plain kernel."""
     x, y = np.meshgrid(grid.x, grid.y, indexing="ij")
     half_x, half_y = np.meshgrid(0.5 * grid.sides_x, 0.5 * grid.sides_y, indexing="ij")
     x, y, half_x, half_y = (values.ravel() for values in (x, y, half_x, half_y))
-    return kernel(x[None, :] - x[:, None], y[None, :] - y[:, None], half_x[None, :], half_y[None, :])
+    return kernel(
+        x[None, :] - x[:, None], y[None, :] - y[:, None], half_x[None, :], half_y[None, :]
+    )
 
 
 def singular_matrix(kernel, grid):
@@ -67,31 +76,60 @@ def singular_matrix(kernel, grid):
         rows = np.abs(field_x - field_x[i])
         for m in np.unique(rows):
             columns = np.flatnonzero(rows == m)
-            values = singular_coefficients(grid, weight(grid), [m], np.full(columns.size, field_y[i]),
-                                           field_y[columns])
+            values = singular_coefficients(
+                grid, weight(grid), [m], np.full(columns.size, field_y[i]), field_y[columns]
+            )
             matrix[i, columns] = kernel.k1 * values[0]
     return matrix
 
 
 # name -> (build the operator, its reference matrix[, the tolerance of its matrix])
 OPERATORS = {
-    "dense": (lambda: DenseInfluence(UNIFORM, SELF, FRICTIONLESS), lambda: pair_matrix(FRICTIONLESS, UNIFORM)),
-    "dense coupled": (lambda: DenseInfluence(UNIFORM, SELF, COUPLED), lambda: pair_matrix(COUPLED, UNIFORM)),
-    "dense graded": (lambda: DenseInfluence(GRADED, SELF, FRICTIONLESS), lambda: pair_matrix(FRICTIONLESS, GRADED)),
-    "fft": (lambda: FFTInfluence(UNIFORM, SELF, FRICTIONLESS), lambda: pair_matrix(FRICTIONLESS, UNIFORM)),
-    "fft coupled": (lambda: FFTInfluence(UNIFORM, SELF, COUPLED), lambda: pair_matrix(COUPLED, UNIFORM)),
-    "fft cerruti alone": (lambda: FFTInfluence(UNIFORM, SELF, COUPLED.cerruti_part()),
-                          lambda: pair_matrix(COUPLED.cerruti_part(), UNIFORM)),
-    "split fft": (lambda: make_operator("fft", UNIFORM, SELF, COUPLED, split=True),
-                  lambda: pair_matrix(COUPLED, UNIFORM)),
-    "split dense": (lambda: make_operator("dense", UNIFORM, SELF, COUPLED, split=True),
-                    lambda: pair_matrix(COUPLED, UNIFORM)),
-    "singular dense": (lambda: SingularDenseInfluence(ROLLER, SELF, FRICTIONLESS, weight(ROLLER)),
-                       lambda: singular_matrix(FRICTIONLESS, ROLLER)),
-    "singular table": (lambda: SingularFFTInfluence(ROLLER, SELF, FRICTIONLESS, weight(ROLLER)),
-                       lambda: singular_matrix(FRICTIONLESS, ROLLER)),
-    "singular fast": (lambda: make_operator("fft", ROLLER, SELF, FRICTIONLESS, edge_weight=weight(ROLLER)),
-                      lambda: singular_matrix(FRICTIONLESS, ROLLER), FAR_RULE_TOLERANCE),
+    "dense": (
+        lambda: DenseInfluence(UNIFORM, SELF, FRICTIONLESS),
+        lambda: pair_matrix(FRICTIONLESS, UNIFORM),
+    ),
+    "dense coupled": (
+        lambda: DenseInfluence(UNIFORM, SELF, COUPLED),
+        lambda: pair_matrix(COUPLED, UNIFORM),
+    ),
+    "dense graded": (
+        lambda: DenseInfluence(GRADED, SELF, FRICTIONLESS),
+        lambda: pair_matrix(FRICTIONLESS, GRADED),
+    ),
+    "fft": (
+        lambda: FFTInfluence(UNIFORM, SELF, FRICTIONLESS),
+        lambda: pair_matrix(FRICTIONLESS, UNIFORM),
+    ),
+    "fft coupled": (
+        lambda: FFTInfluence(UNIFORM, SELF, COUPLED),
+        lambda: pair_matrix(COUPLED, UNIFORM),
+    ),
+    "fft cerruti alone": (
+        lambda: FFTInfluence(UNIFORM, SELF, COUPLED.cerruti_part()),
+        lambda: pair_matrix(COUPLED.cerruti_part(), UNIFORM),
+    ),
+    "split fft": (
+        lambda: make_operator("fft", UNIFORM, SELF, COUPLED, split=True),
+        lambda: pair_matrix(COUPLED, UNIFORM),
+    ),
+    "split dense": (
+        lambda: make_operator("dense", UNIFORM, SELF, COUPLED, split=True),
+        lambda: pair_matrix(COUPLED, UNIFORM),
+    ),
+    "singular dense": (
+        lambda: SingularDenseInfluence(ROLLER, SELF, FRICTIONLESS, weight(ROLLER)),
+        lambda: singular_matrix(FRICTIONLESS, ROLLER),
+    ),
+    "singular table": (
+        lambda: SingularFFTInfluence(ROLLER, SELF, FRICTIONLESS, weight(ROLLER)),
+        lambda: singular_matrix(FRICTIONLESS, ROLLER),
+    ),
+    "singular fast": (
+        lambda: make_operator("fft", ROLLER, SELF, FRICTIONLESS, edge_weight=weight(ROLLER)),
+        lambda: singular_matrix(FRICTIONLESS, ROLLER),
+        FAR_RULE_TOLERANCE,
+    ),
 }
 
 
@@ -102,10 +140,11 @@ def matrix_of(operator):
 
 
 def contract_failures(operator, reference, tolerance=TOLERANCE):
-    """What ``operator`` gets wrong of the contract, against its ``reference`` matrix (empty: it passes).
+    """What ``operator`` gets wrong of the contract, against its ``reference`` matrix (empty: it
+    passes).
 
-    ``tolerance``: of the matrix against the reference (relative to its largest entry); the dot test and the
-    symmetry hold to :data:`TOLERANCE` whatever the operator's own approximation."""
+    ``tolerance``: of the matrix against the reference (relative to its largest entry); the dot test
+    and the symmetry hold to :data:`TOLERANCE` whatever the operator's own approximation."""
     failures = []
     rng = np.random.default_rng(7)
     size = operator.grid.size
@@ -114,7 +153,9 @@ def contract_failures(operator, reference, tolerance=TOLERANCE):
     matrix = matrix_of(operator)
     per_product = 2 if isinstance(operator, SplitInfluence) else 1
     if operator.matvec_count - before != per_product * size:
-        failures.append(f"matvec_count counted {operator.matvec_count - before} for {size} products")
+        failures.append(
+            f"matvec_count counted {operator.matvec_count - before} for {size} products"
+        )
     difference = np.max(np.abs(matrix - reference)) / scale
     if not difference <= tolerance:
         failures.append(f"the matrix differs from the reference by {difference:.1e} (relative)")
@@ -169,20 +210,36 @@ class _WrongMat(FFTInfluence):
     """An FFT operator whose PETSc Mat applies another operator (a kernel 1e-6 larger)."""
 
     def petsc_mat(self):
-        return DenseInfluence(self.grid, self.comm, ContactKernel(self.kernel.k1 * (1 + 1e-6))).petsc_mat()
+        return DenseInfluence(
+            self.grid, self.comm, ContactKernel(self.kernel.k1 * (1 + 1e-6))
+        ).petsc_mat()
 
 
 class _FalselySymmetric(DenseInfluence):
     symmetric = True
 
 
-@pytest.mark.parametrize("broken, reference, words", [
-    (lambda: FFTInfluence(UNIFORM, SELF, _Transposed(COUPLED)), lambda: pair_matrix(COUPLED, UNIFORM),
-     "differs from the reference"),
-    (lambda: _WrongMat(UNIFORM, SELF, FRICTIONLESS), lambda: pair_matrix(FRICTIONLESS, UNIFORM), "PETSc Mat"),
-    (lambda: _FalselySymmetric(GRADED, SELF, FRICTIONLESS), lambda: pair_matrix(FRICTIONLESS, GRADED),
-     "claims symmetry"),
-], ids=["transposed table", "wrong petsc_mat", "false symmetry claim"])
+@pytest.mark.parametrize(
+    "broken, reference, words",
+    [
+        (
+            lambda: FFTInfluence(UNIFORM, SELF, _Transposed(COUPLED)),
+            lambda: pair_matrix(COUPLED, UNIFORM),
+            "differs from the reference",
+        ),
+        (
+            lambda: _WrongMat(UNIFORM, SELF, FRICTIONLESS),
+            lambda: pair_matrix(FRICTIONLESS, UNIFORM),
+            "PETSc Mat",
+        ),
+        (
+            lambda: _FalselySymmetric(GRADED, SELF, FRICTIONLESS),
+            lambda: pair_matrix(FRICTIONLESS, GRADED),
+            "claims symmetry",
+        ),
+    ],
+    ids=["transposed table", "wrong petsc_mat", "false symmetry claim"],
+)
 def test_a_broken_operator_fails_the_contract(broken, reference, words):
     failures = contract_failures(broken(), reference())
     assert any(words in failure for failure in failures), failures

@@ -1,4 +1,5 @@
 """The paper's scenes in configs/: they validate, and the misaligned roller's critical slope."""
+
 import dataclasses
 import glob
 import os
@@ -16,30 +17,64 @@ from tests.helpers import ROOT, roller_scene
 CONFIGS = sorted(glob.glob(os.path.join(ROOT, "configs", "*.toml")))
 
 
-HERTZ = {"geometry.radius_x": 50.8, "geometry.radius_y": 101.6, "normal_force": 88960.0, "k1": 2.76e-6}
-ROLLER = {"geometry.radius": 50.8, "geometry.length": 12.7, "normal_force": 26700.0, "body1.is_rigid": True,
-          "k1": 1.38e-6}
-RUBBER = {"geometry.length": 12.7, "normal_force": 7.22, "body2.young_modulus": 3.45, "body2.poisson_ratio": 0.474}
-# what the paper's Results give for each scene (issue 25, item 6: the test checked only a force and a title)
+HERTZ = {
+    "geometry.radius_x": 50.8,
+    "geometry.radius_y": 101.6,
+    "normal_force": 88960.0,
+    "k1": 2.76e-6,
+}
+ROLLER = {
+    "geometry.radius": 50.8,
+    "geometry.length": 12.7,
+    "normal_force": 26700.0,
+    "body1.is_rigid": True,
+    "k1": 1.38e-6,
+}
+RUBBER = {
+    "geometry.length": 12.7,
+    "normal_force": 7.22,
+    "body2.young_modulus": 3.45,
+    "body2.poisson_ratio": 0.474,
+}
+# what the paper's Results give for each scene (issue 25, item 6: the test checked only a force and
+# a title)
 PAPER = {
     "hertz.toml": dict(HERTZ, **{"grid.nx": 20, "grid.patch_size_x": 0.508}),
     "hertz_fine.toml": dict(HERTZ, **{"grid.nx": 256}),
     "hertz_friction.toml": dict(HERTZ, **{"friction.coefficient": 0.5, "body2.is_rigid": True}),
     "hertz_subsurface.toml": dict(HERTZ, **{"subsurface.depth": 3.0, "subsurface.layers": 48}),
-    "cylinder_friction_across.toml": dict(ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 0.0}),
-    "cylinder_friction_along.toml": dict(ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 90.0}),
+    "cylinder_friction_across.toml": dict(
+        ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 0.0}
+    ),
+    "cylinder_friction_along.toml": dict(
+        ROLLER, **{"friction.coefficient": 0.8, "friction.sliding_direction": 90.0}
+    ),
     "fig05_roller_graded.toml": dict(ROLLER, **{"grid.spacing_y": "cosine"}),
     "fig06a_roller_singular.toml": dict(ROLLER, edge_elements="singular"),
-    "fig06b_roller_crowned.toml": dict(ROLLER, edge_elements="singular", **{"geometry.crown_radius": -762.0}),
+    "fig06b_roller_crowned.toml": dict(
+        ROLLER, edge_elements="singular", **{"geometry.crown_radius": -762.0}
+    ),
     "fig07a_rubber_short_roller.toml": dict(RUBBER, **{"geometry.radius": 12.7}),
     # the same line load on the long roller: 7.22 N / 12.7 mm over 139.7 mm
-    "fig07b_rubber_long_roller.toml": dict(RUBBER, **{"geometry.length": 139.7, "normal_force": 79.42}),
-    "fig10_roller_tilted_003.toml": dict(ROLLER, edge_elements="singular", **{"geometry.slope": 0.003,
-                                                                              "analysis.critical_slope": True}),
-    "fig11_roller_tilted_006.toml": dict(ROLLER, edge_elements="singular", **{"geometry.slope": 0.006}),
-    "fig12_conical_roller.toml": dict(RUBBER, **{"geometry.radius": 5.08, "geometry.end_radius": 12.7}),
-    "roller_fine_singular.toml": dict(ROLLER, edge_elements="singular", **{"grid.nx": 128, "grid.ny": 1024,
-                                                                           "analysis.edge_extrapolation": True}),
+    "fig07b_rubber_long_roller.toml": dict(
+        RUBBER, **{"geometry.length": 139.7, "normal_force": 79.42}
+    ),
+    "fig10_roller_tilted_003.toml": dict(
+        ROLLER,
+        edge_elements="singular",
+        **{"geometry.slope": 0.003, "analysis.critical_slope": True},
+    ),
+    "fig11_roller_tilted_006.toml": dict(
+        ROLLER, edge_elements="singular", **{"geometry.slope": 0.006}
+    ),
+    "fig12_conical_roller.toml": dict(
+        RUBBER, **{"geometry.radius": 5.08, "geometry.end_radius": 12.7}
+    ),
+    "roller_fine_singular.toml": dict(
+        ROLLER,
+        edge_elements="singular",
+        **{"grid.nx": 128, "grid.ny": 1024, "analysis.edge_extrapolation": True},
+    ),
 }
 
 
@@ -61,21 +96,44 @@ def test_config_is_the_papers_scene(path):
     for key, value in expected.items():
         found = _value(scene, key)
         if isinstance(value, float):
-            assert found == pytest.approx(value, rel=2e-3), (key, found, value)  # K1 = 2.76e-6 to the paper's digits
+            # K1 = 2.76e-6 to the paper's digits
+            assert found == pytest.approx(value, rel=2e-3), (
+                key,
+                found,
+                value,
+            )
         else:
             assert found == value, (key, found, value)
 
 
 def test_every_paper_figure_has_a_config():
     names = {os.path.basename(p) for p in CONFIGS}
-    for prefix in ("hertz.toml", "hertz_friction.toml", "fig05_", "fig06a_", "fig06b_", "fig07a_", "fig07b_",
-                   "cylinder_friction_across", "cylinder_friction_along", "fig10_", "fig11_", "fig12_"):
+    for prefix in (
+        "hertz.toml",
+        "hertz_friction.toml",
+        "fig05_",
+        "fig06a_",
+        "fig06b_",
+        "fig07a_",
+        "fig07b_",
+        "cylinder_friction_across",
+        "cylinder_friction_along",
+        "fig10_",
+        "fig11_",
+        "fig12_",
+    ):
         assert any(name.startswith(prefix) for name in names), prefix
 
 
 def tilted(slope, edge_elements="singular", rtol=None):
-    scene = roller_scene(24, 32, size_x=4.0, edge_elements=edge_elements, slope=slope,
-                         operator="fft" if edge_elements == "singular" else "auto")
+    scene = roller_scene(
+        24,
+        32,
+        size_x=4.0,
+        edge_elements=edge_elements,
+        slope=slope,
+        operator="fft" if edge_elements == "singular" else "auto",
+    )
     if rtol is not None:
         scene = dataclasses.replace(scene, analysis=Analysis(True, rtol))
     return scene
@@ -87,7 +145,8 @@ def test_critical_slope_separates_full_and_receding_contact():
     theta0 = study.value
     low, high = study.bracket
     assert low < theta0 < high and high - low <= 1e-3 * high
-    assert 1e-3 < theta0 < 4e-3  # the tilt that lifts the end by about the approach (0.021 mm / 6.35 mm)
+    # the tilt that lifts the end by about the approach (0.021 mm / 6.35 mm)
+    assert 1e-3 < theta0 < 4e-3
     below, beyond = solve(tilted(0.8 * theta0)), solve(tilted(1.3 * theta0))
     # below theta0 both ends carry a singular pressure; the deeper end (y = -l) more
     k_below = below.summary.stress_intensity
@@ -108,9 +167,20 @@ def test_critical_slope_agrees_between_edge_treatments():
 
 
 def test_paper_figure_script_makes_an_image(tmp_path):
-    completed = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "paper_figures.py"),
-                                "--only", "fig04_hertz", "fig06a", "--out", str(tmp_path)],
-                               capture_output=True, text=True, timeout=300)
+    completed = subprocess.run(
+        [
+            sys.executable,
+            os.path.join(ROOT, "scripts", "paper_figures.py"),
+            "--only",
+            "fig04_hertz",
+            "fig06a",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert completed.returncode == 0, completed.stderr[-2000:]
     for name in ("fig04_hertz.png", "fig06a_roller_singular.png", "numbers.md", "numbers.json"):
         assert (tmp_path / name).stat().st_size > 1000 or name.endswith(".md")
@@ -119,8 +189,8 @@ def test_paper_figure_script_makes_an_image(tmp_path):
 
 
 def test_critical_slope_builds_the_singular_operator_once():
-    """Every trial slope solves the same blanket and kernel: one operator serves the main solve and all trials,
-    and the search finds the same slope as solves that each build their own."""
+    """Every trial slope solves the same blanket and kernel: one operator serves the main solve and
+    all trials, and the search finds the same slope as solves that each build their own."""
     from contactpetsc.plan import make_plan
     from contactpetsc.solver import solve_normal
     from contactpetsc.solver.slope import critical_slope
@@ -128,7 +198,12 @@ def test_critical_slope_builds_the_singular_operator_once():
     scene = tilted(0.0, rtol=1e-2)
     study = solve(scene, comm=MPI.COMM_SELF).summary.critical_slope
     assert study.operators_built == 1 and len(study.trials) >= 4, study.operators_built
-    fresh = critical_slope(scene, MPI.COMM_SELF,
-                           lambda tilted_scene: solve_normal(tilted_scene, make_plan(tilted_scene, MPI.COMM_SELF),
-                                                             MPI.COMM_SELF), 1e-2)
+    fresh = critical_slope(
+        scene,
+        MPI.COMM_SELF,
+        lambda tilted_scene: solve_normal(
+            tilted_scene, make_plan(tilted_scene, MPI.COMM_SELF), MPI.COMM_SELF
+        ),
+        1e-2,
+    )
     assert fresh.bracket == study.bracket, (fresh.bracket, study.bracket)

@@ -1,4 +1,6 @@
-"""docs/reading-results.md's snippets run as written on the files of a two-rank run (issue 30, item 9)."""
+"""docs/reading-results.md's snippets run as written on the files of a two-rank run (issue 30, item
+9)."""
+
 import os
 import re
 import subprocess
@@ -22,8 +24,21 @@ def folder(tmp_path_factory):
     data = hertz(24, solver={"operator": "fft"}, output={"directory": str(root / "out")})
     data["subsurface"] = {"depth": 2.0, "layers": 3}
     (root / "scene.toml").write_text(to_toml(data))
-    completed = subprocess.run([*mpiexec(2), sys.executable, "-m", "contactpetsc", "run", str(root / "scene.toml"),
-                                "--quiet"], capture_output=True, text=True, timeout=300, **LAUNCH)
+    completed = subprocess.run(
+        [
+            *mpiexec(2),
+            sys.executable,
+            "-m",
+            "contactpetsc",
+            "run",
+            str(root / "scene.toml"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        **LAUNCH,
+    )
     assert completed.returncode == 0, completed.stderr
     return str(root / "out")
 

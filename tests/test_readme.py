@@ -1,7 +1,10 @@
-"""The README's example scene runs and gives Hertz; every key it uses is in its scene table; it stays short.
+"""The README's example scene runs and gives Hertz; every key it uses is in its scene table; it
+stays short.
 
-Issue 30, acceptance 2 (the example, read out of the README) and issue 24, item 8 (at most 250 lines).
+Issue 30, acceptance 2 (the example, read out of the README) and issue 24, item 8 (at most 250
+lines).
 """
+
 import os
 import re
 import tomllib
@@ -19,12 +22,12 @@ def readme():
 
 
 def example_scene(text):
-    section = text[text.index("## An example scene"):]
+    section = text[text.index("## An example scene") :]
     return re.search(r"```toml\n(.*?)```", section, re.S).group(1)
 
 
 def scene_table(text):
-    return text[text.index("## Scene files (TOML)"):text.index("Scenes in `configs/`")]
+    return text[text.index("## Scene files (TOML)") : text.index("Scenes in `configs/`")]
 
 
 def dotted_keys(table, prefix=""):

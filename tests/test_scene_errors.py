@@ -1,4 +1,5 @@
 """Bad scene fields: one clear message, a non-zero exit, no traceback, no hang."""
+
 import copy
 import os
 import re
@@ -24,6 +25,7 @@ def _set(path, value):
         for name in parents:
             table = table.setdefault(name, {})
         table[leaf] = value
+
     return change
 
 
@@ -34,6 +36,7 @@ def _delete(path):
         for name in parents:
             table = table[name]
         del table[leaf]
+
     return change
 
 
@@ -44,14 +47,17 @@ def _height_map(shape, name="surface.npy", poison=False):
             values[1, 1] = np.nan
         np.save(os.path.join(directory, name), values)
         scene["geometry"] = {"type": "height_map", "file": name}
+
     return change
 
 
 def _height_file(name, make):
     """A height-map file ``name`` written by ``make(path)``, and the scene pointing at it."""
+
     def change(scene, directory):
         make(os.path.join(directory, name))
         scene["geometry"] = {"type": "height_map", "file": name}
+
     return change
 
 
@@ -66,7 +72,11 @@ BAD_FIELDS = [
     ("zero load", _set("load.normal_force", 0), "load.normal_force"),
     ("nu = 0.5", _set("materials.body1.poisson_ratio", 0.5), "materials.body1.poisson_ratio"),
     ("nu > 0.5", _set("materials.body2.poisson_ratio", 0.7), "materials.body2.poisson_ratio"),
-    ("negative modulus", _set("materials.body2.young_modulus", -2e5), "materials.body2.young_modulus"),
+    (
+        "negative modulus",
+        _set("materials.body2.young_modulus", -2e5),
+        "materials.body2.young_modulus",
+    ),
     ("zero patches", _set("blanket.patches_x", 0), "blanket.patches_x"),
     ("missing key", _delete("load.normal_force"), "load.normal_force"),
     ("missing table", _delete("blanket"), "blanket"),
@@ -81,91 +91,229 @@ BAD_FIELDS = [
     ("unknown geometry", _set("geometry.type", "torus"), "geometry.type"),
     ("unknown operator", _set("solver.operator", "sparse"), "solver.operator"),
     ("unknown solver field", _set("solver.tolerance", 1e-8), "solver.tolerance"),
-    ("unknown PETSc option", _set("solver.petsc_options.ksp_tyep", "cg"), "solver.petsc_options.ksp_tyep"),
-    ("non-KSP PETSc option", _set("solver.petsc_options.snes_type", "newtonls"), "solver.petsc_options.snes_type"),
-    ("direct with FFT", lambda s: s["solver"].update(operator="fft", linear_solver="direct"),
-     "solver.linear_solver"),
-    ("two rigid bodies", lambda s: s["materials"].update(body1={"rigid": True}, body2={"rigid": True}),
-     "materials"),
+    (
+        "unknown PETSc option",
+        _set("solver.petsc_options.ksp_tyep", "cg"),
+        "solver.petsc_options.ksp_tyep",
+    ),
+    (
+        "non-KSP PETSc option",
+        _set("solver.petsc_options.snes_type", "newtonls"),
+        "solver.petsc_options.snes_type",
+    ),
+    (
+        "direct with FFT",
+        lambda s: s["solver"].update(operator="fft", linear_solver="direct"),
+        "solver.linear_solver",
+    ),
+    (
+        "two rigid bodies",
+        lambda s: s["materials"].update(body1={"rigid": True}, body2={"rigid": True}),
+        "materials",
+    ),
     ("unknown output format", _set("output.formats", ["xdmf", "pdf"]), "output.formats"),
     ("rtol out of range", _set("solver.rtol", 2.0), "solver.rtol"),
     ("height map of the wrong shape", _height_map((8, 9)), "geometry.file"),
     ("height map with NaN", _height_map((8, 8), poison=True), "geometry.file"),
     ("negative friction coefficient", _set("friction.coefficient", -0.1), "friction.coefficient"),
-    ("NaN sliding direction", lambda s: s.update(friction={"coefficient": 0.3, "sliding_direction": float("nan")}),
-     "friction.sliding_direction"),
-    ("cylinder longer than the blanket",
-     lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 12.7}), "blanket.size_y"),
-    ("height map missing", lambda s: s.update(geometry={"type": "height_map", "file": "none.npy"}),
-     "geometry.file"),
+    (
+        "NaN sliding direction",
+        lambda s: s.update(friction={"coefficient": 0.3, "sliding_direction": float("nan")}),
+        "friction.sliding_direction",
+    ),
+    (
+        "cylinder longer than the blanket",
+        lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 12.7}),
+        "blanket.size_y",
+    ),
+    (
+        "height map missing",
+        lambda s: s.update(geometry={"type": "height_map", "file": "none.npy"}),
+        "geometry.file",
+    ),
     ("unknown spacing", _set("blanket.spacing_y", "geometric"), "blanket.spacing_y"),
     ("unknown edge elements", _set("blanket.edge_elements", "hybrid"), "blanket.edge_elements"),
-    ("singular edges without a roller", _set("blanket.edge_elements", "singular"), "blanket.edge_elements"),
-    ("singular edges on a graded blanket", lambda s: (_roller(s), s["blanket"].update(
-        edge_elements="singular", spacing_y="cosine")), "blanket.edge_elements"),
-    ("singular edges with friction", lambda s: (_roller(s), s["blanket"].update(edge_elements="singular"),
-                                                s.update(friction={"coefficient": 0.5})), "blanket.edge_elements"),
-    ("FFT on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
-                                           s["solver"].update(operator="fft")), "solver.operator"),
-    ("CG on a graded blanket", lambda s: (s["blanket"].update(spacing_y="cosine"),
-                                          s["solver"].update(method="cg")), "solver.method"),
-    ("CG with coupled friction", lambda s: (s["materials"].update(body2={"rigid": True}),
-                                            s.update(friction={"coefficient": 0.4}),
-                                            s["solver"].update(method="cg")), "solver.method"),
+    (
+        "singular edges without a roller",
+        _set("blanket.edge_elements", "singular"),
+        "blanket.edge_elements",
+    ),
+    (
+        "singular edges on a graded blanket",
+        lambda s: (_roller(s), s["blanket"].update(edge_elements="singular", spacing_y="cosine")),
+        "blanket.edge_elements",
+    ),
+    (
+        "singular edges with friction",
+        lambda s: (
+            _roller(s),
+            s["blanket"].update(edge_elements="singular"),
+            s.update(friction={"coefficient": 0.5}),
+        ),
+        "blanket.edge_elements",
+    ),
+    (
+        "FFT on a graded blanket",
+        lambda s: (s["blanket"].update(spacing_x="cosine"), s["solver"].update(operator="fft")),
+        "solver.operator",
+    ),
+    (
+        "CG on a graded blanket",
+        lambda s: (s["blanket"].update(spacing_y="cosine"), s["solver"].update(method="cg")),
+        "solver.method",
+    ),
+    (
+        "CG with coupled friction",
+        lambda s: (
+            s["materials"].update(body2={"rigid": True}),
+            s.update(friction={"coefficient": 0.4}),
+            s["solver"].update(method="cg"),
+        ),
+        "solver.method",
+    ),
     ("unknown method", _set("solver.method", "newton"), "solver.method"),
-    ("elastic roller", lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 10.16}),
-     "materials.body1"),
-    ("elastic roller on a rigid half-space", lambda s: (s.update(geometry={"type": "cylinder", "radius": 50.8,
-                                                                         "length": 10.16}),
-                                                        s["materials"].update(body2={"rigid": True})),
-     "materials.body1"),
-    ("elastic punch on a rigid half-space", lambda s: (s.update(geometry={"type": "flat_punch"}),
-                                                       s["materials"].update(body2={"rigid": True})),
-     "materials.body1"),
-    ("critical slope without a roller", _set("analysis.critical_slope", True), "analysis.critical_slope"),
-    ("critical slope tolerance out of range", _set("analysis.critical_slope_rtol", 1.5),
-     "analysis.critical_slope_rtol"),
+    (
+        "elastic roller",
+        lambda s: s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 10.16}),
+        "materials.body1",
+    ),
+    (
+        "elastic roller on a rigid half-space",
+        lambda s: (
+            s.update(geometry={"type": "cylinder", "radius": 50.8, "length": 10.16}),
+            s["materials"].update(body2={"rigid": True}),
+        ),
+        "materials.body1",
+    ),
+    (
+        "elastic punch on a rigid half-space",
+        lambda s: (
+            s.update(geometry={"type": "flat_punch"}),
+            s["materials"].update(body2={"rigid": True}),
+        ),
+        "materials.body1",
+    ),
+    (
+        "critical slope without a roller",
+        _set("analysis.critical_slope", True),
+        "analysis.critical_slope",
+    ),
+    (
+        "critical slope tolerance out of range",
+        _set("analysis.critical_slope_rtol", 1.5),
+        "analysis.critical_slope_rtol",
+    ),
     ("unknown analysis", _set("analysis.critical_load", True), "analysis.critical_load"),
-    ("edge extrapolation without singular edges", _set("analysis.edge_extrapolation", True),
-     "analysis.edge_extrapolation"),
-    ("inline heights that are not numbers", _set("geometry", {"type": "height_map", "heights": [["a", "b"]]}),
-     "geometry.heights"),
-    ("inline heights of the wrong shape", _set("geometry", {"type": "height_map", "heights": [[0.0] * 8] * 7}),
-     "geometry.heights"),
-    ("both a height file and inline heights",
-     _set("geometry", {"type": "height_map", "file": "surface.npy", "heights": [[0.0] * 8] * 8}),
-     "geometry.heights"),
-    ("Fourier preconditioner on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
-                                                              s["solver"].update(preconditioner="fourier")),
-     "solver.preconditioner"),
-    ("complex height map", _height_file("complex.npy", lambda path: np.save(path, np.zeros((8, 8)) + 1j)),
-     "geometry.file"),
-    ("3-D height map", _height_file("cube.npy", lambda path: np.save(path, np.zeros((8, 8, 2)))), "geometry.file"),
-    ("object height map", _height_file("objects.npy", lambda path: np.save(path, np.array([[None] * 8] * 8),
-                                                                           allow_pickle=True)), "geometry.file"),
-    ("text height map that does not parse", _height_file("bad.txt", lambda path: open(path, "w").write("1 2\nx y\n")),
-     "geometry.file"),
+    (
+        "edge extrapolation without singular edges",
+        _set("analysis.edge_extrapolation", True),
+        "analysis.edge_extrapolation",
+    ),
+    (
+        "inline heights that are not numbers",
+        _set("geometry", {"type": "height_map", "heights": [["a", "b"]]}),
+        "geometry.heights",
+    ),
+    (
+        "inline heights of the wrong shape",
+        _set("geometry", {"type": "height_map", "heights": [[0.0] * 8] * 7}),
+        "geometry.heights",
+    ),
+    (
+        "both a height file and inline heights",
+        _set("geometry", {"type": "height_map", "file": "surface.npy", "heights": [[0.0] * 8] * 8}),
+        "geometry.heights",
+    ),
+    (
+        "Fourier preconditioner on a graded blanket",
+        lambda s: (
+            s["blanket"].update(spacing_x="cosine"),
+            s["solver"].update(preconditioner="fourier"),
+        ),
+        "solver.preconditioner",
+    ),
+    (
+        "complex height map",
+        _height_file("complex.npy", lambda path: np.save(path, np.zeros((8, 8)) + 1j)),
+        "geometry.file",
+    ),
+    (
+        "3-D height map",
+        _height_file("cube.npy", lambda path: np.save(path, np.zeros((8, 8, 2)))),
+        "geometry.file",
+    ),
+    (
+        "object height map",
+        _height_file(
+            "objects.npy", lambda path: np.save(path, np.array([[None] * 8] * 8), allow_pickle=True)
+        ),
+        "geometry.file",
+    ),
+    (
+        "text height map that does not parse",
+        _height_file("bad.txt", lambda path: open(path, "w").write("1 2\nx y\n")),
+        "geometry.file",
+    ),
     ("subsurface without a depth", _set("subsurface", {"layers": 8}), "subsurface.depth"),
     ("negative subsurface depth", _set("subsurface", {"depth": -1.0}), "subsurface.depth"),
     ("one subsurface layer", _set("subsurface", {"depth": 1.0, "layers": 1}), "subsurface.layers"),
-    ("subsurface layers not an integer", _set("subsurface", {"depth": 1.0, "layers": 4.5}), "subsurface.layers"),
-    ("unknown subsurface field", _set("subsurface", {"depth": 1.0, "fields": ["von_mises", "sheer"]}),
-     "subsurface.fields"),
-    ("unknown subsurface spacing", _set("subsurface", {"depth": 1.0, "spacing": "log"}), "subsurface.spacing"),
-    ("geometric spacing with two layers", _set("subsurface", {"depth": 1.0, "layers": 2, "spacing": "geometric"}),
-     "subsurface.layers"),
+    (
+        "subsurface layers not an integer",
+        _set("subsurface", {"depth": 1.0, "layers": 4.5}),
+        "subsurface.layers",
+    ),
+    (
+        "unknown subsurface field",
+        _set("subsurface", {"depth": 1.0, "fields": ["von_mises", "sheer"]}),
+        "subsurface.fields",
+    ),
+    (
+        "unknown subsurface spacing",
+        _set("subsurface", {"depth": 1.0, "spacing": "log"}),
+        "subsurface.spacing",
+    ),
+    (
+        "geometric spacing with two layers",
+        _set("subsurface", {"depth": 1.0, "layers": 2, "spacing": "geometric"}),
+        "subsurface.layers",
+    ),
     ("subsurface of body 3", _set("subsurface", {"depth": 1.0, "body": 3}), "subsurface.body"),
-    ("subsurface of the rigid body", lambda s: (s["materials"].update(body1={"rigid": True}),
-                                                s.update(subsurface={"depth": 1.0, "body": 1})), "subsurface.body"),
-    ("subsurface on a graded blanket", lambda s: (s["blanket"].update(spacing_x="cosine"),
-                                                  s.update(subsurface={"depth": 1.0})), "subsurface"),
-    ("unknown subsurface key", _set("subsurface", {"depth": 1.0, "depths": 3.0}), "subsurface.depths"),
-    # issue 25, item 5: derived quantities that under- or overflow double precision (1e-300 mm patches ended in
-    # an internal ZeroDivisionError with a traceback, on 1 and 2 ranks)
-    ("patches whose area underflows", lambda s: s["blanket"].update(size_x=1e-300, size_y=1e-300), "blanket.size_x"),
-    ("a blanket whose area overflows", lambda s: s["blanket"].update(size_y=1e200), "blanket.size_y"),
+    (
+        "subsurface of the rigid body",
+        lambda s: (
+            s["materials"].update(body1={"rigid": True}),
+            s.update(subsurface={"depth": 1.0, "body": 1}),
+        ),
+        "subsurface.body",
+    ),
+    (
+        "subsurface on a graded blanket",
+        lambda s: (s["blanket"].update(spacing_x="cosine"), s.update(subsurface={"depth": 1.0})),
+        "subsurface",
+    ),
+    (
+        "unknown subsurface key",
+        _set("subsurface", {"depth": 1.0, "depths": 3.0}),
+        "subsurface.depths",
+    ),
+    # issue 25, item 5: derived quantities that under- or overflow double precision (1e-300 mm
+    # patches ended in an internal ZeroDivisionError with a traceback, on 1 and 2 ranks)
+    (
+        "patches whose area underflows",
+        lambda s: s["blanket"].update(size_x=1e-300, size_y=1e-300),
+        "blanket.size_x",
+    ),
+    (
+        "a blanket whose area overflows",
+        lambda s: s["blanket"].update(size_y=1e200),
+        "blanket.size_y",
+    ),
     ("a load whose pressure underflows", _set("load.normal_force", 1e-300), "load.normal_force"),
-    ("unknown resolution policy", _set("solver.on_underresolved", "ignore"), "solver.on_underresolved"),
+    (
+        "unknown resolution policy",
+        _set("solver.on_underresolved", "ignore"),
+        "solver.on_underresolved",
+    ),
 ]
 
 
@@ -186,14 +334,16 @@ def run_cli(args, ranks=None, cwd=None):
     command = [sys.executable, "-m", "contactpetsc", *args]
     if ranks:
         command = [*mpiexec(ranks), *command]
-    return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd, **LAUNCH)
+    return subprocess.run(
+        command, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd, **LAUNCH
+    )
 
 
 def test_bad_fields_cover_every_table_of_the_scene_format():
     """Every table that the README's scene-file table documents has bad-field cases here."""
     with open(os.path.join(ROOT, "README.md")) as stream:
         readme = stream.read()
-    fields = readme[readme.index("## Scene files (TOML)"):readme.index("Scenes in `configs/`")]
+    fields = readme[readme.index("## Scene files (TOML)") : readme.index("Scenes in `configs/`")]
     documented = set(re.findall(r"^\| `([a-z_]+)\.", fields, re.M))
     covered = {key.split(".")[0] for _, _, key in BAD_FIELDS}
     assert len(documented) >= 8, documented
@@ -244,9 +394,9 @@ def test_missing_scene_file_and_bad_toml(tmp_path):
 
 
 def test_an_integer_height_map_is_scaled_in_floating_point(tmp_path):
-    """Issue 15 (integer maps): heights stored as int16 or uint16 counts of 20 nm, up to 16 743 (scaled by
-    2e-5 mm), solve exactly like the same counts stored as floats: the counts become floats before any
-    arithmetic touches them."""
+    """Issue 15 (integer maps): heights stored as int16 or uint16 counts of 20 nm, up to 16 743
+    (scaled by 2e-5 mm), solve exactly like the same counts stored as floats: the counts become
+    floats before any arithmetic touches them."""
     from contactpetsc import load_scene
     from contactpetsc.builders import build, hertz
     from tests.helpers import to_toml
@@ -260,8 +410,11 @@ def test_an_integer_height_map_is_scaled_in_floating_point(tmp_path):
         data = hertz(16, output={"directory": str(tmp_path / "out")})
         data["geometry"] = {"type": "height_map", "file": "heights.npy", "scale": 2e-5}
         (tmp_path / "scene.toml").write_text(to_toml(data))
-        pressures.append(solve(load_scene(str(tmp_path / "scene.toml"), comm=MPI.COMM_SELF),
-                               comm=MPI.COMM_SELF).pressure)
+        pressures.append(
+            solve(
+                load_scene(str(tmp_path / "scene.toml"), comm=MPI.COMM_SELF), comm=MPI.COMM_SELF
+            ).pressure
+        )
     np.testing.assert_array_equal(pressures[0], pressures[2])
     np.testing.assert_array_equal(pressures[1], pressures[2])
 
@@ -273,18 +426,36 @@ def _rename(path, new_name):
         for name in parents:
             table = table[name]
         table[new_name] = table.pop(leaf)
+
     return change
 
 
-@pytest.mark.parametrize("change, key, words", [
-    # a required field misspelt: the typo is named, with the field it stands for (it was "is required but missing")
-    (_rename("materials.body1.young_modulus", "young_modulos"), "materials.body1.young_modulos",
-     "did you mean 'young_modulus'"),
-    (_rename("load.normal_force", "normal_froce"), "load.normal_froce", "did you mean 'normal_force'"),
-    # an optional one: the unknown key with the nearest known one
-    (_set("friction.coefficent", 0.3), "friction.coefficent", "did you mean 'coefficient'"),
-    (_set("blanket.patches_xx", 8), "blanket.patches_xx", "did you mean 'patches_x'"),
-], ids=["required young_modulos", "required normal_froce", "optional coefficent", "optional patches_xx"])
+@pytest.mark.parametrize(
+    "change, key, words",
+    [
+        # a required field misspelt: the typo is named, with the field it stands for (it was "is
+        # required but missing")
+        (
+            _rename("materials.body1.young_modulus", "young_modulos"),
+            "materials.body1.young_modulos",
+            "did you mean 'young_modulus'",
+        ),
+        (
+            _rename("load.normal_force", "normal_froce"),
+            "load.normal_froce",
+            "did you mean 'normal_force'",
+        ),
+        # an optional one: the unknown key with the nearest known one
+        (_set("friction.coefficent", 0.3), "friction.coefficent", "did you mean 'coefficient'"),
+        (_set("blanket.patches_xx", 8), "blanket.patches_xx", "did you mean 'patches_x'"),
+    ],
+    ids=[
+        "required young_modulos",
+        "required normal_froce",
+        "optional coefficent",
+        "optional patches_xx",
+    ],
+)
 def test_a_misspelt_key_is_named_with_the_nearest_known_one(tmp_path, change, key, words):
     """Issue 30, item 3."""
     with pytest.raises(SceneError) as failure:
@@ -295,5 +466,8 @@ def test_a_misspelt_key_is_named_with_the_nearest_known_one(tmp_path, change, ke
 
 def test_a_missing_field_with_nothing_like_it_is_still_missing(tmp_path):
     with pytest.raises(SceneError, match="is required but missing") as failure:
-        load_scene(write_bad_scene(str(tmp_path), _rename("load.normal_force", "weight")), comm=MPI.COMM_SELF)
+        load_scene(
+            write_bad_scene(str(tmp_path), _rename("load.normal_force", "weight")),
+            comm=MPI.COMM_SELF,
+        )
     assert failure.value.key == "load.normal_force"

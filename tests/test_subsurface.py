@@ -1,16 +1,23 @@
-"""Subsurface stresses (issue 13): the patch coefficients against numerical integration of the point loads."""
+"""Subsurface stresses (issue 13): the patch coefficients against numerical integration of the point
+loads."""
+
 import math
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from contactpetsc.reference import hertz_traction_stress, point_load_stress, sliding_sphere_edge_von_mises
+from contactpetsc.reference import (
+    hertz_traction_stress,
+    point_load_stress,
+    sliding_sphere_edge_von_mises,
+)
 from contactpetsc.subsurface.kernels import patch_stresses
 
 
 def _panels(lo, hi, centre, depth, order=24):
-    """Gauss-Legendre nodes and weights on [lo, hi], panels graded geometrically towards ``centre``."""
+    """Gauss-Legendre nodes and weights on [lo, hi], panels graded geometrically towards
+    ``centre``."""
     breaks = {lo, hi}
     if lo < centre < hi:
         breaks.add(centre)
@@ -28,7 +35,8 @@ def _panels(lo, hi, centre, depth, order=24):
 
 
 def integrated_point_loads(x, y, z, half_x, half_y, nu, load):
-    """The stress at (x, y, z) of the load spread uniformly on the patch, by quadrature of the point load."""
+    """The stress at (x, y, z) of the load spread uniformly on the patch, by quadrature of the point
+    load."""
     xi, wx = _panels(-half_x, half_x, x, z)
     eta, wy = _panels(-half_y, half_y, y, z)
     values = point_load_stress(x - xi[:, None], y - eta[None, :], z, nu, load)
@@ -36,34 +44,44 @@ def integrated_point_loads(x, y, z, half_x, half_y, nu, load):
 
 
 def test_point_load_stress_is_the_textbook_boussinesq_field():
-    """The quadrature's integrand is right: Boussinesq's sigma_z = -3 P z^3 / (2 pi rho^5), tau_rz likewise,
-    and the traction-free surface away from the load."""
+    """The quadrature's integrand is right: Boussinesq's sigma_z = -3 P z^3 / (2 pi rho^5), tau_rz
+    likewise, and the traction-free surface away from the load."""
     x, y, z = 0.3, -0.7, 0.45
     rho = np.sqrt(x * x + y * y + z * z)
     s = point_load_stress(np.array(x), np.array(y), np.array(z), 0.3, (1.0, 0.0, 0.0))
-    assert_allclose(s[2], -3 * z ** 3 / (2 * np.pi * rho ** 5), rtol=1e-12)
-    assert_allclose(s[4], -3 * x * z ** 2 / (2 * np.pi * rho ** 5), rtol=1e-12)
+    assert_allclose(s[2], -3 * z**3 / (2 * np.pi * rho**5), rtol=1e-12)
+    assert_allclose(s[4], -3 * x * z**2 / (2 * np.pi * rho**5), rtol=1e-12)
     cerruti = point_load_stress(np.array(x), np.array(y), np.array(z), 0.3, (0.0, 1.0, 0.0))
-    assert_allclose(cerruti[2], -3 * x * z ** 2 / (2 * np.pi * rho ** 5), rtol=1e-12)
-    assert_allclose(cerruti[4], -3 * x * x * z / (2 * np.pi * rho ** 5), rtol=1e-12)
+    assert_allclose(cerruti[2], -3 * x * z**2 / (2 * np.pi * rho**5), rtol=1e-12)
+    assert_allclose(cerruti[4], -3 * x * x * z / (2 * np.pi * rho**5), rtol=1e-12)
     surface = point_load_stress(np.array(x), np.array(y), np.array(1e-12), 0.3, (1.0, 0.5, -0.2))
     assert_allclose(surface[[2, 4, 5]], 0.0, atol=1e-9)
 
 
-CASES = [((0.5, 0.5), (0.13, -0.29)), ((0.5, 0.5), (2.3, 0.9)), ((2.0, 0.25), (-0.4, 0.11)), ((0.25, 3.0), (1.7, -2.6))]
+CASES = [
+    ((0.5, 0.5), (0.13, -0.29)),
+    ((0.5, 0.5), (2.3, 0.9)),
+    ((2.0, 0.25), (-0.4, 0.11)),
+    ((0.25, 3.0), (1.7, -2.6)),
+]
 
 
 @pytest.mark.parametrize("half, offset", CASES)
 @pytest.mark.parametrize("depth_in_patches", [0.1, 0.7, 3.0, 20.0, 100.0])
-@pytest.mark.parametrize("load", [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], ids=["p", "qx", "qy"])
+@pytest.mark.parametrize(
+    "load", [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], ids=["p", "qx", "qy"]
+)
 def test_patch_stresses_equal_integrated_point_loads(half, offset, depth_in_patches, load):
-    """Acceptance 1 of issue 13: every component, relative 1e-8 of the largest, for square and elongated
-    patches, normal and both tangential loads, field points inside and outside the patch, depths from 0.1
-    to 100 patch sizes (the patch size is the smaller side)."""
+    """Acceptance 1 of issue 13: every component, relative 1e-8 of the largest, for square and
+    elongated patches, normal and both tangential loads, field points inside and outside the patch,
+    depths from 0.1 to 100 patch sizes (the patch size is the smaller side)."""
     half_x, half_y = half
     nu = 0.3
     z = depth_in_patches * 2 * min(half_x, half_y)
-    x, y = offset[0] * min(half_x, half_y) * (1 + depth_in_patches / 10), offset[1] * min(half_x, half_y)
+    x, y = (
+        offset[0] * min(half_x, half_y) * (1 + depth_in_patches / 10),
+        offset[1] * min(half_x, half_y),
+    )
     exact = integrated_point_loads(x, y, z, half_x, half_y, nu, load)
     closed = patch_stresses(x, y, z, half_x, half_y, nu, load)
     scale = np.max(np.abs(exact))
@@ -90,9 +108,10 @@ def _direct_layer(grid, pressure, z, nu, shear):
 @pytest.mark.parametrize("shear", [(0.0, 0.0), (0.3, 0.0), (0.0, -0.2), (0.25, -0.4)])
 @pytest.mark.parametrize("z", [0.0, 0.07, 1.3])
 def test_fft_layers_equal_direct_summation(shape, shear, z):
-    """The padded-FFT convolution of the quarter tables' sine and cosine transforms equals the direct sum over
-    patches (rectangular patches, odd and even counts; one parity class a component without shear, two with
-    a shear along x or y, three oblique; the surface layer too), relative 1e-12."""
+    """The padded-FFT convolution of the quarter tables' sine and cosine transforms equals the
+    direct sum over patches (rectangular patches, odd and even counts; one parity class a component
+    without shear, two with a shear along x or y, three oblique; the surface layer too), relative
+    1e-12."""
     from mpi4py import MPI
 
     from contactpetsc.grid import Grid
@@ -111,17 +130,31 @@ def test_principal_stresses_and_von_mises_equal_the_eigenvalues():
 
     rng = np.random.default_rng(4)
     s = rng.normal(size=(6, 500)) * rng.uniform(0.1, 100.0, size=500)
-    s[:, :3] = [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [-3.0, -3.0, -3.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]  # equal roots
+    # equal roots
+    s[:, :3] = [
+        [1.0, 1.0, 1.0],
+        [2.0, 2.0, 2.0],
+        [-3.0, -3.0, -3.0],
+        [0, 0, 0],
+        [0, 0, 0],
+        [0, 0, 0],
+    ]
     xx, yy, zz, xy, xz, yz = s
     tensors = np.moveaxis(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), -1, 0)
     eigen = np.linalg.eigvalsh(tensors)[:, ::-1]
     scale = np.max(np.abs(eigen), axis=1)
-    assert_allclose(np.array(derived.principal(s)).T / scale[:, None], eigen / scale[:, None], atol=1e-9)
-    assert_allclose(derived.tresca(s) / scale, (eigen[:, 0] - eigen[:, 2]) / scale, rtol=0, atol=1e-9)
+    assert_allclose(
+        np.array(derived.principal(s)).T / scale[:, None], eigen / scale[:, None], atol=1e-9
+    )
+    assert_allclose(
+        derived.tresca(s) / scale, (eigen[:, 0] - eigen[:, 2]) / scale, rtol=0, atol=1e-9
+    )
     invariants = derived.Deviator(s)
     assert np.all(np.abs(invariants.mean - eigen.mean(axis=1)) <= 1e-12 * scale)
     deviatoric = eigen - eigen.mean(axis=1, keepdims=True)
-    assert_allclose(derived.von_mises(s), np.sqrt(1.5 * np.sum(deviatoric ** 2, axis=1)), rtol=1e-12, atol=1e-12)
+    assert_allclose(
+        derived.von_mises(s), np.sqrt(1.5 * np.sum(deviatoric**2, axis=1)), rtol=1e-12, atol=1e-12
+    )
 
 
 @pytest.fixture(scope="module")
@@ -135,21 +168,35 @@ def hertz_sphere():
     from contactpetsc.solver import solve
 
     radius, force = 20.0, 2000.0
-    modulus = contact_modulus(Material.rigid(), Material(STEEL["young_modulus"], STEEL["poisson_ratio"]))
+    modulus = contact_modulus(
+        Material.rigid(), Material(STEEL["young_modulus"], STEEL["poisson_ratio"])
+    )
     exact = hertz_elliptic(0.5 / radius, 0.5 / radius, force, modulus)
     a = exact.semi_axis_x
-    data = hertz(127, size=2.9 * a, radius_x=radius, radius_y=radius, force=force, body1=RIGID, body2=STEEL,
-                 solver={"operator": "fft"})
-    data["subsurface"] = {"depth": 1.2 * a, "layers": 121, "fields": ["max_shear", "von_mises", "stress"]}
+    data = hertz(
+        127,
+        size=2.9 * a,
+        radius_x=radius,
+        radius_y=radius,
+        force=force,
+        body1=RIGID,
+        body2=STEEL,
+        solver={"operator": "fft"},
+    )
+    data["subsurface"] = {
+        "depth": 1.2 * a,
+        "layers": 121,
+        "fields": ["max_shear", "von_mises", "stress"],
+    }
     scene = build(data)
     result = solve(scene, comm=MPI.COMM_SELF)
     return scene, result, exact
 
 
 def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
-    """Acceptance 2 of issue 13: the maximum shear 0.310 p0 at z = 0.481 a (nu = 0.3) within 1 % in value and
-    2 % in depth, with 127^2 patches over 2.9 a and layers 0.01 a apart; and the axis profiles of sigma_z,
-    sigma_r and the maximum shear within 1 % of p0 at every layer."""
+    """Acceptance 2 of issue 13: the maximum shear 0.310 p0 at z = 0.481 a (nu = 0.3) within 1 % in
+    value and 2 % in depth, with 127^2 patches over 2.9 a and layers 0.01 a apart; and the axis
+    profiles of sigma_z, sigma_r and the maximum shear within 1 % of p0 at every layer."""
     from mpi4py import MPI
 
     from contactpetsc.reference import hertz_sphere_axis_stresses
@@ -182,7 +229,8 @@ def test_hertz_sphere_maximum_shear_and_axis_profile(hertz_sphere):
 
 
 def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
-    """Steel on steel (K2 = 0: the pressure is Hertz's), sliding along +x with friction mu; its volume's block."""
+    """Steel on steel (K2 = 0: the pressure is Hertz's), sliding along +x with friction mu; its
+    volume's block."""
     from mpi4py import MPI
 
     from contactpetsc.builders import STEEL, build, hertz
@@ -194,15 +242,25 @@ def _sliding_sphere(mu, n, depth_in_a, layers, size_in_a=2.9):
     radius, force = 20.0, 2000.0
     exact = hertz_elliptic(0.5 / radius, 0.5 / radius, force, contact_modulus(steel, steel))
     a = exact.semi_axis_x
-    data = hertz(n, size=size_in_a * a, radius_x=radius, radius_y=radius, force=force, body1=STEEL, body2=STEEL,
-                 solver={"operator": "fft"}, friction={"coefficient": mu, "compare_frictionless": False})
+    data = hertz(
+        n,
+        size=size_in_a * a,
+        radius_x=radius,
+        radius_y=radius,
+        force=force,
+        body1=STEEL,
+        body2=STEEL,
+        solver={"operator": "fft"},
+        friction={"coefficient": mu, "compare_frictionless": False},
+    )
     data["subsurface"] = {"depth": depth_in_a * a, "layers": layers, "fields": ["von_mises"]}
     result = solve(build(data), comm=MPI.COMM_SELF)
     return result.summary.subsurface, a, exact.max_pressure
 
 
 def _oracle_maximum(start, a, p0, mu, steps=(0.04, 0.01, 0.0025)):
-    """The largest von Mises stress of the exact field on the plane y = 0 near ``start`` (x, z), by grid refinement."""
+    """The largest von Mises stress of the exact field on the plane y = 0 near ``start`` (x, z), by
+    grid refinement."""
     from contactpetsc.subsurface.derived import von_mises
 
     def value(x, z):
@@ -223,9 +281,10 @@ def _oracle_maximum(start, a, p0, mu, steps=(0.04, 0.01, 0.0025)):
 
 @pytest.mark.parametrize("mu", [0.2, 0.3])
 def test_sliding_sphere_von_mises_maximum_below_the_surface(mu):
-    """Acceptance 3 of issue 13 (mu = 0.2, and 0.3 at the transition): the maximum von Mises stress of the volume
-    against the exact field of the Hertz pressure with the shear mu p (Hamilton 1983's field, here by quadrature of
-    the point loads): value within 2 %, location within 2 % of a; it lies below the surface."""
+    """Acceptance 3 of issue 13 (mu = 0.2, and 0.3 at the transition): the maximum von Mises stress
+    of the volume against the exact field of the Hertz pressure with the shear mu p (Hamilton 1983's
+    field, here by quadrature of the point loads): value within 2 %, location within 2 % of a; it
+    lies below the surface."""
     block, a, p0 = _sliding_sphere(mu, 127, 1.0, 101)
     found = block.maxima["von_mises"]
     x, y, z = found.location
@@ -236,11 +295,11 @@ def test_sliding_sphere_von_mises_maximum_below_the_surface(mu):
 
 
 def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
-    """Acceptance 3 of issue 13 (mu = 0.4): the maximum is on the surface, at the trailing edge (x = -a) of the
-    contact. There the exact field has a cusp (its maximum is the limit r -> a), which patch-centre sampling
-    approaches like the square root of the patch size (docs/subsurface_sliding.md: -4.1 % at a / h = 88, -1.6 %
-    at 706), so the value is checked against the exact field at the sample point found (2 %), and the location to
-    2 % of a in x."""
+    """Acceptance 3 of issue 13 (mu = 0.4): the maximum is on the surface, at the trailing edge (x =
+    -a) of the contact. There the exact field has a cusp (its maximum is the limit r -> a), which
+    patch-centre sampling approaches like the square root of the patch size
+    (docs/subsurface_sliding.md: -4.1 % at a / h = 88, -1.6 % at 706), so the value is checked
+    against the exact field at the sample point found (2 %), and the location to 2 % of a in x."""
     block, a, p0 = _sliding_sphere(0.4, 127, 1.0, 51)
     assert block.maxima["von_mises"].location[2] == 0.0, block.maxima
     surface, a, p0 = _sliding_sphere(0.4, 255, 0.001, 2)
@@ -251,15 +310,18 @@ def test_sliding_sphere_von_mises_maximum_reaches_the_surface_above_mu_0_3():
 
     exact_here = von_mises(hertz_traction_stress(x, y, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
     assert abs(found.value / exact_here - 1) < 0.02, (found.value, exact_here)
-    edge = von_mises(hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16))
+    edge = von_mises(
+        hertz_traction_stress(-0.9999 * a, 0.0, 0.0, a, p0, 0.4, 0.3, angles=96, order=16)
+    )
     assert edge > exact_here  # the exact maximum is the edge's limit
 
 
 def test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_over_h_706():
-    """Acceptance 3 of issue 13 (mu = 0.4) at the resolution where it holds (docs/subsurface_sliding.md): the
-    surface layer of the Hertz pressure (patch-centre values) with the shear mu p along +x on 2047^2 patches over
-    2.9 a (a / h = 706). Its largest von Mises sample is below the exact maximum, the cusp's limit at the trailing
-    edge (the exact field at x = -a (1 - eps), extrapolated in sqrt(eps)), by less than 2 %, within 0.02 a of it."""
+    """Acceptance 3 of issue 13 (mu = 0.4) at the resolution where it holds
+    (docs/subsurface_sliding.md): the surface layer of the Hertz pressure (patch-centre values) with
+    the shear mu p along +x on 2047^2 patches over 2.9 a (a / h = 706). Its largest von Mises sample
+    is below the exact maximum, the cusp's limit at the trailing edge (the exact field at x = -a (1
+    - eps), extrapolated in sqrt(eps)), by less than 2 %, within 0.02 a of it."""
     from mpi4py import MPI
 
     from contactpetsc.grid import Grid
@@ -268,7 +330,9 @@ def test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_
 
     a, p0, mu, n = 1.0, 1000.0, 0.4, 2047
     grid = Grid(n, n, 2.9 * a, 2.9 * a)
-    pressure = p0 * np.sqrt(np.clip(1.0 - (grid.x[:, None] ** 2 + grid.y[None, :] ** 2) / (a * a), 0.0, None))
+    pressure = p0 * np.sqrt(
+        np.clip(1.0 - (grid.x[:, None] ** 2 + grid.y[None, :] ** 2) / (a * a), 0.0, None)
+    )
     surface = von_mises(StressLayers(grid, MPI.COMM_SELF, 0.3, pressure, (mu, 0.0))(0.0))
     i, j = np.unravel_index(int(np.argmax(surface)), surface.shape)
     limit, _ = sliding_sphere_edge_von_mises(a, p0, mu, 0.3)
@@ -277,18 +341,22 @@ def test_sliding_sphere_surface_maximum_within_2_percent_of_the_edge_limit_at_a_
 
 
 def test_singular_edge_patches_load_the_volume_with_their_whole_load():
-    """With singular edge elements the volume's pressure is each patch's mean (p' times the weight's mean): it
-    carries the solved load exactly, which the centre values p' w(y_c) do not (they miss part of the end
-    patches' load)."""
+    """With singular edge elements the volume's pressure is each patch's mean (p' times the weight's
+    mean): it carries the solved load exactly, which the centre values p' w(y_c) do not (they miss
+    part of the end patches' load)."""
     from mpi4py import MPI
 
     from contactpetsc.builders import build, roller
     from contactpetsc.solver import solve
     from contactpetsc.subsurface import surface_pressure
 
-    result = solve(build(roller(16, 32, edge_elements="singular", solver={"operator": "fft"})), comm=MPI.COMM_SELF)
+    result = solve(
+        build(roller(16, 32, edge_elements="singular", solver={"operator": "fft"})),
+        comm=MPI.COMM_SELF,
+    )
     areas = result.grid.areas(result.layout.rows)
     mean = surface_pressure(result)
     load = result.summary.normal.total_load
     assert abs(np.sum(mean * areas) - load) < 1e-12 * load
-    assert np.sum(result.fields["pressure"] * areas) < (1 - 1e-3) * load  # the centre values lose load
+    # the centre values lose load
+    assert np.sum(result.fields["pressure"] * areas) < (1 - 1e-3) * load

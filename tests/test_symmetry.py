@@ -1,4 +1,5 @@
 """Symmetry reduction: the same answer on a half or a quarter of the unknowns."""
+
 import dataclasses
 
 import numpy as np
@@ -7,9 +8,9 @@ from mpi4py import MPI
 from numpy.testing import assert_allclose
 
 from contactpetsc.geometry import HeightMapGap
+from contactpetsc.grid import Grid
 from contactpetsc.solver import solve
 from contactpetsc.symmetry import Reduction, mirror_axes
-from contactpetsc.grid import Grid
 from tests.helpers import hertz_scene, roller_scene
 
 SELF = MPI.COMM_SELF
@@ -18,6 +19,7 @@ SELF = MPI.COMM_SELF
 def both(scene):
     def with_symmetry(value):
         return dataclasses.replace(scene, solver=dataclasses.replace(scene.solver, symmetry=value))
+
     return solve(with_symmetry("auto"), comm=SELF), solve(with_symmetry("none"), comm=SELF)
 
 
@@ -28,12 +30,18 @@ def assert_same(reduced, full, unknowns):
     assert error < 1e-9, error
     np.testing.assert_array_equal(reduced.contact, full.contact)
     assert_allclose(reduced.approach, full.approach, rtol=1e-10)
-    assert_allclose(reduced.fields["displacement"], full.fields["displacement"], rtol=1e-9,
-                    atol=1e-12 * np.abs(full.fields["displacement"]).max())
+    assert_allclose(
+        reduced.fields["displacement"],
+        full.fields["displacement"],
+        rtol=1e-9,
+        atol=1e-12 * np.abs(full.fields["displacement"]).max(),
+    )
     assert reduced.summary.normal.load_error < 1e-12
 
 
-@pytest.mark.parametrize("nx, ny, linear_solver", [(20, 20, "gmres"), (21, 15, "gmres"), (16, 16, "direct")])
+@pytest.mark.parametrize(
+    "nx, ny, linear_solver", [(20, 20, "gmres"), (21, 15, "gmres"), (16, 16, "direct")]
+)
 def test_quarter_blanket_gives_the_same_answer(nx, ny, linear_solver):
     reduced, full = both(hertz_scene(n=nx, ny=ny, linear_solver=linear_solver))
     assert_same(reduced, full, ((nx + 1) // 2) * ((ny + 1) // 2))
@@ -52,17 +60,21 @@ def test_symmetric_height_map_and_roller_ends():
     scene = hertz_scene(n=24)
     grid = scene.grid
     x, y = np.meshgrid(grid.x, grid.y, indexing="ij")
-    bumps = x ** 2 / 101.6 + y ** 2 / 203.2 + 1e-3 * np.cos(3 * x) * np.cos(2 * y)
+    bumps = x**2 / 101.6 + y**2 / 203.2 + 1e-3 * np.cos(3 * x) * np.cos(2 * y)
     reduced, full = both(dataclasses.replace(scene, geometry=HeightMapGap(bumps)))
     assert_same(reduced, full, 144)
     # the roller with constant edge elements is symmetric in both axes too
-    reduced, full = both(roller_scene(16, 12, operator="dense", extra_solver='method = "active-set"'))
+    reduced, full = both(
+        roller_scene(16, 12, operator="dense", extra_solver='method = "active-set"')
+    )
     assert_same(reduced, full, 48)
 
 
 def test_asymmetric_gap_is_not_reduced():
     scene = hertz_scene(n=20)
-    scene = dataclasses.replace(scene, geometry=dataclasses.replace(scene.geometry, origin_x=0.1, origin_y=-0.2))
+    scene = dataclasses.replace(
+        scene, geometry=dataclasses.replace(scene.geometry, origin_x=0.1, origin_y=-0.2)
+    )
     assert solve(scene, comm=SELF).summary.solve.symmetry is None
     values = np.arange(12.0)[:, None] * np.ones(12)
     assert mirror_axes(values) == ("y",)

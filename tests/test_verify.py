@@ -1,4 +1,5 @@
-"""The post-solve checks against an independent product (issue 25, item 4): an operator error cannot pass.
+"""The post-solve checks against an independent product (issue 25, item 4): an operator error cannot
+pass.
 
 The method's side is its own operator (dense, folded dense, FFT, singular
 fast, with whatever the test does to it); the check's side is the route of
@@ -6,6 +7,7 @@ fast, with whatever the test does to it); the check's side is the route of
 whole-blanket FFT with direct sums at sampled patches, or the singular
 table.  Each case says which.
 """
+
 import dataclasses
 
 import numpy as np
@@ -19,15 +21,22 @@ from contactpetsc.influence import ContactKernel, make_operator
 from contactpetsc.plan import make_plan
 from contactpetsc.solver import domains, solve
 from contactpetsc.solver.checks import final_checks
-from contactpetsc.solver.verify import AGREEMENT, Verification, direct_product, route, sampled_direct
+from contactpetsc.solver.verify import (
+    AGREEMENT,
+    Verification,
+    direct_product,
+    route,
+    sampled_direct,
+)
 from tests.helpers import hertz_scene
 
 RELATIVE = 1e-6  # the perturbation of one influence coefficient
 
 
 def _perturb_self_coefficient(monkeypatch, operator_class):
-    """Every ``operator_class`` built from now on has its self-coefficient at the patch of the largest
-    gap's opposite (the blanket's centre) raised by ``RELATIVE`` relative: ``K_ii (1 + 1e-6)``."""
+    """Every ``operator_class`` built from now on has its self-coefficient at the patch of the
+    largest gap's opposite (the blanket's centre) raised by ``RELATIVE`` relative:
+    ``K_ii (1 + 1e-6)``."""
     original = operator_class.operator
 
     def operator(self):
@@ -40,7 +49,9 @@ def _perturb_self_coefficient(monkeypatch, operator_class):
             apply(pressure, out)
             if layout.row_start <= centre[0] < layout.row_start + layout.row_count:
                 local = centre[0] - layout.row_start
-                out[local, centre[1]] += RELATIVE * built.self_influence * pressure[local, centre[1]]
+                out[local, centre[1]] += (
+                    RELATIVE * built.self_influence * pressure[local, centre[1]]
+                )
 
         built._apply = perturbed
         return built
@@ -48,15 +59,33 @@ def _perturb_self_coefficient(monkeypatch, operator_class):
     monkeypatch.setattr(operator_class, "operator", operator)
 
 
-@pytest.mark.parametrize("operator, method, symmetry, expected_route", [
-    ("fft", "cg", "none", "direct"),             # FFT method, direct-sum check
-    ("fft", "active-set", "none", "direct"),
-    ("dense", "active-set", "none", "direct"),   # the dense matrix against sums of the offset table
-    ("dense", "active-set", "auto", "direct"),   # the folded quarter against the unfolded blanket
-])
+@pytest.mark.parametrize(
+    "operator, method, symmetry, expected_route",
+    [
+        ("fft", "cg", "none", "direct"),  # FFT method, direct-sum check
+        ("fft", "active-set", "none", "direct"),
+        # the dense matrix against sums of the offset table
+        (
+            "dense",
+            "active-set",
+            "none",
+            "direct",
+        ),
+        # the folded quarter against the unfolded blanket
+        (
+            "dense",
+            "active-set",
+            "auto",
+            "direct",
+        ),
+    ],
+)
 def test_a_perturbed_coefficient_in_the_methods_operator_fails_the_checks_naming_it(
-        monkeypatch, operator, method, symmetry, expected_route):
-    scene = hertz_scene(n=24, operator=operator, method=method, extra_solver=f'symmetry = "{symmetry}"')
+    monkeypatch, operator, method, symmetry, expected_route
+):
+    scene = hertz_scene(
+        n=24, operator=operator, method=method, extra_solver=f'symmetry = "{symmetry}"'
+    )
     plan = make_plan(scene, MPI.COMM_SELF)
     assert route(scene, plan) == expected_route
     good = solve(scene, comm=MPI.COMM_SELF).summary.checks
@@ -64,15 +93,19 @@ def test_a_perturbed_coefficient_in_the_methods_operator_fails_the_checks_naming
     assert good.displacement.route == expected_route
     target = domains.MirrorReduced if plan.symmetry else domains.WholeBlanket
     _perturb_self_coefficient(monkeypatch, target)
-    with pytest.raises(ConvergenceError, match=r"differs from the one recomputed on an independent route \(the "
-                                               r"largest difference, relative\): the method's influence operator "
-                                               rf"is wrong \(route {expected_route}\)"):
+    with pytest.raises(
+        ConvergenceError,
+        match=r"differs from the one recomputed on an independent route \(the "
+        r"largest difference, relative\): the method's influence operator "
+        rf"is wrong \(route {expected_route}\)",
+    ):
         solve(scene, comm=MPI.COMM_SELF)
 
 
 def test_the_sampled_route_catches_a_perturbed_fft_operator(monkeypatch):
-    """Above the direct sum's size an FFT method is checked by direct sums at a lattice over the contact
-    (each rank its rows' share), which catch a wrong coefficient of the method's FFT operator."""
+    """Above the direct sum's size an FFT method is checked by direct sums at a lattice over the
+    contact (each rank its rows' share), which catch a wrong coefficient of the method's FFT
+    operator."""
     scene = hertz_scene(n=72, operator="fft", method="cg")
     plan = make_plan(scene, MPI.COMM_SELF)
     assert route(scene, plan) == "sampled"
@@ -86,8 +119,9 @@ def test_the_sampled_route_catches_a_perturbed_fft_operator(monkeypatch):
 @pytest.mark.parametrize("friction", [0.0, 0.4])
 @pytest.mark.parametrize("spacing_y", ["uniform", "cosine"])
 def test_the_direct_sum_equals_the_assembled_dense_product(friction, spacing_y):
-    """The check's direct sum (offsets summed row by row) against the dense operator's assembled matrix, on a
-    uniform and a graded blanket, with and without the Cerruti part: the same numbers to rounding."""
+    """The check's direct sum (offsets summed row by row) against the dense operator's assembled
+    matrix, on a uniform and a graded blanket, with and without the Cerruti part: the same numbers
+    to rounding."""
     from contactpetsc.grid import Grid
 
     grid = Grid(9, 7, 4.0, 3.0, spacing_y=spacing_y)
@@ -104,8 +138,8 @@ def test_the_direct_sum_equals_the_assembled_dense_product(friction, spacing_y):
 
 
 def test_the_sampled_singular_sums_equal_the_table_operator():
-    """The singular-sampled route's exact integrals summed directly against the table operator (FFT along x of
-    the same integrals' table) at a lattice of patches."""
+    """The singular-sampled route's exact integrals summed directly against the table operator (FFT
+    along x of the same integrals' table) at a lattice of patches."""
     from contactpetsc.influence.singular import EdgeWeight, SingularFFTInfluence
     from contactpetsc.solver.verify import contact_lattice, sampled_singular
 
@@ -138,7 +172,13 @@ def test_routes_of_each_kind_of_plan():
 
 
 def _verification(**values):
-    base = {"route": "direct", "disagreement": 1e-16, "contact_gap": 1e-13, "penetration": 1e-13, "floor": 1e-15}
+    base = {
+        "route": "direct",
+        "disagreement": 1e-16,
+        "contact_gap": 1e-13,
+        "penetration": 1e-13,
+        "floor": 1e-15,
+    }
     return Verification(**dict(base, **values))
 
 
@@ -151,17 +191,23 @@ def summary():
 def test_the_displacement_limit_holds_at_both_sides(summary, route_name):
     settings = hertz_scene(n=8).solver
     limit = AGREEMENT[route_name]
-    inside = final_checks(summary, settings, False, _verification(route=route_name, disagreement=limit * (1 - 1e-9)))
-    outside = final_checks(summary, settings, False, _verification(route=route_name, disagreement=limit * (1 + 1e-9)))
+    inside = final_checks(
+        summary, settings, False, _verification(route=route_name, disagreement=limit * (1 - 1e-9))
+    )
+    outside = final_checks(
+        summary, settings, False, _verification(route=route_name, disagreement=limit * (1 + 1e-9))
+    )
     assert inside.displacement.passed and not outside.displacement.passed
     assert outside.displacement.route == route_name
 
 
 def test_the_contact_gap_limit_is_ten_rtol_unless_the_floor_is_above(summary):
-    """10 rtol relative to the largest displacement (issue 25, item 4); a rounding floor above rtol raises it
-    to ten floors, and only then."""
+    """10 rtol relative to the largest displacement (issue 25, item 4); a rounding floor above rtol
+    raises it to ten floors, and only then."""
     settings = dataclasses.replace(hertz_scene(n=8).solver, rtol=1e-10)
-    assert final_checks(summary, settings, False, _verification()).contact_gap.limit == pytest.approx(1e-9)
+    assert final_checks(
+        summary, settings, False, _verification()
+    ).contact_gap.limit == pytest.approx(1e-9)
     raised = final_checks(summary, settings, False, _verification(floor=3e-10)).contact_gap
     assert raised.limit == pytest.approx(3e-9)
     for value, passed in ((1e-9 * (1 - 1e-9), True), (1e-9 * (1 + 1e-9), False)):
@@ -170,12 +216,15 @@ def test_the_contact_gap_limit_is_ten_rtol_unless_the_floor_is_above(summary):
 
 
 def test_a_convergence_above_rtol_is_reported_with_a_warning():
-    """rtol below the rounding of f + u - delta: the CG stops at the floor and the summary says so."""
+    """rtol below the rounding of f + u - delta: the CG stops at the floor and the summary says
+    so."""
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = solve(hertz_scene(n=24, operator="fft", method="cg", rtol=1e-17), comm=MPI.COMM_SELF)
+        result = solve(
+            hertz_scene(n=24, operator="fft", method="cg", rtol=1e-17), comm=MPI.COMM_SELF
+        )
     reached = result.steps[-1].residual
     assert reached > 1e-17
     assert any("above solver.rtol = 1.0e-17" in message for message in result.summary.warnings)
@@ -184,9 +233,11 @@ def test_a_convergence_above_rtol_is_reported_with_a_warning():
 
 
 def test_the_active_set_refines_until_the_largest_gap_is_within_rtol():
-    """GMRES stops on the 2-norm of the residual: single gaps above rtol are solved again, tighter."""
-    scene = builders.build(builders.roller(40, 80, spacing_y="cosine",
-                                           solver={"method": "active-set"}))
+    """GMRES stops on the 2-norm of the residual: single gaps above rtol are solved again,
+    tighter."""
+    scene = builders.build(
+        builders.roller(40, 80, spacing_y="cosine", solver={"method": "active-set"})
+    )
     result = solve(scene, comm=MPI.COMM_SELF)
     assert result.steps[-1].counters["refinements"] >= 1
     assert result.summary.residuals.relative_contact_gap <= scene.solver.rtol

@@ -1,4 +1,6 @@
-"""scripts/with-env's choices that need no build: a bad stack name, an environment of the other stack."""
+"""scripts/with-env's choices that need no build: a bad stack name, an environment of the other
+stack."""
+
 import os
 import subprocess
 
@@ -9,8 +11,14 @@ SCRIPT = os.path.join(ROOT, "scripts", "with-env")
 
 def with_env(tmp_path, **settings):
     environment = dict(os.environ, **settings)
-    return subprocess.run(["bash", SCRIPT, "true"], capture_output=True, text=True, timeout=60, env=environment,
-                          cwd=tmp_path)
+    return subprocess.run(
+        ["bash", SCRIPT, "true"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=environment,
+        cwd=tmp_path,
+    )
 
 
 def test_an_unknown_stack_is_refused_naming_the_choices(tmp_path):
@@ -31,13 +39,19 @@ def test_an_environment_of_the_other_stack_is_refused_before_building(tmp_path):
 
 
 def test_an_mpi_compiler_that_cannot_compile_is_refused_before_building(tmp_path):
-    """Installing openmpi-bin (the packaged stack) leaves Open MPI's mpicc without mpi.h: the source stack's
-    build used to start with it and fail minutes later inside mpi4py's build (issue 30, item 8)."""
+    """Installing openmpi-bin (the packaged stack) leaves Open MPI's mpicc without mpi.h: the source
+    stack's build used to start with it and fail minutes later inside mpi4py's build (issue 30, item
+    8)."""
     wrapper = tmp_path / "mpicc"
-    wrapper.write_text("#!/bin/sh\necho 'probe.c:1:10: fatal error: mpi.h: No such file or directory' >&2\nexit 1\n")
+    wrapper.write_text(
+        "#!/bin/sh\necho 'probe.c:1:10: fatal error: mpi.h: No such file or directory' >&2\nexit "
+        "1\n"
+    )
     wrapper.chmod(0o755)
     env_dir = tmp_path / "env"
-    completed = with_env(tmp_path, CONTACTPETSC_STACK="source", CONTACTPETSC_ENV=str(env_dir), MPICC=str(wrapper))
+    completed = with_env(
+        tmp_path, CONTACTPETSC_STACK="source", CONTACTPETSC_ENV=str(env_dir), MPICC=str(wrapper)
+    )
     assert completed.returncode == 1, completed.stderr
     assert f"{wrapper} cannot compile an MPI program" in completed.stderr
     assert "mpi.h: No such file or directory" in completed.stderr

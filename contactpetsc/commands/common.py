@@ -1,4 +1,5 @@
 """What every command shares: rank-0 output, and errors and interrupts that end every rank alike."""
+
 import signal
 import sys
 import time
@@ -6,9 +7,10 @@ import time
 EXIT_INTERRUPTED = 130
 # how long ranks wait for each other in the error handler before aborting
 ERROR_AGREEMENT_SECONDS = 15.0
-# ... and after an interrupt, which reaches every rank at once (mpiexec forwards it): a rank that it found
-# inside a collective waits there for the others, which handled it, for ever; and Open MPI's mpiexec sends
-# SIGKILL one second after its SIGTERM (odls_base_sigkill_timeout), so the message must come before that
+# ... and after an interrupt, which reaches every rank at once (mpiexec forwards it): a rank that it
+# found inside a collective waits there for the others, which handled it, for ever; and Open MPI's
+# mpiexec sends SIGKILL one second after its SIGTERM (odls_base_sigkill_timeout), so the message
+# must come before that
 INTERRUPT_AGREEMENT_SECONDS = 0.5
 
 
@@ -18,7 +20,8 @@ class Printer:
     def __init__(self, comm, quiet=False, verbose=False):
         self.enabled = comm.Get_rank() == 0 and not quiet
         self.verbose = verbose
-        # a mirror-reduced solve counts the patches of the part it solves: the step lines say which part
+        # a mirror-reduced solve counts the patches of the part it solves: the step lines say which
+        # part
         self.reduced = ""
 
     def __call__(self, text=""):
@@ -26,17 +29,28 @@ class Printer:
             print(text, flush=True)
 
     def step(self, record):
-        """One line per iteration record: every one with --verbose, else the first ten, every tenth and the last."""
+        """One line per iteration record: every one with --verbose, else the first ten, every tenth
+        and the last."""
         if not self.enabled:
             return
-        if not (self.verbose or record.iteration <= 10 or record.iteration % 10 == 0 or record.converged):
+        if not (
+            self.verbose or record.iteration <= 10 or record.iteration % 10 == 0 or record.converged
+        ):
             return
-        line = (f"  step {record.iteration:3d}  contact {record.contact_patches:9d}{self.reduced}  left {record.left:7d}  "
-                f"entered {record.entered:6d}  residual {record.residual:.2e}  "
-                f"approach {record.approach:.9g} mm  {record.wall_time:7.2f} s")
-        counters = record.counters if self.verbose else {k: v for k, v in record.counters.items()
-                                                          if k.endswith("_iterations")}
-        line += "".join(f"  {name.replace('_iterations', '')} {_counter(value)}" for name, value in counters.items())
+        line = (
+            f"  step {record.iteration:3d}  contact {record.contact_patches:9d}{self.reduced}  "
+            f"left {record.left:7d}  entered {record.entered:6d}  residual {record.residual:.2e}  "
+            f"approach {record.approach:.9g} mm  {record.wall_time:7.2f} s"
+        )
+        counters = (
+            record.counters
+            if self.verbose
+            else {k: v for k, v in record.counters.items() if k.endswith("_iterations")}
+        )
+        line += "".join(
+            f"  {name.replace('_iterations', '')} {_counter(value)}"
+            for name, value in counters.items()
+        )
         print(line, flush=True)
 
 
@@ -45,7 +59,8 @@ def _counter(value):
 
 
 def agree_and_exit(comm, code, message, trace=None, label="error", seconds=ERROR_AGREEMENT_SECONDS):
-    """Exit cleanly if every rank failed within ``seconds``, abort the job otherwise (never hang)."""
+    """Exit cleanly if every rank failed within ``seconds``, abort the job otherwise (never
+    hang)."""
     request = comm.Ibarrier()
     deadline = time.monotonic() + seconds
     while not request.Test():
@@ -61,8 +76,9 @@ def agree_and_exit(comm, code, message, trace=None, label="error", seconds=ERROR
             sys.stderr.write(trace)
         sys.stderr.write(f"contactpetsc: {label}: {message}\n")
         sys.stderr.flush()
-    # no rank exits before rank 0 has written: MPICH's launcher answers a rank's non-zero exit by killing the
-    # others, which took rank 0's message with it now and then (an interrupted 2-rank run with an empty stderr)
+    # no rank exits before rank 0 has written: MPICH's launcher answers a rank's non-zero exit by
+    # killing the others, which took rank 0's message with it now and then (an interrupted 2-rank
+    # run with an empty stderr)
     written = comm.Ibarrier()
     deadline = time.monotonic() + seconds
     while not written.Test() and time.monotonic() < deadline:
@@ -81,12 +97,16 @@ def interrupted(signum, frame):
 
 
 def stopped(comm):
-    """Exit 130 with a message: cleanly when every rank was interrupted, else (a rank that the signal reached
-    inside a collective waits there) the job is aborted, never left hanging."""
-    return agree_and_exit(comm, EXIT_INTERRUPTED, "stopped; no half-written output is left (the files of a "
-                           "run are moved into the output folder when all are complete)",
-                           label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
-                           seconds=INTERRUPT_AGREEMENT_SECONDS)
+    """Exit 130 with a message: cleanly when every rank was interrupted, else (a rank that the
+    signal reached inside a collective waits there) the job is aborted, never left hanging."""
+    return agree_and_exit(
+        comm,
+        EXIT_INTERRUPTED,
+        "stopped; no half-written output is left (the files of a run are moved into the output "
+        "folder when all are complete)",
+        label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
+        seconds=INTERRUPT_AGREEMENT_SECONDS,
+    )
 
 
 def report(line):
@@ -95,8 +115,8 @@ def report(line):
 
 
 def one_process(comm, command, why):
-    """A UsageError on every rank when ``command`` is started on more than one rank (``why`` it runs on
-    one)."""
+    """A UsageError on every rank when ``command`` is started on more than one rank (``why`` it runs
+    on one)."""
     from ..errors import UsageError
 
     if comm.Get_size() > 1:

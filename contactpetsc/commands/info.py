@@ -1,4 +1,5 @@
 """``contactpetsc info``: versions, and the check that one MPI library is loaded."""
+
 import json
 import sys
 
@@ -33,8 +34,8 @@ def run(args, comm):
 
 
 def two_mpis_linked():
-    """Whether the components link two MPIs (reported): checked before anything is loaded, since such a
-    process may crash in PETSc's initialisation."""
+    """Whether the components link two MPIs (reported): checked before anything is loaded, since
+    such a process may crash in PETSc's initialisation."""
     from ..envcheck import component_mpi, linked_check
 
     linked = component_mpi()

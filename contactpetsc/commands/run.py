@@ -1,4 +1,5 @@
 """``contactpetsc run SCENE``: solve a scene and write its outputs; the summary as a table."""
+
 from .common import Printer
 
 NAME = "run"
@@ -20,10 +21,20 @@ def _subsurface_rows(subsurface):
     for name, entry in subsurface["maxima"].items():
         x, y, z = entry["location"]
         label = "min hydrostatic" if name == "hydrostatic" else f"max {name.replace('_', ' ')}"
-        rows.append((label, f"{entry['value']:.6g} MPa at ({x:.4g}, {y:.4g}) mm, depth {z:.4g} mm (body "
-                            f"{subsurface['body']})"))
-    rows.append(("subsurface", f"{subsurface['layers']} layers to {subsurface['depths'][-1]:.4g} mm in "
-                               f"{subsurface['time']:.3f} s ({subsurface['time_per_layer']:.3f} s a layer)"))
+        rows.append(
+            (
+                label,
+                f"{entry['value']:.6g} MPa at ({x:.4g}, {y:.4g}) mm, depth {z:.4g} mm (body "
+                f"{subsurface['body']})",
+            )
+        )
+    rows.append(
+        (
+            "subsurface",
+            f"{subsurface['layers']} layers to {subsurface['depths'][-1]:.4g} mm in "
+            f"{subsurface['time']:.3f} s ({subsurface['time_per_layer']:.3f} s a layer)",
+        )
+    )
     return rows
 
 
@@ -34,61 +45,131 @@ def _l2_text(error):
 
 
 def _summary_table(summary):
-    rows = [
-        ("max pressure", f"{summary['max_pressure']:.6g} MPa at "
-                         f"({summary['max_pressure_location'][0]:.4g}, {summary['max_pressure_location'][1]:.4g}) mm"),
+    rows = _normal_rows(summary)
+    rows += _boundary_rows(summary.get("contact_boundary"))
+    rows += _edge_rows(summary.get("stress_intensity"), summary.get("critical_slope"))
+    rows += _subsurface_rows(summary.get("subsurface"))
+    rows += _reference_rows(summary.get("reference"))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+
+
+def _normal_rows(summary):
+    return [
+        (
+            "max pressure",
+            f"{summary['max_pressure']:.6g} MPa at ({summary['max_pressure_location'][0]:.4g}, "
+            f"{summary['max_pressure_location'][1]:.4g}) mm",
+        ),
         ("approach", f"{summary['approach']:.6g} mm"),
-        ("total load", f"{summary['total_load']:.6g} N (relative error {summary['load_error']:.1e})"),
-        ("contact area", f"{summary['contact_area']:.6g} mm^2 ({summary['contact_patches']} patches)"),
-        ("semi-axes x, y", f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)"),
-        ("complementarity", f"penetration {summary['relative_penetration']:.1e}, "
-                            f"p*gap {summary['relative_complementarity']:.1e} (relative)"),
-        ("iterations", f"{summary['iterations']} {summary['method']} iterations, "
-                       + (f"{summary['ksp_iterations']} KSP iterations, " if summary["ksp_iterations"] else "")
-                       + f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} preconditioner "
-                         f"applications"),
-        ("wall time", f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, "
-                      f"solve {summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)"),
+        (
+            "total load",
+            f"{summary['total_load']:.6g} N (relative error {summary['load_error']:.1e})",
+        ),
+        (
+            "contact area",
+            f"{summary['contact_area']:.6g} mm^2 ({summary['contact_patches']} patches)",
+        ),
+        (
+            "semi-axes x, y",
+            f"{summary['semi_axis_x']:.5g}, {summary['semi_axis_y']:.5g} mm (patches in contact)",
+        ),
+        (
+            "complementarity",
+            f"penetration {summary['relative_penetration']:.1e}, p*gap "
+            f"{summary['relative_complementarity']:.1e} (relative)",
+        ),
+        (
+            "iterations",
+            f"{summary['iterations']} {summary['method']} iterations, "
+            + (f"{summary['ksp_iterations']} KSP iterations, " if summary["ksp_iterations"] else "")
+            + f"{summary['matvecs']} matvecs, {summary['preconditioner_applications']} "
+            f"preconditioner applications",
+        ),
+        (
+            "wall time",
+            f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, solve "
+            f"{summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)",
+        ),
     ]
-    boundary = summary.get("contact_boundary")
+
+
+def _boundary_rows(boundary):
+    rows = []
     if boundary:
-        text = ", ".join("-" if value is None else f"{value:.5g}"
-                         for value in (boundary["semi_axis_x"], boundary["semi_axis_y"]))
+        text = ", ".join(
+            "-" if value is None else f"{value:.5g}"
+            for value in (boundary["semi_axis_x"], boundary["semi_axis_y"])
+        )
         text = f"half-extents x, y {text} mm"
         if boundary.get("ellipse"):
             ellipse = boundary["ellipse"]
-            text += (f"; ellipse {ellipse['semi_axis_x']:.5g}, {ellipse['semi_axis_y']:.5g} mm "
-                     f"(rms residual {ellipse['rms_residual']:.1e})")
+            text += (
+                f"; ellipse {ellipse['semi_axis_x']:.5g}, {ellipse['semi_axis_y']:.5g} mm (rms "
+                f"residual {ellipse['rms_residual']:.1e})"
+            )
         rows.append(("boundary fit", text))
-    intensity = summary.get("stress_intensity")
+    return rows
+
+
+def _edge_rows(intensity, slope):
+    rows = []
     if intensity:
-        rows.append(("edge K max", f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
-                                   f"({intensity['units']})"))
+        rows.append(
+            (
+                "edge K max",
+                f"{intensity['max_lower']:.6g} at y = -l, {intensity['max_upper']:.6g} at y = +l "
+                f"({intensity['units']})",
+            )
+        )
         for end, label in (("lower", "-l"), ("upper", "+l")):
             middle = (intensity.get("extrapolated") or {}).get(f"middle_{end}")
             if middle:
                 order = middle["observed_order_of_k"]
                 order = "-" if order is None else f"{order:.2f}"
-                rows.append((f"K extrap. y = {label}",
-                             f"{middle['value']:.6g} +- {middle['error_estimate']:.2g} at the middle of the end "
-                             f"(order of K {order}{'' if middle['asymptotic'] else ', not in the asymptotic range'})"))
-    slope = summary.get("critical_slope")
+                rows.append(
+                    (
+                        f"K extrap. y = {label}",
+                        f"{middle['value']:.6g} +- {middle['error_estimate']:.2g} at the middle of "
+                        f"the end (order of K {order}"
+                        f"{'' if middle['asymptotic'] else ', not in the asymptotic range'})",
+                    )
+                )
     if slope:
-        rows.append(("critical slope", f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "
-                                       f"{slope['bracket'][1]:.6g}, {len(slope['trials'])} solves)"))
-    rows += _subsurface_rows(summary.get("subsurface"))
-    reference = summary.get("reference")
+        rows.append(
+            (
+                "critical slope",
+                f"{slope['value']:.6g} (bracket {slope['bracket'][0]:.6g} .. "
+                f"{slope['bracket'][1]:.6g}, {len(slope['trials'])} solves)",
+            )
+        )
+    return rows
+
+
+def _reference_rows(reference):
+    rows = []
     if reference:
-        rows.append(("vs Hertz", f"p0 {reference['max_pressure']:.6g} MPa (error {reference['error_max_pressure']:.2e}), "
-                                 f"delta {reference['approach']:.6g} mm (error {reference['error_approach']:.2e}), "
-                                 f"area error {reference['error_contact_area']:.2e}, "
-                                 + _l2_text(reference["error_pressure_l2"])))
+        rows.append(
+            (
+                "vs Hertz",
+                f"p0 {reference['max_pressure']:.6g} MPa (error "
+                f"{reference['error_max_pressure']:.2e}), delta {reference['approach']:.6g} mm "
+                f"(error {reference['error_approach']:.2e}), area error "
+                f"{reference['error_contact_area']:.2e}, "
+                + _l2_text(reference["error_pressure_l2"]),
+            )
+        )
         if "error_boundary_semi_axis_x" in reference:
-            rows.append(("fit vs Hertz",
-                         f"x {reference['semi_axis_x']:.5g} mm (error {reference['error_boundary_semi_axis_x']:.2e}), "
-                         f"y {reference['semi_axis_y']:.5g} mm (error {reference['error_boundary_semi_axis_y']:.2e})"))
-    width = max(len(name) for name, _ in rows)
-    return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
+            rows.append(
+                (
+                    "fit vs Hertz",
+                    f"x {reference['semi_axis_x']:.5g} mm (error "
+                    f"{reference['error_boundary_semi_axis_x']:.2e}), y "
+                    f"{reference['semi_axis_y']:.5g} mm (error "
+                    f"{reference['error_boundary_semi_axis_y']:.2e})",
+                )
+            )
+    return rows
 
 
 def run(args, comm):
@@ -100,13 +181,17 @@ def run(args, comm):
     plan = make_plan(scene, comm)
     _check_command_line_options(args.petsc_args, plan)
     grid = scene.grid
-    say(f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of "
-        f"{grid.patch_size_x:.4g} x {grid.patch_size_y:.4g} mm, operator {plan.operator}, method "
-        f"{plan.method}, {comm.Get_size()} rank(s)")
+    say(
+        f"contactpetsc: {scene.title}: {grid.nx} x {grid.ny} patches of {grid.patch_size_x:.4g} x "
+        f"{grid.patch_size_y:.4g} mm, operator {plan.operator}, method {plan.method}, "
+        f"{comm.Get_size()} rank(s)"
+    )
     if plan.symmetry:
         say.reduced = " (quarter)" if len(plan.symmetry) == 2 else " (half)"
-        say(f"  solved on the {say.reduced.strip(' ()')} of the blanket that its mirror symmetry in "
-            f"{' and '.join(plan.symmetry)} leaves: the step lines count that part's patches")
+        say(
+            f"  solved on the {say.reduced.strip(' ()')} of the blanket that its mirror symmetry "
+            f"in {' and '.join(plan.symmetry)} leaves: the step lines count that part's patches"
+        )
     if args.verbose:
         for name, entry in plan.summary().as_dict().items():
             if name != "skipped":
@@ -135,13 +220,16 @@ def _solved(scene, comm, say, plan):
         return solve(scene, comm=comm, monitor=say.step, progress=say, plan=plan)
     except (BlanketTooSmallError, UnderResolvedError) as error:
         if error.result is not None and "summary" in scene.output.formats:
-            for path in write_result(error.result, dataclasses.replace(scene.output, formats=("summary",))):
+            for path in write_result(
+                error.result, dataclasses.replace(scene.output, formats=("summary",))
+            ):
                 say(f"  wrote {path} (with the error)")
         raise
 
 
 def _check_command_line_options(petsc_args, plan):
-    """Before the solve: the command line's PETSc options (:func:`~contactpetsc.option_rules.command_line_problem`)."""
+    """Before the solve: the command line's PETSc options
+    (:func:`~contactpetsc.option_rules.command_line_problem`)."""
     from ..errors import UsageError
     from ..option_rules import command_line_problem
 

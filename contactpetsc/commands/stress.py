@@ -1,5 +1,6 @@
-"""``contactpetsc stress``: the numerical-stability suite (:mod:`contactpetsc.studies.stress`), each case
-against an exact solution or a solve on another route; exit 1 if any case fails."""
+"""``contactpetsc stress``: the numerical-stability suite (:mod:`contactpetsc.studies.stress`), each
+case against an exact solution or a solve on another route; exit 1 if any case fails."""
+
 from .common import one_process, report
 
 NAME = "stress"
@@ -18,7 +19,10 @@ def run(args, comm):
     rows = stress.run_all(args.reduced, report=report)
     conditions = stress.condition_numbers((8, 16, 32) if args.reduced else (8, 16, 32, 48, 64))
     for row in conditions:
-        report(f"cond n = {row['n']:3d}: {row['condition']:.3g}, p0 error {row['error_max_pressure']:.2e}")
+        report(
+            f"cond n = {row['n']:3d}: {row['condition']:.3g}, p0 error "
+            f"{row['error_max_pressure']:.2e}"
+        )
     if args.markdown:
         with open(args.markdown, "w") as stream:
             stream.write(stress.markdown(rows, conditions, args.reduced))

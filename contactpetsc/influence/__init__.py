@@ -3,6 +3,7 @@
 Both have the interface of :class:`~contactpetsc.influence.operator.InfluenceOperator`
 and apply a :class:`~contactpetsc.influence.kernels.ContactKernel`.
 """
+
 from .kernels import ContactKernel, boussinesq_patch, cerruti_patch
 from .operator import InfluenceOperator
 
@@ -39,8 +40,8 @@ def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
             from .singular import SingularDenseInfluence
 
             return SingularDenseInfluence(grid, comm, kernel, edge_weight)
-        # O(N log N): far-field convolutions and an exact sparse near part (the nx ny^2 table operator,
-        # singular.SingularFFTInfluence, stays as the reference it is tested against)
+        # O(N log N): far-field convolutions and an exact sparse near part (the nx ny^2 table
+        # operator, singular.SingularFFTInfluence, stays as the reference it is tested against)
         from .singular_fast import SingularSplitInfluence
 
         return SingularSplitInfluence(grid, comm, kernel, edge_weight)
@@ -55,5 +56,11 @@ def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
     raise ValueError(f"unknown operator kind {kind!r}; allowed: {OPERATOR_KINDS}")
 
 
-__all__ = ["InfluenceOperator", "ContactKernel", "make_operator", "boussinesq_patch", "cerruti_patch",
-           "OPERATOR_KINDS"]
+__all__ = [
+    "InfluenceOperator",
+    "ContactKernel",
+    "make_operator",
+    "boussinesq_patch",
+    "cerruti_patch",
+    "OPERATOR_KINDS",
+]

@@ -5,6 +5,7 @@ stored, so it serves up to some ten thousand patches.  The rows are numpy
 (``local_rows``); the PETSc matrix that holds them is the glue's
 (:class:`contactpetsc.influence.petsc.DenseProduct`).
 """
+
 import numpy as np
 
 from .kernels import offset_table
@@ -12,7 +13,8 @@ from .operator import InfluenceOperator
 
 
 class AssembledMatrix:
-    """Mixin for an :class:`InfluenceOperator` whose ``local_rows()`` are held in a PETSc dense matrix.
+    """Mixin for an :class:`InfluenceOperator` whose ``local_rows()`` are held in a PETSc dense
+    matrix.
 
     ``_assemble`` (collective) builds the ``MATDENSE`` (``MPIDENSE`` under
     MPI) from the rows; ``_apply`` and ``petsc_mat`` use it.
@@ -21,7 +23,9 @@ class AssembledMatrix:
     def _assemble(self):
         from .petsc import DenseProduct
 
-        self._product = DenseProduct(self.local_rows(), self.layout.local_size, self.grid.size, self.comm)
+        self._product = DenseProduct(
+            self.local_rows(), self.layout.local_size, self.grid.size, self.comm
+        )
 
     def _apply(self, pressure, out):
         self._product(pressure, out)
@@ -63,12 +67,18 @@ class DenseInfluence(AssembledMatrix, InfluenceOperator):
         grid, layout = self.grid, self.layout
         offset_x = grid.x[None, :] - layout.local_x()[:, None]
         offset_y = grid.y[None, :] - grid.y[:, None]
-        block = self.kernel(offset_x[:, None, :, None], offset_y[None, :, None, :],
-                            0.5 * grid.sides_x[None, None, :, None], 0.5 * grid.sides_y[None, None, None, :])
+        block = self.kernel(
+            offset_x[:, None, :, None],
+            offset_y[None, :, None, :],
+            0.5 * grid.sides_x[None, None, :, None],
+            0.5 * grid.sides_y[None, None, None, :],
+        )
         return block.reshape(layout.local_size, grid.size)
 
+
 class FoldedDenseInfluence(DenseInfluence):
-    """The dense operator on the reduced unknowns of a symmetric scene (:mod:`contactpetsc.symmetry`).
+    """The dense operator on the reduced unknowns of a symmetric scene
+    (:mod:`contactpetsc.symmetry`).
 
     Row ``i`` (a reduced patch) and column ``j`` hold the displacement at
     patch ``i`` from a unit pressure on reduced patch ``j`` and on its

@@ -18,18 +18,21 @@ The serial 1-D transforms are scipy.fft's; mpi4py-fft supplies the
 distributed transpose (an ``Alltoallw`` with subarray types).  On one rank
 the transposes are skipped.
 """
+
 import numpy as np
 import scipy.fft
 
 from .operator import InfluenceOperator
 from .transpose import StreamedTranspose
 
-# bytes of a block of rows of the y-transforms (bounds their temporary arrays, independent of the grid)
+# bytes of a block of rows of the y-transforms (bounds their temporary arrays, independent of the
+# grid)
 BLOCK_BYTES = 1 << 21
 
 
 def row_block(ny):
-    """Rows per block of the y-transforms of rows of ``ny`` values (padded to ``2 ny``, complex out)."""
+    """Rows per block of the y-transforms of rows of ``ny`` values (padded to ``2 ny``, complex
+    out)."""
     return max(1, BLOCK_BYTES // (16 * (ny + 1)))
 
 
@@ -68,8 +71,9 @@ class FFTInfluence(InfluenceOperator):
             raise RuntimeError("the transpose's row distribution differs from the layout's")
         self._serial = comm.Get_size() == 1
         # an even kernel has a real spectrum, an odd one (the Cerruti term alone) an imaginary one:
-        # either is stored as one real array.  Without a kernel (kernel=None) the operator is a padded
-        # transform pair (transform, transform_back, work) for callers with spectra of their own
+        # either is stored as one real array. Without a kernel (kernel=None) the operator is a
+        # padded transform pair (transform, transform_back, work) for callers with spectra of their
+        # own
         self._imaginary = kernel is not None and kernel.is_odd
         self.spectrum = self._kernel_spectrum() if kernel is not None else None
         other = share_buffers_with
@@ -96,8 +100,9 @@ class FFTInfluence(InfluenceOperator):
         def rows(first, offsets_x):
             block = self.kernel(-offsets_x[:, None], -offsets_y[None, :], grid.half_x, grid.half_y)
             if self._imaginary:
-                # the padded indices nx (x) and ny (y) are their own mirror images and never reached by
-                # a linear convolution: 0 there makes the table exactly odd, its spectrum imaginary
+                # the padded indices nx (x) and ny (y) are their own mirror images and never reached
+                # by a linear convolution: 0 there makes the table exactly odd, its spectrum
+                # imaginary
                 block[:, ny] = 0.0
                 block[first + np.arange(block.shape[0]) == nx, :] = 0.0
             return block
@@ -109,7 +114,8 @@ class FFTInfluence(InfluenceOperator):
         return np.ascontiguousarray(cols_hat.imag) if self._imaginary else cols_hat
 
     def _table_transform(self, rows, out):
-        """``out`` = the 2-D transform of a padded table, x-aligned columns of this rank. Collective.
+        """``out`` = the 2-D transform of a padded table, x-aligned columns of this rank.
+        Collective.
 
         ``rows(first, offsets_x)`` returns the real rows ``first ..`` of the
         ``2 nx x 2 ny`` padded table whose x-offsets are ``offsets_x`` (the
@@ -121,7 +127,9 @@ class FFTInfluence(InfluenceOperator):
         padded = StreamedTranspose(self.comm, (2 * nx, self._n_freq_y), row_block(ny))
         if (padded.col_start, padded.col_count) != (self._data.col_start, self._data.col_count):
             raise RuntimeError("kernel and data spectra are distributed differently")
-        offsets_x = _padded_offsets(nx, grid.patch_size_x)[padded.row_start:padded.row_start + padded.row_count]
+        offsets_x = _padded_offsets(nx, grid.patch_size_x)[
+            padded.row_start : padded.row_start + padded.row_count
+        ]
 
         def rows_hat(lo, hi):
             return scipy.fft.rfft(rows(padded.row_start + lo, offsets_x[lo:hi]), axis=1)
@@ -154,7 +162,8 @@ class FFTInfluence(InfluenceOperator):
         self.transform_back(padded, out)
 
     def transform(self, field):
-        """The padded 2-D transform of a field of local rows, in the work buffer (x-aligned columns). Collective.
+        """The padded 2-D transform of a field of local rows, in the work buffer (x-aligned
+        columns). Collective.
 
         With :meth:`transform_back` the two halves of a product, for callers
         that combine several spectra (the far part of
@@ -178,7 +187,8 @@ class FFTInfluence(InfluenceOperator):
         return padded
 
     def transform_back(self, padded, out, conjugated=False):
-        """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten). Collective.
+        """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten).
+        Collective.
 
         ``conjugated``: ``padded`` holds the complex conjugate of the spectrum
         (a caller that forms it as a product saves a pass over it).
@@ -223,6 +233,10 @@ class FFTInfluence(InfluenceOperator):
             raise ValueError("the Cerruti term alone has no circulant inverse to precondition with")
         if out is None:
             out = np.empty(self.layout.local_shape)
-        self._convolve(np.asarray(displacement, dtype=float).reshape(self.layout.local_shape), out,
-                       self.spectrum, inverse=True)
+        self._convolve(
+            np.asarray(displacement, dtype=float).reshape(self.layout.local_shape),
+            out,
+            self.spectrum,
+            inverse=True,
+        )
         return out

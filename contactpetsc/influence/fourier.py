@@ -9,6 +9,7 @@ their conjugate gradients; here it serves the constrained CG and, on the
 active patches, the active set's GMRES.  With it the iteration counts hardly
 grow with the grid.
 """
+
 from .fft import FFTInfluence
 from .split import SplitInfluence
 
@@ -33,9 +34,14 @@ class FourierInverse:
         if isinstance(base, FFTInfluence):
             self.fft = base
         else:
-            # an operator with FFT work buffers on this grid lends them (its products and ours never overlap)
-            self.fft = FFTInfluence(base.grid, base.comm, base.kernel,
-                                    share_buffers_with=getattr(base, "fft_buffers", None))
+            # an operator with FFT work buffers on this grid lends them (its products and ours never
+            # overlap)
+            self.fft = FFTInfluence(
+                base.grid,
+                base.comm,
+                base.kernel,
+                share_buffers_with=getattr(base, "fft_buffers", None),
+            )
         self.unknown_scale = operator.preconditioner_scale()
         self.layout = self.fft.layout
         self.count = 0

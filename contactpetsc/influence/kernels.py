@@ -4,6 +4,7 @@ Pure numpy functions, no MPI, no PETSc.  Lengths in mm; the coefficients
 returned here are geometric (mm) and are multiplied by the elastic constant
 (``K1``, 1/MPa) by the operators.
 """
+
 import numpy as np
 
 
@@ -56,8 +57,12 @@ def boussinesq_patch(offset_x, offset_y, half_x, half_y):
     ox = np.asarray(offset_x, dtype=float)
     oy = np.asarray(offset_y, dtype=float)
     g = boussinesq_antiderivative
-    return (g(ox + half_x, oy + half_y) + g(ox - half_x, oy - half_y)
-            - g(ox - half_x, oy + half_y) - g(ox + half_x, oy - half_y))
+    return (
+        g(ox + half_x, oy + half_y)
+        + g(ox - half_x, oy - half_y)
+        - g(ox - half_x, oy + half_y)
+        - g(ox + half_x, oy - half_y)
+    )
 
 
 def offset_table(kernel, grid):
@@ -106,8 +111,12 @@ def cerruti_patch(offset_x, offset_y, half_x, half_y):
     ox = np.asarray(offset_x, dtype=float)
     oy = np.asarray(offset_y, dtype=float)
     g = cerruti_antiderivative
-    return (g(ox + half_x, oy + half_y) + g(ox - half_x, oy - half_y)
-            - g(ox - half_x, oy + half_y) - g(ox + half_x, oy - half_y))
+    return (
+        g(ox + half_x, oy + half_y)
+        + g(ox - half_x, oy - half_y)
+        - g(ox - half_x, oy + half_y)
+        - g(ox + half_x, oy - half_y)
+    )
 
 
 class ContactKernel:

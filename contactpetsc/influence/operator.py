@@ -1,4 +1,5 @@
 """The interface shared by the dense and FFT influence operators."""
+
 import numpy as np
 
 from ..grid import RowLayout
@@ -43,8 +44,8 @@ class InfluenceOperator:
 
     @property
     def symmetric(self):
-        """True when ``K = K^T``: an even kernel on a uniform blanket (the source patch's sides are the
-        field's). The constrained CG needs it."""
+        """True when ``K = K^T``: an even kernel on a uniform blanket (the source patch's sides are
+        the field's). The constrained CG needs it."""
         return bool(self.kernel.is_even and self.grid.is_uniform)
 
     @property
@@ -61,7 +62,8 @@ class InfluenceOperator:
         return self.grid.areas(self.layout.rows)
 
     def preconditioner_scale(self):
-        """Local factors applied after the Fourier preconditioner's inverse (flat), or None for 1."""
+        """Local factors applied after the Fourier preconditioner's inverse (flat), or None for
+        1."""
         return None
 
     def pressure_factors(self):
@@ -80,8 +82,10 @@ class InfluenceOperator:
         """
         pressure = np.asarray(pressure, dtype=float)
         if pressure.size != self.layout.local_size:
-            raise ValueError(f"pressure has {pressure.size} values on this rank, "
-                             f"the layout owns {self.layout.local_size}")
+            raise ValueError(
+                f"pressure has {pressure.size} values on this rank, the layout owns "
+                f"{self.layout.local_size}"
+            )
         if out is None:
             out = np.empty(self.layout.local_shape)
         self.matvec_count += 1
@@ -92,7 +96,8 @@ class InfluenceOperator:
         raise NotImplementedError
 
     def petsc_mat(self):
-        """The operator as a PETSc matrix of size ``nx*ny``: a shell matrix applying it. Collective."""
+        """The operator as a PETSc matrix of size ``nx*ny``: a shell matrix applying it.
+        Collective."""
         from .petsc import operator_mat
 
         return operator_mat(self)

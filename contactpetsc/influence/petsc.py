@@ -14,6 +14,7 @@ their place in the vector (the layout is fixed across active-set steps) and
 get the rows ``s p_i = 0``: the operator masks them, so one KSP and its work
 vectors serve every step.
 """
+
 import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -32,14 +33,16 @@ class _OperatorContext:
 def operator_mat(operator):
     """A shell PETSc matrix applying ``operator``. Collective."""
     n_local, n = operator.layout.local_size, operator.grid.size
-    mat = PETSc.Mat().createPython(((n_local, n), (n_local, n)), _OperatorContext(operator),
-                                   comm=operator.comm)
+    mat = PETSc.Mat().createPython(
+        ((n_local, n), (n_local, n)), _OperatorContext(operator), comm=operator.comm
+    )
     mat.setUp()
     return mat
 
 
 class DenseProduct:
-    """``out = A p`` with this rank's rows of ``A`` held in a PETSc ``MATDENSE`` (``MPIDENSE`` under MPI).
+    """``out = A p`` with this rank's rows of ``A`` held in a PETSc ``MATDENSE`` (``MPIDENSE`` under
+    MPI).
 
     ``rows``: shape ``(n_local, n)``.  Collective at construction and in a product.
     """
@@ -93,7 +96,7 @@ class ContactSystem:
 
     def split(self, x_array):
         """``(p_local, t)`` from the local part of a system vector. Collective."""
-        pressure = np.where(self.active, x_array[:self.n_local], 0.0)
+        pressure = np.where(self.active, x_array[: self.n_local], 0.0)
         self._sums[0] = x_array[self.n_local] if self.owns_approach else 0.0
         self._sums[1] = 0.0
         self.comm.Allreduce(self._sums, self._reduced, op=MPI.SUM)
@@ -101,14 +104,15 @@ class ContactSystem:
 
     def mult(self, mat, x, y):
         xa, ya = x.array_r, y.array
-        pressure = np.where(self.active, xa[:self.n_local], 0.0)
+        pressure = np.where(self.active, xa[: self.n_local], 0.0)
         self._sums[0] = xa[self.n_local] if self.owns_approach else 0.0
         self._sums[1] = np.dot(pressure, self.load_weights)
         self.comm.Allreduce(self._sums, self._reduced, op=MPI.SUM)
         t, load_sum = self._reduced
         displacement = self.operator.apply(pressure).ravel()
-        ya[:self.n_local] = np.where(self.active, displacement - self.scale * t,
-                                     self.scale * xa[:self.n_local])
+        ya[: self.n_local] = np.where(
+            self.active, displacement - self.scale * t, self.scale * xa[: self.n_local]
+        )
         if self.owns_approach:
             ya[self.n_local] = self.scale * load_sum
 

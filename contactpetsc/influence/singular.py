@@ -29,6 +29,7 @@ along x, the FFT operator: a real FFT along x, then at each x-frequency a
 dense ``ny x ny`` product, then the inverse FFT.  Both apply the same table,
 so they agree to round-off.
 """
+
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -98,8 +99,8 @@ class EdgeWeight:
 
     def at_centres(self):
         """``w`` at the patch centres (``p = p' w``), shape ``(ny,)``."""
-        l, y = self.half_length, self.centres
-        return l / np.sqrt((l - y) * (l + y))
+        half, y = self.half_length, self.centres
+        return half / np.sqrt((half - y) * (half + y))
 
     def integrals(self):
         """``int w dy`` over each patch, ``l (u_{j+1/2} - u_{j-1/2})`` (eq. (29)), mm."""
@@ -111,7 +112,8 @@ class EdgeWeight:
 
 
 def singular_coefficients(grid, weight, rows, index_i, index_j, rule=None):
-    """Geometric ``F''`` of the y-patch pairs ``(index_i[k], index_j[k])`` at the x-offsets ``rows`` (``|di|``).
+    """Geometric ``F''`` of the y-patch pairs ``(index_i[k], index_j[k])`` at the x-offsets ``rows``
+    (``|di|``).
 
     Returns shape ``(len(rows), len(index_i))``: the displacement at the
     centre of y-patch ``i`` from a unit ``p'`` on y-patch ``j``, ``m``
@@ -119,16 +121,17 @@ def singular_coefficients(grid, weight, rows, index_i, index_j, rule=None):
     by the tanh-sinh rule in the paper's angle (see the module doc).
     """
     near, from_lower, weights = tanh_sinh_rule() if rule is None else rule
-    l = weight.half_length
+    half = weight.half_length
     angles = weight.angles
-    field_angle = np.arccos(np.clip(-grid.y / l, -1.0, 1.0))
+    field_angle = np.arccos(np.clip(-grid.y / half, -1.0, 1.0))
     index_i, index_j = np.asarray(index_i), np.asarray(index_j)
-    # the pieces of each pair: split at the field point's own angle when it lies inside patch j (i == j)
+    # the pieces of each pair: split at the field point's own angle when it lies inside patch j (i
+    # == j)
     same = index_i == index_j
     pair = np.concatenate([np.arange(len(index_i)), np.flatnonzero(same)])
     piece_i, piece_j = index_i[pair], index_j[pair]
     second = np.zeros(len(pair), dtype=bool)
-    second[len(index_i):] = True
+    second[len(index_i) :] = True
     lower = np.where(second, field_angle[piece_i], angles[piece_j])
     upper = np.where(same[pair] & ~second, field_angle[piece_i], angles[piece_j + 1])
     lower, upper = lower[:, None], upper[:, None]
@@ -140,12 +143,16 @@ def singular_coefficients(grid, weight, rows, index_i, index_j, rule=None):
     relative = start + step
     node = field_angle[piece_i][:, None] + relative
     # eta - y_i = -l (cos u - cos u*) = 2 l sin((u + u*)/2) sin((u - u*)/2)
-    offset_y = 2.0 * l * np.sin(0.5 * (node + field_angle[piece_i][:, None])) * np.sin(0.5 * relative)
+    offset_y = (
+        2.0 * half * np.sin(0.5 * (node + field_angle[piece_i][:, None])) * np.sin(0.5 * relative)
+    )
     offset_y = np.where(offset_y == 0.0, np.finfo(float).tiny, offset_y)
-    node_weights = l * length * weights[None, :]
+    node_weights = half * length * weights[None, :]
     values = np.zeros((len(rows), len(index_i)))
     for position, m in enumerate(rows):
-        pieces = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * node_weights).sum(axis=1)
+        pieces = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * node_weights).sum(
+            axis=1
+        )
         np.add.at(values[position], pair, pieces)
     return values
 
@@ -157,7 +164,9 @@ def singular_table(grid, weight, rows, rule=None):
     """
     ny = grid.ny
     index_i, index_j = np.divmod(np.arange(ny * ny), ny)
-    return singular_coefficients(grid, weight, rows, index_i, index_j, rule).reshape(len(rows), ny, ny)
+    return singular_coefficients(grid, weight, rows, index_i, index_j, rule).reshape(
+        len(rows), ny, ny
+    )
 
 
 def full_singular_table(grid, weight, comm):
@@ -184,19 +193,26 @@ class EdgeElementFactors:
 
     def load_factors(self):
         """``2A int w dy`` per patch (eq. (29)), mm^2."""
-        return np.broadcast_to(self.grid.patch_size_x * self.weight.integrals()[None, :],
-                               self.layout.local_shape).copy()
+        return np.broadcast_to(
+            self.grid.patch_size_x * self.weight.integrals()[None, :], self.layout.local_shape
+        ).copy()
 
     def pressure_factors(self):
         return self.weight.at_centres()
 
     def preconditioner_scale(self):
-        """``1 / mean(w)`` per patch: ``F'' ~ F diag(mean w)``, so the unweighted inverse is scaled."""
-        return np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape).ravel().copy()
+        """``1 / mean(w)`` per patch: ``F'' ~ F diag(mean w)``, so the unweighted inverse is
+        scaled."""
+        return (
+            np.broadcast_to(1.0 / self.weight.means()[None, :], self.layout.local_shape)
+            .ravel()
+            .copy()
+        )
 
 
 class FrequencySlabs:
-    """A field of x-row slabs transformed along x (padded to ``2 nx``) into slabs of x-frequencies, and back.
+    """A field of x-row slabs transformed along x (padded to ``2 nx``) into slabs of x-frequencies,
+    and back.
 
     The operators that are translation invariant in x only multiply each
     x-frequency's ``ny`` values by a matrix: these slabs hold every y for
@@ -211,14 +227,17 @@ class FrequencySlabs:
         self._space = Transpose(comm, (nx, ny), dtype=np.float64)
         self._freq = Transpose(comm, (nx + 1, ny))
         if (self._space.row_start, self._space.row_count) != (layout.row_start, layout.row_count):
-            raise RuntimeError("mpi4py-fft's row distribution differs from contactpetsc's block distribution")
+            raise RuntimeError(
+                "mpi4py-fft's row distribution differs from contactpetsc's block distribution"
+            )
         if self._space.col_count != self._freq.col_count:
             raise RuntimeError("space and frequency columns are distributed differently")
         self.row_start, self.row_count = self._freq.row_start, self._freq.row_count
         cols = self._space.col_count
         self._freq_cols = np.empty((nx + 1, cols), dtype=complex)
         if self._serial:
-            # one rank: the column slab is the field itself, the frequency slab the columns' transform
+            # one rank: the column slab is the field itself, the frequency slab the columns'
+            # transform
             self._cols = None
             self.frequencies = self._freq_cols
         else:
@@ -226,7 +245,8 @@ class FrequencySlabs:
             self.frequencies = np.empty((self.row_count, ny), dtype=complex)
 
     def forward(self, field):
-        """``self.frequencies`` = the x-transform of ``field`` (local rows) on this rank's frequencies."""
+        """``self.frequencies`` = the x-transform of ``field`` (local rows) on this rank's
+        frequencies."""
         field = np.ascontiguousarray(field, dtype=float)
         columns = field if self._serial else self._space.rows_to_columns(field, self._cols)
         self._freq_cols[...] = scipy.fft.rfft(columns, n=2 * self.nx, axis=0)
@@ -237,10 +257,10 @@ class FrequencySlabs:
     def backward(self, out):
         """``out`` (local rows) = the restricted inverse x-transform of ``self.frequencies``."""
         if self._serial:
-            out[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[:self.nx]
+            out[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[: self.nx]
             return out
         self._freq.rows_to_columns(self.frequencies, self._freq_cols)
-        self._cols[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[:self.nx]
+        self._cols[...] = scipy.fft.irfft(self._freq_cols, n=2 * self.nx, axis=0)[: self.nx]
         if out.flags.c_contiguous and out.dtype == np.float64:
             return self._space.columns_to_rows(self._cols, out)
         out[...] = self._space.columns_to_rows(self._cols, np.empty(out.shape))
@@ -248,7 +268,8 @@ class FrequencySlabs:
 
 
 class _SingularOperator(EdgeElementFactors, InfluenceOperator):
-    """Shared part of the table operators: the unknown is ``p'``, the coefficients the full table."""
+    """Shared part of the table operators: the unknown is ``p'``, the coefficients the full
+    table."""
 
     def __init__(self, grid, comm, kernel, weight):
         if not kernel.is_even:
@@ -283,7 +304,8 @@ class SingularDenseInfluence(AssembledMatrix, _SingularOperator):
 
 
 class SingularFFTInfluence(_SingularOperator):
-    """``K1 F''`` applied by FFT along x and dense ``ny x ny`` products along y (the table operator).
+    """``K1 F''`` applied by FFT along x and dense ``ny x ny`` products along y (the table
+    operator).
 
     Per matvec: the x-transform into slabs of x-frequencies
     (:class:`FrequencySlabs`), each frequency's ``ny`` values times the
@@ -302,10 +324,14 @@ class SingularFFTInfluence(_SingularOperator):
         # index nx is never reached by a linear convolution (0 keeps it even)
         m = np.arange(2 * nx)
         wrapped = np.minimum(m, 2 * nx - m)
-        circular = np.where((wrapped < nx)[:, None, None], self.table[np.minimum(wrapped, nx - 1)], 0.0)
+        circular = np.where(
+            (wrapped < nx)[:, None, None], self.table[np.minimum(wrapped, nx - 1)], 0.0
+        )
         start, count = self._slabs.row_start, self._slabs.row_count
         # an even sequence has a real spectrum
-        self.spectrum = np.ascontiguousarray(scipy.fft.rfft(circular, axis=0).real[start:start + count])
+        self.spectrum = np.ascontiguousarray(
+            scipy.fft.rfft(circular, axis=0).real[start : start + count]
+        )
 
     def _apply(self, pressure, out):
         frequencies = self._slabs.forward(pressure)

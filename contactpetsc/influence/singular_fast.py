@@ -29,6 +29,7 @@ are their mirror rows'),
 a product ``G`` FFT pairs plus the sparse product.  Same coefficients as
 the table operator to about 1e-13 (tested against it to 1e-10).
 """
+
 import math
 
 import numpy as np
@@ -58,14 +59,17 @@ class _ShiftedStrip:
         self.shift, self.reach_x, self.reach_y = shift, reach_x, reach_y
 
     def __call__(self, offset_x, offset_y, half_x, half_y):
-        offset_x, offset_y = np.broadcast_arrays(np.asarray(offset_x, float), np.asarray(offset_y, float))
+        offset_x, offset_y = np.broadcast_arrays(
+            np.asarray(offset_x, float), np.asarray(offset_y, float)
+        )
         values = strip_integral(offset_x, offset_y + self.shift, half_x)
         near = (np.abs(offset_x) <= self.reach_x) & (np.abs(offset_y) <= self.reach_y)
         return np.where(near, 0.0, values)
 
 
 def _slots(ny, band, end_columns):
-    """Source columns of each field row's exact part: ``(columns, valid)``, shape ``(ny, 2 band + 1 + 2 n0)``.
+    """Source columns of each field row's exact part: ``(columns, valid)``, shape
+    ``(ny, 2 band + 1 + 2 n0)``.
 
     The band ``i - band .. i + band`` (within the blanket) and the end
     columns not already in it; unused slots are marked invalid.  The rows
@@ -74,7 +78,9 @@ def _slots(ny, band, end_columns):
     symmetry about ``y = 0`` maps each slot of a row onto the same slot of
     its mirror row (the coefficients are stored for the lower half only).
     """
-    ends = np.concatenate([np.arange(min(end_columns, ny)), np.arange(max(ny - end_columns, end_columns), ny)])
+    ends = np.concatenate(
+        [np.arange(min(end_columns, ny)), np.arange(max(ny - end_columns, end_columns), ny)]
+    )
     rows = []
     for i in range(_lower_rows(ny)):
         band_columns = [j for j in range(i - band, i + band + 1) if 0 <= j < ny]
@@ -94,12 +100,14 @@ def _lower_rows(ny):
 
 
 def _mirror_rows(ny):
-    """For the upper rows ``ceil(ny / 2) .. ny - 1``, their mirror rows ``ny - 1 - i`` (descending)."""
+    """For the upper rows ``ceil(ny / 2) .. ny - 1``, their mirror rows ``ny - 1 - i``
+    (descending)."""
     return np.arange(ny - 1 - _lower_rows(ny), -1, -1)
 
 
 class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
-    """``K1 F''`` as far-field convolutions plus an exact sparse near part (see module doc). Collective.
+    """``K1 F''`` as far-field convolutions plus an exact sparse near part (see module doc).
+    Collective.
 
     Parameters
     ----------
@@ -118,19 +126,24 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         super().__init__(grid, comm, kernel)
         edges = np.asarray(weight.y_edges, dtype=float)
         if not np.allclose(edges, -edges[::-1], rtol=0.0, atol=1e-12 * weight.half_length):
-            raise ValueError("the fast singular-edge operator needs y-patches symmetric about y = 0")
+            raise ValueError(
+                "the fast singular-edge operator needs y-patches symmetric about y = 0"
+            )
         self.weight = weight
         nx, ny = grid.shape
         self.band = min(BAND, ny - 1)
         # the band's reach along x: at least BAND patches, and as far in mm as it reaches in y
-        self.reach = min(nx - 1, max(BAND, math.ceil(self.band * grid.patch_size_y / grid.patch_size_x)))
+        self.reach = min(
+            nx - 1, max(BAND, math.ceil(self.band * grid.patch_size_y / grid.patch_size_x))
+        )
         self.columns, valid = _slots(ny, self.band, END_COLUMNS)
         self._set_up_near(valid)
         self._set_up_far()
 
     # -- set-up ---------------------------------------------------------
     def _exact_slot(self, slot, valid, rows):
-        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m`` and the lower rows ``i`` in ``rows``.
+        """``K1 F''[m, i, columns[i, slot]]`` for every x-offset ``m`` and the lower rows ``i`` in
+        ``rows``.
 
         Shape ``(nx, len(rows))``.
 
@@ -145,9 +158,12 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         valid = valid[rows]
         entries = np.zeros((nx, len(rows)))
         band = np.flatnonzero((np.abs(index_i - index_j) <= self.band) & valid[:, slot])
-        entries[:self.reach + 1, band] = singular_coefficients(grid, weight, range(self.reach + 1),
-                                                               index_i[band], index_j[band])
-        ends = np.flatnonzero(((index_j < END_COLUMNS) | (index_j >= ny - END_COLUMNS)) & valid[:, slot])
+        entries[: self.reach + 1, band] = singular_coefficients(
+            grid, weight, range(self.reach + 1), index_i[band], index_j[band]
+        )
+        ends = np.flatnonzero(
+            ((index_j < END_COLUMNS) | (index_j >= ny - END_COLUMNS)) & valid[:, slot]
+        )
         if ends.size:
             nodes, node_weights = np.polynomial.legendre.leggauss(END_POINTS)
             low, high = weight.angles[index_j[ends]], weight.angles[index_j[ends] + 1]
@@ -156,12 +172,17 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
             factor = weight.half_length * 0.5 * (high - low)[:, None] * node_weights[None, :]
             band_exact = np.isin(ends, band)
             for m in range(nx):
-                gauss = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * factor).sum(axis=1)
-                entries[m, ends] = np.where(band_exact, entries[m, ends], gauss) if m <= self.reach else gauss
+                gauss = (strip_integral(m * grid.patch_size_x, offset_y, grid.half_x) * factor).sum(
+                    axis=1
+                )
+                entries[m, ends] = (
+                    np.where(band_exact, entries[m, ends], gauss) if m <= self.reach else gauss
+                )
         return self.kernel.k1 * entries
 
     def _set_up_near(self, valid):
-        """The x-spectrum of the exact part on this rank's x-frequencies (real: the sequence is even in x).
+        """The x-spectrum of the exact part on this rank's x-frequencies (real: the sequence is even
+        in x).
 
         One slot at a time: only the spectrum, ``(nx + 1) ceil(ny / 2) / P``
         reals a slot and rank (the lower rows; the upper ones are their
@@ -176,13 +197,16 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         split = Transpose(self.comm, (nx + 1, lower), dtype=np.float64)
         start, count = self._slabs.row_start, self._slabs.row_count
         if (split.row_start, split.row_count) != (start, count):
-            raise RuntimeError("the near part's frequencies are distributed differently from the slabs'")
+            raise RuntimeError(
+                "the near part's frequencies are distributed differently from the slabs'"
+            )
         mine = np.arange(split.col_start, split.col_start + split.col_count)
         m = np.arange(2 * nx)
         wrapped = np.minimum(m, 2 * nx - m)
         self.near_spectrum = np.empty((self.columns.shape[1], count, lower))
         diagonal = np.minimum(mine, self.band)  # the slot of j = i
-        # each lower row stands for itself and its mirror row (the middle row of an odd count for itself)
+        # each lower row stands for itself and its mirror row (the middle row of an odd count for
+        # itself)
         multiplicity = np.where(mine == ny - 1 - mine, 1.0, 2.0)
         self_sum = 0.0
         for slot in range(self.columns.shape[1]):
@@ -205,20 +229,28 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
         reach_x = (self.reach + 0.5) * grid.patch_size_x
         reach_y = (self.band + 0.5) * grid.patch_size_y
         interior = np.ones(grid.ny, dtype=bool)
-        interior[:END_COLUMNS], interior[grid.ny - END_COLUMNS:] = False, False
-        l = weight.half_length
+        interior[:END_COLUMNS], interior[grid.ny - END_COLUMNS :] = False, False
+        half = weight.half_length
 
         def factors(t, node_weight):
             eta = grid.y + grid.half_y * t
-            return np.where(interior, grid.half_y * node_weight * l / np.sqrt((l - eta) * (l + eta)), 0.0)
+            return np.where(
+                interior,
+                grid.half_y * node_weight * half / np.sqrt((half - eta) * (half + eta)),
+                0.0,
+            )
 
         self.far, self.far_factors = [], []
-        for t, node_weight in zip(nodes, node_weights):
+        for t, node_weight in zip(nodes, node_weights, strict=True):
             if t < 0.0:
                 continue  # the mirror of a positive node
             share = self.far[0] if self.far else None
-            operator = FFTInfluence(grid, self.comm, _ShiftedStrip(grid.half_y * t, reach_x, reach_y),
-                                    share_buffers_with=share)
+            operator = FFTInfluence(
+                grid,
+                self.comm,
+                _ShiftedStrip(grid.half_y * t, reach_x, reach_y),
+                share_buffers_with=share,
+            )
             operator.spectrum *= self.kernel.k1
             mirror = factors(-t, node_weight) if t > 0.0 else None
             self.far.append(operator)
@@ -232,14 +264,15 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
 
     @property
     def fft_buffers(self):
-        """An FFT operator on this grid whose work buffers others may share (the Fourier preconditioner)."""
+        """An FFT operator on this grid whose work buffers others may share (the Fourier
+        preconditioner)."""
         return self.far[0]
 
     def _apply(self, pressure, out):
         self._apply_near(pressure, out)
         # the far part: G forward transforms summed against their spectra, one inverse
         engine, first = self.far[0], True
-        for operator, (factors, mirror_factors) in zip(self.far, self.far_factors):
+        for operator, (factors, mirror_factors) in zip(self.far, self.far_factors, strict=True):
             for spectrum, node_factors in ((operator.spectrum, factors), (None, mirror_factors)):
                 if node_factors is None:
                     continue
@@ -270,6 +303,6 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
             low += spectrum * frequencies[:, columns[:lower]]
             if high.shape[1]:
                 # the upper rows: the lower rows' coefficients in mirror order
-                high += spectrum[:, high.shape[1] - 1::-1] * frequencies[:, columns[lower:]]
+                high += spectrum[:, high.shape[1] - 1 :: -1] * frequencies[:, columns[lower:]]
         frequencies[...] = product
         self._slabs.backward(out)

@@ -6,6 +6,7 @@ parts differently (the Cerruti fixed point of :mod:`contactpetsc.solver.fixed_po
 solves with the symmetric part and lags the skew one) gets both; their sum
 is the operator of the coupled problem.
 """
+
 from .operator import InfluenceOperator
 
 

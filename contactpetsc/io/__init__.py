@@ -5,6 +5,7 @@ whole field: :mod:`.xdmf`, :mod:`.vtk`); rank 0 writes the summary and the
 boundary points.  Every rank learns of any rank's failure, so that a failed
 write raises on every rank.
 """
+
 import dataclasses
 import os
 import shutil
@@ -32,7 +33,8 @@ class OutputError(ContactPetscError):
 
 
 def versions():
-    """Versions of contactpetsc and its numerical stack (for the summary). Collective (PETSc's initialisation)."""
+    """Versions of contactpetsc and its numerical stack (for the summary). Collective (PETSc's
+    initialisation)."""
     from .._version import __version__
     from ..envcheck import petsc_version
 
@@ -45,7 +47,8 @@ def summary_document(result):
     document["versions"] = versions()
     document["contactpetsc_version"] = document["versions"]["contactpetsc"]
     document["petsc_version"] = document["versions"]["petsc"]
-    # what was solved: every field of the scene with its defaults filled in, and the file it came from
+    # what was solved: every field of the scene with its defaults filled in, and the file it came
+    # from
     document["scene"] = scene_record(result.scene)
     source = result.scene.source  # "<string>", "<dict>": built in memory, not read from a file
     document["scene"]["source"] = None if source.startswith("<") else os.path.abspath(source)
@@ -65,13 +68,21 @@ def _write_subsurface(result, settings, progress):
     from .volume import VolumeWriter
 
     subsurface = result.scene.subsurface
-    writer = VolumeWriter(settings.directory, settings.basename, result.grid, result.layout, result.comm,
-                          layer_depths(subsurface), output_arrays(subsurface), body=subsurface.body,
-                          title=f"{result.scene.title}: subsurface stresses")
+    writer = VolumeWriter(
+        settings.directory,
+        settings.basename,
+        result.grid,
+        result.layout,
+        result.comm,
+        layer_depths(subsurface),
+        output_arrays(subsurface),
+        body=subsurface.body,
+        title=f"{result.scene.title}: subsurface stresses",
+    )
     kept = result.subsurface_volume
     if progress is not None:
         how = "" if kept is not None else ", its layers computed again (too large to keep)"
-        progress(f"  subsurface: writing {writer.h5_name} ({writer.nbytes / 2 ** 30:.2f} GiB{how})")
+        progress(f"  subsurface: writing {writer.h5_name} ({writer.nbytes / 2**30:.2f} GiB{how})")
     writer.open()
     if kept is not None:
         for k, values in enumerate(kept.layers):
@@ -109,8 +120,8 @@ def write_result(result, settings=None, progress=None):
 
 
 def _on_rank_zero(comm, action, what):
-    """``action()`` on rank 0, its value on every rank; an OSError there is an OutputError on every rank
-    (``what``: the message's start). Collective."""
+    """``action()`` on rank 0, its value on every rank; an OSError there is an OutputError on every
+    rank (``what``: the message's start). Collective."""
     error, value = None, None
     if comm.Get_rank() == 0:
         try:
@@ -124,7 +135,9 @@ def _on_rank_zero(comm, action, what):
 
 
 def _staging_folder(directory, comm):
-    """Make the output folder and a fresh staging folder in it (rank 0); its path on every rank. Collective."""
+    """Make the output folder and a fresh staging folder in it (rank 0); its path on every rank.
+    Collective."""
+
     def make():
         os.makedirs(directory, exist_ok=True)
         return tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=directory)
@@ -138,7 +151,7 @@ def _publish(staged, staging, directory, comm):
     paths = [os.path.join(directory, os.path.relpath(path, staging)) for path in staged]
 
     def move():
-        for source, target in zip(staged, paths):
+        for source, target in zip(staged, paths, strict=True):
             os.replace(source, target)
 
     _on_rank_zero(comm, move, f"cannot move the output into {directory!r}")
@@ -146,7 +159,8 @@ def _publish(staged, staging, directory, comm):
 
 
 def _write_staged(result, settings, progress):
-    """Every output file into ``settings.directory`` (the staging folder); their paths. Collective."""
+    """Every output file into ``settings.directory`` (the staging folder); their paths.
+    Collective."""
     comm = result.comm
     field_formats = [name for name in settings.formats if name in FIELD_WRITERS]
     # "traction" exists only with friction; the others always
@@ -157,8 +171,15 @@ def _write_staged(result, settings, progress):
     for name in field_formats:
         if error is not None:
             break
-        written, failure = FIELD_WRITERS[name](settings.directory, settings.basename, result.grid, result.layout,
-                                               comm, fields, title=result.scene.title)
+        written, failure = FIELD_WRITERS[name](
+            settings.directory,
+            settings.basename,
+            result.grid,
+            result.layout,
+            comm,
+            fields,
+            title=result.scene.title,
+        )
         paths += written
         failures = [message for message in comm.allgather(failure) if message]
         error = failures[0] if failures else None
@@ -174,7 +195,9 @@ def _write_staged(result, settings, progress):
     if comm.Get_rank() == 0 and error is None:
         try:
             if "boundary" in settings.formats and result.boundary_points is not None:
-                paths += write_boundary(settings.directory, settings.basename, result.boundary_points)
+                paths += write_boundary(
+                    settings.directory, settings.basename, result.boundary_points
+                )
             if document is not None:
                 document["write_time"] = write_time
                 paths += write_summary(settings.directory, document)
@@ -182,5 +205,7 @@ def _write_staged(result, settings, progress):
             error = str(failure)
     error, paths = comm.bcast((error, paths), root=0)
     if error is not None:
-        raise OutputError(f"cannot write the output to {os.path.dirname(settings.directory)!r}: {error}")
+        raise OutputError(
+            f"cannot write the output to {os.path.dirname(settings.directory)!r}: {error}"
+        )
     return paths

@@ -11,6 +11,7 @@ of its own rows, and the writers a bounded block of them at a time
 (:func:`row_blocks`): writing adds a few MiB to a rank's memory, not a
 copy of its fields.
 """
+
 import numpy as np
 from mpi4py import MPI
 
@@ -19,13 +20,15 @@ BLOCK_BYTES = 4 << 20
 
 
 def row_blocks(start, stop, row_bytes):
-    """Consecutive ``(first, last)`` ranges that cover rows ``start .. stop - 1``, each at most ``BLOCK_BYTES``."""
+    """Consecutive ``(first, last)`` ranges that cover rows ``start .. stop - 1``, each at most
+    ``BLOCK_BYTES``."""
     step = max(1, BLOCK_BYTES // max(1, row_bytes))
     return [(first, min(first + step, stop)) for first in range(start, stop, step)]
 
 
 def corner_points(grid, start, stop):
-    """Coordinates of the corner rows ``start .. stop - 1`` (mm), shape ``((stop - start)(ny + 1), 3)``.
+    """Coordinates of the corner rows ``start .. stop - 1`` (mm), shape
+    ``((stop - start)(ny + 1), 3)``.
 
     Their global indices start at ``start (ny + 1)``.
     """
@@ -34,13 +37,15 @@ def corner_points(grid, start, stop):
 
 
 def blanket_points(grid, rows=None):
-    """Corner coordinates of the cells of x-rows ``rows`` (a slice; all by default): corner rows ``start .. stop``."""
+    """Corner coordinates of the cells of x-rows ``rows`` (a slice; all by default): corner rows
+    ``start .. stop``."""
     start, stop = _bounds(grid, rows)
     return corner_points(grid, start, stop + 1)
 
 
 def blanket_quads(grid, rows=None, first_point=0):
-    """Quadrilateral connectivity (counter-clockwise) of the cells of x-rows ``rows``, shape ``(cells, 4)``.
+    """Quadrilateral connectivity (counter-clockwise) of the cells of x-rows ``rows``, shape
+    ``(cells, 4)``.
 
     Point indices are global less ``first_point`` (the index of the first
     point of a piece that holds only its own corner rows).
@@ -49,11 +54,14 @@ def blanket_quads(grid, rows=None, first_point=0):
     stride = grid.ny + 1
     i, j = np.meshgrid(np.arange(start, stop), np.arange(grid.ny), indexing="ij")
     corner = (i * stride + j).ravel() - first_point
-    return np.column_stack([corner, corner + stride, corner + stride + 1, corner + 1]).astype(np.int64)
+    return np.column_stack([corner, corner + stride, corner + stride + 1, corner + 1]).astype(
+        np.int64
+    )
 
 
 def cell_array(values, cells):
-    """One row per cell of a field ``(rows, ny)`` (scalar) or ``(rows, ny, k)`` (vector): ``(cells[, k])``.
+    """One row per cell of a field ``(rows, ny)`` (scalar) or ``(rows, ny, k)`` (vector):
+    ``(cells[, k])``.
 
     A view of ``values`` when it is contiguous float64 (the solver's fields are).
     """
@@ -62,19 +70,22 @@ def cell_array(values, cells):
 
 
 def point_blocks(grid, start, stop):
-    """The points of corner rows ``start .. stop - 1`` a block at a time: ``(global index of the first, points)``."""
+    """The points of corner rows ``start .. stop - 1`` a block at a time:
+    ``(global index of the first, points)``."""
     for first, last in row_blocks(start, stop, (grid.ny + 1) * 3 * 8):
         yield first * (grid.ny + 1), corner_points(grid, first, last)
 
 
 def quad_blocks(grid, start, stop, first_point=0):
-    """The quadrilaterals of cell rows ``start .. stop - 1`` a block at a time: ``(global index of the first, quads)``."""
+    """The quadrilaterals of cell rows ``start .. stop - 1`` a block at a time:
+    ``(global index of the first, quads)``."""
     for first, last in row_blocks(start, stop, grid.ny * 4 * 8):
         yield first * grid.ny, blanket_quads(grid, slice(first, last), first_point)
 
 
 def field_blocks(values, start, ny):
-    """The cells of a field's local rows (global rows ``start ..``) a block at a time: ``(global index of the first, cells)``."""
+    """The cells of a field's local rows (global rows ``start ..``) a block at a time:
+    ``(global index of the first, cells)``."""
     rows = len(values)
     for first, last in row_blocks(0, rows, values[0].nbytes if rows else 1):
         yield (start + first) * ny, cell_array(values[first:last], (last - first) * ny)
@@ -88,7 +99,8 @@ def _bounds(grid, rows):
 
 
 class CornerField:
-    """A field's values at the patch corners: the mean of the (one, two or four) cells around each corner.
+    """A field's values at the patch corners: the mean of the (one, two or four) cells around each
+    corner.
 
     Point data, for contours and warping without ParaView's "Cell Data to
     Point Data" filter (the same mean).  Collective at construction: each
@@ -112,11 +124,18 @@ class CornerField:
         above = next((r for r in range(rank + 1, len(counts)) if counts[r]), None)
         edge_shape = np.shape(values)[1:]
         requests = []
-        for neighbour, mine, tag_out, tag_in in ((below, values[0], 1, 2), (above, values[-1], 2, 1)):
+        for neighbour, mine, tag_out, tag_in in (
+            (below, values[0], 1, 2),
+            (above, values[-1], 2, 1),
+        ):
             if neighbour is None:
                 continue
             received = np.empty(edge_shape)
-            requests.append(comm.Isend(np.ascontiguousarray(mine, dtype=np.float64), dest=neighbour, tag=tag_out))
+            requests.append(
+                comm.Isend(
+                    np.ascontiguousarray(mine, dtype=np.float64), dest=neighbour, tag=tag_out
+                )
+            )
             requests.append(comm.Irecv(received, source=neighbour, tag=tag_in))
             self.halo[self.start - 1 if neighbour == below else self.start + self.count] = received
         MPI.Request.Waitall(requests)
@@ -127,7 +146,8 @@ class CornerField:
         return self.halo.get(i)
 
     def _pair_sums(self, row):
-        """Sums of the cells left and right of each corner of one cell row, and how many there are."""
+        """Sums of the cells left and right of each corner of one cell row, and how many there
+        are."""
         sums = np.zeros((self.ny + 1,) + np.shape(row)[1:])
         sums[:-1] += row
         sums[1:] += row
@@ -136,7 +156,8 @@ class CornerField:
         return sums, counts
 
     def blocks(self, start, stop):
-        """Corner rows ``start .. stop - 1`` a block at a time: ``(global index of the first point, values)``."""
+        """Corner rows ``start .. stop - 1`` a block at a time:
+        ``(global index of the first point, values)``."""
         shape = np.shape(self.values)[2:]
         row_bytes = (self.ny + 1) * 8 * int(np.prod(shape, dtype=int))
         for first, last in row_blocks(start, stop, row_bytes):
@@ -145,7 +166,11 @@ class CornerField:
             out = np.zeros((last - first, self.ny + 1) + shape)
             counts = np.zeros((last - first, self.ny + 1))
             for k in range(last - first):
-                for pair in (pairs[k], pairs[k + 1]):  # the cell rows below and above corner row first + k
+                # the cell rows below and above corner row first + k
+                for pair in (
+                    pairs[k],
+                    pairs[k + 1],
+                ):
                     if pair is not None:
                         out[k] += pair[0]
                         counts[k] += pair[1]

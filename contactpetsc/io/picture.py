@@ -9,6 +9,7 @@ along x.  No rank gathers a whole field: the map is sampled every
 the rank that owns the row, the centre lines and the section are 1-D
 pieces.
 """
+
 import math
 import os
 
@@ -23,7 +24,8 @@ def _stride(count):
 
 
 def _sampled_map(result):
-    """The pressure at every stride-th patch of each axis, on rank 0 (None elsewhere). Collective."""
+    """The pressure at every stride-th patch of each axis, on rank 0 (None elsewhere).
+    Collective."""
     grid, layout = result.grid, result.layout
     step_x, step_y = _stride(grid.nx), _stride(grid.ny)
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
@@ -36,28 +38,38 @@ def _sampled_map(result):
 
 
 def _centre_lines(result):
-    """``(x, p(x, y_c)), (y, p(x_c, y))`` through the patches nearest the blanket's centre, on rank 0. Collective."""
+    """``(x, p(x, y_c)), (y, p(x_c, y))`` through the patches nearest the blanket's centre, on rank
+    0. Collective."""
     grid, layout, comm = result.grid, result.layout, result.comm
     i = int(np.argmin(np.abs(grid.x - grid.centre_x)))
     j = int(np.argmin(np.abs(grid.y - grid.centre_y)))
     along_x = comm.gather(np.ascontiguousarray(result.pressure[:, j]), root=0)
-    owner_row = result.pressure[i - layout.row_start] if layout.row_start <= i < layout.row_start + layout.row_count \
+    owner_row = (
+        result.pressure[i - layout.row_start]
+        if layout.row_start <= i < layout.row_start + layout.row_count
         else None
+    )
     along_y = comm.gather(owner_row, root=0)
     if comm.Get_rank() != 0:
         return None
-    return (grid.x, np.concatenate(along_x), grid.y[j]), (grid.y, next(row for row in along_y if row is not None),
-                                                          grid.x[i])
+    return (grid.x, np.concatenate(along_x), grid.y[j]), (
+        grid.y,
+        next(row for row in along_y if row is not None),
+        grid.x[i],
+    )
 
 
 def _section(result):
-    """``(x, depths, von Mises)`` in the section through the centre column, on rank 0 (None without one)."""
+    """``(x, depths, von Mises)`` in the section through the centre column, on rank 0 (None without
+    one)."""
     volume = result.subsurface_volume
     if volume is None or "von_mises" not in volume.arrays:
         return None
     grid = result.grid
     j = int(np.argmin(np.abs(grid.y - grid.centre_y)))
-    columns = np.array([layer["von_mises"][:, j] for layer in volume.layers]).reshape(len(volume.layers), -1)
+    columns = np.array([layer["von_mises"][:, j] for layer in volume.layers]).reshape(
+        len(volume.layers), -1
+    )
     pieces = result.comm.gather(np.ascontiguousarray(columns), root=0)
     if result.comm.Get_rank() != 0:
         return None
@@ -65,7 +77,8 @@ def _section(result):
 
 
 def write_png(directory, basename, result):
-    """Draw the picture of ``result`` into ``<basename>.png``. Collective; returns ``(paths, error)``."""
+    """Draw the picture of ``result`` into ``<basename>.png``. Collective; returns
+    ``(paths, error)``."""
     sampled, lines, section = _sampled_map(result), _centre_lines(result), _section(result)
     path = os.path.join(directory, f"{basename}.png")
     error = None
@@ -91,26 +104,42 @@ def _draw(path, result, sampled, lines, section):
     figure.colorbar(image, ax=axes[0], label="pressure (MPa)")
     points = result.boundary_points
     if points is not None and len(points):
-        axes[0].plot(points[:, 0], points[:, 1], ".", color="tab:red", ms=2, label="fitted boundary")
+        axes[0].plot(
+            points[:, 0], points[:, 1], ".", color="tab:red", ms=2, label="fitted boundary"
+        )
         axes[0].legend(loc="upper right", fontsize=7)
     stride = (_stride(result.grid.nx), _stride(result.grid.ny))
     sampled_note = "" if stride == (1, 1) else f", every {stride[0]} x {stride[1]} patch"
-    axes[0].set(xlabel="x (mm)", ylabel="y (mm)", aspect="equal",
-                title=f"{result.scene.title}\nmax {normal.max_pressure:.4g} MPa{sampled_note}")
+    axes[0].set(
+        xlabel="x (mm)",
+        ylabel="y (mm)",
+        aspect="equal",
+        title=f"{result.scene.title}\nmax {normal.max_pressure:.4g} MPa{sampled_note}",
+    )
     (line_x, along_x, at_y), (line_y, along_y, at_x) = lines
     axes[1].plot(line_x, along_x, label=f"along x (y = {at_y:.3g} mm)")
     axes[1].plot(line_y, along_y, label=f"along y (x = {at_x:.3g} mm)")
     friction = result.summary.friction
     if friction is not None:
         axes[1].plot(line_x, friction.coefficient * along_x, "--", label="traction mu p along x")
-    axes[1].set(xlabel="position (mm)", ylabel="MPa", title=f"centre lines, approach {normal.approach:.4g} mm")
+    axes[1].set(
+        xlabel="position (mm)",
+        ylabel="MPa",
+        title=f"centre lines, approach {normal.approach:.4g} mm",
+    )
     axes[1].legend(fontsize=7)
     if section is not None:
         section_x, depths, von_mises = section
         body = result.scene.subsurface.body
         depth_axis = -depths if body == 2 else depths
-        image = axes[2].pcolormesh(section_x, depth_axis, von_mises, shading="nearest", cmap="magma")
+        image = axes[2].pcolormesh(
+            section_x, depth_axis, von_mises, shading="nearest", cmap="magma"
+        )
         figure.colorbar(image, ax=axes[2], label="von Mises (MPa)")
-        axes[2].set(xlabel="x (mm)", ylabel="z (mm)", title=f"von Mises, section through the centre (body {body})")
+        axes[2].set(
+            xlabel="x (mm)",
+            ylabel="z (mm)",
+            title=f"von Mises, section through the centre (body {body})",
+        )
     figure.savefig(path, dpi=110)
     pyplot.close(figure)

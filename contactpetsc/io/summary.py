@@ -1,4 +1,5 @@
 """``summary.json``: the scalar results, for scripts and other tools."""
+
 import json
 import math
 import os
@@ -30,7 +31,12 @@ def scene_record(value):
 
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         record = {"kind": type(value).__name__} if type(value).__name__.endswith("Gap") else {}
-        record.update({item.name: scene_record(getattr(value, item.name)) for item in dataclasses.fields(value)})
+        record.update(
+            {
+                item.name: scene_record(getattr(value, item.name))
+                for item in dataclasses.fields(value)
+            }
+        )
         return record
     if isinstance(value, np.ndarray):
         return {"array": list(value.shape), "dtype": str(value.dtype)}
@@ -55,13 +61,20 @@ def write_summary(directory, summary, name="summary.json"):
 
 
 def write_boundary(directory, basename, points):
-    """The fitted contact-boundary points as ``<basename>_boundary.csv`` (x, y in mm). Not collective.
+    """The fitted contact-boundary points as ``<basename>_boundary.csv`` (x, y in mm). Not
+    collective.
 
     ParaView reads it with its CSV reader ("Table To Points" to draw it).
     """
     import numpy as np
 
     path = os.path.join(directory, f"{basename}_boundary.csv")
-    np.savetxt(path, np.asarray(points, dtype=float).reshape(-1, 2), delimiter=",", header="x_mm,y_mm",
-               comments="", fmt="%.10g")
+    np.savetxt(
+        path,
+        np.asarray(points, dtype=float).reshape(-1, 2),
+        delimiter=",",
+        header="x_mm,y_mm",
+        comments="",
+        fmt="%.10g",
+    )
     return [path]

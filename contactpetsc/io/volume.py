@@ -12,6 +12,7 @@ Each rank writes its own x-rows of every layer (parallel HDF5 when h5py
 has MPI, else the ranks take turns on the file for each layer), so that no
 rank holds more than one layer of its own rows.
 """
+
 import os
 
 import h5py
@@ -26,7 +27,9 @@ _KIND = {1: "Scalar", 3: "Vector", 6: "Tensor6"}
 class VolumeWriter:
     """Collective: :meth:`open` (mesh), :meth:`write_layer` per layer, :meth:`close` (the XDMF)."""
 
-    def __init__(self, directory, basename, grid, layout, comm, depths, arrays, body=2, title="subsurface"):
+    def __init__(
+        self, directory, basename, grid, layout, comm, depths, arrays, body=2, title="subsurface"
+    ):
         self.grid, self.layout, self.comm = grid, layout, comm
         self.depths = np.asarray(depths, dtype=float)
         self.arrays, self.title = arrays, title
@@ -38,9 +41,11 @@ class VolumeWriter:
         nx, ny, layers = grid.nx, grid.ny, len(self.depths)
         self.points = layers * nx * ny
         self.cells = (layers - 1) * max(nx - 1, 0) * max(ny - 1, 0)
-        self.index_type = np.int32 if self.points < 2 ** 31 else np.int64
-        self.shapes = {"mesh/points": ((self.points, 3), np.float64),
-                       "mesh/hexahedra": ((self.cells, 8), self.index_type)}
+        self.index_type = np.int32 if self.points < 2**31 else np.int64
+        self.shapes = {
+            "mesh/points": ((self.points, 3), np.float64),
+            "mesh/hexahedra": ((self.cells, 8), self.index_type),
+        }
         for name, components in arrays.items():
             shape = (self.points,) if components == 1 else (self.points, components)
             self.shapes[f"fields/{name}"] = (shape, np.float64)
@@ -50,7 +55,9 @@ class VolumeWriter:
     @property
     def nbytes(self):
         """The size of the HDF5 datasets, bytes."""
-        return sum(int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in self.shapes.values())
+        return sum(
+            int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in self.shapes.values()
+        )
 
     @property
     def paths(self):
@@ -58,7 +65,8 @@ class VolumeWriter:
 
     # --- the file, opened by all ranks at once or by each in turn
     def _turns(self, write):
-        """Run ``write(h5)`` on every rank with the file open; errors are every rank's. Collective."""
+        """Run ``write(h5)`` on every rank with the file open; errors are every rank's.
+        Collective."""
         comm = self.comm
         if self.parallel:
             if self.error is None:
@@ -80,7 +88,9 @@ class VolumeWriter:
 
     def _create(self, h5):
         for path, (shape, dtype) in self.shapes.items():
-            h5.create_dataset(path, shape, dtype=dtype).attrs["units"] = dataset_units(path, field_units="MPa")
+            h5.create_dataset(path, shape, dtype=dtype).attrs["units"] = dataset_units(
+                path, field_units="MPa"
+            )
 
     def open(self):
         """Create the datasets and write the points and hexahedra. Collective."""
@@ -109,7 +119,7 @@ class VolumeWriter:
                 x, y = np.meshgrid(grid.x[first:last], grid.y, indexing="ij")
                 block = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, self.sign * depth)])
                 offset = (k * nx + first) * ny
-                points[offset:offset + len(block)] = block
+                points[offset : offset + len(block)] = block
             if k + 1 == len(self.depths):
                 continue
             # the hexahedra of x-rows [start, min(stop, nx - 1)) between layers k and k + 1
@@ -122,7 +132,7 @@ class VolumeWriter:
                 bottom, top = (lower, upper) if self.sign < 0 else (upper, lower)
                 block = np.column_stack(face(bottom) + face(top)).astype(self.index_type)
                 offset = (k * (nx - 1) + first) * (ny - 1)
-                hexahedra[offset:offset + len(block)] = block
+                hexahedra[offset : offset + len(block)] = block
 
     def write_layer(self, k, values):
         """Write layer ``k``'s fields (name -> local rows ``(row_count, ny[, c])``). Collective."""
@@ -135,12 +145,15 @@ class VolumeWriter:
         def write(h5):
             for name, data in values.items():
                 data = np.ascontiguousarray(data, dtype=np.float64)
-                h5[f"fields/{name}"][offset:offset + count] = data.reshape((count,) + data.shape[2:])
+                h5[f"fields/{name}"][offset : offset + count] = data.reshape(
+                    (count,) + data.shape[2:]
+                )
 
         self._turns(write)
 
     def close(self):
-        """Close the file and write the XDMF (rank 0). Collective; returns the error message or None."""
+        """Close the file and write the XDMF (rank 0). Collective; returns the error message or
+        None."""
         if self._h5 is not None:
             try:
                 self._h5.close()
@@ -148,11 +161,21 @@ class VolumeWriter:
                 self.error = self.error or str(failure)
             self._h5 = None
         if self.comm.Get_rank() == 0 and self.error is None:
-            fields = [(name, _KIND[components], f"/fields/{name}") + self.shapes[f"fields/{name}"][::-1] + ("Node",)
-                      for name, components in self.arrays.items()]
-            text = xdmf_document(self.h5_name, self.title, "Hexahedron", 8,
-                                 ("/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
-                                 ("/mesh/points", np.float64, self.shapes["mesh/points"][0]), fields)
+            fields = [
+                (name, _KIND[components], f"/fields/{name}")
+                + self.shapes[f"fields/{name}"][::-1]
+                + ("Node",)
+                for name, components in self.arrays.items()
+            ]
+            text = xdmf_document(
+                self.h5_name,
+                self.title,
+                "Hexahedron",
+                8,
+                ("/mesh/hexahedra", self.index_type, self.shapes["mesh/hexahedra"][0]),
+                ("/mesh/points", np.float64, self.shapes["mesh/points"][0]),
+                fields,
+            )
             try:
                 with open(self.xdmf_path, "w") as stream:
                     stream.write(text)

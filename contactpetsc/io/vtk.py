@@ -13,6 +13,7 @@ compressed as it goes, so that writing adds a few MiB to a rank's memory:
 the header's offsets and the block sizes are filled in once known (the
 offsets are padded to a fixed width, so the header keeps its length).
 """
+
 import os
 import zlib
 
@@ -22,7 +23,8 @@ from ..grid import RowLayout
 from .mesh import CornerField, field_blocks, point_blocks, quad_blocks, row_blocks
 from .xdmf import dataset_units, xml_escape
 
-# uncompressed bytes per zlib block, and the compression level (1: several times faster than 6, within 6 %)
+# uncompressed bytes per zlib block, and the compression level (1: several times faster than 6,
+# within 6 %)
 ZLIB_BLOCK = 1 << 20
 ZLIB_LEVEL = 1
 VTK_QUAD = 9
@@ -71,14 +73,25 @@ _PVTU = """<?xml version="1.0"?>
 </VTKFile>
 """
 
-_VTK_TYPE = {np.dtype(np.float64): "Float64", np.dtype(np.int64): "Int64", np.dtype(np.uint8): "UInt8"}
+_VTK_TYPE = {
+    np.dtype(np.float64): "Float64",
+    np.dtype(np.int64): "Int64",
+    np.dtype(np.uint8): "UInt8",
+}
 
 
 class _Array:
-    """One DataArray: its name, dtype, components, value count and a generator of its data blocks."""
+    """One DataArray: its name, dtype, components, value count and a generator of its data
+    blocks."""
 
     def __init__(self, name, dtype, components, count, blocks):
-        self.name, self.dtype, self.components, self.count, self.blocks = name, np.dtype(dtype), components, count, blocks
+        self.name, self.dtype, self.components, self.count, self.blocks = (
+            name,
+            np.dtype(dtype),
+            components,
+            count,
+            blocks,
+        )
         self.offset = 0
 
     @property
@@ -88,11 +101,15 @@ class _Array:
     def tag(self, indent=8):
         components = f' NumberOfComponents="{self.components}"' if self.components > 1 else ""
         offset = f'offset="{self.offset}"'.ljust(_OFFSET_WIDTH + 9)
-        return (f'{" " * indent}<DataArray type="{_VTK_TYPE[self.dtype]}" Name="{xml_escape(self.name)}"{components} '
-                f'format="appended" {offset}/>')
+        return (
+            f'{" " * indent}<DataArray type="{_VTK_TYPE[self.dtype]}" '
+            f'Name="{xml_escape(self.name)}"{components} '
+            f'format="appended" {offset}/>'
+        )
 
     def write(self, stream):
-        """Compress the blocks into ``stream`` after a header whose sizes are filled in at the end."""
+        """Compress the blocks into ``stream`` after a header whose sizes are filled in at the
+        end."""
         total = self.nbytes
         count = -(-total // ZLIB_BLOCK)
         header_at = stream.tell()
@@ -117,7 +134,8 @@ class _Array:
 
 
 def _cell_arrays(grid, start, stop):
-    """Connectivity, offsets and types of cell rows ``start .. stop - 1`` (point indices local to the piece)."""
+    """Connectivity, offsets and types of cell rows ``start .. stop - 1`` (point indices local to
+    the piece)."""
     cells = (stop - start) * grid.ny
     first_point = start * (grid.ny + 1)
 
@@ -132,41 +150,71 @@ def _cell_arrays(grid, start, stop):
         for first, last in row_blocks(0, cells, 1):
             yield np.full(last - first, VTK_QUAD, dtype=np.uint8)
 
-    return [_Array("connectivity", np.int64, 1, 4 * cells, connectivity),
-            _Array("offsets", np.int64, 1, cells, offsets),
-            _Array("types", np.uint8, 1, cells, types)]
+    return [
+        _Array("connectivity", np.int64, 1, 4 * cells, connectivity),
+        _Array("offsets", np.int64, 1, cells, offsets),
+        _Array("types", np.uint8, 1, cells, types),
+    ]
 
 
 def _units(fields):
-    """Field data ``units_<name>``: each field's unit (and the points', mm) as the ASCII codes of its text
-    (UInt8: VTK's String arrays stop meshio's reader; ``bytes(array).decode()`` gives the text back)."""
+    """Field data ``units_<name>``: each field's unit (and the points', mm) as the ASCII codes of
+    its text (UInt8: VTK's String arrays stop meshio's reader; ``bytes(array).decode()`` gives the
+    text back)."""
     units = {"points": "mm", **{name: dataset_units(f"fields/{name}") for name in fields}}
-    return "\n".join(f'      <DataArray type="UInt8" Name="units_{xml_escape(name)}" NumberOfTuples="{len(unit)}" '
-                     f'format="ascii">{" ".join(str(code) for code in unit.encode("ascii"))}</DataArray>'
-                     for name, unit in units.items())
+    return "\n".join(
+        f'      <DataArray type="UInt8" Name="units_{xml_escape(name)}" '
+        f'NumberOfTuples="{len(unit)}" '
+        f'format="ascii">{" ".join(str(code) for code in unit.encode("ascii"))}</DataArray>'
+        for name, unit in units.items()
+    )
 
 
 def _piece(path, grid, layout, fields, corners):
-    """Write the cells of this rank's rows and their corner points to ``path``, the fields as cell data and
-    their corner means (``corners``: name -> :class:`~contactpetsc.io.mesh.CornerField`) as point data."""
+    """Write the cells of this rank's rows and their corner points to ``path``, the fields as cell
+    data and their corner means (``corners``: name -> :class:`~contactpetsc.io.mesh.CornerField`) as
+    point data."""
     start, stop = layout.row_start, layout.row_start + layout.row_count
     point_count = (stop - start + 1) * (grid.ny + 1)
-    points = _Array("Points", np.float64, 3, point_count,
-                    lambda: (block for _, block in point_blocks(grid, start, stop + 1)))
+    points = _Array(
+        "Points",
+        np.float64,
+        3,
+        point_count,
+        lambda: (block for _, block in point_blocks(grid, start, stop + 1)),
+    )
     cells = _cell_arrays(grid, start, stop)
-    data = [_Array(name, np.float64, int(np.prod(np.shape(values)[2:], dtype=int)), layout.local_size,
-                   lambda values=values: (block for _, block in field_blocks(values, start, grid.ny)))
-            for name, values in fields.items()]
-    point_data = [_Array(name, np.float64, int(np.prod(np.shape(values)[2:], dtype=int)), point_count,
-                         lambda name=name: (block for _, block in corners[name].blocks(start, stop + 1)))
-                  for name, values in fields.items()]
+    data = [
+        _Array(
+            name,
+            np.float64,
+            int(np.prod(np.shape(values)[2:], dtype=int)),
+            layout.local_size,
+            lambda values=values: (block for _, block in field_blocks(values, start, grid.ny)),
+        )
+        for name, values in fields.items()
+    ]
+    point_data = [
+        _Array(
+            name,
+            np.float64,
+            int(np.prod(np.shape(values)[2:], dtype=int)),
+            point_count,
+            lambda name=name: (block for _, block in corners[name].blocks(start, stop + 1)),
+        )
+        for name, values in fields.items()
+    ]
 
     def head():
-        return _VTU_HEAD.format(units=_units(fields), points=points.count, cells=layout.local_size,
-                                points_array=points.tag(),
-                                cell_arrays="\n".join(array.tag() for array in cells),
-                                data_arrays="\n".join(array.tag() for array in data),
-                                point_arrays="\n".join(array.tag() for array in point_data)).encode("ascii")
+        return _VTU_HEAD.format(
+            units=_units(fields),
+            points=points.count,
+            cells=layout.local_size,
+            points_array=points.tag(),
+            cell_arrays="\n".join(array.tag() for array in cells),
+            data_arrays="\n".join(array.tag() for array in data),
+            point_arrays="\n".join(array.tag() for array in point_data),
+        ).encode("ascii")
 
     with open(path, "wb") as stream:
         stream.write(head())
@@ -182,9 +230,11 @@ def _piece(path, grid, layout, fields, corners):
 
 
 def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
-    """Write ``fields`` (name -> this rank's rows). Collective; returns ``(paths, error)`` as the XDMF writer."""
+    """Write ``fields`` (name -> this rank's rows). Collective; returns ``(paths, error)`` as the
+    XDMF writer."""
     size, rank = comm.Get_size(), comm.Get_rank()
-    corners = {name: CornerField(values, layout, comm) for name, values in fields.items()}  # collective
+    # collective
+    corners = {name: CornerField(values, layout, comm) for name, values in fields.items()}
     if size == 1:
         path = os.path.join(directory, f"{basename}.vtu")
         try:
@@ -201,8 +251,10 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
         if rank == 0:
             arrays = "\n".join(
                 f'      <PDataArray type="Float64" Name="{xml_escape(name)}"'
-                + (f' NumberOfComponents="{values.shape[-1]}"' if values.ndim > 2 else "") + "/>"
-                for name, values in fields.items())
+                + (f' NumberOfComponents="{values.shape[-1]}"' if values.ndim > 2 else "")
+                + "/>"
+                for name, values in fields.items()
+            )
             listed = "\n".join(f'    <Piece Source="{piece}"/>' for piece in pieces)
             with open(os.path.join(directory, f"{basename}.pvtu"), "w") as stream:
                 stream.write(_PVTU.format(arrays=arrays, pieces=listed))

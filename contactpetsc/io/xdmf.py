@@ -11,6 +11,7 @@ through the ``mpio`` driver; otherwise they take turns (rank 0 creates the
 datasets, then each rank in turn opens the file and writes its rows).  The
 file is the same either way, and the same as one rank's.
 """
+
 import os
 
 import h5py
@@ -19,7 +20,11 @@ import numpy as np
 from ..results import FIELD_UNITS
 from .mesh import CornerField, field_blocks, point_blocks, quad_blocks
 
-_NUMBER_TYPE = {np.dtype(np.float64): ("Float", 8), np.dtype(np.int64): ("Int", 8), np.dtype(np.int32): ("Int", 4)}
+_NUMBER_TYPE = {
+    np.dtype(np.float64): ("Float", 8),
+    np.dtype(np.int64): ("Int", 8),
+    np.dtype(np.int32): ("Int", 4),
+}
 
 _TEMPLATE = """<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
@@ -48,17 +53,26 @@ def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fiel
     attributes = "\n".join(
         f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="{center}">\n'
         f"{data_item(h5_name, path, dtype, shape)}\n      </Attribute>"
-        for name, kind, path, dtype, shape, center in fields)
-    return _TEMPLATE.format(title=xml_escape(title), topology_type=topology_type, nodes=nodes,
-                            cells=topology[2][0], topology=data_item(h5_name, *topology),
-                            geometry=data_item(h5_name, *geometry), attributes=attributes)
+        for name, kind, path, dtype, shape, center in fields
+    )
+    return _TEMPLATE.format(
+        title=xml_escape(title),
+        topology_type=topology_type,
+        nodes=nodes,
+        cells=topology[2][0],
+        topology=data_item(h5_name, *topology),
+        geometry=data_item(h5_name, *geometry),
+        attributes=attributes,
+    )
 
 
 def dataset_units(path, field_units=None):
-    """The ``units`` attribute of a dataset of the HDF5 files: mm for the points, 1 for the cells' indices, the
-    field's own unit (``FIELD_UNITS``, or ``field_units`` for every field) for ``fields/<name>``.
+    """The ``units`` attribute of a dataset of the HDF5 files: mm for the points, 1 for the cells'
+    indices, the field's own unit (``FIELD_UNITS``, or ``field_units`` for every field) for
+    ``fields/<name>``.
 
-    The XDMF files do not repeat them: an ``Information`` element in a grid stops meshio's XDMF reader.
+    The XDMF files do not repeat them: an ``Information`` element in a grid stops meshio's XDMF
+    reader.
     """
     if path == "mesh/points":
         return "mm"
@@ -81,8 +95,10 @@ def output_mode():
 
     if importlib.util.find_spec("h5py._debian_h5py_mpi") is not None:
         # Debian's h5py imports its MPI build only under a multi-rank launch
-        return ("this process: h5py's serial build; under a multi-rank launch Debian's h5py loads its MPI "
-                "build and every rank writes its rows of one file at once (parallel HDF5)")
+        return (
+            "this process: h5py's serial build; under a multi-rank launch Debian's h5py loads its "
+            "MPI build and every rank writes its rows of one file at once (parallel HDF5)"
+        )
     return "ranks take turns: each writes its rows of one file (h5py without MPI)"
 
 
@@ -90,13 +106,16 @@ def data_item(h5_name, path, dtype, shape, indent=8):
     kind, precision = _NUMBER_TYPE[np.dtype(dtype)]
     dims = " ".join(str(d) for d in shape)
     pad = " " * indent
-    return (f'{pad}<DataItem DataType="{kind}" Dimensions="{dims}" Format="HDF" '
-            f'Precision="{precision}">{h5_name}:{path}</DataItem>')
+    return (
+        f'{pad}<DataItem DataType="{kind}" Dimensions="{dims}" Format="HDF" '
+        f'Precision="{precision}">{h5_name}:{path}</DataItem>'
+    )
 
 
 def xml_escape(text):
-    return (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-            .replace('"', "&quot;"))
+    return (
+        text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+    )
 
 
 class _Pieces:
@@ -109,7 +128,10 @@ class _Pieces:
     def __init__(self, grid, layout, fields, corners):
         self.grid, self.layout, self.fields, self.corners = grid, layout, fields, corners
         points = (grid.nx + 1) * (grid.ny + 1)
-        self.shapes = {"mesh/points": ((points, 3), np.float64), "mesh/quads": ((grid.size, 4), np.int64)}
+        self.shapes = {
+            "mesh/points": ((points, 3), np.float64),
+            "mesh/quads": ((grid.size, 4), np.int64),
+        }
         for name, values in fields.items():
             self.shapes[f"fields/{name}"] = ((grid.size,) + np.shape(values)[2:], np.float64)
         for name, values in fields.items():
@@ -121,17 +143,22 @@ class _Pieces:
             return iter(())
         start, stop = layout.row_start, layout.row_start + layout.row_count
         if path == "mesh/points":
-            # the corner rows of the local cells; the next rank writes the shared row again (the same values)
+            # the corner rows of the local cells; the next rank writes the shared row again (the
+            # same values)
             return point_blocks(grid, start, stop + 1)
         if path == "mesh/quads":
             return quad_blocks(grid, start, stop)
         if path.startswith("point_fields/"):
-            # like the points: the corner rows of the local cells (the shared row twice, the same values)
-            return self.corners[path[len("point_fields/"):]].blocks(start, stop + 1)
-        return field_blocks(self.fields[path[len("fields/"):]], start, grid.ny)
+            # like the points: the corner rows of the local cells (the shared row twice, the same
+            # values)
+            return self.corners[path[len("point_fields/") :]].blocks(start, stop + 1)
+        return field_blocks(self.fields[path[len("fields/") :]], start, grid.ny)
 
     def create(self, h5):
-        datasets = {path: h5.create_dataset(path, shape, dtype=dtype) for path, (shape, dtype) in self.shapes.items()}
+        datasets = {
+            path: h5.create_dataset(path, shape, dtype=dtype)
+            for path, (shape, dtype) in self.shapes.items()
+        }
         for path, dataset in datasets.items():
             dataset.attrs["units"] = dataset_units(path)
         return datasets
@@ -139,7 +166,7 @@ class _Pieces:
     def write(self, datasets):
         for path, dataset in datasets.items():
             for first, data in self.blocks(path):
-                dataset[first:first + len(data)] = data
+                dataset[first : first + len(data)] = data
 
 
 def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact"):
@@ -152,7 +179,26 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
     h5_name = f"{basename}.h5"
     h5_path = os.path.join(directory, h5_name)
     xdmf_path = os.path.join(directory, f"{basename}.xdmf")
-    pieces = _Pieces(grid, layout, fields, {name: CornerField(values, layout, comm) for name, values in fields.items()})
+    pieces = _Pieces(
+        grid,
+        layout,
+        fields,
+        {name: CornerField(values, layout, comm) for name, values in fields.items()},
+    )
+    error = _write_h5(h5_path, pieces, comm)
+    if comm.Get_rank() == 0 and error is None:
+        text = _xdmf_text(h5_name, title, pieces)
+        try:
+            with open(xdmf_path, "w") as stream:
+                stream.write(text)
+        except OSError as failure:
+            error = str(failure)
+    return [xdmf_path, h5_path], error
+
+
+def _write_h5(h5_path, pieces, comm):
+    """Write the pieces to ``h5_path``: by parallel HDF5 where the stack has it, else rank after
+    rank. Collective; this rank's error message or None."""
     error = None
     if comm.Get_size() > 1 and parallel_hdf5():
         try:
@@ -165,22 +211,43 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
             if turn == comm.Get_rank() and error is None:
                 try:
                     with h5py.File(h5_path, "w" if turn == 0 else "r+") as h5:
-                        datasets = pieces.create(h5) if turn == 0 else {path: h5[path] for path in pieces.shapes}
+                        datasets = (
+                            pieces.create(h5)
+                            if turn == 0
+                            else {path: h5[path] for path in pieces.shapes}
+                        )
                         pieces.write(datasets)
                 except (OSError, KeyError) as failure:
                     error = str(failure)
             # the next rank opens the file only after this one closed it (and hears of a failure)
             error = comm.bcast(error, root=turn) or error
-    if comm.Get_rank() == 0 and error is None:
-        fields = [(path.split("/")[1], "Scalar" if len(shape) == 1 else "Vector", "/" + path, dtype, shape,
-                   "Node" if path.startswith("point_fields/") else "Cell")
-                  for path, (shape, dtype) in pieces.shapes.items() if "fields/" in path]
-        (points, point_type), (quads, quad_type) = pieces.shapes["mesh/points"], pieces.shapes["mesh/quads"]
-        text = xdmf_document(h5_name, title, "Quadrilateral", 4, ("/mesh/quads", quad_type, quads),
-                             ("/mesh/points", point_type, points), fields)
-        try:
-            with open(xdmf_path, "w") as stream:
-                stream.write(text)
-        except OSError as failure:
-            error = str(failure)
-    return [xdmf_path, h5_path], error
+    return error
+
+
+def _xdmf_text(h5_name, title, pieces):
+    """The XDMF document of the pieces written to ``h5_name``."""
+    fields = [
+        (
+            path.split("/")[1],
+            "Scalar" if len(shape) == 1 else "Vector",
+            "/" + path,
+            dtype,
+            shape,
+            "Node" if path.startswith("point_fields/") else "Cell",
+        )
+        for path, (shape, dtype) in pieces.shapes.items()
+        if "fields/" in path
+    ]
+    (points, point_type), (quads, quad_type) = (
+        pieces.shapes["mesh/points"],
+        pieces.shapes["mesh/quads"],
+    )
+    return xdmf_document(
+        h5_name,
+        title,
+        "Quadrilateral",
+        4,
+        ("/mesh/quads", quad_type, quads),
+        ("/mesh/points", point_type, points),
+        fields,
+    )

@@ -2,6 +2,7 @@
 
 See ``docs/architecture.md`` for the layers.
 """
+
 from ..plan import contact_kernel
 from .pipeline import solve, solve_normal
 from .records import IterationRecord, MethodOutcome

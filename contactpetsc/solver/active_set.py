@@ -10,6 +10,7 @@ J. Optim. 13 (2003) 865), which reduces to the paper's on the first steps.
 If an active set repeats (a cycle) the solver falls back to the paper's
 rule, which only removes patches and so terminates.
 """
+
 import hashlib
 import time
 
@@ -97,9 +98,9 @@ class ActiveSetSolver(Method):
         return ksp
 
     def _set_from_options(self, ksp):
-        """The options, with GMRES's restart vectors allocated at set-up (unless an option says otherwise): the
-        memory is then what :mod:`contactpetsc.memory` estimated, not a count of iterations to come (a whole
-        blanket's first step takes the whole restart on large grids)."""
+        """The options, with GMRES's restart vectors allocated at set-up (unless an option says
+        otherwise): the memory is then what :mod:`contactpetsc.memory` estimated, not a count of
+        iterations to come (a whole blanket's first step takes the whole restart on large grids)."""
         options = PETSc.Options(PREFIX)
         ours = not self.direct and not options.hasName("ksp_gmres_preallocate")
         if ours:
@@ -124,10 +125,11 @@ class ActiveSetSolver(Method):
         return 0 if self.inverse is None else self.inverse.count
 
     def _check_options_used(self):
-        """Raise if PETSc ignored a contact-KSP option of the scene or of the command line (after the first solve,
-        when the KSP has read all of them, ``-ksp_view`` included; the rule: ``option_rules.unread_problem``)."""
+        """Raise if PETSc ignored a contact-KSP option of the scene or of the command line (after
+        the first solve, when the KSP has read all of them, ``-ksp_view`` included; the rule:
+        ``option_rules.unread_problem``)."""
         left = unused_options() or []
-        names = sorted(name[len(PREFIX):] for name in left if name.startswith(PREFIX))
+        names = sorted(name[len(PREFIX) :] for name in left if name.startswith(PREFIX))
         # every rank read the same options, but agree anyway before raising
         problem = unread_problem(self.comm.bcast(names, root=0), self.settings.petsc_options)
         if problem is None:
@@ -151,7 +153,7 @@ class ActiveSetSolver(Method):
     def _solve_linear(self, active):
         self.system.set_active(active)
         x = self.x.array
-        x[:self.system.n_local][~active] = 0.0
+        x[: self.system.n_local][~active] = 0.0
         if self.direct:
             mat = assemble_system(self.operator, active, self.scale)
             self.ksp.setOperators(mat)
@@ -161,12 +163,13 @@ class ActiveSetSolver(Method):
             history = list(self.ksp.getConvergenceHistory())
             raise ConvergenceError(
                 f"the linear solve of the contact system diverged: {_reason_name(reason)} after "
-                f"{self.ksp.getIterationNumber()} iterations, residual {self.ksp.getResidualNorm():.3e} "
-                f"(raise solver.max_linear_iterations or loosen solver.rtol; "
-                f"-{PREFIX}ksp_monitor shows the history)", history)
+                f"{self.ksp.getIterationNumber()} iterations, residual "
+                f"{self.ksp.getResidualNorm():.3e} (raise solver.max_linear_iterations or loosen "
+                f"solver.rtol; -{PREFIX}ksp_monitor shows the history)",
+                history,
+            )
         pressure, t = self.system.split(self.x.array_r)
         return pressure, self.scale * t, reason
-
 
     def _global_max(self, values):
         return self.comm.allreduce(float(np.max(values, initial=0.0)), op=MPI.MAX)
@@ -187,7 +190,9 @@ class ActiveSetSolver(Method):
         active : numpy.ndarray, optional
             Initial local active mask; the whole blanket by default.
         """
-        active = np.ones(self.system.n_local, dtype=bool) if active is None else active.ravel().copy()
+        active = (
+            np.ones(self.system.n_local, dtype=bool) if active is None else active.ravel().copy()
+        )
         try:
             with ScopedOptions(self.settings.petsc_options):
                 if self.x is None:
@@ -199,9 +204,10 @@ class ActiveSetSolver(Method):
             self._release()
 
     def _release(self):
-        """Destroy the KSP, its Krylov vectors and the system's vectors now (the outcome holds copies): the
-        Python contexts of the shell matrix and preconditioner form reference cycles, which would keep them
-        until a garbage collection, under the next solve of an analysis. Collective."""
+        """Destroy the KSP, its Krylov vectors and the system's vectors now (the outcome holds
+        copies): the Python contexts of the shell matrix and preconditioner form reference cycles,
+        which would keep them until a garbage collection, under the next solve of an analysis.
+        Collective."""
         for handle in (self.ksp, getattr(self, "shell", None), self.x, self.b):
             if handle is not None:
                 handle.destroy()
@@ -234,14 +240,16 @@ class ActiveSetSolver(Method):
         if not outcome.converged:
             raise ConvergenceError(
                 f"the active set did not settle in {self.settings.max_active_set_iterations} steps "
-                f"(last step removed {record.left} and added {record.entered} patches; "
-                f"raise solver.max_active_set_iterations)",
-                outcome.steps)
+                f"(last step removed {record.left} and added {record.entered} patches; raise "
+                "solver.max_active_set_iterations)",
+                outcome.steps,
+            )
         outcome.counters = {"preconditioner_applications": self.preconditioner_applications}
         return outcome
 
     def _measure(self, pressure, approach, active):
-        """The displacement, the gap, the gap scale and the largest ``|gap|`` on ``active`` (relative)."""
+        """The displacement, the gap, the gap scale and the largest ``|gap|`` on ``active``
+        (relative)."""
         displacement = self.operator.apply(pressure).ravel()
         gap = self.gap + displacement - approach
         scale = gap_scale(self.comm, displacement)
@@ -256,14 +264,34 @@ class ActiveSetSolver(Method):
             self._check_options_used()
         displacement, gap, scale, worst = self._measure(pressure, approach, active)
         keep = active & (pressure > 0.0)
-        enter = np.zeros_like(active) if drop_only else (~active) & (gap < -self.settings.gap_tolerance * scale)
+        enter = (
+            np.zeros_like(active)
+            if drop_only
+            else (~active) & (gap < -self.settings.gap_tolerance * scale)
+        )
         removed, added, count = self._global_sum(
-            np.array([np.count_nonzero(active & ~keep), np.count_nonzero(enter), np.count_nonzero(active)]))
-        record = IterationRecord(step, int(count), worst, int(removed), int(added),
-                                 approach, method=self.name,
-                                 counters={"ksp_iterations": self.ksp.getIterationNumber(),
-                                           "ksp_residual": self.ksp.getResidualNorm(),
-                                           "ksp_reason": _reason_name(reason)})
+            np.array(
+                [
+                    np.count_nonzero(active & ~keep),
+                    np.count_nonzero(enter),
+                    np.count_nonzero(active),
+                ]
+            )
+        )
+        record = IterationRecord(
+            step,
+            int(count),
+            worst,
+            int(removed),
+            int(added),
+            approach,
+            method=self.name,
+            counters={
+                "ksp_iterations": self.ksp.getIterationNumber(),
+                "ksp_residual": self.ksp.getResidualNorm(),
+                "ksp_reason": _reason_name(reason),
+            },
+        )
         outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
         outcome.active = active
         if removed == 0 and added == 0:
@@ -271,8 +299,9 @@ class ActiveSetSolver(Method):
         return record, keep, enter
 
     def _refine(self, outcome, record):
-        """Solve the settled set again, tighter, until its largest gap is within ``rtol`` of the largest
-        displacement (or the rounding floor), at most ``REFINEMENTS`` times; ``record`` (the last) says so.
+        """Solve the settled set again, tighter, until its largest gap is within ``rtol`` of the
+        largest displacement (or the rounding floor), at most ``REFINEMENTS`` times; ``record`` (the
+        last) says so.
 
         GMRES stops on the 2-norm of the whole residual relative to the
         right-hand side's, which lets single gaps exceed ``rtol`` by up to
@@ -295,14 +324,21 @@ class ActiveSetSolver(Method):
                 pressure, approach, _ = self._solve_linear(active)
             except ConvergenceError:
                 pressure = None
-            negative = pressure is None or self._global_sum(int(np.count_nonzero(pressure[active] <= 0.0))) > 0
+            negative = (
+                pressure is None
+                or self._global_sum(int(np.count_nonzero(pressure[active] <= 0.0))) > 0
+            )
             if negative:
                 kept.copy(self.x)
             kept.destroy()
             if negative:
                 break
             displacement, _, _, worst = self._measure(pressure, approach, active)
-            outcome.pressure, outcome.displacement, outcome.approach = pressure, displacement, approach
+            outcome.pressure, outcome.displacement, outcome.approach = (
+                pressure,
+                displacement,
+                approach,
+            )
             record.residual, refined = worst, refined + 1
             record.counters["ksp_iterations"] += self.ksp.getIterationNumber()
         self.ksp.setTolerances(rtol=rtol)

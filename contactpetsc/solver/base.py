@@ -8,14 +8,17 @@ and its :meth:`Method.solve` returns a
 :class:`~contactpetsc.solver.records.IterationRecord` per iteration to
 ``monitor``.  No PETSc here.
 """
+
 import abc
 
 
 class Method(abc.ABC):
-    """An iteration method of the normal (or coupled) contact problem. ``name`` is the plan's and summary's."""
+    """An iteration method of the normal (or coupled) contact problem. ``name`` is the plan's and
+    summary's."""
 
     name = "abstract"
 
     @abc.abstractmethod
     def solve(self):
-        """Iterate to the converged state; a :class:`MethodOutcome`, or a ConvergenceError. Collective."""
+        """Iterate to the converged state; a :class:`MethodOutcome`, or a ConvergenceError.
+        Collective."""

@@ -27,6 +27,7 @@ on a uniform blanket with constant patches (the singular elements'
 ``F''`` and graded blankets are collocated, not symmetric: they use the
 active-set method).
 """
+
 import dataclasses
 import time
 from dataclasses import dataclass
@@ -44,7 +45,6 @@ from .gap_scale import gap_scale, largest_magnitude, tolerance
 from .records import IterationRecord, MethodOutcome
 
 
-
 @dataclass
 class _State:
     """The measured state of one iteration (reduced over all ranks)."""
@@ -59,7 +59,8 @@ class _State:
 
 
 def nested_start(layout, comm, gap, solve_coarse):
-    """The solution on the grid with half the patches along each axis, prolonged; None where it does not apply.
+    """The solution on the grid with half the patches along each axis, prolonged; None where it does
+    not apply.
 
     The coarse problem has the 2 x 2 averages of the gap ``gap`` (local flat
     rows of ``layout``); ``solve_coarse(coarse_grid, coarse_gap)`` returns
@@ -70,18 +71,23 @@ def nested_start(layout, comm, gap, solve_coarse):
     grid = layout.grid
     if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * NESTED_COARSEST):
         return None
-    coarse_grid = Grid(grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y)
+    coarse_grid = Grid(
+        grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y
+    )
     coarse_layout = RowLayout.for_comm(coarse_grid, comm)
-    # restriction: each rank fetches the fine rows under its coarse rows (no rank holds the whole gap)
+    # restriction: each rank fetches the fine rows under its coarse rows (no rank holds the whole
+    # gap)
     first, count = coarse_layout.row_start, coarse_layout.row_count
-    fine_rows = layout.fetch_rows(comm, gap.reshape(layout.local_shape), 2 * first, 2 * (first + count))
+    fine_rows = layout.fetch_rows(
+        comm, gap.reshape(layout.local_shape), 2 * first, 2 * (first + count)
+    )
     coarse_gap = fine_rows.reshape(count, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
     coarse_pressure = solve_coarse(coarse_grid, coarse_gap).reshape(coarse_layout.local_shape)
     # prolongation: each rank fetches the coarse rows over its fine rows
     start, stop = layout.row_start, layout.row_start + layout.row_count
     parents = coarse_layout.fetch_rows(comm, coarse_pressure, start // 2, (stop + 1) // 2)
     fine = np.repeat(np.repeat(parents, 2, axis=0), 2, axis=1)
-    return np.ascontiguousarray(fine[start - 2 * (start // 2):][:layout.row_count]).ravel()
+    return np.ascontiguousarray(fine[start - 2 * (start // 2) :][: layout.row_count]).ravel()
 
 
 class _Work:
@@ -94,7 +100,9 @@ class _Work:
     def __init__(self, pressure, displacement=None):
         self.pressure = pressure
         self.displacement = np.empty_like(pressure) if displacement is None else displacement
-        self.direction, self.product, self.residual, self.trial = (np.zeros_like(pressure) for _ in range(4))
+        self.direction, self.product, self.residual, self.trial = (
+            np.zeros_like(pressure) for _ in range(4)
+        )
 
     @property
     def z(self):
@@ -137,8 +145,18 @@ class ConstrainedCG(Method):
 
     name = "cg"
 
-    def __init__(self, operator, gap, normal_force, settings, preconditioner="none", monitor=None, nested=True,
-                 start=None, inverse=None):
+    def __init__(
+        self,
+        operator,
+        gap,
+        normal_force,
+        settings,
+        preconditioner="none",
+        monitor=None,
+        nested=True,
+        start=None,
+        inverse=None,
+    ):
         self.nested = nested
         self.start = start
         self.start_used = "warm" if start is not None else "uniform"
@@ -199,7 +217,9 @@ class ConstrainedCG(Method):
     def _solve_coarse(self, coarse_grid, coarse_gap):
         coarse_operator = FFTInfluence(coarse_grid, self.comm, self.operator.kernel)
         loose = dataclasses.replace(self.settings, rtol=max(self.settings.rtol, NESTED_COARSE_RTOL))
-        coarse = ConstrainedCG(coarse_operator, coarse_gap, self.normal_force, loose, self.preconditioner)
+        coarse = ConstrainedCG(
+            coarse_operator, coarse_gap, self.normal_force, loose, self.preconditioner
+        )
         outcome = coarse.solve()
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
         return outcome.pressure
@@ -214,21 +234,35 @@ class ConstrainedCG(Method):
         approach = deformed_sum / count
         residual -= approach
         scale = gap_scale(self.comm, displacement)
-        # the largest |gap| on the contact, penetration off it, |f| on the contact (the gap's rounding there)
-        local = np.array([max(float(np.max(residual, where=contact, initial=0.0)),
-                              -float(np.min(residual, where=contact, initial=0.0))),
-                          -float(np.min(residual, where=~contact, initial=0.0)),
-                          max(float(np.max(self.gap, where=contact, initial=0.0)),
-                              -float(np.min(self.gap, where=contact, initial=0.0)))])
+        # the largest |gap| on the contact, penetration off it, |f| on the contact (the gap's
+        # rounding there)
+        local = np.array(
+            [
+                max(
+                    float(np.max(residual, where=contact, initial=0.0)),
+                    -float(np.min(residual, where=contact, initial=0.0)),
+                ),
+                -float(np.min(residual, where=~contact, initial=0.0)),
+                max(
+                    float(np.max(self.gap, where=contact, initial=0.0)),
+                    -float(np.min(self.gap, where=contact, initial=0.0)),
+                ),
+            ]
+        )
         worst_contact, worst_penetration, contact_magnitude = self._maxima(local)
-        return _State(contact, count, approach, scale, worst_contact, worst_penetration, contact_magnitude)
+        return _State(
+            contact, count, approach, scale, worst_contact, worst_penetration, contact_magnitude
+        )
 
     def _converged(self, state, left, entered):
         settings = self.settings
         # the contact gap's rounding is that of f on the contact; a penetration's, of f anywhere
-        return (state.worst_contact <= tolerance(settings.rtol, state.scale, state.contact_magnitude)
-                and state.worst_penetration <= tolerance(settings.gap_tolerance, state.scale, self.gap_magnitude)
-                and (left, entered) == (0, 0))
+        return (
+            state.worst_contact <= tolerance(settings.rtol, state.scale, state.contact_magnitude)
+            and state.worst_penetration
+            <= tolerance(settings.gap_tolerance, state.scale, self.gap_magnitude)
+            and (left, entered) == (0, 0)
+        )
 
     def _precondition(self, state, work):
         """``work.z`` = the preconditioned residual on the contact, zero mean there, 0 elsewhere."""
@@ -253,21 +287,27 @@ class ConstrainedCG(Method):
         direction += z
         direction *= state.contact
         if search["conjugate"]:
-            # the last direction, masked to this contact set, need not have zero mean there: projected
-            # again, so that t K t - (sum K t)(sum t) / count is t K t > 0 for an SPD operator
+            # the last direction, masked to this contact set, need not have zero mean there:
+            # projected again, so that t K t - (sum K t)(sum t) / count is t K t > 0 for an SPD
+            # operator
             direction -= self._sums(direction.sum())[0] / state.count
             direction *= state.contact
         search["previous_g"] = g_dot_z
 
     def _step_length(self, state, work, steps):
-        """``tau`` along the direction and the re-entry factor, from one operator product (into ``work.product``)."""
+        """``tau`` along the direction and the re-entry factor, from one operator product (into
+        ``work.product``)."""
         contact, direction, product = state.contact, work.direction, work.product
         self.operator.apply(direction, out=product.reshape(self.operator.layout.local_shape))
         # the projected product (K t minus its mean on the contact) enters only through its
         # dot with t, which is 0 off the contact
         product_sum, direction_sum, numerator, raw, length = self._sums(
-            np.sum(product, where=contact), direction.sum(), np.dot(work.residual, direction),
-            np.dot(product, direction), np.dot(direction, direction))
+            np.sum(product, where=contact),
+            direction.sum(),
+            np.dot(work.residual, direction),
+            np.dot(product, direction),
+            np.dot(direction, direction),
+        )
         denominator = raw - product_sum / state.count * direction_sum
         if numerator == 0.0 and denominator == 0.0:
             # the contact set is solved exactly (one patch, or a zero residual) but points outside
@@ -275,16 +315,25 @@ class ConstrainedCG(Method):
             # alone (p = -g / K_ii)
             return 0.0, 1.0 / self.operator.self_influence
         if not denominator > 0.0:
-            raise ConvergenceError("constrained CG broke down (the operator is not positive definite on the "
-                                   "contact set); use solver.method = 'active-set'", steps)
-        # a penetrating point re-enters with -g / lambda, lambda = t K t / t t the operator's Rayleigh
-        # quotient along the direction (MPa per mm): Polonsky & Keer's -tau g when t is the residual, and
-        # a pressure whatever the preconditioner makes of tau's units
+            raise ConvergenceError(
+                "constrained CG broke down (the operator is not positive definite on the contact "
+                "set); use solver.method = 'active-set'",
+                steps,
+            )
+        # a penetrating point re-enters with -g / lambda, lambda = t K t / t t the operator's
+        # Rayleigh quotient along the direction (MPa per mm): Polonsky & Keer's -tau g when t is the
+        # residual, and a pressure whatever the preconditioner makes of tau's units
         return numerator / denominator, length / denominator
 
     def _advance(self, state, work, tau, search, entry):
-        """The next pressure: step, clip, re-enter (``-entry * g``), rescale to the load; its displacement."""
-        trial, residual, product, displacement = work.trial, work.residual, work.product, work.displacement
+        """The next pressure: step, clip, re-enter (``-entry * g``), rescale to the load; its
+        displacement."""
+        trial, residual, product, displacement = (
+            work.trial,
+            work.residual,
+            work.product,
+            work.displacement,
+        )
         np.multiply(work.direction, -tau, out=trial)
         trial += work.pressure
         n_clipped_local = np.count_nonzero(trial < 0.0)
@@ -314,8 +363,16 @@ class ConstrainedCG(Method):
     def _record(self, step, state, changes, started):
         residual = state.worst_contact / state.scale if state.scale > 0 else 0.0
         left, entered = changes
-        return IterationRecord(step, int(state.count), residual, max(left, 0), entered, state.approach,
-                               time.perf_counter() - started, self.name)
+        return IterationRecord(
+            step,
+            int(state.count),
+            residual,
+            max(left, 0),
+            entered,
+            state.approach,
+            time.perf_counter() - started,
+            self.name,
+        )
 
     # -- the iteration --------------------------------------------------
     def solve(self):
@@ -323,7 +380,9 @@ class ConstrainedCG(Method):
         warm = self.start is not None
         if not warm:
             work = _Work(self._initial_pressure())
-            self.operator.apply(work.pressure, out=work.displacement.reshape(self.operator.layout.local_shape))
+            self.operator.apply(
+                work.pressure, out=work.displacement.reshape(self.operator.layout.local_shape)
+            )
         else:
             work = _Work(*self.start)
             self.start = None
@@ -347,16 +406,25 @@ class ConstrainedCG(Method):
             self._report(record, started, outcome)
         if not outcome.converged:
             raise ConvergenceError(
-                f"constrained CG did not converge in {self.settings.max_cg_iterations} iterations (gap residual "
-                f"on the contact {outcome.steps[-1].residual:.2e} relative; raise solver.max_cg_iterations "
-                f"or loosen solver.rtol)", outcome.steps)
+                f"constrained CG did not converge in {self.settings.max_cg_iterations} iterations "
+                f"(gap residual on the contact {outcome.steps[-1].residual:.2e} relative; raise "
+                "solver.max_cg_iterations or loosen solver.rtol)",
+                outcome.steps,
+            )
         pressure, displacement = work.pressure, work.displacement
         del work  # the other work arrays go before the final product
         self.operator.apply(pressure, out=displacement.reshape(self.operator.layout.local_shape))
-        outcome.pressure, outcome.displacement, outcome.active = pressure, displacement, pressure > 0.0
+        outcome.pressure, outcome.displacement, outcome.active = (
+            pressure,
+            displacement,
+            pressure > 0.0,
+        )
         outcome.approach = state.approach
-        outcome.counters = {"coarse_iterations": self.coarse_iterations, "start": self.start_used,
-                            "preconditioner_applications": self.preconditioner_applications}
+        outcome.counters = {
+            "coarse_iterations": self.coarse_iterations,
+            "start": self.start_used,
+            "preconditioner_applications": self.preconditioner_applications,
+        }
         return outcome
 
     def _report(self, record, started, outcome):

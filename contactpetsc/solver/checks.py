@@ -1,4 +1,5 @@
 """Checks of a solved state on the whole blanket: what a converged answer must satisfy."""
+
 import dataclasses
 import warnings
 
@@ -27,15 +28,22 @@ def edge_patches(layout, physical_edges_x=False, physical_edges_y=False):
 
 
 def edge_contact(layout, contact, geometry, comm):
-    """Patches in contact on the blanket's boundary (not the body's own edges), summed. Collective."""
-    edge = edge_patches(layout, getattr(geometry, "physical_edges_x", False),
-                        getattr(geometry, "physical_edges_y", False)) & contact
+    """Patches in contact on the blanket's boundary (not the body's own edges), summed.
+    Collective."""
+    edge = (
+        edge_patches(
+            layout,
+            getattr(geometry, "physical_edges_x", False),
+            getattr(geometry, "physical_edges_y", False),
+        )
+        & contact
+    )
     return comm.allreduce(int(np.count_nonzero(edge)), op=MPI.SUM)
 
 
 def touched_edges(layout, contact, geometry, comm):
-    """``{edge: patches in contact}`` of the blanket's edges (``"x low"``, ``"x high"``, ``"y low"``,
-    ``"y high"``) that are not the body's own, for those with any. Collective."""
+    """``{edge: patches in contact}`` of the blanket's edges (``"x low"``, ``"x high"``,
+    ``"y low"``, ``"y high"``) that are not the body's own, for those with any. Collective."""
     grid = layout.grid
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     counts = np.zeros(4, dtype=np.int64)
@@ -45,24 +53,38 @@ def touched_edges(layout, contact, geometry, comm):
     if not getattr(geometry, "physical_edges_y", False) and contact.size:
         counts[2], counts[3] = np.count_nonzero(contact[:, 0]), np.count_nonzero(contact[:, -1])
     counts = comm.allreduce(counts, op=MPI.SUM)
-    return {name: int(count) for name, count in zip(("x low", "x high", "y low", "y high"), counts) if count}
+    return {
+        name: int(count)
+        for name, count in zip(("x low", "x high", "y low", "y high"), counts, strict=True)
+        if count
+    }
 
 
 def edge_message(grid, touched):
     """What reaching the edges ``touched`` means and which blanket field to change."""
-    where = {"x low": f"x = {grid.x_edges[0]:.4g} mm", "x high": f"x = {grid.x_edges[-1]:.4g} mm",
-             "y low": f"y = {grid.y_edges[0]:.4g} mm", "y high": f"y = {grid.y_edges[-1]:.4g} mm"}
+    where = {
+        "x low": f"x = {grid.x_edges[0]:.4g} mm",
+        "x high": f"x = {grid.x_edges[-1]:.4g} mm",
+        "y low": f"y = {grid.y_edges[0]:.4g} mm",
+        "y high": f"y = {grid.y_edges[-1]:.4g} mm",
+    }
     edges = ", ".join(f"{where[name]} ({count} patches)" for name, count in touched.items())
-    fields = [field for axis, field in (("x", "blanket.size_x"), ("y", "blanket.size_y"))
-              if any(name.startswith(axis) for name in touched)]
-    return (f"the contact region reaches the edge of the blanket at {edges}: the blanket is too small and the "
-            f"answer would be truncated; enlarge {' and '.join(fields)} (now {grid.size_x:g} x {grid.size_y:g} "
-            f"mm), or set solver.on_edge_contact = 'warn' if that edge is a physical edge of the body")
+    fields = [
+        field
+        for axis, field in (("x", "blanket.size_x"), ("y", "blanket.size_y"))
+        if any(name.startswith(axis) for name in touched)
+    ]
+    return (
+        f"the contact region reaches the edge of the blanket at {edges}: the blanket is too small "
+        f"and the answer would be truncated; enlarge {' and '.join(fields)} (now {grid.size_x:g} x "
+        f"{grid.size_y:g} mm), or set solver.on_edge_contact = 'warn' if that edge is a physical "
+        "edge of the body"
+    )
 
 
 def check_edge(result, policy):
-    """Contact on the blanket's edge: an error (``policy = "error"``, carrying the result) or a warning in the
-    summary (and one :class:`ContactWarning`). Collective."""
+    """Contact on the blanket's edge: an error (``policy = "error"``, carrying the result) or a
+    warning in the summary (and one :class:`ContactWarning`). Collective."""
     touched = touched_edges(result.layout, result.contact, result.scene.geometry, result.comm)
     if not touched:
         return
@@ -74,8 +96,9 @@ def check_edge(result, policy):
     warnings.warn(message, ContactWarning, stacklevel=3)
 
 
-# a contact resolved by fewer patches than this across its smaller extent (x-rows or y-columns in contact) is
-# reported as under-resolved: a Hertz contact 8 patches across has its peak pressure within a few per cent
+# a contact resolved by fewer patches than this across its smaller extent (x-rows or y-columns in
+# contact) is reported as under-resolved: a Hertz contact 8 patches across has its peak pressure
+# within a few per cent
 RESOLUTION_ACROSS = 8
 
 
@@ -86,25 +109,37 @@ def resolution(result):
     columns = np.zeros(result.grid.ny, dtype=np.int32)
     comm.Allreduce(contact.any(axis=0).astype(np.int32), columns, op=MPI.MAX)
     columns = int(np.count_nonzero(columns))
-    return Resolution(rows=rows, columns=columns, patches=result.summary.normal.contact_patches,
-                      limit=RESOLUTION_ACROSS, passed=min(rows, columns) >= RESOLUTION_ACROSS)
+    return Resolution(
+        rows=rows,
+        columns=columns,
+        patches=result.summary.normal.contact_patches,
+        limit=RESOLUTION_ACROSS,
+        passed=min(rows, columns) >= RESOLUTION_ACROSS,
+    )
 
 
 def check_resolution(result, policy):
-    """A contact that spans too few patches: a warning in the summary (the answer is what was asked), or with
-    ``policy = "error"`` an :class:`UnderResolvedError`. Collective."""
+    """A contact that spans too few patches: a warning in the summary (the answer is what was
+    asked), or with ``policy = "error"`` an :class:`UnderResolvedError`. Collective."""
     found = resolution(result)
-    result.summary = dataclasses.replace(result.summary, checks=dataclasses.replace(result.summary.checks,
-                                                                                    resolution=found))
+    result.summary = dataclasses.replace(
+        result.summary, checks=dataclasses.replace(result.summary.checks, resolution=found)
+    )
     if found.passed:
         return
     grid = result.grid
-    refine = [f"blanket.patches_{axis} (now {count})" for axis, count, spanned in
-              (("x", grid.nx, found.rows), ("y", grid.ny, found.columns)) if spanned < found.limit]
-    message = (f"the contact is under-resolved: it spans {found.rows} x-rows and {found.columns} y-columns of "
-               f"patches ({found.patches} in contact; at least {found.limit} across are needed for an answer "
-               f"within a few per cent): refine {' and '.join(refine)}, or shrink the blanket around the contact "
-               f"(or check the units: a modulus in Pa, radii in m give a tiny contact)")
+    refine = [
+        f"blanket.patches_{axis} (now {count})"
+        for axis, count, spanned in (("x", grid.nx, found.rows), ("y", grid.ny, found.columns))
+        if spanned < found.limit
+    ]
+    message = (
+        f"the contact is under-resolved: it spans {found.rows} x-rows and {found.columns} "
+        f"y-columns of patches ({found.patches} in contact; at least {found.limit} across are "
+        f"needed for an answer within a few per cent): refine {' and '.join(refine)}, or shrink "
+        "the blanket around the contact (or check the units: a modulus in Pa, radii in m give a "
+        "tiny contact)"
+    )
     if policy == "error":
         result.summary = dataclasses.replace(result.summary, error=message)
         raise UnderResolvedError(message, result)
@@ -112,8 +147,8 @@ def check_resolution(result, policy):
     warnings.warn(message, ContactWarning, stacklevel=3)
 
 
-# a converged state's load matches the normal force to this (relative; or 10 rtol, if larger), its smallest
-# pressure is at least -PRESSURE_ROUND_OFF times its largest
+# a converged state's load matches the normal force to this (relative; or 10 rtol, if larger), its
+# smallest pressure is at least -PRESSURE_ROUND_OFF times its largest
 LOAD_TOLERANCE = 1e-9
 PRESSURE_ROUND_OFF = 1e-12
 
@@ -139,7 +174,11 @@ def final_checks(summary, settings, fallback_used, verification=None):
     """
     normal, residuals = summary.normal, summary.residuals
     max_pressure = normal.max_pressure
-    penetration, contact_gap, floor = residuals.relative_penetration, residuals.relative_contact_gap, 0.0
+    penetration, contact_gap, floor = (
+        residuals.relative_penetration,
+        residuals.relative_contact_gap,
+        0.0,
+    )
     if verification is not None:
         penetration, contact_gap = verification.penetration, verification.contact_gap
         floor = max(verification.floor, AGREEMENT[verification.route])
@@ -147,29 +186,39 @@ def final_checks(summary, settings, fallback_used, verification=None):
         "penetration": (penetration, 10 * max(settings.gap_tolerance, floor)),
         "contact_gap": (contact_gap, 10 * max(settings.rtol, floor)),
         "load_error": (normal.load_error, max(LOAD_TOLERANCE, 10 * settings.rtol)),
-        "min_pressure": (-residuals.min_pressure / max_pressure if max_pressure > 0 else 0.0,
-                         PRESSURE_ROUND_OFF),
+        "min_pressure": (
+            -residuals.min_pressure / max_pressure if max_pressure > 0 else 0.0,
+            PRESSURE_ROUND_OFF,
+        ),
     }
     if fallback_used:
         checks["fallback_penetration"] = (residuals.relative_penetration, settings.gap_tolerance)
-    made = {name: Check(value=float(value), limit=float(limit), passed=bool(value <= limit))
-            for name, (value, limit) in checks.items()}
+    made = {
+        name: Check(value=float(value), limit=float(limit), passed=bool(value <= limit))
+        for name, (value, limit) in checks.items()
+    }
     if verification is not None:
         value, limit = verification.disagreement, AGREEMENT[verification.route]
-        made["displacement"] = RouteCheck(value=float(value), limit=limit, passed=bool(value <= limit),
-                                          route=verification.route)
+        made["displacement"] = RouteCheck(
+            value=float(value), limit=limit, passed=bool(value <= limit), route=verification.route
+        )
     return Checks(**made)
 
 
 WHAT = {
     "penetration": "the final state penetrates (the largest gap violation, relative)",
-    "contact_gap": "the gap on the contact patches is not closed (the largest |gap| there, relative)",
+    "contact_gap": "the gap on the contact patches is not closed (the largest |gap| there, "
+    "relative)",
     "load_error": "the pressures do not carry the normal force (relative load error)",
     "min_pressure": "a pressure is negative (the smallest, relative to the largest)",
-    "displacement": ("the method's displacement differs from the one recomputed on an independent route (the "
-                     "largest difference, relative): the method's influence operator is wrong"),
-    "fallback_penetration": ("the active set cycled and its drop-only fallback ended with penetrations above "
-                             "solver.gap_tolerance (relative)"),
+    "displacement": (
+        "the method's displacement differs from the one recomputed on an independent route (the "
+        "largest difference, relative): the method's influence operator is wrong"
+    ),
+    "fallback_penetration": (
+        "the active set cycled and its drop-only fallback ended with penetrations above "
+        "solver.gap_tolerance (relative)"
+    ),
 }
 
 
@@ -179,22 +228,37 @@ def _failure(name, check):
 
 
 def check_final_state(result, settings, verification=None):
-    """Every check of a solved result, in order; their values in the summary's ``checks``. Collective."""
+    """Every check of a solved result, in order; their values in the summary's ``checks``.
+    Collective."""
     checks = final_checks(result.summary, settings, result.fallback_used, verification)
     result.summary = dataclasses.replace(result.summary, checks=checks)
-    failed = [_failure(name, check) for name, check in checks.items()
-              if not check.passed and name != "fallback_penetration"]
+    failed = [
+        _failure(name, check)
+        for name, check in checks.items()
+        if not check.passed and name != "fallback_penetration"
+    ]
     if failed:
-        raise ConvergenceError("the solved state fails its checks: " + "; ".join(failed), result.steps)
+        raise ConvergenceError(
+            "the solved state fails its checks: " + "; ".join(failed), result.steps
+        )
     fallback = checks.fallback_penetration
     if fallback is not None and not fallback.passed:
-        _warn(result, f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}")
+        _warn(
+            result, f"{WHAT['fallback_penetration']}: {fallback.value:.2e} > {fallback.limit:.1e}"
+        )
     reached = result.steps[-1].residual if result.steps else 0.0
     if reached > settings.rtol:
-        floor = "" if verification is None else f" (the rounding of f + u - delta: {verification.floor:.1e})"
-        _warn(result, f"the {result.method} method stopped at a residual of {reached:.2e}, above solver.rtol = "
-                      f"{settings.rtol:.1e}: its rounding floor{floor} allows no better here; loosen "
-                      f"solver.rtol to silence this")
+        floor = (
+            ""
+            if verification is None
+            else f" (the rounding of f + u - delta: {verification.floor:.1e})"
+        )
+        _warn(
+            result,
+            f"the {result.method} method stopped at a residual of {reached:.2e}, above solver.rtol "
+            f"= {settings.rtol:.1e}: its rounding floor{floor} allows no better here; loosen "
+            "solver.rtol to silence this",
+        )
     check_edge(result, settings.on_edge_contact)
     check_resolution(result, settings.on_underresolved)
 

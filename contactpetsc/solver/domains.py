@@ -12,6 +12,7 @@ whole blanket is solved).
 * :class:`TrimmedPart`: a quadratic gap on an oversized blanket, solved on
   the part where contact is possible and embedded (exact: see its doc).
 """
+
 import abc
 import dataclasses
 import time
@@ -83,12 +84,22 @@ class OperatorCache:
 
 def _operator_key(kind, scene, plan, extra=()):
     kernel = plan.kernel
-    return (kind, plan.operator, plan.split_operator, plan.singular_edges, scene.grid,
-            getattr(scene.geometry, "half_length", None), kernel.k1, kernel.k2, kernel.direction) + tuple(extra)
+    return (
+        kind,
+        plan.operator,
+        plan.split_operator,
+        plan.singular_edges,
+        scene.grid,
+        getattr(scene.geometry, "half_length", None),
+        kernel.k1,
+        kernel.k2,
+        kernel.direction,
+    ) + tuple(extra)
 
 
 def _without_constant(gap, comm, monitor):
-    """The gap less its smallest value ``c``, ``c``, and the monitor that shows the approach with ``c``. Collective.
+    """The gap less its smallest value ``c``, ``c``, and the monitor that shows the approach with
+    ``c``. Collective.
 
     ``f`` and ``f - c`` are the same contact with the approach moved by
     ``c``: a method solves ``f - c``, whose right-hand sides are on the
@@ -98,9 +109,33 @@ def _without_constant(gap, comm, monitor):
     lowest = comm.allreduce(float(np.min(gap, initial=np.inf)), op=MPI.MIN)
     if lowest == 0.0 or not np.isfinite(lowest):
         return gap, 0.0, monitor
-    shown = None if monitor is None else (
-        lambda record: monitor(dataclasses.replace(record, approach=record.approach + lowest)))
+    shown = (
+        None
+        if monitor is None
+        else (
+            lambda record: monitor(dataclasses.replace(record, approach=record.approach + lowest))
+        )
+    )
     return gap - lowest, lowest, shown
+
+
+def _solve_or_fall_back(domain, first, arguments, details):
+    """Run the method ``first``; when it fails to converge and the plan has a fallback that fits
+    in memory, the fallback made with ``arguments`` (``make_method``'s after the name); why in
+    ``details``. Collective."""
+    plan = domain.plan
+    try:
+        return first.solve(), plan.method
+    except ConvergenceError as error:
+        if plan.fallback is None:
+            raise
+        too_large = fallback_fits(domain.scene, plan, domain.comm)
+        if too_large:
+            raise ConvergenceError(f"{error}; {too_large}", error.history) from None
+        details["fallback"] = FallbackDetails(
+            source=plan.method, to=plan.fallback, reason=str(error)
+        )
+        return make_method(plan.fallback, *arguments).solve(), plan.fallback
 
 
 def solve_on(domain, monitor):
@@ -108,24 +143,16 @@ def solve_on(domain, monitor):
     started = time.perf_counter()
     plan, scene = domain.plan, domain.scene
     operator = domain.operator()
-    products_before = operator.matvec_count  # a cached operator has counted earlier solves' products
+    # a cached operator has counted earlier solves' products
+    products_before = operator.matvec_count
     gap, lowest, shown = _without_constant(domain.gap, domain.comm, monitor)
-    method = make_method(plan.method, operator, gap, scene.normal_force, scene.solver, plan.preconditioner, shown)
-    set_up = time.perf_counter()
-    details, name = domain.details(), plan.method
-    try:
-        outcome = method.solve()
-    except ConvergenceError as error:
-        if plan.fallback is None:
-            raise
-        too_large = fallback_fits(scene, plan, domain.comm)
-        if too_large:
-            raise ConvergenceError(f"{error}; {too_large}", error.history) from None
-        details["fallback"] = FallbackDetails(source=plan.method, to=plan.fallback, reason=str(error))
-        name = plan.fallback
-        outcome = make_method(name, operator, gap, scene.normal_force, scene.solver, plan.preconditioner,
-                              shown).solve()
+    arguments = (operator, gap, scene.normal_force, scene.solver, plan.preconditioner, shown)
     del gap
+    first = make_method(plan.method, *arguments)
+    set_up = time.perf_counter()
+    details = domain.details()
+    outcome, name = _solve_or_fall_back(domain, first, arguments, details)
+    del arguments
     approach_less_offset = outcome.approach
     outcome.approach += lowest
     for step in outcome.steps:
@@ -133,32 +160,46 @@ def solve_on(domain, monitor):
     solved = time.perf_counter()
     pressure_factors = operator.pressure_factors()
     surface = Surface(
-        *domain.embed(outcome), approach=outcome.approach, steps=outcome.steps, method=name,
-        operator_name=operator.name, fallback_used=outcome.fallback_used, gap_offset=lowest,
-        approach_less_offset=approach_less_offset, pressure_factors=pressure_factors,
+        *domain.embed(outcome),
+        approach=outcome.approach,
+        steps=outcome.steps,
+        method=name,
+        operator_name=operator.name,
+        fallback_used=outcome.fallback_used,
+        gap_offset=lowest,
+        approach_less_offset=approach_less_offset,
+        pressure_factors=pressure_factors,
         # the areas are the load factors unless the unknowns are singular-element coefficients
         load_factors=operator.load_factors() if pressure_factors is not None else None,
-        timings={"setup": set_up - started, "solve": solved - set_up, "total": solved - started,
-                 "matvecs": operator.matvec_count - products_before,
-                 "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
-                 "coarse_iterations": outcome.counters.get("coarse_iterations", []),
-                 "start": outcome.counters.get("start"),
-                 "inner_iterations": outcome.counters.get("inner_iterations")},
-        details=details)
+        timings={
+            "setup": set_up - started,
+            "solve": solved - set_up,
+            "total": solved - started,
+            "matvecs": operator.matvec_count - products_before,
+            "preconditioner_applications": outcome.counters.get("preconditioner_applications", 0),
+            "coarse_iterations": outcome.counters.get("coarse_iterations", []),
+            "start": outcome.counters.get("start"),
+            "inner_iterations": outcome.counters.get("inner_iterations"),
+        },
+        details=details,
+    )
     return surface
 
 
 class Domain(abc.ABC):
-    """Where a normal problem is solved and how its answer returns to the whole blanket: ``scene``, ``plan``,
-    ``comm``, ``layout`` (the whole blanket's) and ``gap`` (the local gap the method solves with)."""
+    """Where a normal problem is solved and how its answer returns to the whole blanket: ``scene``,
+    ``plan``, ``comm``, ``layout`` (the whole blanket's) and ``gap`` (the local gap the method
+    solves with)."""
 
     @abc.abstractmethod
     def operator(self):
-        """The influence operator of the domain's unknowns (built, or lent by the operator cache). Collective."""
+        """The influence operator of the domain's unknowns (built, or lent by the operator cache).
+        Collective."""
 
     @abc.abstractmethod
     def embed(self, outcome):
-        """``(unknown, displacement, contact, initial gap)`` on the whole blanket's local rows. Collective."""
+        """``(unknown, displacement, contact, initial gap)`` on the whole blanket's local rows.
+        Collective."""
 
     @abc.abstractmethod
     def details(self):
@@ -188,13 +229,23 @@ class WholeBlanket(Domain):
             from ..influence.singular import EdgeWeight
 
             edge_weight = EdgeWeight(self.scene.geometry.half_length, self.scene.grid.y_edges)
-        return make_operator(self.plan.operator, self.scene.grid, self.comm, self.plan.kernel, edge_weight,
-                             split=self.plan.split_operator)
+        return make_operator(
+            self.plan.operator,
+            self.scene.grid,
+            self.comm,
+            self.plan.kernel,
+            edge_weight,
+            split=self.plan.split_operator,
+        )
 
     def embed(self, outcome):
         shape = self.layout.local_shape
-        return (outcome.pressure.reshape(shape), outcome.displacement.reshape(shape),
-                outcome.active.reshape(shape), self.gap)
+        return (
+            outcome.pressure.reshape(shape),
+            outcome.displacement.reshape(shape),
+            outcome.active.reshape(shape),
+            self.gap,
+        )
 
     def details(self):
         return {"symmetry": None}
@@ -208,8 +259,9 @@ class MirrorReduced(Domain):
         self.reduction = Reduction(scene.grid, plan.symmetry)
         self.reduced_layout = RowLayout.for_comm(self.reduction.grid, comm)
         self.layout = RowLayout.for_comm(scene.grid, comm)
-        self.gap = gap_on_block(scene.geometry, scene.grid, self.reduced_layout.rows,
-                                slice(0, self.reduction.grid.ny))
+        self.gap = gap_on_block(
+            scene.geometry, scene.grid, self.reduced_layout.rows, slice(0, self.reduction.grid.ny)
+        )
 
     def operator(self):
         from ..influence.dense import FoldedDenseInfluence
@@ -219,22 +271,36 @@ class MirrorReduced(Domain):
 
         if self.cache is None:
             return build()
-        return self.cache.get(_operator_key("mirror", self.scene, self.plan, self.reduction.axes), build)
+        return self.cache.get(
+            _operator_key("mirror", self.scene, self.plan, self.reduction.axes), build
+        )
 
     def embed(self, outcome):
-        """Unfold the reduced fields onto the whole blanket (these scenes are small: dense operator)."""
+        """Unfold the reduced fields onto the whole blanket (these scenes are small: dense
+        operator)."""
         reduced_layout, rows = self.reduced_layout, self.layout.rows
 
         def unfold(values):
-            reduced = reduced_layout.allgather(self.comm, values.reshape(reduced_layout.local_shape))
+            reduced = reduced_layout.allgather(
+                self.comm, values.reshape(reduced_layout.local_shape)
+            )
             return np.ascontiguousarray(self.reduction.unfold(reduced)[rows])
 
-        return (unfold(outcome.pressure), unfold(outcome.displacement), unfold(outcome.active),
-                gap_on_layout(self.scene.geometry, self.layout))
+        return (
+            unfold(outcome.pressure),
+            unfold(outcome.displacement),
+            unfold(outcome.active),
+            gap_on_layout(self.scene.geometry, self.layout),
+        )
 
     def details(self):
-        return {"symmetry": SymmetryDetails(axes=list(self.reduction.axes), unknowns=self.reduction.grid.size,
-                                            patches=self.scene.grid.size)}
+        return {
+            "symmetry": SymmetryDetails(
+                axes=list(self.reduction.axes),
+                unknowns=self.reduction.grid.size,
+                patches=self.scene.grid.size,
+            )
+        }
 
 
 def domain_for(scene, plan, comm, cache=None):
@@ -265,9 +331,14 @@ class TrimmedPart:
         self.box, self.bound = box, bound
         grid = scene.grid
         i0, i1, j0, j1 = box
-        self.part_grid = Grid(i1 - i0, j1 - j0, (i1 - i0) * grid.patch_size_x, (j1 - j0) * grid.patch_size_y,
-                              grid.x_edges[i0] + 0.5 * (i1 - i0) * grid.patch_size_x,
-                              grid.y_edges[j0] + 0.5 * (j1 - j0) * grid.patch_size_y)
+        self.part_grid = Grid(
+            i1 - i0,
+            j1 - j0,
+            (i1 - i0) * grid.patch_size_x,
+            (j1 - j0) * grid.patch_size_y,
+            grid.x_edges[i0] + 0.5 * (i1 - i0) * grid.patch_size_x,
+            grid.y_edges[j0] + 0.5 * (j1 - j0) * grid.patch_size_y,
+        )
         solver = dataclasses.replace(scene.solver, trim="none", on_edge_contact="error")
         self.part_scene = dataclasses.replace(scene, grid=self.part_grid, solver=solver)
 
@@ -281,7 +352,9 @@ class TrimmedPart:
         grid = scene.grid
         lift = 0.0
         if not plan.kernel.is_even:
-            cerruti = make_operator("fft", coarse.grid, comm, plan.kernel.cerruti_part()).apply(coarse.unknown)
+            cerruti = make_operator("fft", coarse.grid, comm, plan.kernel.cerruti_part()).apply(
+                coarse.unknown
+            )
             lift = max(0.0, comm.allreduce(-float(np.min(cerruti, initial=0.0)), op=MPI.MAX))
         bound = TRIM_SAFETY * (coarse.approach + lift)
         # each rank its own rows; the rows and columns where contact is possible, reduced
@@ -294,20 +367,31 @@ class TrimmedPart:
         return None if box is None else cls(scene, plan, comm, box, float(bound))
 
     def solve(self, part_plan, monitor=None):
-        """The part solved as ``part_plan`` (the pipeline's plan of ``part_scene``) says, embedded in the whole
-        blanket; None when the answer is not the whole blanket's (see the class doc). Collective."""
+        """The part solved as ``part_plan`` (the pipeline's plan of ``part_scene``) says, embedded
+        in the whole blanket; None when the answer is not the whole blanket's (see the class doc).
+        Collective."""
         part_domain = domain_for(self.part_scene, part_plan, self.comm)
         part = part_domain.solve(monitor)
-        touching = edge_contact(part_domain.layout, part.contact, self.part_scene.geometry, self.comm)
+        touching = edge_contact(
+            part_domain.layout, part.contact, self.part_scene.geometry, self.comm
+        )
         if touching or (self.plan.kernel.is_even and not part.approach < self.bound):
             return None
-        part.unknown, part.displacement, part.contact, part.initial_gap = self._embed(part_domain.layout, part)
+        part.unknown, part.displacement, part.contact, part.initial_gap = self._embed(
+            part_domain.layout, part
+        )
         if not self.plan.kernel.is_even and self._penetrates(part):
             return None
         i0, i1, j0, j1 = self.box
-        part.details["trim"] = TrimDetails(rows=[i0, i1], columns=[j0, j1], patches=self.part_grid.size,
-                                           of=self.scene.grid.size, approach_bound=self.bound,
-                                           method=part_plan.method, operator=part_plan.operator)
+        part.details["trim"] = TrimDetails(
+            rows=[i0, i1],
+            columns=[j0, j1],
+            patches=self.part_grid.size,
+            of=self.scene.grid.size,
+            approach_bound=self.bound,
+            method=part_plan.method,
+            operator=part_plan.operator,
+        )
         return part
 
     def _embed(self, part_layout, part):
@@ -324,23 +408,31 @@ class TrimmedPart:
         wanted = (low - i0, high - i0) if high > low else (0, 0)
 
         def embedded(values, dtype):
-            rows = part_layout.fetch_rows(comm, np.asarray(values).reshape(part_layout.local_shape), *wanted)
+            rows = part_layout.fetch_rows(
+                comm, np.asarray(values).reshape(part_layout.local_shape), *wanted
+            )
             whole = np.zeros(layout.local_shape, dtype=dtype)
             if rows.shape[0]:
-                whole[low - first:high - first, j0:j1] = rows
+                whole[low - first : high - first, j0:j1] = rows
             return whole
 
         pressure = embedded(part.unknown, float)
         contact = embedded(part.contact, bool)
-        operator = make_operator("fft", grid, comm, self.plan.kernel, split=self.plan.split_operator)
+        operator = make_operator(
+            "fft", grid, comm, self.plan.kernel, split=self.plan.split_operator
+        )
         displacement = operator.apply(pressure)
         del operator
         return pressure, displacement, contact, gap_on_layout(self.scene.geometry, layout)
 
     def _penetrates(self, part):
-        """Whether the embedded coupled state penetrates anywhere (beyond the solver's gap tolerance). Collective."""
+        """Whether the embedded coupled state penetrates anywhere (beyond the solver's gap
+        tolerance). Collective."""
         gap = part.initial_gap + part.displacement - part.approach
         worst = self.comm.allreduce(-float(np.min(gap, initial=0.0)), op=MPI.MAX)
-        limit = tolerance(self.scene.solver.gap_tolerance, gap_scale(self.comm, part.displacement),
-                          largest_magnitude(self.comm, part.initial_gap))
+        limit = tolerance(
+            self.scene.solver.gap_tolerance,
+            gap_scale(self.comm, part.displacement),
+            largest_magnitude(self.comm, part.initial_gap),
+        )
         return worst > limit

@@ -9,6 +9,7 @@ delta`` itself (a few ulps of its largest terms, :func:`rounding_floor`) no
 residual can be measured: there the floor, not ``rtol``, is the tolerance.
 Not PETSc; collective where it says so.
 """
+
 import numpy as np
 from mpi4py import MPI
 
@@ -23,13 +24,14 @@ def largest_magnitude(comm, values):
 
 
 def gap_scale(comm, displacement):
-    """The scale of gap residuals: the largest displacement ``max |u|`` over all ranks, mm. Collective."""
+    """The scale of gap residuals: the largest displacement ``max |u|`` over all ranks, mm.
+    Collective."""
     return largest_magnitude(comm, displacement)
 
 
 def rounding_floor(gap_magnitude, scale):
-    """The smallest gap residual that can be measured, mm: the rounding of ``f + u - delta`` with ``max |f|``
-    = ``gap_magnitude`` and ``max |u|`` = ``scale``."""
+    """The smallest gap residual that can be measured, mm: the rounding of ``f + u - delta`` with
+    ``max |f|`` = ``gap_magnitude`` and ``max |u|`` = ``scale``."""
     return ROUNDING * (gap_magnitude + scale)
 
 

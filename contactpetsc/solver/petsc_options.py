@@ -1,4 +1,5 @@
 """Scene-given PETSc options: push under the solver prefix, detect unused ones."""
+
 import ctypes
 
 import numpy as np
@@ -57,8 +58,12 @@ def unused_options(prefix=PREFIX):
     count = int_type(0)
     names = ctypes.POINTER(ctypes.c_char_p)()
     values = ctypes.POINTER(ctypes.c_char_p)()
-    if library.PetscOptionsLeftGet(None, ctypes.byref(count), ctypes.byref(names), ctypes.byref(values)):
+    if library.PetscOptionsLeftGet(
+        None, ctypes.byref(count), ctypes.byref(names), ctypes.byref(values)
+    ):
         return None
     left = [names[i].decode() for i in range(count.value)]
-    library.PetscOptionsLeftRestore(None, ctypes.byref(count), ctypes.byref(names), ctypes.byref(values))
+    library.PetscOptionsLeftRestore(
+        None, ctypes.byref(count), ctypes.byref(names), ctypes.byref(values)
+    )
     return [name for name in left if name.startswith(prefix)]

@@ -1,15 +1,15 @@
 """Solve a scene: plan -> operator -> method -> checks -> result, once down the layers.
 
-:func:`solve` takes the plan (:func:`contactpetsc.plan.make_plan`), solves
-the normal problem on the plan's domain (:mod:`contactpetsc.solver.domains`:
-trimmed, mirror-reduced or the whole blanket; each builds its operator and
-runs the plan's method), assembles one :class:`~contactpetsc.results.Result`
-on the whole blanket, checks its final state
-(:mod:`contactpetsc.solver.checks`) with the displacement recomputed on a
-route independent of the method's (:mod:`contactpetsc.solver.verify`), and adds what the scene asks for on
-top: the friction summary (with the frictionless comparison solve), the
-critical slope and the stresses under the surface.
+:func:`solve` takes the plan (:func:`contactpetsc.plan.make_plan`), solves the normal problem on the
+plan's domain (:mod:`contactpetsc.solver.domains`: trimmed, mirror-reduced or the whole blanket;
+each builds its operator and runs the plan's method), assembles one
+:class:`~contactpetsc.results.Result` on the whole blanket, checks its final state
+(:mod:`contactpetsc.solver.checks`) with the displacement recomputed on a route independent of the
+method's (:mod:`contactpetsc.solver.verify`), and adds what the scene asks for on top: the friction
+summary (with the frictionless comparison solve), the critical slope and the stresses under the
+surface.
 """
+
 import dataclasses
 import time
 
@@ -65,27 +65,20 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     comm = MPI.COMM_WORLD if comm is None else comm
     plan = make_plan(scene, comm) if plan is None else plan
     memory = estimate(scene, plan, comm.Get_size())
-    check_fits(scene, plan, comm, need=memory.bytes)  # before anything of the blanket's size is allocated
+    # before anything of the blanket's size is allocated
+    check_fits(scene, plan, comm, need=memory.bytes)
     if progress is not None and plan.singular_edges:
         grid = scene.grid
-        progress(f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
-                 f"{grid.nx * grid.ny ** 2:,} coefficients")
+        progress(
+            f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
+            f"{grid.nx * grid.ny**2:,} coefficients"
+        )
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
     cache = OperatorCache() if plan.critical_slope else None
     result = solve_normal(scene, plan, comm, monitor, cache)
-    if scene.friction.coefficient > 0.0:
-        frictionless = None
-        if plan.frictionless_comparison:
-            frictionless = _planned(scene, comm, ContactKernel(plan.kernel.k1))
-        add_friction(result, plan.kernel, frictionless)
-    if plan.edge_extrapolation:
-        add_edge_extrapolation(result, [_planned(scene_along_y(scene, factor), comm, plan.kernel) for factor in (2, 4)])
-    if plan.critical_slope:
-        slope = critical_slope(scene, comm, lambda tilted: _planned(tilted, comm, plan.kernel, cache),
-                               scene.analysis.critical_slope_rtol, progress)
-        result.summary = dataclasses.replace(result.summary,
-                                             critical_slope=dataclasses.replace(slope, operators_built=cache.built))
-    # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an XDMF writer
+    _add_analyses(result, scene, plan, comm, progress, cache)
+    # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an
+    # XDMF writer
     add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
     for message in input_warnings(scene) + result_warnings(result.summary):
         result.summary = result.summary.with_warning(message)
@@ -93,14 +86,45 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     return result
 
 
+def _add_analyses(result, scene, plan, comm, progress, cache):
+    """The solves beyond the main one that the plan asks for: the frictionless comparison, the
+    edge extrapolation's coarser grids, the critical slope's trials. Collective."""
+    if scene.friction.coefficient > 0.0:
+        frictionless = None
+        if plan.frictionless_comparison:
+            frictionless = _planned(scene, comm, ContactKernel(plan.kernel.k1))
+        add_friction(result, plan.kernel, frictionless)
+    if plan.edge_extrapolation:
+        add_edge_extrapolation(
+            result, [_planned(scene_along_y(scene, factor), comm, plan.kernel) for factor in (2, 4)]
+        )
+    if plan.critical_slope:
+        slope = critical_slope(
+            scene,
+            comm,
+            lambda tilted: _planned(tilted, comm, plan.kernel, cache),
+            scene.analysis.critical_slope_rtol,
+            progress,
+        )
+        result.summary = dataclasses.replace(
+            result.summary, critical_slope=dataclasses.replace(slope, operators_built=cache.built)
+        )
+
+
 def _memory_summary(memory):
     """The summary's ``memory`` block of an estimate (``memory.MemoryEstimate``)."""
-    return MemorySummary(estimate=memory.bytes, process=memory.process, peak_stage=memory.peak_stage,
-                         stages=dict(memory.stages), fallback=memory.fallback)
+    return MemorySummary(
+        estimate=memory.bytes,
+        process=memory.process,
+        peak_stage=memory.peak_stage,
+        stages=dict(memory.stages),
+        fallback=memory.fallback,
+    )
 
 
 def _planned(scene, comm, kernel, cache=None):
-    """A further solve of a scene derived from the main one (same kernel), with a plan of its own. Collective."""
+    """A further solve of a scene derived from the main one (same kernel), with a plan of its own.
+    Collective."""
     return solve_normal(scene, make_plan(scene, comm, kernel), comm, cache=cache)
 
 
@@ -124,10 +148,13 @@ def solve_normal(scene, plan, comm, monitor=None, cache=None):
 
 
 def _solve_trimmed(scene, plan, comm, monitor):
-    """Trimming: the coarse solve that bounds the approach, the part and its plan, the part solved and
-    embedded; None when trimming does not apply or its answer is not the whole blanket's. Collective."""
+    """Trimming: the coarse solve that bounds the approach, the part and its plan, the part solved
+    and embedded; None when trimming does not apply or its answer is not the whole blanket's.
+    Collective."""
     coarse_scene = trim_coarse_scene(scene)
-    coarse = solve_normal(coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm)
+    coarse = solve_normal(
+        coarse_scene, make_plan(coarse_scene, comm, plan.kernel, trim=False), comm
+    )
     part = TrimmedPart.open(scene, plan, comm, coarse)
     if part is None:
         return None
@@ -141,21 +168,39 @@ def assemble_result(scene, plan, comm, surface):
     unknown = surface.unknown
     pressure = unknown if factors is None else unknown * factors[None, :]
     displacement = surface.displacement
-    fields = {"pressure": pressure, "displacement": displacement,
-              "gap": surface.initial_gap + displacement - surface.approach,
-              "initial_gap": surface.initial_gap, "contact": surface.contact.astype(np.int8)}
+    fields = {
+        "pressure": pressure,
+        "displacement": displacement,
+        "gap": surface.initial_gap + displacement - surface.approach,
+        "initial_gap": surface.initial_gap,
+        "contact": surface.contact.astype(np.int8),
+    }
     if factors is not None:
         fields["pressure_coefficient"] = unknown
     timings = dict(surface.timings, **surface.details)
-    result = Result(scene, layout, comm, fields, surface.approach, surface.steps, timings, surface.operator_name,
-                    surface.fallback_used, load_factors=surface.load_factors, method=surface.method)
-    result.summary = dataclasses.replace(summarize(result, gap_scale(comm, displacement)), plan=plan.summary())
+    result = Result(
+        scene,
+        layout,
+        comm,
+        fields,
+        surface.approach,
+        surface.steps,
+        timings,
+        surface.operator_name,
+        surface.fallback_used,
+        load_factors=surface.load_factors,
+        method=surface.method,
+    )
+    result.summary = dataclasses.replace(
+        summarize(result, gap_scale(comm, displacement)), plan=plan.summary()
+    )
     if plan.singular_edges:
         add_edge_intensity(result, scene.geometry.half_length)
     return result
 
 
 def scene_along_y(scene, factor):
-    """The scene with ``factor`` times fewer patches along y (the same blanket), its analyses off."""
+    """The scene with ``factor`` times fewer patches along y (the same blanket), its analyses
+    off."""
     grid = dataclasses.replace(scene.grid, ny=scene.grid.ny // factor)
     return dataclasses.replace(scene, grid=grid, analysis=Analysis())

@@ -6,6 +6,7 @@ report the same :class:`IterationRecord`, with what only one method has
 ``counters``.  The command line, the summary and ``summary.json``'s history
 read the records without knowing the method.
 """
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,8 +53,20 @@ class IterationRecord:
 
     def as_dict(self):
         """A flat dict for JSON: the fields, with the counters beside them."""
-        row = {name: getattr(self, name) for name in ("iteration", "method", "contact_patches", "residual",
-                                                       "left", "entered", "approach", "wall_time", "converged")}
+        row = {
+            name: getattr(self, name)
+            for name in (
+                "iteration",
+                "method",
+                "contact_patches",
+                "residual",
+                "left",
+                "entered",
+                "approach",
+                "wall_time",
+                "converged",
+            )
+        }
         row.update(self.counters)
         return row
 

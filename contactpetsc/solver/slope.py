@@ -14,6 +14,7 @@ The end's load measure is the integral along the end of its stress
 intensity factor (singular edge elements, MPa mm^1.5) or of the end
 patches' pressure (constant elements, N/mm).
 """
+
 import dataclasses
 import math
 
@@ -61,8 +62,11 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
     search = _SlopeSearch(scene, solve_at, progress)
     start = search.trial(0.0)
     if start is None:
-        raise ConvergenceError("critical slope: the aligned roller's end y = +l is not in contact, so no "
-                               "tilt is needed to unload it (analysis.critical_slope)", [])
+        raise ConvergenceError(
+            "critical slope: the aligned roller's end y = +l is not in contact, so no tilt is "
+            "needed to unload it (analysis.critical_slope)",
+            [],
+        )
     below = [(0.0, start)]
     above = math.inf
     # first guess: the tilt that lifts the end by the aligned approach
@@ -78,12 +82,16 @@ def critical_slope(scene, comm, solve_at, rtol=1e-3, progress=None):
         if math.isfinite(above) and above - low <= rtol * above:
             return search.report(low, above, rtol)
         theta = _next_slope(below, above, rtol)
-    raise ConvergenceError(f"critical slope: no bracket narrower than rtol = {rtol:g} after {MAX_TRIALS} trials "
-                           f"(last bracket [{below[-1][0]:.6g}, {above:.6g}])", [])
+    raise ConvergenceError(
+        f"critical slope: no bracket narrower than rtol = {rtol:g} after {MAX_TRIALS} trials (last "
+        f"bracket [{below[-1][0]:.6g}, {above:.6g}])",
+        [],
+    )
 
 
 def _next_slope(below, above, rtol):
-    """The next trial: a secant step through the two largest loaded slopes, kept inside the bracket."""
+    """The next trial: a secant step through the two largest loaded slopes, kept inside the
+    bracket."""
     low = below[-1][0]
     if len(below) >= 2:
         (t1, m1), (t2, m2) = below[-2], below[-1]
@@ -108,20 +116,41 @@ class _SlopeSearch:
         self.trials = []
 
     def trial(self, theta):
-        """The end's load measure at slope ``theta``, or None when the end is out of contact. Collective."""
-        tilted = dataclasses.replace(self.scene, geometry=dataclasses.replace(self.scene.geometry, slope=theta))
+        """The end's load measure at slope ``theta``, or None when the end is out of contact.
+        Collective."""
+        tilted = dataclasses.replace(
+            self.scene, geometry=dataclasses.replace(self.scene.geometry, slope=theta)
+        )
         result = self.solve_at(tilted)
         measure, touching, recession = end_measure(result)
-        self.trials.append(SlopeTrial(slope=theta, end_measure=measure, end_in_contact=touching,
-                                      recession=recession, approach=result.approach))
+        self.trials.append(
+            SlopeTrial(
+                slope=theta,
+                end_measure=measure,
+                end_in_contact=touching,
+                recession=recession,
+                approach=result.approach,
+            )
+        )
         if self.progress is not None:
-            state = (f"end load measure {measure:.6g}" if touching
-                     else f"end unloaded (contact ends {recession:.4g} mm from it)")
-            self.progress(f"  critical slope: trial {len(self.trials):2d}  slope {theta:.6g}  {state}")
+            state = (
+                f"end load measure {measure:.6g}"
+                if touching
+                else f"end unloaded (contact ends {recession:.4g} mm from it)"
+            )
+            self.progress(
+                f"  critical slope: trial {len(self.trials):2d}  slope {theta:.6g}  {state}"
+            )
         return measure if touching else None
 
     def report(self, low, above, rtol):
-        return CriticalSlope(value=0.5 * (low + above), bracket=[low, above], rtol=rtol, trials=list(self.trials),
-                             unloaded_end="y = +l for slope > 0 (y = -l for slope < 0)",
-                             end_measure="integral of K along the end (MPa mm^1.5)" if self.scene.singular_edges
-                             else "integral of the end patches' pressure along the end (N/mm)")
+        return CriticalSlope(
+            value=0.5 * (low + above),
+            bracket=[low, above],
+            rtol=rtol,
+            trials=list(self.trials),
+            unloaded_end="y = +l for slope > 0 (y = -l for slope < 0)",
+            end_measure="integral of K along the end (MPa mm^1.5)"
+            if self.scene.singular_edges
+            else "integral of the end patches' pressure along the end (N/mm)",
+        )

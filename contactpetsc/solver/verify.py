@@ -29,6 +29,7 @@ its Gauss rule's bound).  Beyond the fields of the result a check holds at
 most two arrays of the local rows (the gap and the recomputed displacement).
 No PETSc; collective.
 """
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,29 +43,36 @@ from .gap_scale import gap_scale, largest_magnitude, rounding_floor
 DIRECT_PATCHES = 4096
 # the singular table route's limit: (nx ny^2) coefficients integrated, about a second
 TABLE_VALUES = 1 << 20
-# the sampled routes' direct sums: a SAMPLES x SAMPLES lattice over the patches in contact, the kernel's values
-# evaluated BLOCK_VALUES at a time
+# the sampled routes' direct sums: a SAMPLES x SAMPLES lattice over the patches in contact, the
+# kernel's values evaluated BLOCK_VALUES at a time
 SAMPLES = 5
 BLOCK_VALUES = 1 << 20
-# two routes' products agree to this, relative to the largest displacement (the fast singular operator's
-# Gauss rule is good to 1e-10 of the table's coefficients)
-AGREEMENT = {"direct": 1e-12, "fft": 1e-12, "sampled": 1e-12, "table": 1e-10, "singular-sampled": 1e-10}
+# two routes' products agree to this, relative to the largest displacement (the fast singular
+# operator's Gauss rule is good to 1e-10 of the table's coefficients)
+AGREEMENT = {
+    "direct": 1e-12,
+    "fft": 1e-12,
+    "sampled": 1e-12,
+    "table": 1e-10,
+    "singular-sampled": 1e-10,
+}
 
 
 def route(scene, plan):
     """The check's route for a solve of ``scene`` as ``plan`` says (see the module doc)."""
     grid = scene.grid
     if plan.singular_edges:
-        return "table" if grid.nx * grid.ny ** 2 <= TABLE_VALUES else "singular-sampled"
+        return "table" if grid.nx * grid.ny**2 <= TABLE_VALUES else "singular-sampled"
     if grid.size <= DIRECT_PATCHES or not grid.is_uniform:
         return "direct"
     return "fft" if plan.operator == "dense" else "sampled"
 
 
 def recomputed_displacement(scene, plan, comm, layout, unknown, cache=None):
-    """``K unknown`` on the local rows of the whole blanket on the check's route (None for the sampled
-    routes), and the route.  ``cache`` (``domains.OperatorCache``) lends a check operator built for an
-    earlier solve of the same blanket and kernel (the critical-slope trials). Collective."""
+    """``K unknown`` on the local rows of the whole blanket on the check's route (None for the
+    sampled routes), and the route. ``cache`` (``domains.OperatorCache``) lends a check operator
+    built for an earlier solve of the same blanket and kernel (the critical-slope trials).
+    Collective."""
     kind = route(scene, plan)
     if kind == "direct":
         return direct_product(scene.grid, comm, layout, plan.kernel, unknown), kind
@@ -79,8 +87,15 @@ def recomputed_displacement(scene, plan, comm, layout, unknown, cache=None):
         return SingularFFTInfluence(scene.grid, comm, plan.kernel, _edge_weight(scene))
 
     kernel = plan.kernel
-    key = ("check", kind, scene.grid, getattr(scene.geometry, "half_length", None), kernel.k1, kernel.k2,
-           kernel.direction)
+    key = (
+        "check",
+        kind,
+        scene.grid,
+        getattr(scene.geometry, "half_length", None),
+        kernel.k1,
+        kernel.k2,
+        kernel.direction,
+    )
     operator = build() if cache is None else cache.get(key, build, counted=False)
     return operator.apply(unknown), kind
 
@@ -92,22 +107,26 @@ def _edge_weight(scene):
 
 
 def sampled_singular(grid, comm, layout, kernel, weight, unknown, points):
-    """``K1 F'' p'`` at the global patches ``points`` by direct sums of the exact ``F''`` integrals, on every
-    rank: for each sampled y-column its coefficients to every source patch at every x-offset (``nx ny``
-    integrals), each rank summing its own rows. Collective."""
+    """``K1 F'' p'`` at the global patches ``points`` by direct sums of the exact ``F''`` integrals,
+    on every rank: for each sampled y-column its coefficients to every source patch at every
+    x-offset (``nx ny`` integrals), each rank summing its own rows. Collective."""
     from ..influence.singular import singular_coefficients
 
     unknown = np.asarray(unknown, dtype=float).reshape(layout.local_shape)
     rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
     sources = np.arange(grid.ny)
-    coefficients = {j: kernel.k1 * singular_coefficients(grid, weight, range(grid.nx), np.full(grid.ny, j), sources)
-                    for j in sorted({j for _, j in points})}
+    coefficients = {
+        j: kernel.k1
+        * singular_coefficients(grid, weight, range(grid.nx), np.full(grid.ny, j), sources)
+        for j in sorted({j for _, j in points})
+    }
     sums = np.array([np.vdot(coefficients[j][np.abs(rows - i)], unknown) for i, j in points])
     return comm.allreduce(sums, op=MPI.SUM)
 
 
 def sampled_direct(grid, comm, layout, kernel, unknown, points):
-    """``K unknown`` at the global patches ``points`` (``(i, j)`` pairs) by direct sums, on every rank.
+    """``K unknown`` at the global patches ``points`` (``(i, j)`` pairs) by direct sums, on every
+    rank.
 
     Each rank sums its own rows' sources: for each sampled row the kernel
     at the offsets from its rows (a block of at most ``BLOCK_VALUES``
@@ -125,17 +144,29 @@ def sampled_direct(grid, comm, layout, kernel, unknown, points):
             rows = slice(start, min(start + step, layout.row_count))
             offset_x = layout.local_x()[rows] - grid.x[i]
             block = kernel(offset_x[:, None], offset_y[None, :], grid.half_x, grid.half_y)
-            for index, j in wanted:  # source column l seen from field column j: offset index l - j + ny - 1
-                sums[index] += np.vdot(block[:, ny - 1 - j:2 * ny - 1 - j], unknown[rows])
+            # source column l seen from field column j: offset index l - j + ny - 1
+            for (
+                index,
+                j,
+            ) in wanted:
+                sums[index] += np.vdot(block[:, ny - 1 - j : 2 * ny - 1 - j], unknown[rows])
     return comm.allreduce(sums, op=MPI.SUM)
 
 
 def contact_lattice(grid, comm, layout, contact):
-    """``SAMPLES`` x ``SAMPLES`` global patches spread over the bounding box of ``contact``. Collective."""
+    """``SAMPLES`` x ``SAMPLES`` global patches spread over the bounding box of ``contact``.
+    Collective."""
     rows = np.flatnonzero(contact.any(axis=1)) + layout.row_start
     columns = np.flatnonzero(contact.any(axis=0))
-    box = np.array([rows.min(initial=grid.nx), -rows.max(initial=-1), columns.min(initial=grid.ny),
-                    -columns.max(initial=-1)], dtype=np.int64)
+    box = np.array(
+        [
+            rows.min(initial=grid.nx),
+            -rows.max(initial=-1),
+            columns.min(initial=grid.ny),
+            -columns.max(initial=-1),
+        ],
+        dtype=np.int64,
+    )
     reduced = np.empty_like(box)
     comm.Allreduce(box, reduced, op=MPI.MIN)
     low_i, high_i, low_j, high_j = reduced * np.array([1, -1, 1, -1])
@@ -155,7 +186,8 @@ def _at(comm, layout, values, points):
 
 
 def direct_product(grid, comm, layout, kernel, unknown):
-    """``u_i = sum_j K(x_j - x_i, y_j - y_i, A_j, B_j) p_j`` on the local rows, summed directly. Collective.
+    """``u_i = sum_j K(x_j - x_i, y_j - y_i, A_j, B_j) p_j`` on the local rows, summed directly.
+    Collective.
 
     The ranks' rows of unknowns pass round a ring (``P - 1`` exchanges):
     each rank adds the sums over one rank's source rows at a time to its
@@ -178,18 +210,21 @@ def direct_product(grid, comm, layout, kernel, unknown):
 
 
 def _add_block(grid, kernel, table, layout, first, block, out):
-    """``out`` (the local field rows) += the sums over the source rows ``first ...`` holding ``block``, one
-    field patch at a time (a contiguous block of the offset table, or the kernel at its offsets)."""
+    """``out`` (the local field rows) += the sums over the source rows ``first ...`` holding
+    ``block``, one field patch at a time (a contiguous block of the offset table, or the kernel at
+    its offsets)."""
     last, ny = first + block.shape[0], grid.ny
     half_x, half_y = 0.5 * grid.sides_x[first:last, None], 0.5 * grid.sides_y[None, :]
     for local, row in enumerate(range(layout.row_start, layout.row_start + layout.row_count)):
         if table is not None:
             # source (k, l) seen from field (row, j): table index (k - row + nx - 1, l - j + ny - 1)
-            rows = table[first - row + grid.nx - 1:last - row + grid.nx - 1]
-            out[local] += [np.vdot(rows[:, ny - 1 - j:2 * ny - 1 - j], block) for j in range(ny)]
+            rows = table[first - row + grid.nx - 1 : last - row + grid.nx - 1]
+            out[local] += [np.vdot(rows[:, ny - 1 - j : 2 * ny - 1 - j], block) for j in range(ny)]
             continue
         offset_x = (grid.x[first:last] - grid.x[row])[:, None]
-        out[local] += [np.vdot(kernel(offset_x, (grid.y - y)[None, :], half_x, half_y), block) for y in grid.y]
+        out[local] += [
+            np.vdot(kernel(offset_x, (grid.y - y)[None, :], half_x, half_y), block) for y in grid.y
+        ]
 
 
 @dataclass(frozen=True)
@@ -212,8 +247,8 @@ class Verification:
 
 
 def verify(scene, plan, comm, layout, surface, displacement, cache=None):
-    """The :class:`Verification` of a solved ``surface`` (whole-blanket local rows) whose method gave
-    ``displacement``; ``cache`` as for :func:`recomputed_displacement`. Collective."""
+    """The :class:`Verification` of a solved ``surface`` (whole-blanket local rows) whose method
+    gave ``displacement``; ``cache`` as for :func:`recomputed_displacement`. Collective."""
     checked, kind = recomputed_displacement(scene, plan, comm, layout, surface.unknown, cache)
     measured = displacement if checked is None else checked
     scale = gap_scale(comm, measured)
@@ -236,18 +271,27 @@ def verify(scene, plan, comm, layout, surface, displacement, cache=None):
         if kind == "sampled":
             direct = sampled_direct(scene.grid, comm, layout, plan.kernel, surface.unknown, points)
         else:
-            direct = sampled_singular(scene.grid, comm, layout, plan.kernel, _edge_weight(scene), surface.unknown,
-                                      points)
+            direct = sampled_singular(
+                scene.grid, comm, layout, plan.kernel, _edge_weight(scene), surface.unknown, points
+            )
         difference = float(np.max(np.abs(_at(comm, layout, displacement, points) - direct)))
 
     def relative(value):
         return value / scale if scale > 0 else 0.0
 
-    return Verification(route=kind, disagreement=relative(difference), contact_gap=relative(contact_gap),
-                        penetration=relative(penetration), floor=relative(rounding_floor(magnitude, scale)))
+    return Verification(
+        route=kind,
+        disagreement=relative(difference),
+        contact_gap=relative(contact_gap),
+        penetration=relative(penetration),
+        floor=relative(rounding_floor(magnitude, scale)),
+    )
 
 
 def _largest_on(comm, values, mask):
     """``max |values|`` where ``mask``, over all ranks (no temporary array). Collective."""
-    local = max(float(np.max(values, where=mask, initial=0.0)), -float(np.min(values, where=mask, initial=0.0)))
+    local = max(
+        float(np.max(values, where=mask, initial=0.0)),
+        -float(np.min(values, where=mask, initial=0.0)),
+    )
     return comm.allreduce(local, op=MPI.MAX)

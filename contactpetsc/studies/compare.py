@@ -1,4 +1,5 @@
-"""``contactpetsc compare``: solve every scene of ``configs/`` and save or compare the summary numbers.
+"""``contactpetsc compare``: solve every scene of ``configs/`` and save or compare the summary
+numbers.
 
     contactpetsc compare --save docs/config_summaries.json
     contactpetsc compare --against docs/config_summaries.json [--rtol 1e-12]
@@ -39,6 +40,7 @@ are compared for what they are:
   matches within ``--rtol`` times the patch size, the length on which the
   grid locates anything (a symmetric scene's centre is 0 but for round-off).
 """
+
 import glob
 import math
 import os
@@ -46,16 +48,26 @@ import re
 import time
 
 # leaves that are measurements of the run, not results
-SKIPPED = ("wall_time", "setup_time", "solve_time", "write_time", "time", "time_per_layer", "versions", "warnings")
+SKIPPED = (
+    "wall_time",
+    "setup_time",
+    "solve_time",
+    "write_time",
+    "time",
+    "time_per_layer",
+    "versions",
+    "warnings",
+)
 # leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
-DIAGNOSTICS = re.compile(r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate|observed_order\w*"
-                         r"|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)"
-                         r"|checks\.\w+\.value)(\[\d+\])*$")
+DIAGNOSTICS = re.compile(
+    r"(^|\.)(\w*iterations\w*|matvecs|preconditioner_applications|error_estimate|observed_order\w*|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)|checks\.\w+\.value)(\[\d+\])*$"
+)
 # relative errors against an exact solution: compared in absolute terms (module doc)
 RELATIVE_ERRORS = re.compile(r"(^|\.)error_\w+(\[\d+\])*$")
 # profiles along a line and positions: compared on their own scale (module doc)
-PROFILES = re.compile(r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$"
-                      r"|^critical_slope\.trials\[\d+\]\.end_measure$")
+PROFILES = re.compile(
+    r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$|^critical_slope\.trials\[\d+\]\.end_measure$"
+)
 POSITIONS = re.compile(r"(centre|location|shift)\[\d+\]$|range_location\.[yz]$")
 
 
@@ -77,7 +89,8 @@ def flatten(value, prefix=""):
 
 
 def solve_configs(pattern, report):
-    """``{file name: flattened summary}`` of every scene matching ``pattern``, each solved on this process."""
+    """``{file name: flattened summary}`` of every scene matching ``pattern``, each solved on this
+    process."""
     from mpi4py import MPI
 
     import contactpetsc
@@ -98,29 +111,37 @@ def solve_configs(pattern, report):
 
 
 def scales(leaves):
-    """``{leaf: the scale it is compared on}`` for the profile entries and positions of a flattened summary
-    (``leaves``: the JSON's numbers by dotted path, not a :class:`~contactpetsc.summary.Summary`)."""
+    """``{leaf: the scale it is compared on}`` for the profile entries and positions of a flattened
+    summary (``leaves``: the JSON's numbers by dotted path, not a
+    :class:`~contactpetsc.summary.Summary`)."""
     found = {}
     patch = max((abs(leaves.get(f"patch_size[{k}]", 0.0)) for k in (0, 1)), default=0.0)
-    for key, value in leaves.items():
+    for key in leaves:
         if POSITIONS.search(key) and patch > 0:
             found[key] = patch
         elif PROFILES.search(key):
             family = _family(key)
-            found[key] = max(abs(item) for name, item in leaves.items()
-                             if _family(name) == family and isinstance(item, (int, float)))
+            found[key] = max(
+                abs(item)
+                for name, item in leaves.items()
+                if _family(name) == family and isinstance(item, (int, float))
+            )
     return found
 
 
 def _family(key):
-    """A leaf's name with its list indices blanked: the entries of one profile (``stress_intensity.upper[]``,
-    ``critical_slope.trials[].end_measure``) share it."""
+    """A leaf's name with its list indices blanked: the entries of one profile
+    (``stress_intensity.upper[]``, ``critical_slope.trials[].end_measure``) share it."""
     return re.sub(r"\[\d+\]", "[]", key)
 
 
 def matches(old, new, rtol, floor, key="", scale=None):
     numbers = (int, float)
-    if isinstance(old, bool) or isinstance(new, bool) or not (isinstance(old, numbers) and isinstance(new, numbers)):
+    if (
+        isinstance(old, bool)
+        or isinstance(new, bool)
+        or not (isinstance(old, numbers) and isinstance(new, numbers))
+    ):
         return old == new
     if math.isnan(old) or math.isnan(new):
         return math.isnan(old) and math.isnan(new)
@@ -145,21 +166,36 @@ def compare(saved, current, rtol, floor, report):
         worst, compared = 0.0, 0
         scale_of = scales(old)
         for key in sorted(old):
-            if key not in new or not matches(old[key], new[key], rtol, floor, key, scale_of.get(key)):
+            if key not in new or not matches(
+                old[key], new[key], rtol, floor, key, scale_of.get(key)
+            ):
                 diagnostic = bool(DIAGNOSTICS.search(key))
-                difference = "is missing" if key not in new else f"was {old[key]!r}, now {new[key]!r}"
+                difference = (
+                    "is missing" if key not in new else f"was {old[key]!r}, now {new[key]!r}"
+                )
                 report(f"{name}: {key} {difference}" + (" (a diagnostic)" if diagnostic else ""))
                 mismatches += not diagnostic
                 diagnostics += diagnostic
             else:
                 compared += 1
                 size = max(abs(old[key]), abs(new[key])) if isinstance(old[key], float) else 0.0
-                if (isinstance(new[key], float) and size >= floor and not RELATIVE_ERRORS.search(key)
-                        and key not in scale_of):
+                if (
+                    isinstance(new[key], float)
+                    and size >= floor
+                    and not RELATIVE_ERRORS.search(key)
+                    and key not in scale_of
+                ):
                     worst = max(worst, abs(old[key] - new[key]) / size)
         added = sorted(set(new) - set(old))
-        report(f"{name}: {compared} of {len(old)} values match (largest relative difference {worst:.1e})"
-               + (f"; new: {', '.join(sorted({key.split('.')[0].split('[')[0] for key in added}))}" if added else ""))
+        report(
+            f"{name}: {compared} of {len(old)} values match (largest relative difference "
+            f"{worst:.1e})"
+            + (
+                f"; new: {', '.join(sorted({key.split('.')[0].split('[')[0] for key in added}))}"
+                if added
+                else ""
+            )
+        )
     if diagnostics:
         report(f"{diagnostics} convergence diagnostics differ (listed, not mismatches)")
     return mismatches

@@ -1,10 +1,12 @@
 """The files of a study: ``<stem>.json``, ``.md`` and ``.png``, written by rank 0."""
+
 import json
 import os
 
 
 def write_files(document, directory, comm, stem, to_markdown, plot, what):
-    """``<stem>.json``, ``.md`` (``to_markdown``) and ``.png`` (``plot``) on rank 0; errors raised on every rank."""
+    """``<stem>.json``, ``.md`` (``to_markdown``) and ``.png`` (``plot``) on rank 0; errors raised
+    on every rank."""
     paths = [os.path.join(directory, f"{stem}.{suffix}") for suffix in ("json", "md", "png")]
     error = None
     if comm.Get_rank() == 0:

@@ -1,27 +1,38 @@
-"""``contactpetsc sweep``: one scene solved over a grid of parameter values (``--set KEY=V1,V2,...``).
+"""``contactpetsc sweep``: one scene solved over a grid of parameter values
+(``--set KEY=V1,V2,...``).
 
 Every combination is validated as a scene before any solve; each is then a
 normal solve (a failed one is recorded and the others go on).  Collective;
 rank 0 writes ``sweep.json``, ``sweep.md`` and ``sweep.png``.
 """
+
 import os
 
 from ..convergence import quantities
 from ..errors import BlanketTooSmallError, ConvergenceError, SceneError, UnderResolvedError
-from .converge import underresolved, check_study, solved
+from .converge import check_study, solved, underresolved
 from .files import write_files
 
+
 def parse_setting(text):
-    """``KEY=V1,V2,...`` -> ``(key, [values])``: each value a TOML literal (number, inf, true, "text") or a bare word."""
+    """``KEY=V1,V2,...`` -> ``(key, [values])``: each value a TOML literal (number, inf, true,
+    "text") or a bare word."""
     import tomllib
 
     from ..errors import UsageError
 
     key, equals, values = text.partition("=")
     key = key.strip()
-    if not equals or not key or not values.strip() or not all(part.strip() for part in key.split(".")):
-        raise UsageError(f"--set must be KEY=V1,V2,... with a dotted scene key (e.g. geometry.slope=0,0.003), "
-                         f"got {text!r}")
+    if (
+        not equals
+        or not key
+        or not values.strip()
+        or not all(part.strip() for part in key.split("."))
+    ):
+        raise UsageError(
+            "--set must be KEY=V1,V2,... with a dotted scene key (e.g. geometry.slope=0,0.003), "
+            f"got {text!r}"
+        )
     parsed = []
     for item in values.split(","):
         item = item.strip()
@@ -56,7 +67,8 @@ def _with(data, key, value):
 
 
 def sweep_scenes(data, settings, base_dir, source, comm, output_directory=None):
-    """Every combination of the settings as a validated scene: ``[(values, scene)]``. Collective; raises first."""
+    """Every combination of the settings as a validated scene: ``[(values, scene)]``. Collective;
+    raises first."""
     import itertools
 
     from ..scene import scene_from_dict
@@ -65,10 +77,12 @@ def sweep_scenes(data, settings, base_dir, source, comm, output_directory=None):
     scenes = []
     for combination in itertools.product(*(values for _, values in settings)):
         changed = data
-        for key, value in zip(keys, combination):
+        for key, value in zip(keys, combination, strict=True):
             changed = _with(changed, key, value)
-        scene = scene_from_dict(changed, base_dir=base_dir, source=source, comm=comm, output_directory=output_directory)
-        scenes.append((dict(zip(keys, combination)), scene))
+        scene = scene_from_dict(
+            changed, base_dir=base_dir, source=source, comm=comm, output_directory=output_directory
+        )
+        scenes.append((dict(zip(keys, combination, strict=True)), scene))
     return scenes
 
 
@@ -84,38 +98,67 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
 
     from ..scene import load_scene
 
-    scene = load_scene(path, comm=comm, output_directory=output_directory)  # the file itself is valid
+    # the file itself is valid
+    scene = load_scene(path, comm=comm, output_directory=output_directory)
     with open(path, "rb") as stream:
         data = tomllib.load(stream)
-    scenes = sweep_scenes(data, settings, os.path.dirname(os.path.abspath(path)), path, comm, output_directory)
-    for values, candidate in scenes:  # every combination must fit before the first solve
+    scenes = sweep_scenes(
+        data, settings, os.path.dirname(os.path.abspath(path)), path, comm, output_directory
+    )
+    for _, candidate in scenes:  # every combination must fit before the first solve
         check_study(candidate, [(candidate.grid.nx, candidate.grid.ny)], comm)
     if progress:
-        progress(f"contactpetsc sweep: {scene.title}: {len(scenes)} runs over "
-                 + ", ".join(f"{key} ({len(values)})" for key, values in settings))
-    runs = []
-    for k, (values, candidate) in enumerate(scenes):
-        text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
-        try:
-            result, elapsed = solved(candidate, comm)
-        except (ConvergenceError, BlanketTooSmallError, UnderResolvedError) as error:  # on every rank alike
-            runs.append({"values": values, "error": f"{type(error).__name__}: {error}",
-                         "exit_code": error.exit_code})
-            if progress:
-                progress(f"  run {k + 1}/{len(scenes)}: {text}: FAILED: {error}")
-            continue
-        runs.append({"values": values, "time": elapsed, "quantities": quantities(result.summary),
-                     "underresolved": underresolved(result)})
-        if progress:
-            progress(f"  run {k + 1}/{len(scenes)}: {text}: {elapsed:.2f} s, max pressure "
-                     f"{result.summary.normal.max_pressure:.6g} MPa")
+        progress(
+            f"contactpetsc sweep: {scene.title}: {len(scenes)} runs over "
+            + ", ".join(f"{key} ({len(values)})" for key, values in settings)
+        )
+    runs = [
+        _run(k, values, candidate, len(scenes), comm, progress)
+        for k, (values, candidate) in enumerate(scenes)
+    ]
     failed = sum("error" in run for run in runs)
-    return ({"scene": scene.title, "parameters": [key for key, _ in settings], "runs": runs, "failed": failed},
-            scene.output.directory)
+    return (
+        {
+            "scene": scene.title,
+            "parameters": [key for key, _ in settings],
+            "runs": runs,
+            "failed": failed,
+        },
+        scene.output.directory,
+    )
+
+
+def _run(k, values, candidate, count, comm, progress):
+    """Solve run ``k`` of ``count``: its entry of the document, with the error of a failed solve.
+    Collective."""
+    text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
+    try:
+        result, elapsed = solved(candidate, comm)
+    # on every rank alike
+    except (ConvergenceError, BlanketTooSmallError, UnderResolvedError) as error:
+        if progress:
+            progress(f"  run {k + 1}/{count}: {text}: FAILED: {error}")
+        return {
+            "values": values,
+            "error": f"{type(error).__name__}: {error}",
+            "exit_code": error.exit_code,
+        }
+    if progress:
+        progress(
+            f"  run {k + 1}/{count}: {text}: {elapsed:.2f} s, max pressure "
+            f"{result.summary.normal.max_pressure:.6g} MPa"
+        )
+    return {
+        "values": values,
+        "time": elapsed,
+        "quantities": quantities(result.summary),
+        "underresolved": underresolved(result),
+    }
 
 
 def write_sweep(document, directory, comm):
-    """``sweep.json``, ``sweep.md`` and ``sweep.png`` in ``directory`` (rank 0). Collective; returns the paths."""
+    """``sweep.json``, ``sweep.md`` and ``sweep.png`` in ``directory`` (rank 0). Collective; returns
+    the paths."""
     return write_files(document, directory, comm, "sweep", sweep_markdown, _plot_sweep, "sweep")
 
 
@@ -125,7 +168,11 @@ def _solved_runs(document):
 
 def _names(document):
     runs = _solved_runs(document)
-    return [name for name in runs[0]["quantities"] if all(name in run["quantities"] for run in runs)] if runs else []
+    return (
+        [name for name in runs[0]["quantities"] if all(name in run["quantities"] for run in runs)]
+        if runs
+        else []
+    )
 
 
 def sweep_markdown(document):
@@ -134,7 +181,12 @@ def sweep_markdown(document):
     parameters = document["parameters"]
     failures = any("error" in run for run in document["runs"])
     header = parameters + names + ["time s"] + (["failed"] if failures else [])
-    lines = [f"# Sweep: {document['scene']}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = [
+        f"# Sweep: {document['scene']}",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
     for run in document["runs"]:
         cells = [shown(run["values"][key]) for key in parameters]
         if "error" in run:
@@ -144,15 +196,21 @@ def sweep_markdown(document):
             cells += [""] if failures else []
         lines.append("| " + " | ".join(cells) + " |")
     if failures:
-        lines += ["", f"{document['failed']} of {len(document['runs'])} runs failed; their errors are above."]
+        lines += [
+            "",
+            f"{document['failed']} of {len(document['runs'])} runs failed; their errors are above.",
+        ]
     return "\n".join(lines) + "\n"
 
 
 def _axis_values(values):
-    """Plot positions of a parameter's values: 1/value when one is infinite (e.g. a crown radius), else the value."""
+    """Plot positions of a parameter's values: 1/value when one is infinite (e.g. a crown radius),
+    else the value."""
     import math
 
-    numeric = all(isinstance(value, (int, float)) and not isinstance(value, bool) for value in values)
+    numeric = all(
+        isinstance(value, (int, float)) and not isinstance(value, bool) for value in values
+    )
     if not numeric:
         return list(range(len(values))), "index"
     if any(math.isinf(value) for value in values):
@@ -177,17 +235,24 @@ def _plot_sweep(document, path):
     groups = {}
     for run in _solved_runs(document):
         groups.setdefault(tuple(run["values"][key] for key in others), []).append(run)
-    for ax, name in zip(axes.ravel(), names):
+    for ax, name in zip(axes.ravel(), names, strict=True):
         for label, runs in groups.items():
             x, how = _axis_values([run["values"][first] for run in runs])
-            ax.plot(x, [run["quantities"][name] for run in runs], "o-",
-                    label=", ".join(f"{key} = {shown(value)}" for key, value in zip(others, label)) or None)
+            ax.plot(
+                x,
+                [run["quantities"][name] for run in runs],
+                "o-",
+                label=", ".join(
+                    f"{key} = {shown(value)}" for key, value in zip(others, label, strict=True)
+                )
+                or None,
+            )
         ax.set_title(name, fontsize=8)
         ax.set_xlabel(f"{first}" + (f" ({how})" if how else ""), fontsize=8)
         ax.tick_params(labelsize=7)
         if others:
             ax.legend(fontsize=6)
-    for ax in axes.ravel()[len(names):]:
+    for ax in axes.ravel()[len(names) :]:
         ax.set_visible(False)
     figure.suptitle(document["scene"], fontsize=9)
     figure.tight_layout()

@@ -10,18 +10,21 @@ is not held (it would cost more memory than the solve): the writer has its
 layers computed again, one at a time, while it writes them
 (:func:`contactpetsc.io.write_result`, which says so in its progress line).
 """
+
 import dataclasses
 
 from mpi4py import MPI
 
 from .volume import compute_subsurface, layer_depths, output_arrays
 
-# the largest volume a rank keeps in the result for the writer, bytes (the arrays of every layer, its rows)
-KEPT_VOLUME_BYTES = 512 * 2 ** 20
+# the largest volume a rank keeps in the result for the writer, bytes (the arrays of every layer,
+# its rows)
+KEPT_VOLUME_BYTES = 512 * 2**20
 
 
 def surface_pressure(result):
-    """The pressure the volume is loaded with, piecewise constant: each patch's mean (its force over its area).
+    """The pressure the volume is loaded with, piecewise constant: each patch's mean (its force over
+    its area).
 
     The centre values with constant elements; with singular edge elements
     ``p'`` times the weight's mean over the patch (eq. (29)), so that every
@@ -35,7 +38,8 @@ def surface_pressure(result):
 
 @dataclasses.dataclass
 class SubsurfaceVolume:
-    """The layers of a volume, as computed: ``layers[k]`` is ``{array name: local rows}`` at ``depths[k]``."""
+    """The layers of a volume, as computed: ``layers[k]`` is ``{array name: local rows}`` at
+    ``depths[k]``."""
 
     depths: list
     arrays: dict
@@ -54,21 +58,39 @@ def volume_bytes(result):
 
 
 def add_subsurface(result, writer=None, progress=None, keep=False):
-    """Add the summary block ``subsurface`` to ``result``; keep its volume or write it to ``writer``. Collective.
+    """Add the summary block ``subsurface`` to ``result``; keep its volume or write it to
+    ``writer``. Collective.
 
-    With ``keep`` (and no ``writer``) the volume's layers are kept in ``result.subsurface_volume`` when
-    they fit in :data:`KEPT_VOLUME_BYTES` a rank (else it stays None).  Returns the
-    :class:`~contactpetsc.summary.SubsurfaceSummary`, or None when the scene has no ``[subsurface]`` table.
+    With ``keep`` (and no ``writer``) the volume's layers are kept in ``result.subsurface_volume``
+    when they fit in :data:`KEPT_VOLUME_BYTES` a rank (else it stays None). Returns the
+    :class:`~contactpetsc.summary.SubsurfaceSummary`, or None when the scene has no ``[subsurface]``
+    table.
     """
     settings = result.scene.subsurface
     if settings is None:
         return None
-    if keep and writer is None and output_arrays(settings) and volume_bytes(result) <= KEPT_VOLUME_BYTES:
-        writer = result.subsurface_volume = SubsurfaceVolume(list(layer_depths(settings)), output_arrays(settings))
-    block = compute_subsurface(result.scene, result.layout, result.comm, surface_pressure(result), writer, progress)
+    if (
+        keep
+        and writer is None
+        and output_arrays(settings)
+        and volume_bytes(result) <= KEPT_VOLUME_BYTES
+    ):
+        writer = result.subsurface_volume = SubsurfaceVolume(
+            list(layer_depths(settings)), output_arrays(settings)
+        )
+    block = compute_subsurface(
+        result.scene, result.layout, result.comm, surface_pressure(result), writer, progress
+    )
     result.summary = dataclasses.replace(result.summary, subsurface=block)
     return block
 
 
-__all__ = ["add_subsurface", "surface_pressure", "compute_subsurface", "layer_depths", "output_arrays",
-           "SubsurfaceVolume", "KEPT_VOLUME_BYTES"]
+__all__ = [
+    "add_subsurface",
+    "surface_pressure",
+    "compute_subsurface",
+    "layer_depths",
+    "output_arrays",
+    "SubsurfaceVolume",
+    "KEPT_VOLUME_BYTES",
+]

@@ -7,6 +7,7 @@ vectorised: a handful of array operations instead of a 3 x 3 eigenproblem
 per point.  :class:`Deviator` computes its invariants once; von Mises
 (``3 size``), Tresca and the principal stresses all follow from them.
 """
+
 import math
 
 import numpy as np

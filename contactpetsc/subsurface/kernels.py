@@ -32,47 +32,90 @@ shear ``q_y`` is the ``q_x`` case with the roles of x and y exchanged.
 
 Components are returned in the order of :data:`COMPONENTS`.
 """
+
 import numpy as np
 
 COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
 _TWO_PI = 2.0 * np.pi
 
-# each component of each unit load as (coefficient(z, nu), derivative) terms; Phi_zz = -(Phi_xx + Phi_yy)
+# each component of each unit load as (coefficient(z, nu), derivative) terms; Phi_zz = -(Phi_xx +
+# Phi_yy)
 TERMS = {
     "p": {
-        "xx": ((lambda z, nu: 2 * nu, "Phi_z"), (lambda z, nu: -(1 - 2 * nu), "Psi_xx"), (lambda z, nu: -z, "Phi_xx")),
-        "yy": ((lambda z, nu: 2 * nu, "Phi_z"), (lambda z, nu: -(1 - 2 * nu), "Psi_yy"), (lambda z, nu: -z, "Phi_yy")),
-        "zz": ((lambda z, nu: 1.0, "Phi_z"), (lambda z, nu: z, "Phi_xx"), (lambda z, nu: z, "Phi_yy")),
+        "xx": (
+            (lambda z, nu: 2 * nu, "Phi_z"),
+            (lambda z, nu: -(1 - 2 * nu), "Psi_xx"),
+            (lambda z, nu: -z, "Phi_xx"),
+        ),
+        "yy": (
+            (lambda z, nu: 2 * nu, "Phi_z"),
+            (lambda z, nu: -(1 - 2 * nu), "Psi_yy"),
+            (lambda z, nu: -z, "Phi_yy"),
+        ),
+        "zz": (
+            (lambda z, nu: 1.0, "Phi_z"),
+            (lambda z, nu: z, "Phi_xx"),
+            (lambda z, nu: z, "Phi_yy"),
+        ),
         "xy": ((lambda z, nu: -(1 - 2 * nu), "Psi_xy"), (lambda z, nu: -z, "Phi_xy")),
         "xz": ((lambda z, nu: -z, "Phi_xz"),),
         "yz": ((lambda z, nu: -z, "Phi_yz"),),
     },
     "qx": {
-        "xx": ((lambda z, nu: 2 * (1 + nu), "Phi_x"), (lambda z, nu: 2 * nu, "Omega_xxx"), (lambda z, nu: -z, "Psi_xxx")),
-        "yy": ((lambda z, nu: 2 * nu, "Phi_x"), (lambda z, nu: 2 * nu, "Omega_xyy"), (lambda z, nu: -z, "Psi_xyy")),
+        "xx": (
+            (lambda z, nu: 2 * (1 + nu), "Phi_x"),
+            (lambda z, nu: 2 * nu, "Omega_xxx"),
+            (lambda z, nu: -z, "Psi_xxx"),
+        ),
+        "yy": (
+            (lambda z, nu: 2 * nu, "Phi_x"),
+            (lambda z, nu: 2 * nu, "Omega_xyy"),
+            (lambda z, nu: -z, "Psi_xyy"),
+        ),
         "zz": ((lambda z, nu: -z, "Phi_xz"),),
-        "xy": ((lambda z, nu: 1.0, "Phi_y"), (lambda z, nu: 2 * nu, "Omega_xxy"), (lambda z, nu: -z, "Psi_xxy")),
+        "xy": (
+            (lambda z, nu: 1.0, "Phi_y"),
+            (lambda z, nu: 2 * nu, "Omega_xxy"),
+            (lambda z, nu: -z, "Psi_xxy"),
+        ),
         "xz": ((lambda z, nu: 1.0, "Phi_z"), (lambda z, nu: -z, "Phi_xx")),
         "yz": ((lambda z, nu: -z, "Phi_xy"),),
     },
 }
-# q_y is q_x with x and y exchanged: its component c is q_x's SWAP_COMPONENT[c] with each derivative's
-# x and y exchanged (SWAP_DERIVATIVE)
+# q_y is q_x with x and y exchanged: its component c is q_x's SWAP_COMPONENT[c] with each
+# derivative's x and y exchanged (SWAP_DERIVATIVE)
 SWAP_COMPONENT = {"xx": "yy", "yy": "xx", "zz": "zz", "xy": "xy", "xz": "yz", "yz": "xz"}
-SWAP_DERIVATIVE = {"Phi_x": "Phi_y", "Phi_y": "Phi_x", "Phi_z": "Phi_z", "Phi_xx": "Phi_yy", "Phi_yy": "Phi_xx",
-                   "Phi_xy": "Phi_xy", "Phi_xz": "Phi_yz", "Phi_yz": "Phi_xz", "Psi_xx": "Psi_yy",
-                   "Psi_yy": "Psi_xx", "Psi_xy": "Psi_xy", "Psi_xxx": "Psi_yyy", "Psi_xyy": "Psi_xxy",
-                   "Psi_xxy": "Psi_xyy", "Omega_xxx": "Omega_yyy", "Omega_xyy": "Omega_xxy",
-                   "Omega_xxy": "Omega_xyy"}
+SWAP_DERIVATIVE = {
+    "Phi_x": "Phi_y",
+    "Phi_y": "Phi_x",
+    "Phi_z": "Phi_z",
+    "Phi_xx": "Phi_yy",
+    "Phi_yy": "Phi_xx",
+    "Phi_xy": "Phi_xy",
+    "Phi_xz": "Phi_yz",
+    "Phi_yz": "Phi_xz",
+    "Psi_xx": "Psi_yy",
+    "Psi_yy": "Psi_xx",
+    "Psi_xy": "Psi_xy",
+    "Psi_xxx": "Psi_yyy",
+    "Psi_xyy": "Psi_xxy",
+    "Psi_xxy": "Psi_xyy",
+    "Omega_xxx": "Omega_yyy",
+    "Omega_xyy": "Omega_xxy",
+    "Omega_xxy": "Omega_xyy",
+}
 
 
 def component_terms(component, z, nu, load):
-    """``{derivative: coefficient}`` of one stress component (times 2 pi) of the traction ``load = (p, q_x, q_y)``."""
+    """``{derivative: coefficient}`` of one stress component (times 2 pi) of the traction
+    ``load = (p, q_x, q_y)``."""
     pressure, shear_x, shear_y = load
     terms = {}
-    for factor, table, name, swap in ((pressure, TERMS["p"], component, False),
-                                      (shear_x, TERMS["qx"], component, False),
-                                      (shear_y, TERMS["qx"], SWAP_COMPONENT[component], True)):
+    for factor, table, name, swap in (
+        (pressure, TERMS["p"], component, False),
+        (shear_x, TERMS["qx"], component, False),
+        (shear_y, TERMS["qx"], SWAP_COMPONENT[component], True),
+    ):
         if not factor:
             continue
         for coefficient, derivative in table[name]:
@@ -109,7 +152,8 @@ def _plus(a, rho, rest):
 
 
 class CornerFunctions:
-    """The corner functions of the potentials' derivatives at corner offsets ``(X, Y)`` and depth ``z``.
+    """The corner functions of the potentials' derivatives at corner offsets ``(X, Y)`` and depth
+    ``z``.
 
     Evaluated on demand (:meth:`value`) and sharing the common terms; the
     derivatives with three y's (``Psi_yyy``, ``Omega_yyy``) are the x ones
@@ -128,15 +172,21 @@ class CornerFunctions:
 
     @property
     def rho(self):
-        return self._get("rho", lambda: np.sqrt(self.X * self.X + self.Y * self.Y + self.z * self.z))
+        return self._get(
+            "rho", lambda: np.sqrt(self.X * self.X + self.Y * self.Y + self.z * self.z)
+        )
 
     @property
     def y_rho(self):  # Y + rho
-        return self._get("y_rho", lambda: _plus(self.Y, self.rho, self.X * self.X + self.z * self.z))
+        return self._get(
+            "y_rho", lambda: _plus(self.Y, self.rho, self.X * self.X + self.z * self.z)
+        )
 
     @property
     def x_rho(self):  # X + rho
-        return self._get("x_rho", lambda: _plus(self.X, self.rho, self.Y * self.Y + self.z * self.z))
+        return self._get(
+            "x_rho", lambda: _plus(self.X, self.rho, self.Y * self.Y + self.z * self.z)
+        )
 
     @property
     def rho_z(self):
@@ -190,7 +240,9 @@ class CornerFunctions:
         return self.z * self.inv_rho_x
 
     def _xy_rho_minus_z(self):  # X Y (rho - z)
-        return self._get("xy_rho_minus_z", lambda: self.xy * ((self.X * self.X + self.Y * self.Y) / self.rho_z))
+        return self._get(
+            "xy_rho_minus_z", lambda: self.xy * ((self.X * self.X + self.Y * self.Y) / self.rho_z)
+        )
 
     def _Psi_xx(self):
         X, Y, z = self.X, self.Y, self.z
@@ -222,7 +274,9 @@ class CornerFunctions:
         return -self.X / self.rho_z
 
     def _Omega_xxx(self):
-        return -self.value("Phi_x") - self.X * self.X * self.inv_rho_y + self.z * self.value("Psi_xxx")
+        return (
+            -self.value("Phi_x") - self.X * self.X * self.inv_rho_y + self.z * self.value("Psi_xxx")
+        )
 
 
 def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.0)):
@@ -233,11 +287,16 @@ def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.
     of shape ``(6,) + broadcast shape`` in the order of :data:`COMPONENTS`,
     MPa.  ``z >= 0``; at ``z = 0`` only away from the patch's edges.
     """
-    offset_x, offset_y, z = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (offset_x, offset_y, z)))
+    offset_x, offset_y, z = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (offset_x, offset_y, z))
+    )
     load = tuple(float(value) for value in load)
     out = np.zeros((6,) + offset_x.shape)
-    corners = [(sx * sy, CornerFunctions(offset_x + sx * half_x, offset_y + sy * half_y, z))
-               for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
+    corners = [
+        (sx * sy, CornerFunctions(offset_x + sx * half_x, offset_y + sy * half_y, z))
+        for sx in (1.0, -1.0)
+        for sy in (1.0, -1.0)
+    ]
     for k, component in enumerate(COMPONENTS):
         # the coefficients are per depth; with an array z they broadcast
         for name, coefficient in component_terms(component, z, nu, load).items():
@@ -246,14 +305,16 @@ def patch_stresses(offset_x, offset_y, z, half_x, half_y, nu, load=(1.0, 0.0, 0.
 
 
 def parity(derivative):
-    """``(x, y)`` parities (+1 even, -1 odd) in the field-minus-source offset of a derivative of a patch's
-    potentials: the potentials are even in x and y, so each is that of the derivative's count of x's or y's."""
+    """``(x, y)`` parities (+1 even, -1 odd) in the field-minus-source offset of a derivative of a
+    patch's potentials: the potentials are even in x and y, so each is that of the derivative's
+    count of x's or y's."""
     counts = derivative.split("_")[1]
     return tuple(-1 if counts.count(axis) % 2 else 1 for axis in "xy")
 
 
 def parity_classes(terms):
-    """``{(x parity, y parity): {derivative: coefficient}}``: the terms of a component split by parity."""
+    """``{(x parity, y parity): {derivative: coefficient}}``: the terms of a component split by
+    parity."""
     classes = {}
     for name, coefficient in terms.items():
         classes.setdefault(parity(name), {})[name] = coefficient
@@ -261,8 +322,9 @@ def parity_classes(terms):
 
 
 def quarter_tables(groups, z, first, count, ny, spacing_x, spacing_y, out=None):
-    """The tables (times 2 pi) of several groups of terms at the offsets ``i = first .. first + count - 1``
-    patches along x and ``j = 0 .. ny`` along y (field minus source, both >= 0). Shape ``(count, ny + 1)``.
+    """The tables (times 2 pi) of several groups of terms at the offsets
+    ``i = first .. first + count - 1`` patches along x and ``j = 0 .. ny`` along y (field minus
+    source, both >= 0). Shape ``(count, ny + 1)``.
 
     Each group is ``{derivative: coefficient}`` (one parity class of a
     component, :func:`parity_classes`); its table over all offsets is the
@@ -275,7 +337,7 @@ def quarter_tables(groups, z, first, count, ny, spacing_x, spacing_y, out=None):
     lattice_y = (np.arange(ny + 2) - 0.5) * spacing_y
     functions = CornerFunctions(lattice_x[:, None], lattice_y[None, :], z)
     tables = [np.empty((count, ny + 1)) for _ in groups] if out is None else out
-    for group, table in zip(groups, tables):
+    for group, table in zip(groups, tables, strict=True):
         values = None
         for name, coefficient in group.items():
             term = coefficient * functions.value(name)

@@ -16,6 +16,7 @@ Components are in the body's frame: x, y those of the blanket and z the
 depth into the body (for body 1 that frame is the mirror image of the
 blanket's, in which body 1 is loaded like body 2 by ``p`` and ``-q``).
 """
+
 import dataclasses
 import math
 import time
@@ -40,24 +41,33 @@ BLOCK_BYTES = 1 << 18
 # the summary's maxima: field -> (sense, what)
 # corner lattice values per block of quarter-table rows (a few arrays of them stay in cache)
 QUARTER_BLOCK_VALUES = 1 << 16
-# the most quarter tables (each (nx + 1) x (ny + 1) values / ranks) one pass over the corner lattice makes:
-# six, a layer's worth (one class a component without friction, so one pass; two or three with)
+# the most quarter tables (each (nx + 1) x (ny + 1) values / ranks) one pass over the corner lattice
+# makes: six, a layer's worth (one class a component without friction, so one pass; two or three
+# with)
 TABLES_PER_PASS = 6
-MAXIMA = {"max_shear": "max", "von_mises": "max", "tresca": "max", "hydrostatic": "min", "orthogonal_shear": "abs"}
+MAXIMA = {
+    "max_shear": "max",
+    "von_mises": "max",
+    "tresca": "max",
+    "hydrostatic": "min",
+    "orthogonal_shear": "abs",
+}
 
 
 def layer_depths(settings):
-    """The depths ``z_k`` (mm) of the layers, from the surface (``z_0 = 0``) to ``settings.depth``."""
+    """The depths ``z_k`` (mm) of the layers, from the surface (``z_0 = 0``) to
+    ``settings.depth``."""
     count = settings.layers
     steps = np.arange(count, dtype=float)
     if settings.spacing == "uniform":
         return settings.depth * steps / (count - 1)
     ratio = GEOMETRIC_RATIO ** (1.0 / (count - 2))
-    return settings.depth * (ratio ** steps - 1.0) / (ratio ** (count - 1) - 1.0)
+    return settings.depth * (ratio**steps - 1.0) / (ratio ** (count - 1) - 1.0)
 
 
 def output_arrays(settings):
-    """The arrays a volume file holds for the requested fields: ``name -> components`` (1, 3 or 6)."""
+    """The arrays a volume file holds for the requested fields: ``name -> components`` (1, 3 or
+    6)."""
     arrays = {}
     for name in settings.fields:
         if name == "principal":
@@ -95,22 +105,33 @@ class StressLayers:
         self.shear = tuple(float(value) for value in shear)
         self.operator = FFTInfluence(grid, comm, None)
         self.layout = self.operator.layout
-        # the conjugate of the traction's spectrum, once for all layers and components (the products are
-        # formed conjugated, which saves the inverse transform a pass)
+        # the conjugate of the traction's spectrum, once for all layers and components (the products
+        # are formed conjugated, which saves the inverse transform a pass)
         spectrum = self.operator.transform(np.ascontiguousarray(pressure, dtype=float))
         self.load_conj = np.conjugate(spectrum)
         nx, ny = grid.shape
         self._quarter = StreamedTranspose(comm, (nx + 1, ny + 1), row_block(ny), dtype=float)
         if self._quarter.col_count != self.load_conj.shape[1]:
-            raise RuntimeError("the quarter tables' columns are distributed unlike the traction's spectrum")
+            raise RuntimeError(
+                "the quarter tables' columns are distributed unlike the traction's spectrum"
+            )
 
     def __call__(self, z):
-        """``(6, row_count, ny)``: the components of :data:`~contactpetsc.subsurface.kernels.COMPONENTS`, MPa."""
+        """``(6, row_count, ny)``: the components of
+        :data:`~contactpetsc.subsurface.kernels.COMPONENTS`, MPa."""
         out = np.empty((6,) + self.layout.local_shape)
         # the tables are linear in the coefficients: the 1 / (2 pi) of the stresses goes there
-        classes = [parity_classes({name: coefficient / (2.0 * math.pi) for name, coefficient
-                                   in component_terms(component, z, self.nu, (1.0,) + self.shear).items()})
-                   for component in COMPONENTS]
+        classes = [
+            parity_classes(
+                {
+                    name: coefficient / (2.0 * math.pi)
+                    for name, coefficient in component_terms(
+                        component, z, self.nu, (1.0,) + self.shear
+                    ).items()
+                }
+            )
+            for component in COMPONENTS
+        ]
         for group in _passes([len(component) for component in classes]):
             rows = self._quarter_rows(z, {k: classes[k] for k in group})
             for k in group:
@@ -128,10 +149,18 @@ class StressLayers:
         step = max(1, QUARTER_BLOCK_VALUES // (ny + 2))
         for lo in range(0, quarter.row_count, step):
             count = min(step, quarter.row_count - lo)
-            blocks = [rows[k_key][lo:lo + count] for k_key in keys]
-            quarter_tables(groups, z, quarter.row_start + lo, count, ny, grid.patch_size_x, grid.patch_size_y,
-                           out=blocks)
-            for (_, (_, py)), block in zip(keys, blocks):
+            blocks = [rows[k_key][lo : lo + count] for k_key in keys]
+            quarter_tables(
+                groups,
+                z,
+                quarter.row_start + lo,
+                count,
+                ny,
+                grid.patch_size_x,
+                grid.patch_size_y,
+                out=blocks,
+            )
+            for (_, (_, py)), block in zip(keys, blocks, strict=True):
                 _sine_or_cosine(block, py, axis=1)
         return rows
 
@@ -143,7 +172,8 @@ class StressLayers:
         return self._quarter.forward(lambda lo, hi: rows[lo:hi], columns)
 
     def _product(self, columns):
-        """``operator.work`` = the conjugate of (the component's padded spectrum times the traction's).
+        """``operator.work`` = the conjugate of (the component's padded spectrum times the
+        traction's).
 
         From the columns of the component's parity classes ``(px, py)``: with
         ``S`` a class's sine/cosine transform along x, the spectrum at the
@@ -152,20 +182,23 @@ class StressLayers:
         """
         nx = self.grid.nx
         work, load = self.operator.work, self.load_conj
-        parts = [(_sine_or_cosine(values, px, axis=0), np.conjugate((-1j) ** ((px < 0) + (py < 0))), px)
-                 for (px, py), values in columns.items()]
+        parts = [
+            (_sine_or_cosine(values, px, axis=0), np.conjugate((-1j) ** ((px < 0) + (py < 0))), px)
+            for (px, py), values in columns.items()
+        ]
         if len(parts) == 1:
-            (spectrum, phase, px), = parts
-            _times(work[:nx + 1], load[:nx + 1], spectrum, phase)
-            _times(work[nx + 1:], load[nx + 1:], spectrum[nx - 1:0:-1], phase * px)
+            ((spectrum, phase, px),) = parts
+            _times(work[: nx + 1], load[: nx + 1], spectrum, phase)
+            _times(work[nx + 1 :], load[nx + 1 :], spectrum[nx - 1 : 0 : -1], phase * px)
             return
-        # each part (real, imaginary) is written by its first class and added to by the others: no zeroing
+        # each part (real, imaginary) is written by its first class and added to by the others: no
+        # zeroing
         written = set()
         for spectrum, phase, px in parts:
             first = (phase.imag == 0.0) not in written
             written.add(phase.imag == 0.0)
-            _add(work[:nx + 1], spectrum, phase, first)
-            _add(work[nx + 1:], spectrum[nx - 1:0:-1], phase * px, first)
+            _add(work[: nx + 1], spectrum, phase, first)
+            _add(work[nx + 1 :], spectrum[nx - 1 : 0 : -1], phase * px, first)
         for real in {True, False} - written:
             (work.real if real else work.imag)[...] = 0.0
         work *= load
@@ -173,7 +206,8 @@ class StressLayers:
 
 def _passes(counts):
     """Groups of consecutive components whose tables are made in one pass, at most
-    :data:`TABLES_PER_PASS` quarters each (``counts``: each component's number of parity classes)."""
+    :data:`TABLES_PER_PASS` quarters each (``counts``: each component's number of parity
+    classes)."""
     passes, current, held = [], [], 0
     for k, count in enumerate(counts):
         if current and held + count > TABLES_PER_PASS:
@@ -185,8 +219,9 @@ def _passes(counts):
 
 
 def _sine_or_cosine(values, parity, axis):
-    """In place along ``axis``: the transform of the padded table mirrored with ``parity`` from its offsets
-    ``0 .. n``, a DCT-I (even: the real rFFT) or a DST-I (odd: minus the imaginary part; 0 at 0 and n)."""
+    """In place along ``axis``: the transform of the padded table mirrored with ``parity`` from its
+    offsets ``0 .. n``, a DCT-I (even: the real rFFT) or a DST-I (odd: minus the imaginary part; 0
+    at 0 and n)."""
     n = values.shape[axis] - 1
 
     def along(index):
@@ -206,11 +241,13 @@ def _sine_or_cosine(values, parity, axis):
 
 
 def _times(out, load, values, phase):
-    """``out = phase * values * load`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i."""
+    """``out = phase * values * load`` for a real array ``values`` and ``phase`` one of 1, -1, i,
+    -i."""
     if phase.imag == 0.0:
         np.multiply(load, values if phase.real > 0 else -values, out=out)
         return
-    # i (a + i b) = -b + i a, -i (a + i b) = b - i a: the products, then the sign of one part (no temporaries)
+    # i (a + i b) = -b + i a, -i (a + i b) = b - i a: the products, then the sign of one part (no
+    # temporaries)
     np.multiply(load.imag, values, out=out.real)
     np.multiply(load.real, values, out=out.imag)
     negated = out.real if phase.imag > 0 else out.imag
@@ -218,8 +255,8 @@ def _times(out, load, values, phase):
 
 
 def _add(out, values, phase, first=False):
-    """``out += phase * values`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i; ``first``:
-    ``out``'s part that the phase names (real or imaginary) is set, not added to."""
+    """``out += phase * values`` for a real array ``values`` and ``phase`` one of 1, -1, i, -i;
+    ``first``: ``out``'s part that the phase names (real or imaginary) is set, not added to."""
     part = out.real if phase.imag == 0.0 else out.imag
     sign = phase.real if phase.imag == 0.0 else phase.imag
     if first:
@@ -231,22 +268,26 @@ def _add(out, values, phase, first=False):
 
 
 def _first_tie(values):
-    """The largest of ``values`` and the flat index of the first value within :data:`TIE` of it (row-major)."""
+    """The largest of ``values`` and the flat index of the first value within :data:`TIE` of it
+    (row-major)."""
     top = float(np.max(values))
     return top, int(np.flatnonzero(values.ravel() >= top - TIE * abs(top))[0])
 
 
 def _beyond_tie(value, best):
-    """Whether ``value`` is larger than ``best`` by more than a tie (round-off between mirror points)."""
+    """Whether ``value`` is larger than ``best`` by more than a tie (round-off between mirror
+    points)."""
     return best is None or value > best + TIE * abs(best)
 
 
 class _Maxima:
-    """Running extremes of the derived fields with their locations, reduced over the ranks at the end.
+    """Running extremes of the derived fields with their locations, reduced over the ranks at the
+    end.
 
-    Values within :data:`~contactpetsc.results.TIE` of each other are ties (the mirror points of a symmetric
-    scene, equal but for round-off): the first in row-major order, the shallower layer, the lower rank wins,
-    so that the location does not depend on the last bits of the sums (another stack, another rank count)."""
+    Values within :data:`~contactpetsc.results.TIE` of each other are ties (the mirror points of a
+    symmetric scene, equal but for round-off): the first in row-major order, the shallower layer,
+    the lower rank wins, so that the location does not depend on the last bits of the sums (another
+    stack, another rank count)."""
 
     def __init__(self, layout, grid, names):
         self.x, self.y = layout.local_x(), grid.y
@@ -262,11 +303,15 @@ class _Maxima:
         index = np.unravel_index(first, values.shape)
         best = self.best[name]
         if _beyond_tie(top, None if best is None else best[0]):
-            self.best[name] = (top, float(values[index]),
-                               [float(self.x[index[0]]), float(self.y[index[1]]), float(z)])
+            self.best[name] = (
+                top,
+                float(values[index]),
+                [float(self.x[index[0]]), float(self.y[index[1]]), float(z)],
+            )
 
     def update_range(self, comm, shear_xz, z):
-        """The range of tau_xz along x (the rolling direction) on each line of constant y at this depth."""
+        """The range of tau_xz along x (the rolling direction) on each line of constant y at this
+        depth."""
         ny = self.y.size
         high = np.max(shear_xz, axis=0) if shear_xz.size else np.full(ny, -np.inf)
         low = np.min(shear_xz, axis=0) if shear_xz.size else np.full(ny, np.inf)
@@ -280,15 +325,19 @@ class _Maxima:
         gathered = comm.allgather(self.best)
         maxima = {}
         for name in self.best:
-            candidates = [best[name] for best in gathered if best[name] is not None]  # in rank order
+            # in rank order
+            candidates = [best[name] for best in gathered if best[name] is not None]
             top = max(candidate[0] for candidate in candidates)
-            key, value, location = next(candidate for candidate in candidates
-                                        if candidate[0] >= top - TIE * abs(top))
+            key, value, location = next(
+                candidate for candidate in candidates if candidate[0] >= top - TIE * abs(top)
+            )
             maxima[name] = SubsurfaceMaximum(value=value, location=location)
         if "orthogonal_shear" in maxima and self.range is not None:
             maxima["orthogonal_shear"] = dataclasses.replace(
-                maxima["orthogonal_shear"], range_along_x=self.range[0],
-                range_location=RangeLocation(y=self.range[1][0], z=self.range[1][1]))
+                maxima["orthogonal_shear"],
+                range_along_x=self.range[0],
+                range_location=RangeLocation(y=self.range[1][0], z=self.range[1][1]),
+            )
         return maxima
 
 
@@ -312,12 +361,14 @@ def layer_fields(stress, arrays):
     need_size = need_angle or "von_mises" in arrays
     step = max(1, BLOCK_BYTES // (8 * max(ny, 1)))
     for first in range(0, rows, step):
-        block = stress[:, first:first + step]
+        block = stress[:, first : first + step]
         invariants = Deviator(block, angle=need_angle) if need_size else None
         principal_stresses = principal(block, invariants) if "principal" in arrays else None
-        difference = tresca(block, invariants) if "tresca" in arrays or "max_shear" in arrays else None
+        difference = (
+            tresca(block, invariants) if "tresca" in arrays or "max_shear" in arrays else None
+        )
         for name, out in values.items():
-            part = out[first:first + step]
+            part = out[first : first + step]
             if name == "von_mises":
                 part[...] = von_mises(block, invariants)
             elif name == "tresca":
@@ -336,27 +387,43 @@ def layer_fields(stress, arrays):
 
 
 def layer_bytes(grid, layout, comm):
-    """What a rank holds for the layers: the traction's spectrum and the work buffer (complex, padded), a
-    pass's quarter tables and one layer of six components."""
+    """What a rank holds for the layers: the traction's spectrum and the work buffer (complex,
+    padded), a pass's quarter tables and one layer of six components."""
     spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / comm.Get_size()
     quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / comm.Get_size()
     return spectra + quarters + 6 * 8 * layout.local_size
 
 
+def _shear_per_pressure(friction, body):
+    """The sliding traction over the pressure on ``body`` (1 or 2): ``mu`` times the sliding
+    direction on body 2, the opposite on body 1; zero without friction."""
+    if friction.coefficient <= 0.0:
+        return (0.0, 0.0)
+    cos_t, sin_t = friction.direction_vector
+    sign = 1.0 if body == 2 else -1.0
+    return (sign * friction.coefficient * cos_t, sign * friction.coefficient * sin_t)
+
+
+def _track(maxima, tracked, comm, stress, values, depth):
+    """Update the tracked maxima with one layer (collective for the orthogonal shear's range)."""
+    for name in tracked:
+        if name == "orthogonal_shear":
+            maxima.update(name, stress[4], depth)
+            maxima.update_range(comm, stress[4], depth)
+        else:
+            maxima.update(name, values[name], depth)
+
+
 def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None):
-    """The subsurface summary block of ``scene.subsurface``; each layer's fields to ``writer``. Collective.
+    """The subsurface summary block of ``scene.subsurface``; each layer's fields to ``writer``.
+    Collective.
 
     ``pressure``: the local rows of the surface pressure (MPa).
     """
     settings = scene.subsurface
     started = time.perf_counter()
     body = (scene.body1, scene.body2)[settings.body - 1]
-    friction = scene.friction
-    shear = (0.0, 0.0)
-    if friction.coefficient > 0.0:
-        cos_t, sin_t = friction.direction_vector
-        sign = 1.0 if settings.body == 2 else -1.0  # the traction on body 1 is the opposite of body 2's
-        shear = (sign * friction.coefficient * cos_t, sign * friction.coefficient * sin_t)
+    shear = _shear_per_pressure(scene.friction, settings.body)
     depths = layer_depths(settings)
     arrays = output_arrays(settings)
     layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, shear)
@@ -365,23 +432,25 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
     report = max(1, len(depths) // 8)
     if progress is not None:
         grid = scene.grid
-        progress(f"  subsurface: body {settings.body}, {len(depths)} layers to {settings.depth:g} mm on "
-                 f"{grid.nx} x {grid.ny} points, about {layer_bytes(grid, layout, comm) / 2 ** 20:.0f} MiB a rank")
+        progress(
+            f"  subsurface: body {settings.body}, {len(depths)} layers to {settings.depth:g} mm on "
+            f"{grid.nx} x {grid.ny} points, about {layer_bytes(grid, layout, comm) / 2**20:.0f} "
+            "MiB a rank"
+        )
     for k, z in enumerate(depths):
         stress = layers(float(z))
-        values = layer_fields(stress, set(arrays) | set(name for name in tracked if name != "orthogonal_shear"))
-        for name in tracked:
-            if name == "orthogonal_shear":
-                maxima.update(name, stress[4], z)
-                maxima.update_range(comm, stress[4], z)
-            else:
-                maxima.update(name, values[name], z)
+        values = layer_fields(
+            stress, set(arrays) | set(name for name in tracked if name != "orthogonal_shear")
+        )
+        _track(maxima, tracked, comm, stress, values, z)
         if writer is not None:
             writer.write_layer(k, {name: values[name] for name in arrays})
         del stress, values
         if progress is not None and ((k + 1) % report == 0 or k + 1 == len(depths)):
-            progress(f"  subsurface: layer {k + 1}/{len(depths)} (z = {z:.4g} mm), "
-                     f"{time.perf_counter() - started:.1f} s")
+            progress(
+                f"  subsurface: layer {k + 1}/{len(depths)} (z = {z:.4g} mm), "
+                f"{time.perf_counter() - started:.1f} s"
+            )
     elapsed = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
     return SubsurfaceSummary(
         body=settings.body,
@@ -395,7 +464,9 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
         time=elapsed,
         time_per_layer=elapsed / len(depths),
         transforms_per_layer=6,
-        pressure_model=("piecewise constant: each patch's mean pressure (with singular edge elements p' times "
-                        "the weight's mean over the patch, an approximation of the square-root pressure "
-                        "within a few patches of the ends: docs/subsurface_edge.md)"),
+        pressure_model=(
+            "piecewise constant: each patch's mean pressure (with singular edge elements p' times "
+            "the weight's mean over the patch, an approximation of the square-root pressure within "
+            "a few patches of the ends: docs/subsurface_edge.md)"
+        ),
     )

@@ -4,6 +4,7 @@ The suite runs this file serially and under ``mpiexec -n 2`` and ``-n 4``
 (tests/test_mpi.py).  Distributed answers are compared with the same
 computation on ``COMM_SELF`` in the same process.
 """
+
 import dataclasses
 import os
 
@@ -34,7 +35,9 @@ def test_dense_and_fft_operators_agree(shape, size):
     dense = make_operator("dense", grid, WORLD, K1).apply(pressure)
     fft = make_operator("fft", grid, WORLD, K1).apply(pressure)
     error = global_norm(WORLD, fft - dense) / global_norm(WORLD, dense)
-    assert error < 1e-12, f"dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+    assert error < 1e-12, (
+        f"dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+    )
 
 
 def test_operator_matches_direct_summation_and_is_symmetric():
@@ -47,18 +50,24 @@ def test_operator_matches_direct_summation_and_is_symmetric():
     q_global = random_pressure(grid, seed=6)
     x, y = np.meshgrid(grid.x, grid.y, indexing="ij")
     xs, ys = x.ravel(), y.ravel()
-    matrix = K1 * boussinesq_patch(xs[None, :] - xs[:, None], ys[None, :] - ys[:, None], grid.half_x, grid.half_y)
+    matrix = K1 * boussinesq_patch(
+        xs[None, :] - xs[:, None], ys[None, :] - ys[:, None], grid.half_x, grid.half_y
+    )
     expected = (matrix @ p_global.ravel()).reshape(grid.shape)[layout.rows]
     applied = operator.apply(p_global[layout.rows])
     assert_allclose(applied, expected, rtol=1e-12, atol=1e-15 * np.abs(expected).max())
     # dot test: <M p, q> = <p, M q>
     left = WORLD.allreduce(float(np.sum(applied * q_global[layout.rows])))
-    right = WORLD.allreduce(float(np.sum(p_global[layout.rows] * operator.apply(q_global[layout.rows]))))
+    right = WORLD.allreduce(
+        float(np.sum(p_global[layout.rows] * operator.apply(q_global[layout.rows])))
+    )
     assert abs(left - right) <= 1e-13 * abs(left)
 
 
-@pytest.mark.parametrize("operator, linear_solver, n", [("fft", "gmres", 24), ("dense", "gmres", 16),
-                                                        ("dense", "direct", 16)])
+@pytest.mark.parametrize(
+    "operator, linear_solver, n",
+    [("fft", "gmres", 24), ("dense", "gmres", 16), ("dense", "direct", 16)],
+)
 def test_distributed_solve_matches_one_rank(operator, linear_solver, n):
     scene = hertz_scene(n=n, operator=operator, linear_solver=linear_solver, rtol=1e-13)
     distributed = solve(scene, comm=WORLD)
@@ -67,7 +76,9 @@ def test_distributed_solve_matches_one_rank(operator, linear_solver, n):
     reference = alone.pressure
     error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: relative pressure difference {error:.2e}"
-    assert distributed.summary.solve.active_set_iterations == alone.summary.solve.active_set_iterations
+    assert (
+        distributed.summary.solve.active_set_iterations == alone.summary.solve.active_set_iterations
+    )
     assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
     np.testing.assert_array_equal(distributed.allgather("contact"), alone.fields["contact"])
 
@@ -84,15 +95,17 @@ def test_dense_and_fft_coupled_operators_agree(direction):
     dense = make_operator("dense", grid, WORLD, kernel).apply(pressure)
     fft = make_operator("fft", grid, WORLD, kernel).apply(pressure)
     error = global_norm(WORLD, fft - dense) / global_norm(WORLD, dense)
-    assert error < 1e-12, f"coupled dense vs FFT at {direction} deg: {error:.2e} on {WORLD.Get_size()} ranks"
+    assert error < 1e-12, (
+        f"coupled dense vs FFT at {direction} deg: {error:.2e} on {WORLD.Get_size()} ranks"
+    )
     # the Cerruti part really is there: it changes the result
     frictionless = make_operator("dense", grid, WORLD, K1).apply(pressure)
     assert global_norm(WORLD, dense - frictionless) > 1e-3 * global_norm(WORLD, dense)
 
 
 def test_distributed_sliding_solve_matches_one_rank():
-    from tests.helpers import small_scene_dict, to_toml
     from contactpetsc.scene import scene_from_text
+    from tests.helpers import small_scene_dict, to_toml
 
     scene = small_scene_dict()
     scene["blanket"].update(patches_x=20, patches_y=18)
@@ -102,11 +115,18 @@ def test_distributed_sliding_solve_matches_one_rank():
     scene = scene_from_text(to_toml(scene))
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
-    error = np.linalg.norm(distributed.allgather("pressure") - alone.pressure) / np.linalg.norm(alone.pressure)
+    error = np.linalg.norm(distributed.allgather("pressure") - alone.pressure) / np.linalg.norm(
+        alone.pressure
+    )
     assert error < 1e-10, f"sliding: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
-    assert_allclose(distributed.allgather("traction"), alone.fields["traction"], rtol=1e-9, atol=1e-9)
-    assert_allclose(distributed.summary.friction.pressure_centre_shift,
-                    alone.summary.friction.pressure_centre_shift, rtol=1e-8)
+    assert_allclose(
+        distributed.allgather("traction"), alone.fields["traction"], rtol=1e-9, atol=1e-9
+    )
+    assert_allclose(
+        distributed.summary.friction.pressure_centre_shift,
+        alone.summary.friction.pressure_centre_shift,
+        rtol=1e-8,
+    )
 
 
 @pytest.mark.parametrize("friction", [False, True])
@@ -114,7 +134,9 @@ def test_fourier_preconditioner_gives_the_same_answer_in_fewer_iterations(fricti
     extra = 'preconditioner = "{}"'
     results = {}
     for preconditioner in ("fourier", "none"):
-        scene = hertz_scene(n=48, operator="fft", rtol=1e-12, extra_solver=extra.format(preconditioner))
+        scene = hertz_scene(
+            n=48, operator="fft", rtol=1e-12, extra_solver=extra.format(preconditioner)
+        )
         if friction:
             from dataclasses import replace
 
@@ -127,8 +149,10 @@ def test_fourier_preconditioner_gives_the_same_answer_in_fewer_iterations(fricti
     pressure, reference = fast.allgather("pressure"), slow.allgather("pressure")
     error = np.linalg.norm(pressure - reference) / np.linalg.norm(reference)
     assert error < 1e-9, f"preconditioned vs plain GMRES: {error:.2e}"
-    assert fast.summary.solve.ksp_iterations * 2 < slow.summary.solve.ksp_iterations, \
-        (fast.summary.solve.ksp_iterations_per_step, slow.summary.solve.ksp_iterations_per_step)
+    assert fast.summary.solve.ksp_iterations * 2 < slow.summary.solve.ksp_iterations, (
+        fast.summary.solve.ksp_iterations_per_step,
+        slow.summary.solve.ksp_iterations_per_step,
+    )
 
 
 @pytest.mark.parametrize("shape", [(13, 11), (6, 17)])
@@ -143,11 +167,14 @@ def test_dense_and_fft_singular_edge_operators_agree(shape):
     from contactpetsc.influence.singular import SingularFFTInfluence
 
     dense = make_operator("dense", grid, WORLD, K1, weight)
-    # the table applied by FFT along x (make_operator's "fft" is now the O(N log N) operator, tested below)
+    # the table applied by FFT along x (make_operator's "fft" is now the O(N log N) operator, tested
+    # below)
     fft = SingularFFTInfluence(grid, WORLD, ContactKernel(K1), weight)
     expected, applied = dense.apply(coefficient), fft.apply(coefficient)
     error = global_norm(WORLD, applied - expected) / global_norm(WORLD, expected)
-    assert error < 1e-12, f"singular dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+    assert error < 1e-12, (
+        f"singular dense vs FFT relative difference {error:.2e} on {WORLD.Get_size()} ranks"
+    )
     # and on this rank alone: the distributed table is the serial one
     alone = make_operator("dense", grid, MPI.COMM_SELF, K1, weight)
     assert_allclose(alone.table, dense.table, rtol=0, atol=0)
@@ -156,8 +183,10 @@ def test_dense_and_fft_singular_edge_operators_agree(shape):
 def test_singular_and_graded_roller_solves_match_one_rank():
     from tests.helpers import roller_scene
 
-    for scene in (roller_scene(24, 16, edge_elements="singular", operator="fft"),
-                  roller_scene(12, 10, spacing_y="cosine")):
+    for scene in (
+        roller_scene(24, 16, edge_elements="singular", operator="fft"),
+        roller_scene(12, 10, spacing_y="cosine"),
+    ):
         distributed = solve(scene, comm=WORLD)
         alone = solve(scene, comm=MPI.COMM_SELF)
         pressure = distributed.allgather("pressure")
@@ -165,8 +194,11 @@ def test_singular_and_graded_roller_solves_match_one_rank():
         assert error < 1e-10, f"{scene.title}: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
         assert_allclose(distributed.approach, alone.approach, rtol=1e-10)
         if scene.singular_edges:
-            assert_allclose(distributed.summary.stress_intensity.upper,
-                            alone.summary.stress_intensity.upper, rtol=1e-9)
+            assert_allclose(
+                distributed.summary.stress_intensity.upper,
+                alone.summary.stress_intensity.upper,
+                rtol=1e-9,
+            )
 
 
 @pytest.mark.parametrize("operator, n", [("fft", 40), ("dense", 16), ("fft", 128)])
@@ -199,27 +231,47 @@ def test_trimmed_solve_matches_one_rank():
     assert error < 1e-10, f"trimmed on {WORLD.Get_size()} ranks vs 1: {error:.2e}"
 
 
-@pytest.mark.parametrize("n, ny, direction, size", [(128, 128, 0.0, 10.16), (48, 31, 225.0, 10.16),
-                                                    (256, 256, 100.0, 20.0)])
+@pytest.mark.parametrize(
+    "n, ny, direction, size",
+    [(128, 128, 0.0, 10.16), (48, 31, 225.0, 10.16), (256, 256, 100.0, 20.0)],
+)
 def test_fixed_point_sliding_matches_one_rank(n, ny, direction, size):
-    """The lagged-Cerruti fixed point (coupled friction) on the FFT slabs: nested start at 128^2, trimmed
-    on the oversized 20 mm blanket."""
+    """The lagged-Cerruti fixed point (coupled friction) on the FFT slabs: nested start at 128^2,
+    trimmed on the oversized 20 mm blanket."""
     from contactpetsc.builders import RIGID, build, hertz
 
-    scene = build(hertz(n, ny, size=size, body2=RIGID, solver={"operator": "fft"},
-                        friction={"coefficient": 0.5, "sliding_direction": direction, "compare_frictionless": False}))
+    scene = build(
+        hertz(
+            n,
+            ny,
+            size=size,
+            body2=RIGID,
+            solver={"operator": "fft"},
+            friction={
+                "coefficient": 0.5,
+                "sliding_direction": direction,
+                "compare_frictionless": False,
+            },
+        )
+    )
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
     assert distributed.summary.solve.method == alone.summary.solve.method == "fixed-point"
-    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(
+        alone.pressure
+    )
     assert error < 1e-10, f"fixed point: {WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
     if n >= 128 and size < 15:  # (the trimmed part is under 128 patches a side: no nested start)
         assert distributed.summary.solve.coarse_iterations, "the nested start did not run"
-    assert (distributed.summary.solve.trim is not None) == (size > 15), distributed.summary.solve.trim
+    assert (distributed.summary.solve.trim is not None) == (size > 15), (
+        distributed.summary.solve.trim
+    )
 
 
-@pytest.mark.parametrize("shape, size_x", [((48, 96), 3.2), ((64, 256), 3.2), ((13, 11), 2.6), ((20, 9), 0.5)])
+@pytest.mark.parametrize(
+    "shape, size_x", [((48, 96), 3.2), ((64, 256), 3.2), ((13, 11), 2.6), ((20, 9), 0.5)]
+)
 def test_fast_singular_operator_equals_the_table_operators(shape, size_x):
     """The O(N log N) singular-edge operator (far convolutions + exact sparse near part) against the
     nx ny^2 table, applied dense and by FFT, on this many ranks; and against one rank."""
@@ -241,15 +293,23 @@ def test_fast_singular_operator_equals_the_table_operators(shape, size_x):
         for name, reference in references.items():
             expected = reference.apply(coefficient)
             error = global_norm(WORLD, applied - expected) / global_norm(WORLD, expected)
-            worst = WORLD.allreduce(float(np.max(np.abs(applied - expected), initial=0.0)), op=MPI.MAX)
+            worst = WORLD.allreduce(
+                float(np.max(np.abs(applied - expected), initial=0.0)), op=MPI.MAX
+            )
             largest = WORLD.allreduce(float(np.max(np.abs(expected), initial=0.0)), op=MPI.MAX)
-            assert error < 1e-10 and worst < 1e-10 * largest, (name, error, worst / largest, WORLD.Get_size())
+            assert error < 1e-10 and worst < 1e-10 * largest, (
+                name,
+                error,
+                worst / largest,
+                WORLD.Get_size(),
+            )
     # the same diagonal coefficients, averaged in another order
     assert fast.self_influence == pytest.approx(references["FFT table"].self_influence, rel=1e-14)
     alone = SingularSplitInfluence(grid, MPI.COMM_SELF, ContactKernel(K1), weight)
     whole = random_pressure(grid, seed=5)
-    assert_allclose(fast.apply(whole[layout.rows]), alone.apply(whole)[layout.rows], rtol=1e-13, atol=0)
-
+    assert_allclose(
+        fast.apply(whole[layout.rows]), alone.apply(whole)[layout.rows], rtol=1e-13, atol=0
+    )
 
 
 class _GlobalArrayWatch:
@@ -285,7 +345,9 @@ class _GlobalArrayWatch:
 
     def _profile(self, frame, event, arg):
         if event == "return" and frame.f_code.co_filename.startswith(self.package):
-            where = f"{os.path.relpath(frame.f_code.co_filename, self.package)}:{frame.f_code.co_name}"
+            where = (
+                f"{os.path.relpath(frame.f_code.co_filename, self.package)}:{frame.f_code.co_name}"
+            )
             for value in list(frame.f_locals.values()) + [arg]:
                 self._check(value, where)
 
@@ -314,14 +376,21 @@ class _GlobalArrayWatch:
 
 def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_friction(monkeypatch):
     """Issue 12: a sliding contact (fixed point with nested CG inner solves) on an oversized blanket
-    (trimmed; the part has a nested start), with the frictionless comparison, solved without any rank
-    holding an array of the whole blanket; the answer equals one rank's."""
+    (trimmed; the part has a nested start), with the frictionless comparison, solved without any
+    rank holding an array of the whole blanket; the answer equals one rank's."""
     from contactpetsc.builders import RIGID, build, hertz
 
     if WORLD.Get_size() == 1:
         pytest.skip("on one rank every field is global")
-    scene = build(hertz(384, size=20.0, body2=RIGID, solver={"operator": "fft"},
-                        friction={"coefficient": 0.5, "sliding_direction": 30.0}))
+    scene = build(
+        hertz(
+            384,
+            size=20.0,
+            body2=RIGID,
+            solver={"operator": "fft"},
+            friction={"coefficient": 0.5, "sliding_direction": 30.0},
+        )
+    )
     alone = solve(scene, comm=MPI.COMM_SELF)
     watch = _GlobalArrayWatch()
     watch.watch_layouts(monkeypatch)
@@ -341,7 +410,8 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
     monkeypatch.undo()
     found = WORLD.allgather(watch.found[:5] + [("gather", shape, "") for shape in gathered[:5]])
     assert not any(found), f"whole fields per rank: {found}"
-    assert scene.grid.shape in watch.grids and len(watch.grids) >= 3, watch.grids  # blanket, part, coarse
+    # blanket, part, coarse
+    assert scene.grid.shape in watch.grids and len(watch.grids) >= 3, watch.grids
     # the watch sees a whole field when there is one (the gap, evaluated on this process)
     from contactpetsc.symmetry import global_gap
 
@@ -351,8 +421,12 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
     summary = distributed.summary
     assert summary.solve.trim is not None and summary.solve.method == "fixed-point", summary.plan
     assert summary.solve.coarse_iterations, "the nested start did not run"
-    assert summary.friction.frictionless_approach is not None, "the frictionless comparison did not run"
-    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    assert summary.friction.frictionless_approach is not None, (
+        "the frictionless comparison did not run"
+    )
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(
+        alone.pressure
+    )
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
 
@@ -362,15 +436,21 @@ def _vtk_cells(path):
     vtk = pytest.importorskip("vtk")
     from vtk.util.numpy_support import vtk_to_numpy
 
-    reader = {".vtu": vtk.vtkXMLUnstructuredGridReader, ".pvtu": vtk.vtkXMLPUnstructuredGridReader,
-              ".xdmf": vtk.vtkXdmfReader}[os.path.splitext(path)[1]]()
+    reader = {
+        ".vtu": vtk.vtkXMLUnstructuredGridReader,
+        ".pvtu": vtk.vtkXMLPUnstructuredGridReader,
+        ".xdmf": vtk.vtkXdmfReader,
+    }[os.path.splitext(path)[1]]()
     reader.SetFileName(path)
     reader.Update()
     output = reader.GetOutputDataObject(0)
     if output.IsA("vtkMultiBlockDataSet"):
         output = output.GetBlock(0)
     data = output.GetCellData()
-    arrays = {data.GetArrayName(k): vtk_to_numpy(data.GetArray(k)) for k in range(data.GetNumberOfArrays())}
+    arrays = {
+        data.GetArrayName(k): vtk_to_numpy(data.GetArray(k))
+        for k in range(data.GetNumberOfArrays())
+    }
     centres = vtk.vtkCellCenters()
     centres.SetInputData(output)
     centres.Update()
@@ -379,7 +459,8 @@ def _vtk_cells(path):
 
 def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
     """Issue 12: each rank writes its rows of the XDMF/HDF5 file and its VTK piece; read back with
-    meshio and VTK's readers, the fields equal, bit for bit, the files one rank writes of the same result."""
+    meshio and VTK's readers, the fields equal, bit for bit, the files one rank writes of the same
+    result."""
     import dataclasses
 
     import meshio
@@ -389,8 +470,16 @@ def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("parallel_output") if WORLD.Get_rank() == 0 else None
     root = WORLD.bcast(str(root) if root else None, root=0)
-    scene = build(hertz(36, 29, body2=RIGID, solver={"operator": "fft"}, output={"directory": os.path.join(root, "many")},
-                        friction={"coefficient": 0.3, "sliding_direction": 40.0, "compare_frictionless": False}))
+    scene = build(
+        hertz(
+            36,
+            29,
+            body2=RIGID,
+            solver={"operator": "fft"},
+            output={"directory": os.path.join(root, "many")},
+            friction={"coefficient": 0.3, "sliding_direction": 40.0, "compare_frictionless": False},
+        )
+    )
     distributed = solve(scene, comm=WORLD)
     many = write_result(distributed)
     names = list(scene.output.fields)
@@ -398,40 +487,86 @@ def test_files_written_by_several_ranks_equal_one_ranks(tmp_path_factory):
     if WORLD.Get_rank() != 0:
         return
     assert "traction" in whole  # a vector field too
-    alone = dataclasses.replace(distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole)
-    one = write_result(alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one")))
+    alone = dataclasses.replace(
+        distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole
+    )
+    one = write_result(
+        alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one"))
+    )
     vtk_many = "contact.vtu" if WORLD.Get_size() == 1 else "contact.pvtu"
-    assert os.path.join(root, "many", vtk_many) in many and os.path.join(root, "one", "contact.vtu") in one
-    first, second = (meshio.read(os.path.join(root, kind, "contact.xdmf")) for kind in ("many", "one"))
+    assert (
+        os.path.join(root, "many", vtk_many) in many
+        and os.path.join(root, "one", "contact.vtu") in one
+    )
+    first, second = (
+        meshio.read(os.path.join(root, kind, "contact.xdmf")) for kind in ("many", "one")
+    )
     assert_allclose(first.points, second.points, rtol=0, atol=0)
-    assert all((a.data == b.data).all() for a, b in zip(first.cells, second.cells))
+    assert all((a.data == b.data).all() for a, b in zip(first.cells, second.cells, strict=True))
     assert sorted(first.cell_data) == sorted(second.cell_data) == sorted(whole)
     for name in whole:
-        assert_allclose(np.concatenate(first.cell_data[name]), np.concatenate(second.cell_data[name]),
-                        rtol=0, atol=0, err_msg=name)
-    for pair in (("many/contact.xdmf", "one/contact.xdmf"), (f"many/{vtk_many}", "one/contact.vtu")):
-        (centres, arrays), (centres_one, arrays_one) = (_vtk_cells(os.path.join(root, path)) for path in pair)
+        assert_allclose(
+            np.concatenate(first.cell_data[name]),
+            np.concatenate(second.cell_data[name]),
+            rtol=0,
+            atol=0,
+            err_msg=name,
+        )
+    for pair in (
+        ("many/contact.xdmf", "one/contact.xdmf"),
+        (f"many/{vtk_many}", "one/contact.vtu"),
+    ):
+        (centres, arrays), (centres_one, arrays_one) = (
+            _vtk_cells(os.path.join(root, path)) for path in pair
+        )
         assert_allclose(centres, centres_one, rtol=0, atol=0, err_msg=pair[0])
-        assert sorted(arrays) == sorted(arrays_one) and len(arrays) >= len(whole), (pair, sorted(arrays))
+        assert sorted(arrays) == sorted(arrays_one) and len(arrays) >= len(whole), (
+            pair,
+            sorted(arrays),
+        )
         for name in arrays:
-            assert_allclose(arrays[name], arrays_one[name], rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")
+            assert_allclose(
+                arrays[name], arrays_one[name], rtol=0, atol=0, err_msg=f"{pair[0]}: {name}"
+            )
         # and the same as the fields the ranks held (not only consistent between writers)
         for name in whole:
-            assert_allclose(arrays[name].ravel(), whole[name].ravel(), rtol=0, atol=0, err_msg=f"{pair[0]}: {name}")
-    # the point-data copies (issue 30, item 5): the ranks' corner means (each rank's edge rows from its
-    # neighbours) are one rank's, bit for bit, and the mean of the cells around each corner (numpy, apart)
+            assert_allclose(
+                arrays[name].ravel(),
+                whole[name].ravel(),
+                rtol=0,
+                atol=0,
+                err_msg=f"{pair[0]}: {name}",
+            )
+    # the point-data copies (issue 30, item 5): the ranks' corner means (each rank's edge rows from
+    # its neighbours) are one rank's, bit for bit, and the mean of the cells around each corner
+    # (numpy, apart)
     vtu_one = meshio.read(os.path.join(root, "one", "contact.vtu"))
-    assert sorted(first.point_data) == sorted(second.point_data) == sorted(vtu_one.point_data) == sorted(whole)
+    assert (
+        sorted(first.point_data)
+        == sorted(second.point_data)
+        == sorted(vtu_one.point_data)
+        == sorted(whole)
+    )
     for name in whole:
-        assert_allclose(first.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name)
-        assert_allclose(vtu_one.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name)
+        assert_allclose(
+            first.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name
+        )
+        assert_allclose(
+            vtu_one.point_data[name], second.point_data[name], rtol=0, atol=0, err_msg=name
+        )
         expected = corner_means(whole[name])
-        assert_allclose(second.point_data[name].reshape(expected.shape), expected, rtol=1e-14,
-                        atol=1e-14 * np.max(np.abs(expected)), err_msg=name)
+        assert_allclose(
+            second.point_data[name].reshape(expected.shape),
+            expected,
+            rtol=1e-14,
+            atol=1e-14 * np.max(np.abs(expected)),
+            err_msg=name,
+        )
 
 
 def corner_means(cells):
-    """The mean of the (1, 2 or 4) cells around each corner of a ``(nx, ny[, k])`` field: ``(nx+1, ny+1[, k])``."""
+    """The mean of the (1, 2 or 4) cells around each corner of a ``(nx, ny[, k])`` field:
+    ``(nx+1, ny+1[, k])``."""
     nx, ny = cells.shape[:2]
     padded = np.full((nx + 2, ny + 2) + cells.shape[2:], np.nan)
     padded[1:-1, 1:-1] = cells
@@ -440,9 +575,10 @@ def corner_means(cells):
 
 
 def test_height_map_file_is_read_by_every_rank_in_part_and_solves_as_one_rank(tmp_path_factory):
-    """Issue 12: a ``.npy`` height map is opened as a memory map on every rank (no rank loads it whole);
-    the solve equals one rank's solve of the same heights given inline, and a NaN in the last rows (another
-    rank's share of the finiteness check) is an error naming the field on every rank."""
+    """Issue 12: a ``.npy`` height map is opened as a memory map on every rank (no rank loads it
+    whole); the solve equals one rank's solve of the same heights given inline, and a NaN in the
+    last rows (another rank's share of the finiteness check) is an error naming the field on every
+    rank."""
     from contactpetsc.builders import RIGID, build, rough_surface
     from contactpetsc.errors import SceneError
 
@@ -460,18 +596,27 @@ def test_height_map_file_is_read_by_every_rank_in_part_and_solves_as_one_rank(tm
     scene = build(from_file, base_dir=root, comm=WORLD)
     assert isinstance(scene.geometry.values, np.memmap)
     distributed = solve(scene, comm=WORLD)
-    alone = solve(build(dict(inline, geometry={"type": "height_map", "heights": 1.5 * heights})), comm=MPI.COMM_SELF)
-    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(alone.pressure)
+    alone = solve(
+        build(dict(inline, geometry={"type": "height_map", "heights": 1.5 * heights})),
+        comm=MPI.COMM_SELF,
+    )
+    error = np.max(np.abs(distributed.allgather("pressure") - alone.pressure)) / np.max(
+        alone.pressure
+    )
     assert error < 1e-10, f"{WORLD.Get_size()} ranks vs 1: {error:.2e}"
     with pytest.raises(SceneError) as failure:
-        build(dict(inline, geometry={"type": "height_map", "file": "poisoned.npy"}), base_dir=root, comm=WORLD)
+        build(
+            dict(inline, geometry={"type": "height_map", "file": "poisoned.npy"}),
+            base_dir=root,
+            comm=WORLD,
+        )
     assert failure.value.key == "geometry.file" and "NaN" in str(failure.value)
 
 
 def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
-    """Issue 13, acceptance 4: the sliding Hertz volume computed and written by 1, 2 and 4 ranks is the same to
-    1e-10 (relative to the largest value of each field), and the file reads with meshio and VTK's XDMF reader
-    with the field names and values written."""
+    """Issue 13, acceptance 4: the sliding Hertz volume computed and written by 1, 2 and 4 ranks is
+    the same to 1e-10 (relative to the largest value of each field), and the file reads with meshio
+    and VTK's XDMF reader with the field names and values written."""
     import dataclasses
     import json
 
@@ -483,24 +628,37 @@ def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("subsurface") if WORLD.Get_rank() == 0 else None
     root = WORLD.bcast(str(root) if root else None, root=0)
-    data = hertz(30, 27, body2=RIGID, solver={"operator": "fft"},
-                 output={"directory": os.path.join(root, "many"), "formats": ["xdmf", "summary"]},
-                 friction={"coefficient": 0.3, "sliding_direction": 25.0, "compare_frictionless": False})
+    data = hertz(
+        30,
+        27,
+        body2=RIGID,
+        solver={"operator": "fft"},
+        output={"directory": os.path.join(root, "many"), "formats": ["xdmf", "summary"]},
+        friction={"coefficient": 0.3, "sliding_direction": 25.0, "compare_frictionless": False},
+    )
     data["subsurface"] = {"depth": 2.5, "layers": 6, "spacing": "geometric"}
     scene = build(data)
     distributed = solve(scene, comm=WORLD)
-    # the solve kept its volume (small): the writer writes those layers; the one-rank copy below computes its own
+    # the solve kept its volume (small): the writer writes those layers; the one-rank copy below
+    # computes its own
     assert len(distributed.subsurface_volume.layers) == len(layer_depths(scene.subsurface))
     whole = {name: distributed.allgather(name) for name in distributed.fields}
     write_result(distributed)
     if WORLD.Get_rank() != 0:
         return
-    alone = dataclasses.replace(distributed, layout=RowLayout(scene.grid, 0, 1), comm=MPI.COMM_SELF, fields=whole,
-                                # the one-rank volume computed again as it is written, the distributed one kept
-                                summary=dataclasses.replace(distributed.summary, subsurface=None),
-                                subsurface_volume=None)
+    alone = dataclasses.replace(
+        distributed,
+        layout=RowLayout(scene.grid, 0, 1),
+        comm=MPI.COMM_SELF,
+        fields=whole,
+        # the one-rank volume computed again as it is written, the distributed one kept
+        summary=dataclasses.replace(distributed.summary, subsurface=None),
+        subsurface_volume=None,
+    )
     write_result(alone, dataclasses.replace(scene.output, directory=os.path.join(root, "one")))
-    many, one = (meshio.read(os.path.join(root, kind, "contact_subsurface.xdmf")) for kind in ("many", "one"))
+    many, one = (
+        meshio.read(os.path.join(root, kind, "contact_subsurface.xdmf")) for kind in ("many", "one")
+    )
     grid, depths = scene.grid, layer_depths(scene.subsurface)
     assert many.points.shape == (len(depths) * grid.size, 3)
     assert_allclose(many.points, one.points, rtol=0, atol=0)
@@ -508,17 +666,32 @@ def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
     assert scene.subsurface.body == 1
     assert_allclose(np.unique(many.points[:, 2]), depths, rtol=0, atol=1e-15)
     assert (many.cells[0].data == one.cells[0].data).all() and many.cells[0].type == "hexahedron"
-    names = ["von_mises", "tresca", "max_shear", "principal", "hydrostatic", "orthogonal_shear_xz",
-             "orthogonal_shear_yz", "stress"]
+    names = [
+        "von_mises",
+        "tresca",
+        "max_shear",
+        "principal",
+        "hydrostatic",
+        "orthogonal_shear_xz",
+        "orthogonal_shear_yz",
+        "stress",
+    ]
     assert sorted(many.point_data) == sorted(one.point_data) == sorted(names)
     for name in names:
         scale = np.max(np.abs(one.point_data[name]))
         assert scale > 0, name
-        assert_allclose(many.point_data[name], one.point_data[name], rtol=0, atol=1e-10 * scale, err_msg=name)
+        assert_allclose(
+            many.point_data[name], one.point_data[name], rtol=0, atol=1e-10 * scale, err_msg=name
+        )
     # the maxima of the summaries agree too
-    blocks = [json.load(open(os.path.join(root, kind, "summary.json")))["subsurface"] for kind in ("many", "one")]
+    blocks = [
+        json.load(open(os.path.join(root, kind, "summary.json")))["subsurface"]
+        for kind in ("many", "one")
+    ]
     for name, entry in blocks[1]["maxima"].items():
-        assert abs(blocks[0]["maxima"][name]["value"] - entry["value"]) <= 1e-10 * abs(entry["value"]), name
+        assert abs(blocks[0]["maxima"][name]["value"] - entry["value"]) <= 1e-10 * abs(
+            entry["value"]
+        ), name
     # VTK's own reader: the names and the values written
     vtk = pytest.importorskip("vtk")
     from vtk.util.numpy_support import vtk_to_numpy
@@ -532,18 +705,23 @@ def test_subsurface_volume_on_several_ranks_equals_one_ranks(tmp_path_factory):
     assert output.GetNumberOfPoints() == len(many.points)
     assert output.GetNumberOfCells() == (len(depths) - 1) * (grid.nx - 1) * (grid.ny - 1)
     point_data = output.GetPointData()
-    read = {point_data.GetArrayName(k): vtk_to_numpy(point_data.GetArray(k)) for k in range(point_data.GetNumberOfArrays())}
+    read = {
+        point_data.GetArrayName(k): vtk_to_numpy(point_data.GetArray(k))
+        for k in range(point_data.GetNumberOfArrays())
+    }
     assert sorted(read) == sorted(names)
     for name in names:
         expected = many.point_data[name]
-        if name == "stress" and read[name].shape[-1] == 9:  # VTK expands "Tensor6" (xx xy xz yy yz zz) to 3 x 3
+        # VTK expands "Tensor6" (xx xy xz yy yz zz) to 3 x 3
+        if name == "stress" and read[name].shape[-1] == 9:
             expected = expected[:, [0, 1, 2, 1, 3, 4, 2, 4, 5]]
         assert_allclose(read[name].reshape(expected.shape), expected, rtol=0, atol=0, err_msg=name)
 
 
 def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
-    """contact.png (issue 24, item 7): the sampled pressure map, the centre lines and the von Mises section that
-    rank 0 draws are the one-rank ones (to 1e-10), with no rank gathering a whole field."""
+    """contact.png (issue 24, item 7): the sampled pressure map, the centre lines and the von Mises
+    section that rank 0 draws are the one-rank ones (to 1e-10), with no rank gathering a whole
+    field."""
     from contactpetsc.builders import build, hertz
     from contactpetsc.io import picture
 
@@ -551,14 +729,18 @@ def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
     data["subsurface"] = {"depth": 2.0, "layers": 4, "fields": ["von_mises"]}
     scene = build(data)
     distributed, alone = solve(scene, comm=WORLD), solve(scene, comm=MPI.COMM_SELF)
-    drawn = [picture._sampled_map(distributed), picture._centre_lines(distributed), picture._section(distributed)]
+    drawn = [
+        picture._sampled_map(distributed),
+        picture._centre_lines(distributed),
+        picture._section(distributed),
+    ]
     expected = [picture._sampled_map(alone), picture._centre_lines(alone), picture._section(alone)]
     if WORLD.Get_rank() != 0:
         assert drawn == [None, None, None]
         return
     (_, _, sampled), (_, _, sampled1) = drawn[0], expected[0]
     assert_allclose(sampled, sampled1, rtol=1e-10, atol=1e-10 * np.max(sampled1))
-    for (_, values, at), (_, values1, at1) in zip(drawn[1], expected[1]):
+    for (_, values, at), (_, values1, at1) in zip(drawn[1], expected[1], strict=True):
         assert at == at1
         assert_allclose(values, values1, rtol=1e-10, atol=1e-10 * np.max(values1))
     (_, _, section), (_, _, section1) = drawn[2], expected[2]
@@ -568,8 +750,8 @@ def test_the_picture_is_drawn_from_the_same_numbers_on_every_rank_count():
 
 @pytest.mark.parametrize("nx", [7, max(1, WORLD.Get_size() - 1)])
 def test_corner_means_from_the_neighbours_rows_alone(nx):
-    """io.mesh.CornerField: each rank's corner rows from its own cells and one row of each neighbour (ranks
-    without rows skipped, as when nx < ranks) equal the means of the whole field's cells."""
+    """io.mesh.CornerField: each rank's corner rows from its own cells and one row of each neighbour
+    (ranks without rows skipped, as when nx < ranks) equal the means of the whole field's cells."""
     from contactpetsc.io.mesh import CornerField
 
     grid = Grid(nx, 5, 3.0, 2.0)
@@ -579,17 +761,22 @@ def test_corner_means_from_the_neighbours_rows_alone(nx):
     assert len(field.halo) <= 2
     start, stop = layout.row_start, layout.row_start + layout.row_count
     mine = [values for _, values in field.blocks(start, stop + 1)] if layout.row_count else []
-    pieces = WORLD.allgather((start, np.concatenate(mine).reshape(-1, grid.ny + 1) if mine else None))
+    pieces = WORLD.allgather(
+        (start, np.concatenate(mine).reshape(-1, grid.ny + 1) if mine else None)
+    )
     expected = corner_means(whole)
     for first, rows in pieces:
         if rows is not None:
-            assert_allclose(rows, expected[first:first + len(rows)], rtol=1e-14, err_msg=str(first))
+            assert_allclose(
+                rows, expected[first : first + len(rows)], rtol=1e-14, err_msg=str(first)
+            )
 
 
 @pytest.mark.parametrize("spacing_y", ["uniform", "cosine"])
 def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
-    """The post-solve check's routes (solver/verify.py) on the ranks' rows equal the same sums on one rank:
-    the whole product, the sampled sums reduced over the ranks and the lattice over a contact mask."""
+    """The post-solve check's routes (solver/verify.py) on the ranks' rows equal the same sums on
+    one rank: the whole product, the sampled sums reduced over the ranks and the lattice over a
+    contact mask."""
     from contactpetsc.influence import ContactKernel
     from contactpetsc.solver.verify import contact_lattice, direct_product, sampled_direct
 
@@ -598,8 +785,12 @@ def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
     layout, serial = RowLayout.for_comm(grid, WORLD), RowLayout.for_comm(grid, MPI.COMM_SELF)
     pressure = random_pressure(grid)
     whole = direct_product(grid, MPI.COMM_SELF, serial, kernel, pressure)
-    assert_allclose(direct_product(grid, WORLD, layout, kernel, pressure[layout.rows]), whole[layout.rows],
-                    rtol=1e-14, atol=0.0)
+    assert_allclose(
+        direct_product(grid, WORLD, layout, kernel, pressure[layout.rows]),
+        whole[layout.rows],
+        rtol=1e-14,
+        atol=0.0,
+    )
     contact = np.zeros(grid.shape, dtype=bool)
     contact[3:8, 1:5] = True
     points = contact_lattice(grid, WORLD, layout, contact[layout.rows])

@@ -30,6 +30,8 @@ from .symmetry import global_gap, mirror_axes
 # the iteration methods, by the names the scene, the plan and the summary use (solver/methods.py
 # builds them)
 METHOD_NAMES = ("active-set", "cg", "fixed-point")
+# the tangential problem's method under a shift (solver/stick_slip.py)
+TANGENTIAL_METHOD = "stick-slip cg"
 
 # "auto" picks the dense operator up to this many patches
 AUTO_DENSE_LIMIT = 4096
@@ -49,14 +51,17 @@ NESTED_COARSE_RTOL = 1e-6
 
 
 def contact_kernel(scene):
-    """The influence kernel of ``scene``: ``K1 F``, plus ``K2 F'`` with friction.
+    """The influence kernel of ``scene``'s normal problem: ``K1 F``, plus ``K2 F'`` with sliding
+    friction.
 
-    The Cerruti term is built only when it changes the gap (``mu > 0`` and
-    ``K2 != 0``); identical materials give ``K2 = 0`` exactly.
+    The Cerruti term is built only when it changes the gap (full sliding,
+    ``mu > 0`` and ``K2 != 0``); identical materials give ``K2 = 0`` exactly.
+    Under a shift (``friction.regime = "shift"``, decoupled) the normal
+    problem is the frictionless one.
     """
     k1 = elastic_constant_k1(scene.body1, scene.body2)
     friction = scene.friction
-    if friction.coefficient == 0.0:
+    if not friction.sliding:
         return ContactKernel(k1)
     k2 = elastic_constant_k2(scene.body1, scene.body2, friction.coefficient)
     return ContactKernel(k1, k2, friction.direction_vector)
@@ -119,6 +124,9 @@ class SolvePlan:
         Try solving on the part of the blanket where contact is possible.
     frictionless_comparison : bool
         Also solve without friction, for the shifts of the pressure.
+    tangential : str or None
+        The method of the tangential problem after the normal one (``"stick-slip cg"`` under a
+        shift), or None.
     reasons : dict
         Choice name -> why.
     skipped : tuple of str
@@ -139,6 +147,7 @@ class SolvePlan:
     edge_extrapolation: bool = False
     reasons: dict = field(default_factory=dict)
     skipped: tuple = ()
+    tangential: str = None
 
     def summary(self):
         """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with
@@ -152,6 +161,8 @@ class SolvePlan:
             "trim": self.trim,
             "frictionless_comparison": self.frictionless_comparison,
         }
+        if self.tangential is not None:
+            choices["tangential"] = self.tangential
         return PlanReport(
             **{
                 name: PlanChoice(choice=value, reason=self.reasons.get(name, ""))
@@ -195,6 +206,7 @@ def make_plan(scene, comm, kernel=None, trim=True):
     # a method chosen by "auto" may hand over to the reference; one the scene names reports its
     # failure
     fallback = "active-set" if method == "fixed-point" and settings.method == "auto" else None
+    tangential = _tangential(scene, reasons)
     reasons["fallback"] = (
         "the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
         if fallback
@@ -215,7 +227,21 @@ def make_plan(scene, comm, kernel=None, trim=True):
         scene.analysis.edge_extrapolation,
         reasons,
         _skipped(scene, kernel),
+        tangential,
     )
+
+
+def _tangential(scene, reasons):
+    """The tangential problem's method under a shift (None otherwise), its reason in
+    ``reasons``."""
+    if not scene.friction.shift:
+        return None
+    reasons["tangential"] = (
+        "friction.regime = 'shift': the traction within the discs |q| <= mu p at the normal "
+        f"problem's pressure (coupling = '{scene.friction.coupling}'; the traction does not "
+        "change the pressure)"
+    )
+    return TANGENTIAL_METHOD
 
 
 def _method(scene, kernel, reduced):
@@ -307,6 +333,8 @@ def _comparison(scene, kernel):
     friction = scene.friction
     if friction.coefficient == 0.0:
         return False, "no friction"
+    if friction.shift:
+        return False, "regime = 'shift': the pressure is the frictionless problem's"
     if not friction.compare_frictionless:
         return False, "friction.compare_frictionless = false"
     if kernel.is_even:
@@ -316,7 +344,7 @@ def _comparison(scene, kernel):
 
 def _skipped(scene, kernel):
     skipped = []
-    if scene.friction.coefficient > 0.0 and kernel.is_even:
+    if scene.friction.sliding and kernel.is_even:
         skipped.append(
             "Cerruti term: K2 = 0 (the friction does not couple into the normal problem)"
         )

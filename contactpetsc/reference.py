@@ -324,3 +324,35 @@ def sliding_sphere_edge_von_mises(a, p0, mu, nu, epsilons=(1e-4, 1e-5), angles=2
         )
     far, near = math.sqrt(epsilons[-2]), math.sqrt(epsilons[-1])
     return values[-1] + (values[-1] - values[-2]) * near / (far - near), values
+
+
+def mindlin_shift(force, coefficient, normal_force, radius, body1, body2):
+    """Mindlin's rigid shift (mm) of two spheres of contact radius ``radius`` (mm) under a
+    tangential ``force`` below ``coefficient * normal_force`` (N), loaded from rest at constant
+    normal force: ``3 mu P / (16 a) ((2 - nu1)/G1 + (2 - nu2)/G2) (1 - (1 - Q/(mu P))^(2/3))``
+    (Mindlin 1949; Johnson, Contact Mechanics, eq. (7.42)).  ``body1``, ``body2``:
+    :class:`~contactpetsc.materials.Material` (a rigid one adds nothing).  It neglects the
+    traction across the force that ``nu != 0`` gives (the exact solution's differs by a fraction
+    of a percent)."""
+    compliance = sum(
+        0.0 if body.is_rigid else (2.0 - body.poisson_ratio) / body.shear_modulus
+        for body in (body1, body2)
+    )
+    limit = coefficient * normal_force
+    return 3.0 * limit / (16.0 * radius) * compliance * (1.0 - (1.0 - force / limit) ** (2.0 / 3.0))
+
+
+def cattaneo_stick_radius(force, coefficient, normal_force, radius):
+    """The radius of the stick circle ``c = a (1 - Q/(mu P))^(1/3)`` (Cattaneo 1938), mm."""
+    return radius * (1.0 - force / (coefficient * normal_force)) ** (1.0 / 3.0)
+
+
+def cattaneo_traction(r, radius, stick_radius, coefficient, max_pressure):
+    """Cattaneo's traction (MPa) at the distances ``r`` (mm) from the centre: ``mu p0
+    sqrt(1 - r^2/a^2)`` minus ``mu p0 (c/a) sqrt(1 - r^2/c^2)`` inside the stick circle, zero
+    outside the contact."""
+    r = np.asarray(r, dtype=float)
+    a, c = radius, stick_radius
+    outer = np.sqrt(np.clip(1.0 - (r / a) ** 2, 0.0, None))
+    inner = (c / a) * np.sqrt(np.clip(1.0 - (r / c) ** 2, 0.0, None)) if c > 0 else 0.0
+    return coefficient * max_pressure * (outer - inner)

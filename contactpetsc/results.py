@@ -38,6 +38,7 @@ from .summary import (
     SolveSummary,
     StressIntensity,
     Summary,
+    TangentialSummary,
 )
 
 FIELD_UNITS = {
@@ -48,6 +49,11 @@ FIELD_UNITS = {
     "initial_gap": "mm",
     "contact": "1",
     "traction": "MPa",
+    "traction_x": "MPa",
+    "traction_y": "MPa",
+    "stick": "1",
+    "slip_x": "mm",
+    "slip_y": "mm",
 }
 
 
@@ -382,7 +388,8 @@ def reference_errors(result, normal, boundary):
         isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0
     ):
         return None
-    if elastic_constant_k2(scene.body1, scene.body2, scene.friction.coefficient) != 0.0:
+    coupled = elastic_constant_k2(scene.body1, scene.body2, scene.friction.coefficient) != 0.0
+    if scene.friction.sliding and coupled:
         return None  # friction couples into the normal problem: Hertz is no longer exact
     exact = hertz_elliptic(
         geometry.curvature_x,
@@ -484,6 +491,65 @@ def add_friction(result, kernel, frictionless=None):
         **shifts,
     )
     result.summary = dataclasses.replace(result.summary, friction=block)
+
+
+def add_tangential(result, outcome, operator_name, elapsed):
+    """Add the stick-slip traction (``outcome``, a
+    :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome`), its fields and its summary block
+    to ``result``. Collective.
+
+    Fields: ``traction`` (a 3-vector per patch for ParaView's glyphs), ``traction_x``,
+    ``traction_y``, ``stick`` (1 where the patch sticks, 0 where it slips, NaN outside the
+    contact) and the slip since the unloaded state, ``slip_x``, ``slip_y`` (mm, 0 where the patch
+    sticks or is out of contact).
+    """
+    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    traction = outcome.traction.reshape((2,) + shape)
+    contact = (scene.friction.coefficient * result.pressure > 0.0).reshape(shape)
+    stick = outcome.stick.reshape(shape)
+    result.fields["traction"] = np.stack([traction[0], traction[1], np.zeros(shape)], axis=-1)
+    result.fields["traction_x"] = traction[0].copy()
+    result.fields["traction_y"] = traction[1].copy()
+    result.fields["stick"] = np.where(contact, stick.astype(float), np.nan)
+    slip = outcome.slip.reshape((2,) + shape)
+    result.fields["slip_x"], result.fields["slip_y"] = slip[0].copy(), slip[1].copy()
+    area = result.grid.patch_area
+    magnitude = np.hypot(traction[0], traction[1])
+    sums = comm.allreduce(
+        np.array(
+            [
+                traction[0].sum(),
+                traction[1].sum(),
+                np.count_nonzero(stick),
+                np.count_nonzero(contact & ~stick),
+            ],
+            dtype=float,
+        ),
+        op=MPI.SUM,
+    )
+    body1, body2 = scene.body1, scene.body2
+    block = TangentialSummary(
+        force=[float(sums[0] * area), float(sums[1] * area)],
+        shift=[float(value) for value in outcome.shift],
+        control="force" if scene.tangential.force is not None else "shift",
+        coefficient=scene.friction.coefficient,
+        coupling=scene.friction.coupling,
+        stick_area=float(sums[2] * area),
+        slip_area=float(sums[3] * area),
+        stick_patches=int(sums[2]),
+        slip_patches=int(sums[3]),
+        max_traction=comm.allreduce(float(np.max(magnitude, initial=0.0)), op=MPI.MAX),
+        shear_modulus=combined_shear_modulus(body1, body2),
+        poisson_ratio=combined_poisson_ratio(body1, body2),
+        method=outcome.steps[-1].method if outcome.steps else "stick-slip cg",
+        operator=operator_name,
+        iterations=len(outcome.steps),
+        products=outcome.products,
+        preconditioner_applications=outcome.preconditioner_applications,
+        residual=outcome.steps[-1].residual if outcome.steps else 0.0,
+        time=comm.allreduce(elapsed, op=MPI.MAX),
+    )
+    result.summary = dataclasses.replace(result.summary, tangential=block)
 
 
 def _nearest_maximum(frictionless, normal):

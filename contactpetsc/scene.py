@@ -33,6 +33,9 @@ METHODS = ("auto", *METHOD_NAMES)
 EDGE_POLICIES = ("error", "warn")
 RESOLUTION_POLICIES = ("warn", "error")
 FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
+# friction.regime: full sliding (the paper's) or stick and slip under a tangential load
+REGIMES = ("sliding", "shift")
+COUPLINGS = ("full", "decoupled")
 # the picture (contact.png) is drawn with matplotlib: written by default where it is installed
 HAS_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
 DEFAULT_FORMATS = FORMATS if HAS_MATPLOTLIB else tuple(name for name in FORMATS if name != "png")
@@ -44,6 +47,12 @@ FIELDS = (
     "initial_gap",
     "contact",
     "traction",
+    # regime = "shift": the traction's components, stick (1) or slip (0) in the contact, the slip
+    "traction_x",
+    "traction_y",
+    "stick",
+    "slip_x",
+    "slip_y",
 )
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 SUBSURFACE_FIELDS = (
@@ -83,17 +92,34 @@ class SolverSettings:
 
 @dataclass(frozen=True)
 class Friction:
-    """Coulomb friction of full sliding (paper, eqs. (17)-(24)).
+    """Coulomb friction: full sliding (paper, eqs. (17)-(24)) or stick and slip under a tangential
+    load (``regime = "shift"``, issue 26).
 
-    A shear traction ``coefficient * p`` acts on body 2 in the direction
-    ``sliding_direction`` (degrees from +x in the contact plane: the
-    direction in which body 1 slides over body 2), and the opposite one on
-    body 1.
+    Sliding: a shear traction ``coefficient * p`` acts on body 2 in the
+    direction ``sliding_direction`` (degrees from +x in the contact plane:
+    the direction in which body 1 slides over body 2), and the opposite one
+    on body 1.  Shift: the traction follows from the ``[tangential]`` load
+    (:class:`Tangential`), ``|q| <= coefficient * p`` on every patch;
+    ``coupling`` says whether it changes the pressure (``"full"``) or not
+    (``"decoupled"``, Goodman's approximation).
     """
 
     coefficient: float = 0.0
     sliding_direction: float = 0.0
     compare_frictionless: bool = True
+    regime: str = "sliding"
+    coupling: str = "full"
+
+    @property
+    def sliding(self):
+        """True for full sliding with a friction coefficient (the traction ``mu p`` couples into
+        the normal problem)."""
+        return self.coefficient > 0.0 and self.regime == "sliding"
+
+    @property
+    def shift(self):
+        """True for stick and slip under a tangential load."""
+        return self.regime == "shift"
 
     @property
     def direction_vector(self):
@@ -101,6 +127,17 @@ class Friction:
         cos_t, sin_t = math.cos(angle), math.sin(angle)
         # exact zeros on the axes, so that 0/90/180/270 degrees use one Cerruti term
         return (0.0 if abs(cos_t) < 1e-15 else cos_t, 0.0 if abs(sin_t) < 1e-15 else sin_t)
+
+
+@dataclass(frozen=True)
+class Tangential:
+    """The tangential load of a stationary contact (``[tangential]``, with ``friction.regime =
+    "shift"``): the force ``(F_x, F_y)`` (N) that body 1 exerts on body 2, or the rigid shift
+    ``(W_x, W_y)`` (mm) of body 1 against body 2 (the relative displacement of their distant
+    points); one of the two.  A positive force gives a positive shift."""
+
+    force: tuple = None
+    shift: tuple = None
 
 
 @dataclass(frozen=True)
@@ -150,6 +187,7 @@ class Scene:
     edge_elements: str = "constant"
     analysis: Analysis = Analysis()
     subsurface: Subsurface = None
+    tangential: Tangential = None
 
     @property
     def singular_edges(self):
@@ -606,13 +644,80 @@ def _read_petsc_options(table):
 def _read_friction(table):
     if table is None:
         return Friction()
+    regime = table.string("regime", default="sliding", choices=REGIMES)
+    if regime == "shift":
+        for name in ("sliding_direction", "compare_frictionless"):
+            if table.has(name):
+                raise SceneError(
+                    table.key(name),
+                    "applies to regime = 'sliding' only: under a shift the [tangential] load sets "
+                    "the traction's direction",
+                )
     friction = Friction(
         coefficient=table.number("coefficient", required=True, minimum=0.0),
         sliding_direction=table.number("sliding_direction", default=0.0),
         compare_frictionless=table.boolean("compare_frictionless", default=True),
+        regime=regime,
+        coupling=table.string("coupling", default="full", choices=COUPLINGS),
     )
     table.finish()
+    if friction.shift and not friction.coefficient > 0.0:
+        raise SceneError(
+            table.key("coefficient"),
+            f"must be > 0 with regime = 'shift' (the discs |q| <= mu p), got "
+            f"{friction.coefficient:g}",
+        )
     return friction
+
+
+def _read_pair(table, name):
+    """A field of two finite numbers ``[x, y]``, or None."""
+    value = table.raw(name)
+    if value is None:
+        return None
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        or not all(math.isfinite(v) for v in value)
+    ):
+        raise SceneError(table.key(name), f"must be two finite numbers [x, y], got {value!r}")
+    return (float(value[0]), float(value[1]))
+
+
+def _read_tangential(table, friction, normal_force):
+    if table is None:
+        if friction.shift:
+            raise SceneError(
+                "tangential",
+                "is required with friction.regime = 'shift': give force = [Fx, Fy] (N) or "
+                "shift = [Wx, Wy] (mm)",
+            )
+        return None
+    if not friction.shift:
+        raise SceneError(
+            "tangential",
+            "applies to friction.regime = 'shift' (stick and slip under a tangential load); set "
+            "it in [friction]",
+        )
+    tangential = Tangential(force=_read_pair(table, "force"), shift=_read_pair(table, "shift"))
+    table.finish()
+    if (tangential.force is None) == (tangential.shift is None):
+        raise SceneError(
+            "tangential",
+            "give one of force = [Fx, Fy] (N) and shift = [Wx, Wy] (mm), not "
+            + ("both" if tangential.force is not None else "neither"),
+        )
+    if tangential.force is not None:
+        magnitude = math.hypot(*tangential.force)
+        limit = friction.coefficient * normal_force
+        if magnitude >= limit:
+            raise SceneError(
+                "tangential.force",
+                f"|F| = {magnitude:.6g} N is not below mu P = {limit:.6g} N: the contact slides "
+                "as a whole; use friction.regime = 'sliding' (full sliding)",
+            )
+    return tangential
 
 
 def _read_output(table, override_directory):
@@ -674,12 +779,14 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     _check_mean_pressure(grid, normal_force)
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     friction = _read_friction(top.table("friction", required=False))
+    tangential = _read_tangential(top.table("tangential", required=False), friction, normal_force)
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
     subsurface = _read_subsurface(top.table("subsurface", required=False), grid, body1, body2)
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
+    _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analysis)
     _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(
         title,
@@ -695,7 +802,41 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
         edge_elements,
         analysis,
         subsurface,
+        tangential,
     )
+
+
+def _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analysis):
+    """What the stick-slip solver does not take (yet): say so, naming the field."""
+    if not friction.shift:
+        return
+    k2 = elastic_constant_k2(body1, body2, friction.coefficient)
+    if friction.coupling == "full" and k2 != 0.0:
+        raise SceneError(
+            "friction.coupling",
+            f"'full' with dissimilar bodies (K2 = {k2:.3g} 1/MPa, the tangential traction "
+            "changing the pressure) is not implemented yet for regime = 'shift': use coupling = "
+            "'decoupled' (Goodman's approximation: the pressure of the frictionless problem)",
+        )
+    if not grid.is_uniform:
+        raise SceneError(
+            "blanket",
+            "regime = 'shift' needs a uniform blanket (spacing_x and spacing_y = 'uniform')",
+        )
+    if edge_elements != "constant":
+        raise SceneError(
+            "blanket.edge_elements",
+            "regime = 'shift' takes constant edge elements only (the stick-slip solver has no "
+            "singular traction elements yet); use 'constant'",
+        )
+    if subsurface is not None:
+        raise SceneError(
+            "subsurface",
+            "the stresses under a stick-slip traction are not computed yet (they are for full "
+            "sliding): leave [subsurface] out with regime = 'shift'",
+        )
+    if analysis.critical_slope or analysis.edge_extrapolation:
+        raise SceneError("analysis", "its extra solves are for the normal problem alone")
 
 
 def _read_subsurface(table, grid, body1, body2):
@@ -814,10 +955,7 @@ def _check_edge_extrapolation(analysis, grid, edge_elements):
 
 
 def _check_cg(solver, grid, edge_elements, body1, body2, friction):
-    coupled = (
-        friction.coefficient > 0.0
-        and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
-    )
+    coupled = friction.sliding and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
     reason = cg_unavailable(solver, grid, edge_elements, coupled)
     if reason:
         raise SceneError(
@@ -839,10 +977,7 @@ def _check_singular_edges(geometry, grid, body1, body2, friction):
             "'singular' needs a uniform blanket: the singular elements replace the graded patches "
             "(blanket.spacing_y = 'cosine'); choose one of the two",
         )
-    if (
-        friction.coefficient > 0.0
-        and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0
-    ):
+    if friction.sliding and elastic_constant_k2(body1, body2, friction.coefficient) != 0.0:
         raise SceneError(
             key,
             "'singular' assumes the frictionless edge singularity (l^2 - y^2)^(-1/2) of eq. (25); "

@@ -218,6 +218,7 @@ class PlanReport(Block):
     trim: PlanChoice
     frictionless_comparison: PlanChoice
     skipped: list
+    tangential: PlanChoice = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -289,6 +290,33 @@ class FrictionSummary(Block):
     frictionless_approach: float = _optional()
     max_pressure_shift: list = _optional()
     pressure_centre_shift: list = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class TangentialSummary(Block):
+    """Stick and slip under a tangential load (``friction.regime = "shift"``): the force that body
+    1 exerts on body 2 through the traction, the rigid shift of body 1 against body 2, the stick
+    and slip areas, and how the tangential problem was solved."""
+
+    force: list
+    shift: list
+    control: str
+    coefficient: float
+    coupling: str
+    stick_area: float
+    slip_area: float
+    stick_patches: int
+    slip_patches: int
+    max_traction: float
+    shear_modulus: float
+    poisson_ratio: float
+    method: str
+    operator: str
+    iterations: int
+    products: int
+    preconditioner_applications: int
+    residual: float
+    time: float
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -428,6 +456,7 @@ class Summary(Block):
     # what stopped the run after its solve (the contact on the blanket's edge)
     error: str = _optional()
     friction: FrictionSummary = _optional()
+    tangential: TangentialSummary = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()
     memory: MemorySummary = _optional()

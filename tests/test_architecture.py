@@ -234,6 +234,7 @@ SUMMARY_DICT_READERS = {
         "_edge_rows",
         "_subsurface_rows",
         "_reference_rows",
+        "_tangential_rows",
     )
 }
 

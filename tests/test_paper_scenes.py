@@ -75,6 +75,14 @@ PAPER = {
         edge_elements="singular",
         **{"grid.nx": 128, "grid.ny": 1024, "analysis.edge_extrapolation": True},
     ),
+    # not the paper's: issue 26's Cattaneo-Mindlin scene
+    "cattaneo.toml": {
+        "friction.regime": "shift",
+        "friction.coefficient": 0.5,
+        "tangential.force": (25.0, 0.0),
+        "normal_force": 100.0,
+        "grid.nx": 128,
+    },
 }
 
 

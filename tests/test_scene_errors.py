@@ -66,6 +66,26 @@ def _roller(scene):
     scene["materials"]["body1"] = {"rigid": True}
 
 
+def _shift(tangential, **friction):
+    """A scene under a tangential load: ``[friction]`` with ``regime = "shift"`` (and
+    ``friction``'s fields), ``[tangential]`` = ``tangential`` (None: no table)."""
+
+    def change(scene):
+        scene["friction"] = {"coefficient": 0.3, "regime": "shift", **friction}
+        if tangential is not None:
+            scene["tangential"] = dict(tangential)
+
+    return change
+
+
+def _rigid_body1(change):
+    def both(scene):
+        change(scene)
+        scene["materials"]["body1"] = {"rigid": True}
+
+    return both
+
+
 # (case, change, the field the message must name)
 BAD_FIELDS = [
     ("negative load", _set("load.normal_force", -100.0), "load.normal_force"),
@@ -116,6 +136,36 @@ BAD_FIELDS = [
     ("height map of the wrong shape", _height_map((8, 9)), "geometry.file"),
     ("height map with NaN", _height_map((8, 8), poison=True), "geometry.file"),
     ("negative friction coefficient", _set("friction.coefficient", -0.1), "friction.coefficient"),
+    (
+        "shift: force not below mu P",
+        _shift({"force": [0.3 * 88960.0, 0.0]}),
+        "tangential.force",
+    ),
+    (
+        "shift: force and shift",
+        _shift({"force": [1000.0, 0.0], "shift": [1e-4, 0.0]}),
+        "tangential",
+    ),
+    ("shift: neither force nor shift", _shift({}), "tangential"),
+    ("shift without [tangential]", _shift(None), "tangential"),
+    (
+        "[tangential] while sliding",
+        lambda s: s.update(friction={"coefficient": 0.3}, tangential={"force": [1.0, 0.0]}),
+        "tangential",
+    ),
+    ("shift: force not a pair", _shift({"force": [1000.0]}), "tangential.force"),
+    ("shift: zero mu", _shift({"force": [1000.0, 0.0]}, coefficient=0.0), "friction.coefficient"),
+    ("shift: unknown regime", _shift({"force": [1.0, 0.0]}, regime="stick"), "friction.regime"),
+    (
+        "shift with a sliding direction",
+        _shift({"force": [1.0, 0.0]}, sliding_direction=90.0),
+        "friction.sliding_direction",
+    ),
+    (
+        "shift: full coupling of dissimilar bodies",
+        _rigid_body1(_shift({"force": [1000.0, 0.0]})),
+        "friction.coupling",
+    ),
     (
         "NaN sliding direction",
         lambda s: s.update(friction={"coefficient": 0.3, "sliding_direction": float("nan")}),

@@ -48,6 +48,7 @@ def _summary_table(summary):
     rows = _normal_rows(summary)
     rows += _boundary_rows(summary.get("contact_boundary"))
     rows += _edge_rows(summary.get("stress_intensity"), summary.get("critical_slope"))
+    rows += _tangential_rows(summary.get("tangential"))
     rows += _subsurface_rows(summary.get("subsurface"))
     rows += _reference_rows(summary.get("reference"))
     width = max(len(name) for name, _ in rows)
@@ -90,6 +91,30 @@ def _normal_rows(summary):
             "wall time",
             f"{summary['wall_time']:.3f} s (set-up {summary['setup_time']:.3f} s, solve "
             f"{summary['solve_time']:.3f} s) on {summary['mpi_ranks']} rank(s)",
+        ),
+    ]
+
+
+def _tangential_rows(tangential):
+    if not tangential:
+        return []
+    force, shift = tangential["force"], tangential["shift"]
+    return [
+        (
+            "tangential",
+            f"force ({force[0]:.6g}, {force[1]:.6g}) N, shift ({shift[0]:.6g}, {shift[1]:.6g}) mm "
+            f"({tangential['control']} control, mu {tangential['coefficient']:g})",
+        ),
+        (
+            "stick / slip",
+            f"{tangential['stick_area']:.6g} / {tangential['slip_area']:.6g} mm^2 "
+            f"({tangential['stick_patches']} / {tangential['slip_patches']} patches), max "
+            f"traction {tangential['max_traction']:.6g} MPa",
+        ),
+        (
+            "tangential solve",
+            f"{tangential['iterations']} {tangential['method']} iterations, "
+            f"{tangential['products']} products, {tangential['time']:.3f} s",
         ),
     ]
 

@@ -171,3 +171,90 @@ class ContactKernel:
             if sin_t != 0.0:
                 value = value + self.k2 * sin_t * cerruti_patch(offset_y, offset_x, half_y, half_x)
         return value
+
+
+def _four_corners(antiderivative, offset_x, offset_y, half_x, half_y):
+    """The integral over a patch of the function whose mixed antiderivative is ``antiderivative``
+    (the four-corner sum of eq. (13))."""
+    ox = np.asarray(offset_x, dtype=float)
+    oy = np.asarray(offset_y, dtype=float)
+    g = antiderivative
+    return (
+        g(ox + half_x, oy + half_y)
+        + g(ox - half_x, oy - half_y)
+        - g(ox - half_x, oy + half_y)
+        - g(ox + half_x, oy - half_y)
+    )
+
+
+def _minus_distance(x, y):
+    return -np.hypot(x, y)
+
+
+def tangential_patch(component, offset_x, offset_y, half_x, half_y):
+    """The integral of ``x^2 / R^3`` (``"xx"``), ``y^2 / R^3`` (``"yy"``) or ``x y / R^3``
+    (``"xy"``) over a patch ``2 half_x * 2 half_y`` centred at ``(offset_x, offset_y)`` from the
+    field point, mm^-1 times mm^2: the shape factors of Cerruti's surface displacements.
+
+    Mixed antiderivatives: ``y asinh(x/|y|)`` for ``x^2/R^3`` (``d/dx`` gives ``y/R``, ``d/dy``
+    of that ``x^2/R^3``), ``x asinh(y/|x|)`` for ``y^2/R^3`` and ``-R`` for ``x y/R^3``.  The
+    three are even under ``(x, y) -> (-x, -y)`` and ``xx + yy`` is :func:`boussinesq_patch`.
+    """
+    antiderivative = {
+        "xx": lambda x, y: _asinh_term(y, x),
+        "yy": _asinh_term,
+        "xy": _minus_distance,
+    }[component]
+    return _four_corners(antiderivative, offset_x, offset_y, half_x, half_y)
+
+
+class TangentialKernel:
+    """Relative tangential displacement of the two surfaces per unit traction, mm/MPa: one block of
+    Cerruti's surface displacements (Johnson, Contact Mechanics, eq. (3.86a-b) at ``z = 0``).
+
+    A point force ``Q_x`` on a half-space displaces its surface by
+    ``u_x = Q_x / (2 pi G) ((1 - nu)/R + nu x^2/R^3)`` and
+    ``u_y = Q_x / (2 pi G) nu x y / R^3``.  Summed over the two bodies
+    (the traction acts on both, in opposite senses) with Kalker's combined
+    constants ``1/G = (1/G1 + 1/G2)/2``, ``nu/G = (nu1/G1 + nu2/G2)/2``:
+
+    - ``"xx"``: ``(F - nu F_yy) / (pi G)`` (``u_x`` per ``q_x``),
+    - ``"yy"``: ``(F - nu F_xx) / (pi G)`` (``u_y`` per ``q_y``),
+    - ``"xy"``: ``nu F_xy / (pi G)`` (``u_y`` per ``q_x`` and ``u_x`` per ``q_y``),
+
+    with ``F`` :func:`boussinesq_patch` and ``F_..`` :func:`tangential_patch`.
+    Each is even under ``(x, y) -> (-x, -y)``, so its matrix on a uniform
+    blanket is symmetric and the padded table's spectrum real; at ``nu = 0``
+    the ``xx`` and ``yy`` blocks are the frictionless ``K1 F``.
+
+    Parameters
+    ----------
+    shear_modulus : float
+        The combined ``G``, MPa.
+    poisson_ratio : float
+        The combined ``nu``.
+    component : str
+        ``"xx"``, ``"yy"`` or ``"xy"``.
+    """
+
+    # the spectrum's symmetry, as ContactKernel's (even under a half turn: a real spectrum)
+    is_even = True
+    is_odd = False
+
+    def __init__(self, shear_modulus, poisson_ratio, component):
+        if component not in ("xx", "yy", "xy"):
+            raise ValueError(f"component must be 'xx', 'yy' or 'xy', got {component!r}")
+        self.shear_modulus = float(shear_modulus)
+        self.poisson_ratio = float(poisson_ratio)
+        self.component = component
+        self.compliance = 1.0 / (np.pi * self.shear_modulus)
+
+    def __call__(self, offset_x, offset_y, half_x, half_y):
+        nu, k = self.poisson_ratio, self.compliance
+        if self.component == "xy":
+            return k * nu * tangential_patch("xy", offset_x, offset_y, half_x, half_y)
+        across = "yy" if self.component == "xx" else "xx"
+        value = boussinesq_patch(offset_x, offset_y, half_x, half_y)
+        if nu != 0.0:
+            value = value - nu * tangential_patch(across, offset_x, offset_y, half_x, half_y)
+        return k * value

@@ -7,7 +7,8 @@ each builds its operator and runs the plan's method), assembles one
 (:mod:`contactpetsc.solver.checks`) with the displacement recomputed on a route independent of the
 method's (:mod:`contactpetsc.solver.verify`), and adds what the scene asks for on top: the friction
 summary (with the frictionless comparison solve), the critical slope and the stresses under the
-surface.
+surface, or under a shift the tangential problem at the solved pressure
+(:mod:`contactpetsc.solver.tangential`).
 """
 
 import dataclasses
@@ -21,7 +22,14 @@ from ..influence import ContactKernel
 from ..memory import check_fits, estimate
 from ..plan import make_plan, trim_coarse_scene
 from ..plausibility import input_warnings, result_warnings
-from ..results import Result, add_edge_extrapolation, add_edge_intensity, add_friction, summarize
+from ..results import (
+    Result,
+    add_edge_extrapolation,
+    add_edge_intensity,
+    add_friction,
+    add_tangential,
+    summarize,
+)
 from ..scene import Analysis
 from ..subsurface import add_subsurface
 from ..summary import MemorySummary
@@ -29,6 +37,7 @@ from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
 from .slope import critical_slope
+from .tangential import solve_tangential
 from .verify import verify
 
 
@@ -89,7 +98,17 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
 def _add_analyses(result, scene, plan, comm, progress, cache):
     """The solves beyond the main one that the plan asks for: the frictionless comparison, the
     edge extrapolation's coarser grids, the critical slope's trials. Collective."""
-    if scene.friction.coefficient > 0.0:
+    if plan.tangential is not None:
+        outcome, operator_name, elapsed = solve_tangential(result, plan, comm)
+        add_tangential(result, outcome, operator_name, elapsed)
+        if progress is not None:
+            block = result.summary.tangential
+            progress(
+                f"  tangential: {block.iterations} iterations, shift ({block.shift[0]:.6g}, "
+                f"{block.shift[1]:.6g}) mm, force ({block.force[0]:.6g}, {block.force[1]:.6g}) N, "
+                f"stick area {block.stick_area:.6g} mm^2 ({block.stick_patches} patches)"
+            )
+    if scene.friction.sliding:
         frictionless = None
         if plan.frictionless_comparison:
             frictionless = _planned(scene, comm, ContactKernel(plan.kernel.k1))

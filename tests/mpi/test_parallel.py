@@ -799,3 +799,38 @@ def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
     if grid.is_uniform:
         sampled = sampled_direct(grid, WORLD, layout, kernel, pressure[layout.rows], points)
         assert_allclose(sampled, [whole[i, j] for i, j in points], rtol=1e-13, atol=0.0)
+
+
+def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
+    """A shift of dissimilar bodies (decoupled), a force at an angle, nu != 0 (the coupling block):
+    the traction, stick set and shift of several ranks equal one rank's to 1e-10."""
+    from contactpetsc.builders import build, hertz
+
+    data = hertz(
+        40,
+        size=0.9,
+        radius_x=10.0,
+        radius_y=14.0,
+        force=100.0,
+        body1={"young_modulus": 7.0e4, "poisson_ratio": 0.33},
+        body2={"young_modulus": 2.1e5, "poisson_ratio": 0.28},
+        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
+        friction={"coefficient": 0.4, "regime": "shift", "coupling": "decoupled"},
+    )
+    data["tangential"] = {"force": [20.0, 12.0]}
+    scene = build(data)
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    rows = distributed.layout.rows
+    scale = np.abs(alone.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y", "slip_x", "slip_y"):
+        difference = np.abs(distributed.fields[name] - alone.fields[name][rows]).max()
+        assert WORLD.allreduce(difference, op=MPI.MAX) < 1e-10 * scale, name
+    assert_allclose(
+        np.nan_to_num(distributed.fields["stick"], nan=-1.0),
+        np.nan_to_num(alone.fields["stick"][rows], nan=-1.0),
+    )
+    first, second = distributed.summary.tangential, alone.summary.tangential
+    assert first.stick_patches == second.stick_patches
+    assert_allclose(first.shift, second.shift, rtol=1e-10)
+    assert_allclose(first.force, [20.0, 12.0], rtol=1e-12)

@@ -1,0 +1,367 @@
+"""Tangential contact with stick and slip at a given pressure: a constrained conjugate gradient
+over the friction discs (issue 26).
+
+The tangential traction ``q`` (on body 2, in the sense of the force that body 1 exerts) minimises
+Kalker's complementary energy ``q.A q / 2 + q.c - W.sum(q) dA`` over the discs
+``|q_i| <= mu p_i`` (his principle of maximum dissipation; Kalker, Three-Dimensional Elastic
+Bodies in Rolling Contact, 1990, ch. 2), with the rigid shift ``W`` given (shift control) or the
+multiplier of the force ``sum(q) dA = F`` (force control).  Its conditions are Coulomb's law:
+with the slip ``s_i = W - (A q)_i - c_i`` (the relative tangential displacement of body 1
+against body 2 since the previous state, whose ``c`` it holds), a patch sticks (``s_i = 0``,
+``|q_i| <= mu p_i``) or slips (``q_i = mu p_i s_i / |s_i|``).
+
+The iteration is Polonsky and Keer's constrained CG (Wear 231 (1999) 206) carried over to discs:
+
+- the *stick* patches (``|q| < mu p``) move freely in both components, the force control's
+  ``W`` eliminated as the mean of ``A q + c`` over them (the direction has zero mean there);
+- the *slip* patches (on their disc's rim) move along the rim only: their direction of search is
+  the residual's component along the rim's tangent, and the quadratic model adds the rim's
+  curvature ``lambda / (mu p)`` with ``lambda = s.q / |q|`` the length of the slip (the multiplier
+  of the disc); after the step they are brought back to the rim;
+- a stick patch that leaves its disc is projected onto the rim and slips; a slip patch whose
+  slip turns against its traction (``lambda < 0``) sticks; either restarts the conjugacy.
+
+Preconditioner: on the stick patches the inverse of each component's padded circulant (the
+normal problem's Fourier preconditioner), on the rim the inverse of the patch's own stiffness
+plus curvature.  Per iteration two products with the operator (``A t`` and ``A q``), each one
+transform pair per component (two more with ``nu != 0``).
+
+Pure numpy and mpi4py: no PETSc.  All arrays are the local rows, shape ``(2, local_size)`` for
+the two components.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from mpi4py import MPI
+
+from ..errors import ConvergenceError
+from .records import IterationRecord
+
+# a traction within this fraction of its bound is on the rim
+RIM = 1e-12
+# passes of the force correction after a projection
+FORCE_PASSES = 30
+
+
+@dataclass
+class StickSlipOutcome:
+    """The converged tangential state (local rows)."""
+
+    traction: np.ndarray
+    shift: np.ndarray
+    stick: np.ndarray
+    slip: np.ndarray
+    steps: list = field(default_factory=list)
+    products: int = 0
+    preconditioner_applications: int = 0
+
+
+class StickSlipCG:
+    """The tangential problem at a fixed pressure (see the module doc). Collective.
+
+    Parameters
+    ----------
+    operator : TangentialInfluence
+    bound : numpy.ndarray
+        ``mu p`` on the local patches (flat), MPa; zero outside the contact.
+    force, shift : sequence of two floats
+        One of the two: ``(F_x, F_y)`` (N) or ``(W_x, W_y)`` (mm).
+    rtol : float
+        The largest slip on the stick patches and the largest slip across the traction on the slip
+        patches, relative to the largest displacement.
+    max_iterations : int
+    offset : numpy.ndarray, optional
+        ``c`` of the module doc, ``(2, local_size)``: the previous state's ``W - A q`` (zero for a
+        first loading from rest).
+    start : numpy.ndarray, optional
+        A starting traction (the previous state's), projected onto the discs.
+    preconditioned : bool
+    monitor : callable, optional
+        Called with an :class:`~contactpetsc.solver.records.IterationRecord` per iteration (its
+        ``approach`` is ``W_x``).
+    """
+
+    name = "stick-slip cg"
+
+    def __init__(
+        self,
+        operator,
+        bound,
+        force=None,
+        shift=None,
+        rtol=1e-10,
+        max_iterations=1000,
+        offset=None,
+        start=None,
+        preconditioned=True,
+        monitor=None,
+    ):
+        if (force is None) == (shift is None):
+            raise ValueError("give the tangential force or the shift, one of the two")
+        self.operator = operator
+        self.comm = operator.comm
+        self.bound = np.asarray(bound, dtype=float).ravel()
+        self.contact = self.bound > 0.0
+        self.area = operator.grid.patch_area
+        self.force = None if force is None else np.asarray(force, dtype=float)
+        self.shift = None if shift is None else np.asarray(shift, dtype=float)
+        self.rtol = float(rtol)
+        self.max_iterations = int(max_iterations)
+        shape = (2, self.bound.size)
+        self.offset = (
+            np.zeros(shape) if offset is None else np.asarray(offset, float).reshape(shape)
+        )
+        self.start = None if start is None else np.asarray(start, float).reshape(shape)
+        self.preconditioned = preconditioned
+        self.monitor = monitor
+        self.stiffness = np.array(operator.diagonal)
+        self.preconditioner_applications = 0
+        self._safe_bound = np.where(self.contact, self.bound, 1.0)
+
+    # -- reductions -------------------------------------------------------
+    def _sums(self, *values):
+        return self.comm.allreduce(np.array(values, dtype=float), op=MPI.SUM)
+
+    def _max(self, *values):
+        reduced = np.empty(len(values))
+        self.comm.Allreduce(np.array(values, dtype=float), reduced, op=MPI.MAX)
+        return reduced
+
+    def _component_sums(self, values, mask):
+        """``sum`` of each component over ``mask`` on all ranks, and the patches in it."""
+        sums = self._sums(*(np.sum(values, axis=1, where=mask)), np.count_nonzero(mask))
+        return sums[:2], sums[2]
+
+    # -- the state --------------------------------------------------------
+    def _project(self, traction):
+        """Each patch's traction onto its disc ``|q| <= mu p`` (radially)."""
+        magnitude = np.hypot(traction[0], traction[1])
+        over = magnitude > self.bound
+        traction[:, over] *= self.bound[over] / magnitude[over]
+        return traction
+
+    def _initial(self):
+        if self.start is not None:
+            traction = self.start.copy()
+            traction[:, ~self.contact] = 0.0
+            return self._project(traction)
+        traction = np.zeros((2, self.bound.size))
+        if self.force is not None:
+            count = self._sums(np.count_nonzero(self.contact))[0]
+            traction[:, self.contact] = (self.force / (self.area * count))[:, None]
+            self._project(traction)
+            self._correct_force(traction)
+        return traction
+
+    def _correct_force(self, traction):
+        """Spread the force's shortfall over the patches inside their discs, projecting again,
+        until the traction carries the force."""
+        if self.force is None:
+            return
+        scale = max(float(np.max(np.abs(self.force))), 1e-300)
+        for _ in range(FORCE_PASSES):
+            inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
+            totals, count = self._component_sums(traction, self.contact)
+            missing = self.force - totals * self.area
+            if np.max(np.abs(missing)) <= 1e-14 * scale:
+                return
+            if count == 0 or self._sums(np.count_nonzero(inside))[0] == 0:
+                break
+            inside_count = self._sums(np.count_nonzero(inside))[0]
+            traction[:, inside] += (missing / (self.area * inside_count))[:, None]
+            self._project(traction)
+        totals, _ = self._component_sums(traction, self.contact)
+        missing = self.force - totals * self.area
+        if np.max(np.abs(missing)) > 1e-10 * scale:
+            raise ConvergenceError(
+                f"the tangential force ({self.force[0]:.6g}, {self.force[1]:.6g}) N cannot be "
+                f"carried within the friction discs (short by {np.hypot(*missing):.3g} N): the "
+                "contact slides; use friction.regime = 'sliding'",
+                [],
+            )
+
+    def _measure(self, traction, displacement):
+        """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors."""
+        magnitude = np.hypot(traction[0], traction[1])
+        slip = self.contact & (magnitude >= self.bound * (1 - RIM))
+        stick = self.contact & ~slip
+        residual = displacement + self.offset
+        if self.force is not None:
+            sums, count = self._component_sums(residual, stick)
+            shift = sums / count if count > 0 else np.zeros(2)
+        else:
+            shift = self.shift
+        residual -= shift[:, None]
+        unit = traction / self._safe_bound
+        # the slip's length along the traction: negative where the patch wants to stick
+        along = -(residual[0] * unit[0] + residual[1] * unit[1])
+        release = slip & (along < 0.0)
+        slip &= ~release
+        stick |= release
+        tangent = np.array([-unit[1], unit[0]])
+        across = residual[0] * tangent[0] + residual[1] * tangent[1]
+        scale, stick_error, slip_error = self._max(
+            max(float(np.max(np.abs(displacement + self.offset), initial=0.0)), *np.abs(shift)),
+            float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
+            float(np.max(np.abs(across), where=slip, initial=0.0)),
+        )
+        released, stick_count, slip_count = self._sums(
+            np.count_nonzero(release), np.count_nonzero(stick), np.count_nonzero(slip)
+        )
+        return _State(
+            stick=stick,
+            slip=slip,
+            shift=shift,
+            residual=residual,
+            tangent=tangent,
+            across=across,
+            curvature=np.where(slip, along / self._safe_bound, 0.0),
+            scale=max(scale, 1e-300),
+            stick_error=stick_error,
+            slip_error=slip_error,
+            released=int(released),
+            stick_count=int(stick_count),
+            slip_count=int(slip_count),
+        )
+
+    # -- one iteration ----------------------------------------------------
+    def _on_sets(self, values, state):
+        """Both components on the stick patches, the rim's tangent on the slip patches, zero mean
+        over the stick patches under force control."""
+        along = values[0] * state.tangent[0] + values[1] * state.tangent[1]
+        out = values * state.stick + state.tangent * (along * state.slip)
+        if self.force is not None and state.stick_count > 0:
+            sums, count = self._component_sums(out, state.stick)
+            out -= (sums / count)[:, None] * state.stick
+        return out
+
+    def _preconditioned(self, state):
+        gradient = state.residual * state.stick
+        if self.preconditioned:
+            self.preconditioner_applications += 1
+            gradient = self.operator.precondition(gradient)
+        rim = state.across / (self.stiffness.mean() + state.curvature)
+        gradient = gradient * state.stick + state.tangent * (rim * state.slip)
+        return self._on_sets(gradient, state)
+
+    def _step(self, state, traction, direction, search):
+        """Conjugate, take the step along the direction, bring the rim back and the force."""
+        z = self._preconditioned(state)
+        gradient = state.residual * state.stick + state.tangent * (state.across * state.slip)
+        g_dot_z = self._sums(np.vdot(gradient, z))[0]
+        beta = g_dot_z / search["previous"] if search["conjugate"] else 0.0
+        search["previous"] = g_dot_z
+        direction *= beta
+        direction += z
+        direction[...] = self._on_sets(direction, state)
+        product = self.operator.apply(direction)
+        stick_product, count = self._component_sums(product, state.stick)
+        stick_direction, _ = self._component_sums(direction, state.stick)
+        numerator, raw, curved = self._sums(
+            np.vdot(gradient, direction),
+            np.vdot(product, direction),
+            np.sum(state.curvature * (direction[0] ** 2 + direction[1] ** 2)),
+        )
+        denominator = raw + curved
+        if self.force is not None and count > 0:
+            denominator -= np.dot(stick_product, stick_direction) / count
+        if not denominator > 0.0:
+            raise ConvergenceError(
+                "the stick-slip CG broke down (the tangential operator is not positive definite "
+                "on the stick set)",
+                [],
+            )
+        tau = numerator / denominator
+        traction -= tau * direction
+        left = self.contact & ~state.slip & (np.hypot(traction[0], traction[1]) > self.bound)
+        self._project(traction)
+        # the slip patches back to the rim of their disc
+        rim = state.slip & self.contact
+        magnitude = np.hypot(traction[0, rim], traction[1, rim])
+        traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
+        self._correct_force(traction)
+        changed = self._sums(np.count_nonzero(left))[0] + state.released
+        search["conjugate"] = changed == 0 and search["sets"] == (
+            state.stick_count,
+            state.slip_count,
+        )
+        search["sets"] = (state.stick_count, state.slip_count)
+        return int(changed)
+
+    # -- the iteration ----------------------------------------------------
+    def solve(self):
+        """Iterate to convergence. Collective."""
+        traction = self._initial()
+        direction = np.zeros_like(traction)
+        search = {"previous": 1.0, "conjugate": False, "sets": None}
+        steps = []
+        tolerance = self.rtol
+        for iteration in range(1, self.max_iterations + 1):
+            started = time.perf_counter()
+            displacement = self.operator.apply(traction)
+            state = self._measure(traction, displacement)
+            stick_relative = state.stick_error / state.scale
+            slip_relative = state.slip_error / state.scale
+            record = IterationRecord(
+                iteration,
+                state.stick_count + state.slip_count,
+                max(stick_relative, slip_relative),
+                state.released,
+                0,
+                float(state.shift[0]),
+                method=self.name,
+                counters={"stick_patches": state.stick_count, "slip_patches": state.slip_count},
+            )
+            done = stick_relative <= tolerance and slip_relative <= tolerance
+            if done and state.released == 0:
+                record.converged = True
+                self._report(record, started, steps)
+                return self._outcome(traction, displacement, state, steps)
+            record.entered = self._step(state, traction, direction, search)
+            self._report(record, started, steps)
+        raise ConvergenceError(
+            f"the stick-slip CG did not converge in {self.max_iterations} iterations (slip "
+            f"residual {steps[-1].residual:.2e} relative; raise solver.max_cg_iterations or "
+            "loosen solver.rtol)",
+            steps,
+        )
+
+    def _report(self, record, started, steps):
+        record.wall_time = time.perf_counter() - started
+        steps.append(record)
+        if self.monitor is not None:
+            self.monitor(record)
+
+    def _outcome(self, traction, displacement, state, steps):
+        slip = -state.residual * self.contact
+        slip[:, state.stick] = 0.0
+        return StickSlipOutcome(
+            traction=traction,
+            shift=np.array(state.shift, dtype=float),
+            stick=state.stick,
+            slip=slip,
+            steps=steps,
+            products=self.operator.matvec_count,
+            preconditioner_applications=self.preconditioner_applications,
+        )
+
+
+@dataclass
+class _State:
+    """One iteration's measured state (the sets local, the numbers reduced)."""
+
+    stick: np.ndarray
+    slip: np.ndarray
+    shift: np.ndarray
+    residual: np.ndarray
+    tangent: np.ndarray
+    across: np.ndarray
+    curvature: np.ndarray
+    scale: float
+    stick_error: float
+    slip_error: float
+    released: int
+    stick_count: int
+    slip_count: int

@@ -1,0 +1,271 @@
+"""Stick and slip under a tangential load (issue 26): Cerruti's tangential coefficients, the
+tangential operator, and the stick-slip solver against exact solutions.
+
+The references and the routes they take:
+
+- the coefficients against adaptive quadrature of the integrands (scipy.integrate.dblquad);
+- the operator's FFT product against its dense matrix of the same coefficients;
+- at ``nu = 0`` (tangential and normal kernels coincide) the Ciavarella-Jager identity
+  ``q = mu [p(P) - p(P - Q/mu)]`` with both pressures from the *normal* solver (a constrained CG
+  on the normal operator), exact on the same grid;
+- Cattaneo-Mindlin's closed forms (shift, stick radius, traction) and CONTACT's guide case;
+- a force-controlled solve against the shift-controlled solve at its shift; a force along y
+  against the transposed solve along x.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+from numpy.testing import assert_allclose
+from scipy.integrate import dblquad
+
+from contactpetsc.builders import build, hertz, roller
+from contactpetsc.grid import Grid, RowLayout
+from contactpetsc.influence.kernels import TangentialKernel, boussinesq_patch, tangential_patch
+from contactpetsc.influence.tangential import TangentialInfluence
+from contactpetsc.materials import Material
+from contactpetsc.reference import cattaneo_stick_radius, cattaneo_traction, mindlin_shift
+from contactpetsc.solver import solve
+
+SELF = MPI.COMM_SELF
+INTEGRANDS = {
+    "xx": lambda x, y: x * x / math.hypot(x, y) ** 3,
+    "yy": lambda x, y: y * y / math.hypot(x, y) ** 3,
+    "xy": lambda x, y: x * y / math.hypot(x, y) ** 3,
+}
+
+
+def _quadrature(integrand, ox, oy, a, b):
+    """The patch integral by pieces that keep the singular point on their corners."""
+    xs = sorted({ox - a, ox + a} | ({0.0} if abs(ox) < a else set()))
+    ys = sorted({oy - b, oy + b} | ({0.0} if abs(oy) < b else set()))
+    return sum(
+        dblquad(lambda y, x: integrand(x, y), x0, x1, y0, y1, epsabs=1e-13, epsrel=1e-11)[0]
+        for x0, x1 in zip(xs[:-1], xs[1:], strict=True)
+        for y0, y1 in zip(ys[:-1], ys[1:], strict=True)
+    )
+
+
+@pytest.mark.parametrize("component", ["xx", "yy", "xy"])
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (0.7, -0.3), (3.0, 2.0), (-1.9, 0.4)])
+def test_tangential_coefficients_are_the_integrals_of_cerrutis_shapes(component, offset):
+    a, b = 0.5, 0.35
+    exact = _quadrature(INTEGRANDS[component], *offset, a, b)
+    value = float(tangential_patch(component, *offset, a, b))
+    assert value == pytest.approx(exact, rel=1e-9, abs=1e-12), (component, offset, value, exact)
+
+
+def test_the_two_diagonal_shapes_sum_to_boussinesqs():
+    ox, oy = np.meshgrid(np.linspace(-3, 3, 13), np.linspace(-2, 2, 9), indexing="ij")
+    total = tangential_patch("xx", ox, oy, 0.4, 0.3) + tangential_patch("yy", ox, oy, 0.4, 0.3)
+    assert_allclose(total, boussinesq_patch(ox, oy, 0.4, 0.3), rtol=1e-13)
+
+
+def test_the_fft_operator_is_its_dense_matrix_and_symmetric():
+    grid = Grid(11, 7, 2.2, 1.9, centre_x=0.2)
+    fft = TangentialInfluence("fft", grid, SELF, 8.0e4, 0.3)
+    dense = TangentialInfluence("dense", grid, SELF, 8.0e4, 0.3)
+    rng = np.random.default_rng(4)
+    q, r = rng.normal(size=(2, 2, grid.size))
+    applied = fft.apply(q)
+    assert_allclose(applied, dense.apply(q), rtol=0, atol=1e-13 * np.abs(applied).max())
+    # <A q, r> = <q, A r>: the coupling block enters both rows
+    assert np.vdot(applied, r) == pytest.approx(np.vdot(q, fft.apply(r)), rel=1e-13)
+    # positive definite along a random direction
+    assert np.vdot(applied, q) > 0
+    assert fft.matvec_count == 2
+
+
+def test_at_nu_zero_the_tangential_blocks_are_the_normal_kernel():
+    kernel = TangentialKernel(8.0e4, 0.0, "xx")
+    ox, oy = np.meshgrid(np.linspace(-2, 2, 5), np.linspace(-2, 2, 5), indexing="ij")
+    assert_allclose(
+        kernel(ox, oy, 0.3, 0.2), boussinesq_patch(ox, oy, 0.3, 0.2) / (math.pi * 8.0e4)
+    )
+    assert TangentialKernel(8.0e4, 0.0, "xy")(ox, oy, 0.3, 0.2).max() == 0.0
+
+
+# -- scenes -----------------------------------------------------------------------------------
+
+
+def sphere(n, nu, force, normal_force=100.0, mu=0.5, radius=10.0, modulus=2.1e5, **tangential):
+    """Two identical bodies (``nu``), a sphere of ``radius`` on a blanket of 2.4 contact radii."""
+    body = {"young_modulus": modulus, "poisson_ratio": nu}
+    estar = modulus / (2.0 * (1.0 - nu * nu))
+    a = (3.0 * normal_force * radius / (4.0 * estar)) ** (1.0 / 3.0)
+    data = hertz(
+        n,
+        size=2.4 * a,
+        radius_x=radius,
+        radius_y=radius,
+        force=normal_force,
+        body1=body,
+        body2=body,
+        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
+        friction={"coefficient": mu, "regime": "shift"}
+        if force is not None or tangential
+        else None,
+    )
+    if force is not None:
+        data["tangential"] = {"force": list(force)}
+    elif tangential:
+        data["tangential"] = {key: list(value) for key, value in tangential.items()}
+    return build(data), a
+
+
+def frictionless(scene, normal_force):
+    """The same bodies and blanket without friction at another load (the normal solver)."""
+    import dataclasses
+
+    from contactpetsc.scene import Friction
+
+    return solve(
+        dataclasses.replace(scene, normal_force=normal_force, friction=Friction(), tangential=None),
+        comm=SELF,
+    )
+
+
+def test_ciavarella_jager_for_a_sphere_at_nu_zero():
+    """At nu = 0 the traction is mu times the difference of two normal pressures."""
+    mu, normal_force, ratio = 0.5, 100.0, 0.6
+    scene, _ = sphere(64, 0.0, (ratio * mu * normal_force, 0.0), mu=mu)
+    result = solve(scene, comm=SELF)
+    smaller = frictionless(scene, normal_force * (1.0 - ratio))
+    expected = mu * (result.pressure - smaller.pressure)
+    traction = result.fields["traction_x"]
+    error = np.abs(traction - expected).max() / np.abs(expected).max()
+    assert error < 1e-8, f"Ciavarella-Jager: {error:.2e}"
+    assert np.abs(result.fields["traction_y"]).max() == 0.0
+
+
+def test_ciavarella_jager_for_a_crowned_roller_with_sharp_ends():
+    """A rigid crowned roller on a nu = 0 half-space, decoupled: the same identity, with the
+    constant edge elements of the sharp ends."""
+    mu, ratio = 0.4, 0.5
+    body2 = {"young_modulus": 2.1e5, "poisson_ratio": 0.0}
+    data = roller(
+        48,
+        64,
+        size_x=0.8,
+        length=6.0,
+        radius=5.0,
+        crown_radius=200.0,
+        force=2000.0,
+        body2=body2,
+        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
+        friction={"coefficient": mu, "regime": "shift", "coupling": "decoupled"},
+    )
+    data["blanket"]["size_y"] = 6.0
+    data["tangential"] = {"force": [ratio * mu * 2000.0, 0.0]}
+    scene = build(data)
+    result = solve(scene, comm=SELF)
+    smaller = frictionless(scene, 2000.0 * (1.0 - ratio))
+    expected = mu * (result.pressure - smaller.pressure)
+    error = np.abs(result.fields["traction_x"] - expected).max() / np.abs(expected).max()
+    assert error < 1e-8, f"Ciavarella-Jager, crowned roller: {error:.2e}"
+    block = result.summary.tangential
+    assert block.slip_patches > 0 and block.stick_patches > 0
+
+
+@pytest.mark.parametrize("ratio", [0.2, 0.5, 0.9])
+def test_cattaneo_mindlin(ratio):
+    """Identical bodies, nu = 0.3, a/h = 53: shift within 1 % of Mindlin's, the stick radius
+    within two patches of Cattaneo's, the traction within 3 % (L2 over the contact)."""
+    mu, normal_force, n = 0.5, 100.0, 128
+    force = ratio * mu * normal_force
+    scene, a = sphere(n, 0.3, (force, 0.0), normal_force=normal_force, mu=mu)
+    h = scene.grid.patch_size_x
+    assert a / h >= 40
+    result = solve(scene, comm=SELF)
+    block = result.summary.tangential
+    body = Material(2.1e5, 0.3)
+    shift = mindlin_shift(force, mu, normal_force, a, body, body)
+    assert block.shift[0] == pytest.approx(shift, rel=0.01), (block.shift, shift)
+    assert abs(block.shift[1]) < 1e-9 * shift
+    assert block.force == pytest.approx([force, 0.0], abs=1e-9 * force)
+    c = cattaneo_stick_radius(force, mu, normal_force, a)
+    assert abs(math.sqrt(block.stick_area / math.pi) - c) < 2 * h, (block.stick_area, c)
+    x, y = np.meshgrid(scene.grid.x, scene.grid.y, indexing="ij")
+    p0 = 3 * normal_force / (2 * math.pi * a * a)
+    exact = cattaneo_traction(np.hypot(x, y), a, c, mu, p0)
+    error = np.linalg.norm(result.fields["traction_x"] - exact) / np.linalg.norm(exact)
+    assert error < 0.03, f"traction L2 error {error:.3f}"
+    # the slip patches carry mu p along +x, the stick ones less
+    stick = result.fields["stick"]
+    assert np.isnan(stick[~result.contact]).all()
+    on_rim = (stick == 0.0) & result.contact
+    assert_allclose(
+        np.hypot(result.fields["traction_x"], result.fields["traction_y"])[on_rim],
+        mu * result.pressure[on_rim],
+        rtol=1e-12,
+    )
+
+
+def test_contacts_guide_case():
+    """CONTACT's Cattaneo case (user guide: G 200 N/mm^2, nu 0.42, R 50 mm, a 1 mm, Fn 9.1954 N,
+    mu 0.4, Fx = 7/8 mu Fn): Wx 0.00817 mm and p_max 4.3905 N/mm^2 within 0.5 %."""
+    modulus = 2 * 200.0 * 1.42
+    scene, a = sphere(128, 0.42, (7 / 8 * 0.4 * 9.1954, 0.0), 9.1954, 0.4, 50.0, modulus)
+    assert a == pytest.approx(1.0, rel=1e-4)
+    result = solve(scene, comm=SELF)
+    assert result.summary.tangential.shift[0] == pytest.approx(0.00817, rel=0.005)
+    assert result.summary.normal.max_pressure == pytest.approx(4.3905, rel=0.005)
+
+
+def test_shift_control_reaches_the_force_controls_state():
+    scene, _ = sphere(64, 0.3, (20.0, 5.0))
+    by_force = solve(scene, comm=SELF)
+    shift = by_force.summary.tangential.shift
+    by_shift = solve(sphere(64, 0.3, None, shift=shift)[0], comm=SELF)
+    block = by_shift.summary.tangential
+    assert block.control == "shift"
+    assert block.force == pytest.approx([20.0, 5.0], rel=1e-8)
+    scale = np.abs(by_force.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        difference = np.abs(by_shift.fields[name] - by_force.fields[name]).max()
+        assert difference < 1e-8 * scale, (name, difference)
+
+
+def test_a_force_along_y_is_the_transposed_force_along_x():
+    along_x = solve(sphere(48, 0.3, (30.0, 0.0))[0], comm=SELF)
+    along_y = solve(sphere(48, 0.3, (0.0, 30.0))[0], comm=SELF)
+    scale = np.abs(along_x.fields["traction_x"]).max()
+    assert_allclose(along_y.fields["traction_y"], along_x.fields["traction_x"].T, atol=1e-9 * scale)
+    assert_allclose(along_y.fields["traction_x"], along_x.fields["traction_y"].T, atol=1e-9 * scale)
+    assert along_y.summary.tangential.shift[1] == pytest.approx(
+        along_x.summary.tangential.shift[0], rel=1e-9
+    )
+
+
+def test_dense_and_fft_tangential_solves_agree():
+    """Dissimilar bodies, decoupled, a force at an angle: the dense blocks against the FFT's."""
+    answers = []
+    for operator in ("dense", "fft"):
+        data = hertz(
+            24,
+            size=0.9,
+            radius_x=10.0,
+            radius_y=14.0,
+            force=100.0,
+            body1={"young_modulus": 7.0e4, "poisson_ratio": 0.33},
+            body2={"young_modulus": 2.1e5, "poisson_ratio": 0.28},
+            solver={"operator": operator, "method": "active-set", "rtol": 1e-13},
+            friction={"coefficient": 0.4, "regime": "shift", "coupling": "decoupled"},
+        )
+        data["tangential"] = {"force": [20.0, 12.0]}
+        answers.append(solve(build(data), comm=SELF))
+    dense, fft = answers
+    scale = np.abs(dense.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        difference = np.abs(dense.fields[name] - fft.fields[name]).max()
+        assert difference < 1e-10 * scale, (name, difference / scale)
+    assert fft.summary.tangential.operator == "fft"
+    assert dense.summary.tangential.operator == "dense"
+
+
+def test_the_layout_of_the_tangential_operator_is_the_results():
+    scene, _ = sphere(16, 0.3, (10.0, 0.0))
+    operator = TangentialInfluence("fft", scene.grid, SELF, 8.0e4, 0.3)
+    assert operator.layout == RowLayout.for_comm(scene.grid, SELF)

@@ -3,8 +3,10 @@ bodies per unit traction, a 2 x 2 block of scalar operators (issue 26).
 
 ``u_x = A_xx q_x + A_xy q_y`` and ``u_y = A_xy q_x + A_yy q_y`` with the blocks of
 :class:`~contactpetsc.influence.kernels.TangentialKernel`; each block is an FFT (or dense)
-operator of its own, the three FFT blocks sharing one work buffer.  At ``nu = 0`` the coupling
-block vanishes and ``A_xx = A_yy``: one block serves both components.  The matrix is symmetric
+operator of its own.  The FFT product transforms each component once and combines the three
+spectra in Fourier space (four transforms, as two scalar products; one more padded buffer), and
+the preconditioner inverts the 2 x 2 symbol there.  At ``nu = 0`` the coupling block vanishes and
+``A_xx = A_yy``: one block serves both components.  The matrix is symmetric
 and positive definite on a uniform blanket (Cerruti's displacements derive from the elastic
 energy).
 
@@ -19,6 +21,8 @@ from .fft import FFTInfluence
 from .kernels import TangentialKernel
 
 KINDS = ("dense", "fft")
+# rows of the padded spectra combined at a time (bounds the temporaries)
+SPECTRUM_ROWS = 64
 
 
 class TangentialInfluence:
@@ -44,6 +48,7 @@ class TangentialInfluence:
         self.name = kind
         self.grid = grid
         self.comm = comm
+        self.shear_modulus = float(shear_modulus)
         self.poisson_ratio = float(poisson_ratio)
 
         def block(component, share=None):
@@ -58,7 +63,17 @@ class TangentialInfluence:
         self.xy = block("xy", self.xx) if coupled else None
         self.layout = self.xx.layout
         self.matvec_count = 0
-        self._work = np.empty(self.layout.local_shape) if coupled else None
+        self.precondition_count = 0
+        self._spectral = coupled and kind == "fft"
+        self._work = np.empty(self.layout.local_shape) if coupled and not self._spectral else None
+        # the second padded spectrum of a product in Fourier space
+        self._second = np.empty_like(self.xx.work) if self._spectral else None
+
+    def coarse(self, grid):
+        """The same bodies' operator on another blanket (nested iteration's coarse one)."""
+        return TangentialInfluence(
+            self.name, grid, self.comm, self.shear_modulus, self.poisson_ratio
+        )
 
     @property
     def blocks(self):
@@ -82,6 +97,9 @@ class TangentialInfluence:
         out = np.empty(shape) if out is None else out
         local = self.layout.local_shape
         self.matvec_count += 1
+        if self._spectral:
+            self._in_fourier_space(traction, out, inverse=False)
+            return out
         self.xx.apply(traction[0], out=out[0].reshape(local))
         self.yy.apply(traction[1], out=out[1].reshape(local))
         if self.xy is not None:
@@ -92,11 +110,40 @@ class TangentialInfluence:
             out[1] += work.ravel()
         return out
 
+    def _in_fourier_space(self, field, out, inverse):
+        """``out`` = the padded circulant of the 2 x 2 symbol (or its inverse) applied to both
+        components: each transformed once, combined a block of spectrum rows at a time.
+        Collective."""
+        local = self.layout.local_shape
+        first = self._second
+        first[...] = self.xx.transform(field[0].reshape(local))
+        second = self.xx.transform(field[1].reshape(local))
+        sxx, syy, sxy = self.xx.spectrum, self.yy.spectrum, self.xy.spectrum
+        for lo in range(0, first.shape[0], SPECTRUM_ROWS):
+            hi = lo + SPECTRUM_ROWS
+            a, b = first[lo:hi], second[lo:hi]
+            xx, yy, xy = sxx[lo:hi], syy[lo:hi], sxy[lo:hi]
+            if inverse:
+                determinant = xx * yy - xy * xy
+                xx, yy, xy = yy / determinant, xx / determinant, -xy / determinant
+            across = xy * a
+            a *= xx
+            a += xy * b
+            b *= yy
+            b += across
+        self.xx.transform_back(first, out[0].reshape(local))
+        self.xx.transform_back(second, out[1].reshape(local))
+
     def precondition(self, residual, out=None):
-        """The inverse of each diagonal block's padded circulant applied to its component (the
-        Fourier preconditioner of the normal problem, per component). Collective."""
+        """The approximate inverse: the inverse of the padded circulant of the 2 x 2 symbol (with
+        ``nu = 0`` of each component's), the normal problem's Fourier preconditioner carried to
+        two components; the dense blocks' diagonal otherwise. Collective."""
         out = np.empty_like(residual) if out is None else out
         local = self.layout.local_shape
+        self.precondition_count += 1
+        if self._spectral:
+            self._in_fourier_space(residual, out, inverse=True)
+            return out
         for k, block in enumerate((self.xx, self.yy)):
             if isinstance(block, FFTInfluence):
                 block.solve_circulant(residual[k], out=out[k].reshape(local))

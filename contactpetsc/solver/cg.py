@@ -36,12 +36,12 @@ import numpy as np
 from mpi4py import MPI
 
 from ..errors import ConvergenceError
-from ..grid import Grid, RowLayout
 from ..influence.fft import FFTInfluence
 from ..influence.fourier import FourierInverse
-from ..plan import NESTED_COARSE_RTOL, NESTED_COARSEST
+from ..plan import NESTED_COARSE_RTOL
 from .base import Method
 from .gap_scale import gap_scale, largest_magnitude, tolerance
+from .nested import coarse_level, prolong, restrict
 from .records import IterationRecord, MethodOutcome
 
 
@@ -66,28 +66,15 @@ def nested_start(layout, comm, gap, solve_coarse):
     rows of ``layout``); ``solve_coarse(coarse_grid, coarse_gap)`` returns
     its local pressure.  Each coarse patch's pressure goes on its four
     children (the same load).  Applies from ``2 * NESTED_COARSEST`` patches a side
-    with even counts.  Collective.
+    with even counts (:mod:`contactpetsc.solver.nested`).  Collective.
     """
-    grid = layout.grid
-    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * NESTED_COARSEST):
+    level = coarse_level(layout, comm)
+    if level is None:
         return None
-    coarse_grid = Grid(
-        grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y
-    )
-    coarse_layout = RowLayout.for_comm(coarse_grid, comm)
-    # restriction: each rank fetches the fine rows under its coarse rows (no rank holds the whole
-    # gap)
-    first, count = coarse_layout.row_start, coarse_layout.row_count
-    fine_rows = layout.fetch_rows(
-        comm, gap.reshape(layout.local_shape), 2 * first, 2 * (first + count)
-    )
-    coarse_gap = fine_rows.reshape(count, 2, coarse_grid.ny, 2).mean(axis=(1, 3))
-    coarse_pressure = solve_coarse(coarse_grid, coarse_gap).reshape(coarse_layout.local_shape)
-    # prolongation: each rank fetches the coarse rows over its fine rows
-    start, stop = layout.row_start, layout.row_start + layout.row_count
-    parents = coarse_layout.fetch_rows(comm, coarse_pressure, start // 2, (stop + 1) // 2)
-    fine = np.repeat(np.repeat(parents, 2, axis=0), 2, axis=1)
-    return np.ascontiguousarray(fine[start - 2 * (start // 2) :][: layout.row_count]).ravel()
+    coarse_grid, coarse_layout = level
+    coarse_gap = restrict(layout, coarse_layout, comm, gap)
+    coarse_pressure = solve_coarse(coarse_grid, coarse_gap)
+    return prolong(layout, coarse_layout, comm, coarse_pressure)
 
 
 class _Work:

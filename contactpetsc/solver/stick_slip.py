@@ -37,12 +37,19 @@ import numpy as np
 from mpi4py import MPI
 
 from ..errors import ConvergenceError
+from ..plan import NESTED_COARSE_RTOL
+from .nested import coarse_level, prolong, restrict
 from .records import IterationRecord
 
 # a traction within this fraction of its bound is on the rim
 RIM = 1e-12
+# a slip patch whose rim curvature (slip length over bound) exceeds this many times a patch's own
+# stiffness is nearly decoupled from the others: it turns to its slip's direction at once instead
+# of moving with the CG (whose one step length suits it badly)
+LOCAL_CURVATURE = 100.0
 # passes of the force correction after a projection
 FORCE_PASSES = 30
+FORCE_SLACK = 1e-14
 
 
 @dataclass
@@ -56,6 +63,7 @@ class StickSlipOutcome:
     steps: list = field(default_factory=list)
     products: int = 0
     preconditioner_applications: int = 0
+    coarse_iterations: list = field(default_factory=list)
 
 
 class StickSlipCG:
@@ -97,6 +105,7 @@ class StickSlipCG:
         start=None,
         preconditioned=True,
         monitor=None,
+        nested=True,
     ):
         if (force is None) == (shift is None):
             raise ValueError("give the tangential force or the shift, one of the two")
@@ -116,6 +125,8 @@ class StickSlipCG:
         self.start = None if start is None else np.asarray(start, float).reshape(shape)
         self.preconditioned = preconditioned
         self.monitor = monitor
+        self.nested = nested
+        self.coarse_iterations = []
         self.stiffness = np.array(operator.diagonal)
         self.preconditioner_applications = 0
         self._safe_bound = np.where(self.contact, self.bound, 1.0)
@@ -143,16 +154,57 @@ class StickSlipCG:
         return traction
 
     def _initial(self):
+        if self.start is None and self.nested:
+            self.start = self._nested_start()
         if self.start is not None:
             traction = self.start.copy()
             traction[:, ~self.contact] = 0.0
-            return self._project(traction)
+            self._project(traction)
+            self._correct_force(traction)
+            return traction
         traction = np.zeros((2, self.bound.size))
         if self.force is not None:
             count = self._sums(np.count_nonzero(self.contact))[0]
             traction[:, self.contact] = (self.force / (self.area * count))[:, None]
             self._project(traction)
             self._correct_force(traction)
+        return traction
+
+    def _nested_start(self):
+        """The traction solved on the blanket with half the patches along each axis (its bound
+        and offset the 2 x 2 means), prolonged; None below ``2 * NESTED_COARSEST`` a side.
+
+        The coarse solve is loose (``NESTED_COARSE_RTOL``) and itself starts from a coarser
+        one: the fine iteration then mostly adjusts the stick zone's boundary. Collective.
+        """
+        layout, comm = self.operator.layout, self.comm
+        level = coarse_level(layout, comm)
+        if level is None:
+            return None
+        coarse_grid, coarse_layout = level
+        operator = self.operator.coarse(coarse_grid)
+        offset = np.array([restrict(layout, coarse_layout, comm, part) for part in self.offset])
+        coarse = StickSlipCG(
+            operator,
+            restrict(layout, coarse_layout, comm, self.bound).ravel(),
+            force=self.force,
+            shift=self.shift,
+            rtol=max(self.rtol, NESTED_COARSE_RTOL),
+            max_iterations=self.max_iterations,
+            offset=offset.reshape(2, -1),
+            preconditioned=self.preconditioned,
+        )
+        outcome = coarse.solve()
+        self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
+        self.preconditioner_applications += coarse.preconditioner_applications
+        traction = np.array(
+            [prolong(layout, coarse_layout, comm, part) for part in outcome.traction]
+        )
+        # the children of a slipping patch slip: on their own rim, in their parent's direction
+        slipping = prolong(layout, coarse_layout, comm, (~outcome.stick).astype(float)) > 0.5
+        rim = slipping & self.contact
+        magnitude = np.hypot(traction[0, rim], traction[1, rim])
+        traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
         return traction
 
     def _correct_force(self, traction):
@@ -165,7 +217,7 @@ class StickSlipCG:
             inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
             totals, count = self._component_sums(traction, self.contact)
             missing = self.force - totals * self.area
-            if np.max(np.abs(missing)) <= 1e-14 * scale:
+            if np.max(np.abs(missing)) <= FORCE_SLACK * scale:
                 return
             if count == 0 or self._sums(np.count_nonzero(inside))[0] == 0:
                 break
@@ -201,6 +253,7 @@ class StickSlipCG:
         slip &= ~release
         stick |= release
         tangent = np.array([-unit[1], unit[0]])
+        curvature = np.where(slip, along / self._safe_bound, 0.0)
         across = residual[0] * tangent[0] + residual[1] * tangent[1]
         scale, stick_error, slip_error = self._max(
             max(float(np.max(np.abs(displacement + self.offset), initial=0.0)), *np.abs(shift)),
@@ -217,7 +270,8 @@ class StickSlipCG:
             residual=residual,
             tangent=tangent,
             across=across,
-            curvature=np.where(slip, along / self._safe_bound, 0.0),
+            curvature=curvature,
+            rim=slip & ~(curvature > LOCAL_CURVATURE * self.stiffness.mean()),
             scale=max(scale, 1e-300),
             stick_error=stick_error,
             slip_error=slip_error,
@@ -228,31 +282,55 @@ class StickSlipCG:
 
     # -- one iteration ----------------------------------------------------
     def _on_sets(self, values, state):
-        """Both components on the stick patches, the rim's tangent on the slip patches, zero mean
-        over the stick patches under force control."""
-        along = values[0] * state.tangent[0] + values[1] * state.tangent[1]
-        out = values * state.stick + state.tangent * (along * state.slip)
+        """Both components on the stick patches, the rim's tangent on the slip patches; under
+        force control no change of the force (the sum over all patches taken off the stick
+        ones)."""
+        out = self._feasible(values, state)
         if self.force is not None and state.stick_count > 0:
-            sums, count = self._component_sums(out, state.stick)
-            out -= (sums / count)[:, None] * state.stick
+            sums, _ = self._component_sums(out, self.contact)
+            out -= (sums / state.stick_count)[:, None] * state.stick
         return out
 
     def _preconditioned(self, state):
-        gradient = state.residual * state.stick
-        if self.preconditioned:
-            self.preconditioner_applications += 1
-            gradient = self.operator.precondition(gradient)
-        rim = state.across / (self.stiffness.mean() + state.curvature)
-        gradient = gradient * state.stick + state.tangent * (rim * state.slip)
+        """``S^1/2 P M P S^1/2 g``: the gradient on the feasible directions (``P``), the
+        operator's Fourier inverse ``M``, and on the rim the scaling ``S = d / (d + curvature)``
+        (``d`` a patch's own stiffness) that the rim's curvature adds to the quadratic model;
+        symmetric positive definite, as the CG needs."""
+        stiffness = self.stiffness.mean()
+        root = np.sqrt(np.where(state.rim, stiffness / (stiffness + state.curvature), 1.0))
+        gradient = state.residual * state.stick + state.tangent * (state.across * state.rim)
+        if not self.preconditioned:
+            return self._on_sets(gradient * (root * root / stiffness), state)
+        self.preconditioner_applications += 1
+        gradient *= root
+        gradient = self.operator.precondition(self._feasible(gradient, state))
+        gradient = self._feasible(gradient, state)
+        gradient *= root
         return self._on_sets(gradient, state)
+
+    @staticmethod
+    def _feasible(values, state):
+        """Both components on the stick patches, the component along the rim on the slip ones,
+        zero elsewhere."""
+        along = values[0] * state.tangent[0] + values[1] * state.tangent[1]
+        return values * state.stick + state.tangent * (along * state.rim)
 
     def _step(self, state, traction, direction, search):
         """Conjugate, take the step along the direction, bring the rim back and the force."""
         z = self._preconditioned(state)
-        gradient = state.residual * state.stick + state.tangent * (state.across * state.slip)
-        g_dot_z = self._sums(np.vdot(gradient, z))[0]
-        beta = g_dot_z / search["previous"] if search["conjugate"] else 0.0
+        gradient = state.residual * state.stick + state.tangent * (state.across * state.rim)
+        previous_gradient = search.get("gradient")
+        g_dot_z, previous_dot_z = self._sums(
+            np.vdot(gradient, z),
+            0.0 if previous_gradient is None else np.vdot(previous_gradient, z),
+        )
+        # Polak-Ribiere (clipped at 0): the rim's curvature and retraction make the problem
+        # non-quadratic, where Fletcher-Reeves' beta keeps too much of the old direction
+        beta = 0.0
+        if search["conjugate"] and previous_gradient is not None:
+            beta = max(0.0, (g_dot_z - previous_dot_z) / search["previous"])
         search["previous"] = g_dot_z
+        search["gradient"] = gradient
         direction *= beta
         direction += z
         direction[...] = self._on_sets(direction, state)
@@ -277,17 +355,18 @@ class StickSlipCG:
         traction -= tau * direction
         left = self.contact & ~state.slip & (np.hypot(traction[0], traction[1]) > self.bound)
         self._project(traction)
-        # the slip patches back to the rim of their disc
+        # the stiff rim patches turn to their slip's direction, the others back to their rim
+        local = state.slip & ~state.rim
+        slip_length = np.hypot(state.residual[0, local], state.residual[1, local])
+        traction[:, local] = -state.residual[:, local] * (self.bound[local] / slip_length)
         rim = state.slip & self.contact
         magnitude = np.hypot(traction[0, rim], traction[1, rim])
         traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
         self._correct_force(traction)
         changed = self._sums(np.count_nonzero(left))[0] + state.released
-        search["conjugate"] = changed == 0 and search["sets"] == (
-            state.stick_count,
-            state.slip_count,
-        )
-        search["sets"] = (state.stick_count, state.slip_count)
+        # as Polonsky and Keer's clipping, a patch that reaches its rim (a degree of freedom less)
+        # keeps the conjugacy; one that sticks again (a degree more) restarts it
+        search["conjugate"] = state.released == 0
         return int(changed)
 
     # -- the iteration ----------------------------------------------------
@@ -295,7 +374,7 @@ class StickSlipCG:
         """Iterate to convergence. Collective."""
         traction = self._initial()
         direction = np.zeros_like(traction)
-        search = {"previous": 1.0, "conjugate": False, "sets": None}
+        search = {"previous": 1.0, "conjugate": False}
         steps = []
         tolerance = self.rtol
         for iteration in range(1, self.max_iterations + 1):
@@ -312,7 +391,12 @@ class StickSlipCG:
                 0,
                 float(state.shift[0]),
                 method=self.name,
-                counters={"stick_patches": state.stick_count, "slip_patches": state.slip_count},
+                counters={
+                    "stick_patches": state.stick_count,
+                    "slip_patches": state.slip_count,
+                    "stick_residual": stick_relative,
+                    "slip_residual": slip_relative,
+                },
             )
             done = stick_relative <= tolerance and slip_relative <= tolerance
             if done and state.released == 0:
@@ -345,6 +429,7 @@ class StickSlipCG:
             steps=steps,
             products=self.operator.matvec_count,
             preconditioner_applications=self.preconditioner_applications,
+            coarse_iterations=self.coarse_iterations,
         )
 
 
@@ -365,3 +450,5 @@ class _State:
     released: int
     stick_count: int
     slip_count: int
+    # the slip patches the CG moves along their rim (the others turn to their slip's direction)
+    rim: np.ndarray = None

@@ -1,0 +1,46 @@
+"""Nested iteration's grid transfers: the blanket with half the patches along each axis, fields
+restricted to it (2 x 2 means) and prolonged from it (each coarse value on its four children).
+
+Distributed: each rank fetches the rows it needs from their owners (no rank holds a global
+field).  Used by the constrained CG (the normal problem's start) and the stick-slip CG (the
+tangential one's).
+"""
+
+import numpy as np
+
+from ..grid import Grid, RowLayout
+from ..plan import NESTED_COARSEST
+
+
+def coarse_level(layout, comm):
+    """``(coarse grid, coarse layout)`` of ``layout``'s blanket halved along each axis, or None
+    below ``2 * NESTED_COARSEST`` patches a side or with odd counts."""
+    grid = layout.grid
+    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * NESTED_COARSEST):
+        return None
+    coarse_grid = Grid(
+        grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y
+    )
+    return coarse_grid, RowLayout.for_comm(coarse_grid, comm)
+
+
+def restrict(layout, coarse_layout, comm, field):
+    """The 2 x 2 means of ``field`` (local flat rows of ``layout``) on the coarse layout's local
+    rows, shape ``(row_count, ny)``. Collective."""
+    first, count = coarse_layout.row_start, coarse_layout.row_count
+    # each rank fetches the fine rows under its coarse rows
+    fine_rows = layout.fetch_rows(
+        comm, field.reshape(layout.local_shape), 2 * first, 2 * (first + count)
+    )
+    return fine_rows.reshape(count, 2, coarse_layout.grid.ny, 2).mean(axis=(1, 3))
+
+
+def prolong(layout, coarse_layout, comm, coarse_field):
+    """Each coarse patch's value on its four children: ``layout``'s local flat rows. Collective."""
+    start, stop = layout.row_start, layout.row_start + layout.row_count
+    # each rank fetches the coarse rows over its fine rows
+    parents = coarse_layout.fetch_rows(
+        comm, coarse_field.reshape(coarse_layout.local_shape), start // 2, (stop + 1) // 2
+    )
+    fine = np.repeat(np.repeat(parents, 2, axis=0), 2, axis=1)
+    return np.ascontiguousarray(fine[start - 2 * (start // 2) :][: layout.row_count]).ravel()

@@ -493,7 +493,7 @@ def add_friction(result, kernel, frictionless=None):
     result.summary = dataclasses.replace(result.summary, friction=block)
 
 
-def add_tangential(result, outcome, operator_name, elapsed):
+def add_tangential(result, outcome, operator_name, elapsed, box=None):
     """Add the stick-slip traction (``outcome``, a
     :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome`), its fields and its summary block
     to ``result``. Collective.
@@ -501,7 +501,8 @@ def add_tangential(result, outcome, operator_name, elapsed):
     Fields: ``traction`` (a 3-vector per patch for ParaView's glyphs), ``traction_x``,
     ``traction_y``, ``stick`` (1 where the patch sticks, 0 where it slips, NaN outside the
     contact) and the slip since the unloaded state, ``slip_x``, ``slip_y`` (mm, 0 where the patch
-    sticks or is out of contact).
+    sticks or is out of contact).  ``box``: the rows and columns ``(i0, i1, j0, j1)`` of the part
+    of the blanket the tangential problem was solved on (None: the whole blanket).
     """
     scene, comm, shape = result.scene, result.comm, result.layout.local_shape
     traction = outcome.traction.reshape((2,) + shape)
@@ -548,6 +549,9 @@ def add_tangential(result, outcome, operator_name, elapsed):
         preconditioner_applications=outcome.preconditioner_applications,
         residual=outcome.steps[-1].residual if outcome.steps else 0.0,
         time=comm.allreduce(elapsed, op=MPI.MAX),
+        coarse_iterations=list(outcome.coarse_iterations),
+        part=None if box is None else [int(value) for value in box],
+        part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
     )
     result.summary = dataclasses.replace(result.summary, tangential=block)
 

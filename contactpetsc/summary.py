@@ -317,6 +317,10 @@ class TangentialSummary(Block):
     preconditioner_applications: int
     residual: float
     time: float
+    coarse_iterations: list
+    part_patches: int
+    # the rows and columns [i0, i1, j0, j1] of the contact's box it was solved on
+    part: list = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -90,14 +90,17 @@ def test_at_nu_zero_the_tangential_blocks_are_the_normal_kernel():
 # -- scenes -----------------------------------------------------------------------------------
 
 
-def sphere(n, nu, force, normal_force=100.0, mu=0.5, radius=10.0, modulus=2.1e5, **tangential):
-    """Two identical bodies (``nu``), a sphere of ``radius`` on a blanket of 2.4 contact radii."""
+def sphere(
+    n, nu, force, normal_force=100.0, mu=0.5, radius=10.0, modulus=2.1e5, span=2.4, **tangential
+):
+    """Two identical bodies (``nu``), a sphere of ``radius`` on a blanket of ``span`` contact
+    radii."""
     body = {"young_modulus": modulus, "poisson_ratio": nu}
     estar = modulus / (2.0 * (1.0 - nu * nu))
     a = (3.0 * normal_force * radius / (4.0 * estar)) ** (1.0 / 3.0)
     data = hertz(
         n,
-        size=2.4 * a,
+        size=span * a,
         radius_x=radius,
         radius_y=radius,
         force=normal_force,
@@ -269,3 +272,32 @@ def test_the_layout_of_the_tangential_operator_is_the_results():
     scene, _ = sphere(16, 0.3, (10.0, 0.0))
     operator = TangentialInfluence("fft", scene.grid, SELF, 8.0e4, 0.3)
     assert operator.layout == RowLayout.for_comm(scene.grid, SELF)
+
+
+def test_the_contacts_box_gives_the_whole_blankets_traction():
+    """The tangential problem is solved on the contact's bounding box; the traction vanishes
+    outside the contact, so the whole blanket's problem (solved here directly) has the same
+    answer."""
+    from contactpetsc.materials import combined_poisson_ratio, combined_shear_modulus
+    from contactpetsc.solver.stick_slip import StickSlipCG
+
+    scene, _ = sphere(96, 0.3, (18.0, -6.0), span=4.0)
+    result = solve(scene, comm=SELF)
+    block = result.summary.tangential
+    assert block.part is not None and block.part_patches < scene.grid.size, block.part
+    operator = TangentialInfluence(
+        "fft",
+        scene.grid,
+        SELF,
+        combined_shear_modulus(scene.body1, scene.body2),
+        combined_poisson_ratio(scene.body1, scene.body2),
+    )
+    whole = StickSlipCG(
+        operator, 0.5 * result.pressure.ravel(), force=(18.0, -6.0), rtol=1e-12
+    ).solve()
+    scale = np.abs(whole.traction).max()
+    for k, name in enumerate(("traction_x", "traction_y")):
+        difference = np.abs(result.fields[name].ravel() - whole.traction[k]).max()
+        assert difference < 1e-9 * scale, (name, difference / scale)
+    assert_allclose(block.shift, whole.shift, rtol=1e-9)
+    assert np.array_equal(result.fields["stick"].ravel() == 1.0, whole.stick)

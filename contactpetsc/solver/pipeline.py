@@ -99,8 +99,8 @@ def _add_analyses(result, scene, plan, comm, progress, cache):
     """The solves beyond the main one that the plan asks for: the frictionless comparison, the
     edge extrapolation's coarser grids, the critical slope's trials. Collective."""
     if plan.tangential is not None:
-        outcome, operator_name, elapsed = solve_tangential(result, plan, comm)
-        add_tangential(result, outcome, operator_name, elapsed)
+        outcome, operator_name, elapsed, box = solve_tangential(result, plan, comm)
+        add_tangential(result, outcome, operator_name, elapsed, box)
         if progress is not None:
             block = result.summary.tangential
             progress(

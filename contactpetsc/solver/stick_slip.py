@@ -119,10 +119,9 @@ class StickSlipCG:
         self.rtol = float(rtol)
         self.max_iterations = int(max_iterations)
         shape = (2, self.bound.size)
-        self.offset = (
-            np.zeros(shape) if offset is None else np.asarray(offset, float).reshape(shape)
-        )
-        self.start = None if start is None else np.asarray(start, float).reshape(shape)
+        # None for a first loading from rest (no array of zeros)
+        self.offset = None if offset is None else np.asarray(offset, float).reshape(shape)
+        self.start = None if start is None else np.array(start, float).reshape(shape)
         self.preconditioned = preconditioned
         self.monitor = monitor
         self.nested = nested
@@ -157,7 +156,8 @@ class StickSlipCG:
         if self.start is None and self.nested:
             self.start = self._nested_start()
         if self.start is not None:
-            traction = self.start.copy()
+            # the start becomes the iterate (its array no longer held twice)
+            traction, self.start = self.start, None
             traction[:, ~self.contact] = 0.0
             self._project(traction)
             self._correct_force(traction)
@@ -183,7 +183,9 @@ class StickSlipCG:
             return None
         coarse_grid, coarse_layout = level
         operator = self.operator.coarse(coarse_grid)
-        offset = np.array([restrict(layout, coarse_layout, comm, part) for part in self.offset])
+        offset = None
+        if self.offset is not None:
+            offset = np.array([restrict(layout, coarse_layout, comm, part) for part in self.offset])
         coarse = StickSlipCG(
             operator,
             restrict(layout, coarse_layout, comm, self.bound).ravel(),
@@ -191,7 +193,7 @@ class StickSlipCG:
             shift=self.shift,
             rtol=max(self.rtol, NESTED_COARSE_RTOL),
             max_iterations=self.max_iterations,
-            offset=offset.reshape(2, -1),
+            offset=offset,
             preconditioned=self.preconditioned,
         )
         outcome = coarse.solve()
@@ -239,7 +241,11 @@ class StickSlipCG:
         magnitude = np.hypot(traction[0], traction[1])
         slip = self.contact & (magnitude >= self.bound * (1 - RIM))
         stick = self.contact & ~slip
-        residual = displacement + self.offset
+        # the residual takes the displacement's array (the caller's is not used after this)
+        residual = displacement
+        if self.offset is not None:
+            residual += self.offset
+        deformed = float(np.max(np.abs(residual), initial=0.0))
         if self.force is not None:
             sums, count = self._component_sums(residual, stick)
             shift = sums / count if count > 0 else np.zeros(2)
@@ -256,7 +262,7 @@ class StickSlipCG:
         curvature = np.where(slip, along / self._safe_bound, 0.0)
         across = residual[0] * tangent[0] + residual[1] * tangent[1]
         scale, stick_error, slip_error = self._max(
-            max(float(np.max(np.abs(displacement + self.offset), initial=0.0)), *np.abs(shift)),
+            max(deformed, *np.abs(shift)),
             float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
             float(np.max(np.abs(across), where=slip, initial=0.0)),
         )

@@ -808,7 +808,7 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
 
     data = hertz(
         40,
-        size=0.9,
+        size=1.2,
         radius_x=10.0,
         radius_y=14.0,
         force=100.0,
@@ -831,6 +831,8 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
         np.nan_to_num(alone.fields["stick"][rows], nan=-1.0),
     )
     first, second = distributed.summary.tangential, alone.summary.tangential
+    # solved on the contact's box: the part's rows fetched from and embedded into the ranks' rows
+    assert first.part is not None and first.part == second.part
     assert first.stick_patches == second.stick_patches
     assert_allclose(first.shift, second.shift, rtol=1e-10)
     assert_allclose(first.force, [20.0, 12.0], rtol=1e-12)

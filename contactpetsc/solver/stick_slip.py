@@ -49,7 +49,9 @@ RIM = 1e-12
 LOCAL_CURVATURE = 100.0
 # passes of the force correction after a projection
 FORCE_PASSES = 30
-FORCE_SLACK = 1e-14
+FORCE_SLACK = 1e-12
+# a change of a traction below this fraction of its bound is rounding: not made
+EXACT = 1e-13
 
 
 @dataclass
@@ -211,16 +213,16 @@ class StickSlipCG:
 
     def _correct_force(self, traction):
         """Spread the force's shortfall over the patches inside their discs, projecting again,
-        until the traction carries the force."""
+        until the traction carries the force; whether it changed the traction."""
         if self.force is None:
-            return
+            return False
         scale = max(float(np.max(np.abs(self.force))), 1e-300)
-        for _ in range(FORCE_PASSES):
+        for passes in range(FORCE_PASSES):
             inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
             totals, count = self._component_sums(traction, self.contact)
             missing = self.force - totals * self.area
             if np.max(np.abs(missing)) <= FORCE_SLACK * scale:
-                return
+                return passes > 0
             if count == 0 or self._sums(np.count_nonzero(inside))[0] == 0:
                 break
             inside_count = self._sums(np.count_nonzero(inside))[0]
@@ -235,14 +237,14 @@ class StickSlipCG:
                 "contact slides; use friction.regime = 'sliding'",
                 [],
             )
+        return True
 
     def _measure(self, traction, displacement):
         """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors."""
         magnitude = np.hypot(traction[0], traction[1])
         slip = self.contact & (magnitude >= self.bound * (1 - RIM))
         stick = self.contact & ~slip
-        # the residual takes the displacement's array (the caller's is not used after this)
-        residual = displacement
+        residual = displacement.copy()
         if self.offset is not None:
             residual += self.offset
         deformed = float(np.max(np.abs(residual), initial=0.0))
@@ -359,21 +361,35 @@ class StickSlipCG:
             )
         tau = numerator / denominator
         traction -= tau * direction
-        left = self.contact & ~state.slip & (np.hypot(traction[0], traction[1]) > self.bound)
-        self._project(traction)
-        # the stiff rim patches turn to their slip's direction, the others back to their rim
-        local = state.slip & ~state.rim
-        slip_length = np.hypot(state.residual[0, local], state.residual[1, local])
-        traction[:, local] = -state.residual[:, local] * (self.bound[local] / slip_length)
-        rim = state.slip & self.contact
-        magnitude = np.hypot(traction[0, rim], traction[1, rim])
-        traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
-        self._correct_force(traction)
-        changed = self._sums(np.count_nonzero(left))[0] + state.released
+        moved = self._onto_discs(traction, state)
+        corrected = self._correct_force(traction)
+        left, moved = self._sums(moved[0], moved[1] + corrected)
         # as Polonsky and Keer's clipping, a patch that reaches its rim (a degree of freedom less)
         # keeps the conjugacy; one that sticks again (a degree more) restarts it
         search["conjugate"] = state.released == 0
-        return int(changed)
+        # exact: the traction moved by -tau t alone, so that its displacement moves by -tau A t
+        return int(left + state.released), product, tau, left + moved == 0
+
+    def _onto_discs(self, traction, state):
+        """After a step: stick patches beyond their rim onto it, the slip patches back to their
+        rim, the stiff ones turned to their slip's direction; a change below ``EXACT`` of the
+        bound is left (it is rounding).  ``(patches that reached the rim, others moved)`` on
+        this rank."""
+        magnitude = np.hypot(traction[0], traction[1])
+        left = self.contact & ~state.slip & (magnitude > self.bound)
+        off_rim = state.slip & (np.abs(magnitude - self.bound) > EXACT * self._safe_bound)
+        fixed = left | off_rim
+        traction[:, fixed] *= self.bound[fixed] / np.where(
+            magnitude[fixed] > 0, magnitude[fixed], 1
+        )
+        local = state.slip & ~state.rim
+        length = np.hypot(state.residual[0, local], state.residual[1, local])
+        turned = -state.residual[:, local] * (self.bound[local] / length)
+        change = np.hypot(*(turned - traction[:, local])) > EXACT * self.bound[local]
+        turned_count = int(np.count_nonzero(change))
+        if turned_count:
+            traction[:, local] = turned
+        return np.count_nonzero(left), np.count_nonzero(off_rim) + turned_count
 
     # -- the iteration ----------------------------------------------------
     def solve(self):
@@ -383,9 +399,11 @@ class StickSlipCG:
         search = {"previous": 1.0, "conjugate": False}
         steps = []
         tolerance = self.rtol
+        displacement, updated = None, False
         for iteration in range(1, self.max_iterations + 1):
             started = time.perf_counter()
-            displacement = self.operator.apply(traction)
+            if displacement is None:
+                displacement, updated = self.operator.apply(traction), False
             state = self._measure(traction, displacement)
             stick_relative = state.stick_error / state.scale
             slip_relative = state.slip_error / state.scale
@@ -405,11 +423,22 @@ class StickSlipCG:
                 },
             )
             done = stick_relative <= tolerance and slip_relative <= tolerance
+            if done and state.released == 0 and updated:
+                # an updated displacement carries the updates' rounding: measure it afresh
+                displacement = None
+                self._report(record, started, steps)
+                continue
             if done and state.released == 0:
                 record.converged = True
                 self._report(record, started, steps)
-                return self._outcome(traction, displacement, state, steps)
-            record.entered = self._step(state, traction, direction, search)
+                return self._outcome(traction, state, steps)
+            record.entered, product, tau, exact = self._step(state, traction, direction, search)
+            if exact:
+                displacement -= tau * product
+                updated = True
+            else:
+                displacement = None
+            del product
             self._report(record, started, steps)
         raise ConvergenceError(
             f"the stick-slip CG did not converge in {self.max_iterations} iterations (slip "
@@ -424,7 +453,7 @@ class StickSlipCG:
         if self.monitor is not None:
             self.monitor(record)
 
-    def _outcome(self, traction, displacement, state, steps):
+    def _outcome(self, traction, state, steps):
         slip = -state.residual * self.contact
         slip[:, state.stick] = 0.0
         return StickSlipOutcome(

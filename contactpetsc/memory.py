@@ -28,6 +28,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from .errors import SceneError
+from .materials import combined_poisson_ratio
 
 MIB = 2**20
 PROCESS_BYTES = 102 * MIB
@@ -42,6 +43,11 @@ SINGULAR_BYTES_A_PATCH = 215.0  # the fast singular-edge operator's near part an
 FIELD_BYTES_A_PATCH = (
     60.0  # the result's fields (pressure, displacement, gap, initial gap, contact, ...)
 )
+# the stick-slip CG on the contact's box, bounded here by the whole blanket: about a dozen
+# two-component work arrays (16 B a patch each) and the FFT blocks' spectra and padded buffers
+# (nu != 0: three real spectra, two complex buffers; nu = 0: one of each); measured 269 - 185 MB
+# for a box of 0.3 M patches at 1024^2 (docs/bench_stick_slip.md), about 280 B a patch
+TANGENTIAL_BYTES_A_PATCH = {True: 300.0, False: 240.0}
 OUTPUT_BYTES_A_PATCH = {"xdmf": 24.0, "vtk": 40.0, "png": 0.0, "summary": 0.0, "boundary": 0.0}
 # the dense matrix's copies at assembly: uniform, graded blanket
 DENSE_COPIES = {
@@ -100,6 +106,9 @@ def estimate(scene, plan, ranks):
     if plan.edge_extrapolation:
         half = dataclasses.replace(grid, ny=max(1, grid.ny // 2))
         stages["extrapolation"] = fields + method_bytes(half, plan, ranks, settings=settings)
+    if getattr(plan, "tangential", None) is not None:
+        coupled = combined_poisson_ratio(scene.body1, scene.body2) != 0.0
+        stages["tangential"] = fields + TANGENTIAL_BYTES_A_PATCH[coupled] * patches
     subsurface = getattr(scene, "subsurface", None)
     if subsurface is not None:
         stages["subsurface"] = fields + _subsurface_bytes(scene, ranks)

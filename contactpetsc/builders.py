@@ -219,8 +219,8 @@ def rough_surface(
 
 
 def to_toml(data, prefix=""):
-    """A scene table as TOML text (tables, strings, numbers, booleans, lists, infinities): what a
-    scene file of the builders' tables says."""
+    """A scene table as TOML text (tables, arrays of tables, strings, numbers, booleans, lists,
+    infinities): what a scene file of the builders' tables says."""
     import math
 
     def value(item):
@@ -238,10 +238,22 @@ def to_toml(data, prefix=""):
             return "[" + ", ".join(value(v) for v in item) + "]"
         raise TypeError(type(item))
 
-    lines = [f"{key} = {value(item)}" for key, item in data.items() if not isinstance(item, dict)]
+    def tables(item):
+        return isinstance(item, list) and item and all(isinstance(v, dict) for v in item)
+
+    lines = [
+        f"{key} = {value(item)}"
+        for key, item in data.items()
+        if not isinstance(item, dict) and not tables(item)
+    ]
     for key, item in data.items():
+        name = f"{prefix}.{key}" if prefix else key
         if isinstance(item, dict):
-            name = f"{prefix}.{key}" if prefix else key
             lines.append(f"\n[{name}]")
             lines.append(to_toml(item, name))
+        elif tables(item):
+            # an array of tables ([[history]])
+            for entry in item:
+                lines.append(f"\n[[{name}]]")
+                lines.append(to_toml(entry, name))
     return "\n".join(lines)

@@ -504,16 +504,26 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
     sticks or is out of contact).  ``box``: the rows and columns ``(i0, i1, j0, j1)`` of the part
     of the blanket the tangential problem was solved on (None: the whole blanket).
     """
-    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    shape = result.layout.local_shape
     traction = outcome.traction.reshape((2,) + shape)
-    contact = (scene.friction.coefficient * result.pressure > 0.0).reshape(shape)
-    stick = outcome.stick.reshape(shape)
+    contact = (result.pressure > 0.0).reshape(shape)
     result.fields["traction"] = np.stack([traction[0], traction[1], np.zeros(shape)], axis=-1)
     result.fields["traction_x"] = traction[0].copy()
     result.fields["traction_y"] = traction[1].copy()
-    result.fields["stick"] = np.where(contact, stick.astype(float), np.nan)
+    result.fields["stick"] = np.where(contact, outcome.stick.reshape(shape).astype(float), np.nan)
     slip = outcome.slip.reshape((2,) + shape)
     result.fields["slip_x"], result.fields["slip_y"] = slip[0].copy(), slip[1].copy()
+    block = tangential_summary(result, outcome, operator_name, elapsed, box)
+    result.summary = dataclasses.replace(result.summary, tangential=block)
+
+
+def tangential_summary(result, outcome, operator_name, elapsed, box=None, control=None):
+    """The :class:`~contactpetsc.summary.TangentialSummary` of ``outcome`` at ``result``'s
+    pressure (``control``: ``"force"`` or ``"shift"``, default the scene's). Collective."""
+    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    traction = outcome.traction.reshape((2,) + shape)
+    contact = (result.pressure > 0.0).reshape(shape)
+    stick = outcome.stick.reshape(shape)
     area = result.grid.patch_area
     magnitude = np.hypot(traction[0], traction[1])
     sums = comm.allreduce(
@@ -529,10 +539,10 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
         op=MPI.SUM,
     )
     body1, body2 = scene.body1, scene.body2
-    block = TangentialSummary(
+    return TangentialSummary(
         force=[float(sums[0] * area), float(sums[1] * area)],
         shift=[float(value) for value in outcome.shift],
-        control="force" if scene.tangential.force is not None else "shift",
+        control=control or ("force" if scene.tangential.force is not None else "shift"),
         coefficient=scene.friction.coefficient,
         coupling=scene.friction.coupling,
         stick_area=float(sums[2] * area),
@@ -553,7 +563,6 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
         part=None if box is None else [int(value) for value in box],
         part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
     )
-    result.summary = dataclasses.replace(result.summary, tangential=block)
 
 
 def _nearest_maximum(frictionless, normal):

@@ -141,6 +141,16 @@ class Tangential:
 
 
 @dataclass(frozen=True)
+class HistoryStep:
+    """One state of a load history (``[[history]]``): the normal force (N) and the tangential
+    force ``(F_x, F_y)`` (N) or shift ``(W_x, W_y)`` (mm), solved from the previous state."""
+
+    normal_force: float
+    force: tuple = None
+    shift: tuple = None
+
+
+@dataclass(frozen=True)
 class Analysis:
     """Extra computations around the solve (see README, "Analysis")."""
 
@@ -188,6 +198,7 @@ class Scene:
     analysis: Analysis = Analysis()
     subsurface: Subsurface = None
     tangential: Tangential = None
+    history: tuple = None
 
     @property
     def singular_edges(self):
@@ -379,14 +390,14 @@ def _check_length(table, name, size, what, patch):
             )
 
 
-def _check_mean_pressure(grid, normal_force):
+def _check_mean_pressure(grid, normal_force, key="load.normal_force"):
     """The load over the blanket must be a pressure double precision holds (a load of 1e-300 N on 1
     mm^2 is not): a scene error naming the load."""
     mean = normal_force / (grid.size_x * grid.size_y)
     low, high = PRESSURE_RANGE
     if not (math.isfinite(mean) and low <= mean <= high):
         raise SceneError(
-            "load.normal_force",
+            key,
             f"{normal_force:g} N over the {grid.size_x:g} x {grid.size_y:g} mm blanket is a mean "
             f"pressure of {mean:g} MPa, outside {low:g} .. {high:g} MPa: use N and mm",
         )
@@ -685,13 +696,52 @@ def _read_pair(table, name):
     return (float(value[0]), float(value[1]))
 
 
+def _read_history(data, friction):
+    """The ``[[history]]`` steps, or None without the array."""
+    if data is None:
+        return None
+    if not friction.shift:
+        raise SceneError(
+            "history",
+            "applies to friction.regime = 'shift' (a load history of stick and slip); set it in "
+            "[friction]",
+        )
+    if not isinstance(data, list) or not data:
+        raise SceneError("history", "must be an array of tables [[history]], one per state")
+    steps = []
+    for k, entry in enumerate(data):
+        table = _Table(entry, f"history[{k}]")
+        step = HistoryStep(
+            normal_force=table.number("normal_force", required=True, positive=True),
+            force=_read_pair(table, "tangential_force"),
+            shift=_read_pair(table, "shift"),
+        )
+        table.finish()
+        if (step.force is None) == (step.shift is None):
+            raise SceneError(
+                table.path,
+                "give one of tangential_force = [Fx, Fy] (N) and shift = [Wx, Wy] (mm), not "
+                + ("both" if step.force is not None else "neither"),
+            )
+        if step.force is not None:
+            limit = friction.coefficient * step.normal_force
+            if math.hypot(*step.force) >= limit:
+                raise SceneError(
+                    table.key("tangential_force"),
+                    f"|F| = {math.hypot(*step.force):.6g} N is not below mu P = {limit:.6g} N: "
+                    "the contact slides as a whole",
+                )
+        steps.append(step)
+    return tuple(steps)
+
+
 def _read_tangential(table, friction, normal_force):
     if table is None:
         if friction.shift:
             raise SceneError(
                 "tangential",
                 "is required with friction.regime = 'shift': give force = [Fx, Fy] (N) or "
-                "shift = [Wx, Wy] (mm)",
+                "shift = [Wx, Wy] (mm), or a load history [[history]]",
             )
         return None
     if not friction.shift:
@@ -773,13 +823,29 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     top.string("description", default="")
     grid, edge_elements = _read_grid(top.table("blanket"))
     body1, body2 = _read_materials(top.table("materials"))
-    load = top.table("load")
-    normal_force = load.number("normal_force", required=True, positive=True)
-    load.finish()
-    _check_mean_pressure(grid, normal_force)
-    geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     friction = _read_friction(top.table("friction", required=False))
-    tangential = _read_tangential(top.table("tangential", required=False), friction, normal_force)
+    history = _read_history(top.raw("history"), friction)
+    if history is None:
+        load = top.table("load")
+        normal_force = load.number("normal_force", required=True, positive=True)
+        load.finish()
+        _check_mean_pressure(grid, normal_force)
+        tangential = _read_tangential(
+            top.table("tangential", required=False), friction, normal_force
+        )
+    else:
+        for name in ("load", "tangential"):
+            if top.has(name):
+                raise SceneError(
+                    name,
+                    "is replaced by the [[history]] steps (each with normal_force and "
+                    "tangential_force or shift): leave it out",
+                )
+        for k, step in enumerate(history):
+            _check_mean_pressure(grid, step.normal_force, f"history[{k}].normal_force")
+        # the plan, the memory estimate and the checks size the blanket for the largest load
+        normal_force, tangential = max(step.normal_force for step in history), None
+    geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
     output = _read_output(top.table("output", required=False), output_directory)
@@ -803,6 +869,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
         analysis,
         subsurface,
         tangential,
+        history,
     )
 
 

@@ -324,6 +324,19 @@ class TangentialSummary(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class HistoryStepSummary(Block):
+    """One state of a load history: its normal problem's numbers, the energy its slip dissipated
+    (``sum q . s dA`` with the step's slip ``s``, N mm) and its tangential block."""
+
+    step: int
+    normal_force: float
+    approach: float
+    max_pressure: float
+    dissipated_energy: float
+    tangential: TangentialSummary
+
+
+@dataclass(frozen=True, kw_only=True)
 class EndExtrapolation(Block):
     """An end's stress intensity at its middle: the three grids, the observed order, the
     estimate."""
@@ -461,6 +474,7 @@ class Summary(Block):
     error: str = _optional()
     friction: FrictionSummary = _optional()
     tangential: TangentialSummary = _optional()
+    history: list = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()
     memory: MemorySummary = _optional()

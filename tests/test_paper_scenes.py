@@ -83,6 +83,14 @@ PAPER = {
         "normal_force": 100.0,
         "grid.nx": 128,
     },
+    # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
+    "fretting_history.toml": {
+        "friction.regime": "shift",
+        "friction.coefficient": 0.5,
+        "normal_force": 100.0,
+        "tangential": None,
+        "grid.nx": 128,
+    },
 }
 
 

@@ -78,6 +78,19 @@ def _shift(tangential, **friction):
     return change
 
 
+def _history(steps, keep_load=False):
+    """A scene with a load history ``[[history]]`` of ``steps`` (and no [load] unless
+    ``keep_load``)."""
+
+    def change(scene):
+        scene["friction"] = {"coefficient": 0.3, "regime": "shift"}
+        scene["history"] = [dict(step) for step in steps]
+        if not keep_load:
+            del scene["load"]
+
+    return change
+
+
 def _rigid_body1(change):
     def both(scene):
         change(scene)
@@ -160,6 +173,33 @@ BAD_FIELDS = [
         "shift with a sliding direction",
         _shift({"force": [1.0, 0.0]}, sliding_direction=90.0),
         "friction.sliding_direction",
+    ),
+    (
+        "history step without a normal force",
+        _history([{"tangential_force": [10.0, 0.0]}]),
+        "history[0].normal_force",
+    ),
+    (
+        "history step with force and shift",
+        _history([{"normal_force": 1000.0, "tangential_force": [1.0, 0.0], "shift": [0.0, 0.0]}]),
+        "history[0]",
+    ),
+    (
+        "history step sliding",
+        _history([{"normal_force": 1000.0, "tangential_force": [400.0, 0.0]}]),
+        "history[0].tangential_force",
+    ),
+    (
+        "history with [load]",
+        _history([{"normal_force": 1000.0, "shift": [0.0, 0.0]}], keep_load=True),
+        "load",
+    ),
+    (
+        "history while sliding",
+        lambda s: s.update(
+            friction={"coefficient": 0.3}, history=[{"normal_force": 1.0, "shift": [0.0, 0.0]}]
+        ),
+        "history",
     ),
     (
         "shift: full coupling of dissimilar bodies",

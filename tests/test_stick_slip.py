@@ -301,3 +301,78 @@ def test_the_contacts_box_gives_the_whole_blankets_traction():
         assert difference < 1e-9 * scale, (name, difference / scale)
     assert_allclose(block.shift, whole.shift, rtol=1e-9)
     assert np.array_equal(result.fields["stick"].ravel() == 1.0, whole.stick)
+
+
+# -- load histories ---------------------------------------------------------------------------
+
+
+def mindlin_deresiewicz(q, branch, peak, limit, compliance):
+    """Mindlin and Deresiewicz's shift at the tangential force ``q`` on a branch of the loop
+    (``"load"`` from rest, ``"unload"`` from ``peak``, ``"reload"`` from ``-peak``);
+    ``compliance`` is ``3 mu P (sum (2 - nu)/G) / (16 a)``."""
+
+    def first(force):
+        return compliance * (1.0 - (1.0 - force / limit) ** (2.0 / 3.0))
+
+    if branch == "load":
+        return first(q)
+    top = first(peak)
+    if branch == "unload":
+        return top - 2.0 * first((peak - q) / 2.0)
+    return -top + 2.0 * first((q + peak) / 2.0)
+
+
+def test_mindlin_deresiewicz_loop():
+    """Load to Q* = 0.7 mu P, unload to -Q*, reload to Q*, six steps each way: every step's shift
+    within 1 % of the loop's amplitude of the closed form (the shift passes through zero), and the
+    energy the unloading and reloading dissipate within 2 % of the loop's area."""
+    from scipy.integrate import quad
+
+    mu, normal_force, n = 0.5, 100.0, 96
+    peak = 0.7 * mu * normal_force
+    forces = (
+        [("load", peak * k / 6) for k in range(1, 7)]
+        + [("unload", peak - 2 * peak * k / 6) for k in range(1, 7)]
+        + [("reload", -peak + 2 * peak * k / 6) for k in range(1, 7)]
+    )
+    scene, a = sphere(n, 0.3, None, normal_force=normal_force, mu=mu)
+    assert a / scene.grid.patch_size_x >= 40
+    data = hertz(
+        n,
+        size=2.4 * a,
+        radius_x=10.0,
+        radius_y=10.0,
+        force=normal_force,
+        body1={"young_modulus": 2.1e5, "poisson_ratio": 0.3},
+        body2={"young_modulus": 2.1e5, "poisson_ratio": 0.3},
+        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
+        friction={"coefficient": mu, "regime": "shift"},
+    )
+    del data["load"]
+    data["history"] = [
+        {"normal_force": normal_force, "tangential_force": [q, 0.0]} for _, q in forces
+    ]
+    result = solve(build(data), comm=SELF)
+    history = result.summary.history
+    assert len(history) == len(forces)
+    body = Material(2.1e5, 0.3)
+    compliance = mindlin_shift(mu * normal_force * (1 - 1e-15), mu, normal_force, a, body, body)
+    amplitude = mindlin_deresiewicz(peak, "load", peak, mu * normal_force, compliance)
+    for step, (branch, q) in zip(history, forces, strict=True):
+        exact = mindlin_deresiewicz(q, branch, peak, mu * normal_force, compliance)
+        assert step.tangential.force[0] == pytest.approx(q, abs=1e-9 * peak)
+        assert abs(step.tangential.shift[0] - exact) < 0.01 * amplitude, (branch, q, step)
+    loop = quad(
+        lambda q: (
+            mindlin_deresiewicz(q, "unload", peak, mu * normal_force, compliance)
+            - mindlin_deresiewicz(q, "reload", peak, mu * normal_force, compliance)
+        ),
+        -peak,
+        peak,
+    )[0]
+    dissipated = sum(step.dissipated_energy for step in history[6:])
+    assert dissipated == pytest.approx(loop, rel=0.02), (dissipated, loop)
+    # loading from rest dissipates too, less than a half loop
+    assert 0 < sum(step.dissipated_energy for step in history[:6]) < loop
+    # the last state is the result's
+    assert result.summary.tangential.shift == history[-1].tangential.shift

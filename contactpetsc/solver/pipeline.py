@@ -36,6 +36,7 @@ from ..summary import MemorySummary
 from .checks import check_final_state
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
+from .history import solve_history
 from .slope import critical_slope
 from .tangential import solve_tangential
 from .verify import verify
@@ -82,6 +83,11 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
             f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
             f"{grid.nx * grid.ny**2:,} coefficients"
         )
+    if scene.history:
+        result = solve_history(
+            scene, comm, lambda state, plan: solve_normal(state, plan, comm), monitor, progress
+        )
+        return _finish(result, scene, memory)
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
     cache = OperatorCache() if plan.critical_slope else None
     result = solve_normal(scene, plan, comm, monitor, cache)
@@ -89,6 +95,11 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an
     # XDMF writer
     add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
+    return _finish(result, scene, memory)
+
+
+def _finish(result, scene, memory):
+    """The warnings and the memory estimate added to the summary."""
     for message in input_warnings(scene) + result_warnings(result.summary):
         result.summary = result.summary.with_warning(message)
     result.summary = dataclasses.replace(result.summary, memory=_memory_summary(memory))

@@ -131,6 +131,7 @@ class StickSlipCG:
         self.stiffness = np.array(operator.diagonal)
         self.preconditioner_applications = 0
         self._safe_bound = np.where(self.contact, self.bound, 1.0)
+        self.capacity = self._sums(np.sum(self.bound) * self.area)[0]
 
     # -- reductions -------------------------------------------------------
     def _sums(self, *values):
@@ -216,7 +217,8 @@ class StickSlipCG:
         until the traction carries the force; whether it changed the traction."""
         if self.force is None:
             return False
-        scale = max(float(np.max(np.abs(self.force))), 1e-300)
+        # the force's scale: the contact's capacity mu P (a zero force is carried exactly too)
+        scale = max(float(np.max(np.abs(self.force))), self.capacity, 1e-300)
         for passes in range(FORCE_PASSES):
             inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
             totals, count = self._component_sums(traction, self.contact)

@@ -9,6 +9,7 @@ counts: :func:`~contactpetsc.plan.trim_box`) is the whole blanket's exactly, at 
 box.  No PETSc here.
 """
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -88,6 +89,77 @@ def _from_part(layout, part, comm, values, dtype=float):
     return whole.ravel()
 
 
+class TangentialProblem:
+    """The tangential problem of ``scene`` on the part of the blanket around ``contact`` (local
+    rows, bool; the whole blanket when that is all of it): its operator, built once, and the
+    transfers between the blanket's rows and the part's. Collective."""
+
+    def __init__(self, scene, plan, layout, comm, contact):
+        self.scene, self.plan, self.layout, self.comm = scene, plan, layout, comm
+        self.part = contact_part(layout, comm, contact.reshape(layout.local_shape))
+        self.kind, _ = tangential_operator_kind(scene)
+        self.operator = TangentialInfluence(
+            self.kind,
+            layout.grid if self.part is None else self.part.grid,
+            comm,
+            combined_shear_modulus(scene.body1, scene.body2),
+            combined_poisson_ratio(scene.body1, scene.body2),
+        )
+
+    @property
+    def box(self):
+        return None if self.part is None else self.part.box
+
+    def to_part(self, values):
+        values = np.asarray(values).ravel()
+        return values if self.part is None else _to_part(self.layout, self.part, self.comm, values)
+
+    def from_part(self, values, dtype=float):
+        if self.part is None:
+            return np.asarray(values, dtype=dtype).ravel()
+        return _from_part(self.layout, self.part, self.comm, values, dtype)
+
+    def solve(self, pressure, force=None, shift=None, previous=None, monitor=None):
+        """The state at ``pressure`` (the blanket's local rows) under ``force`` or ``shift``, from
+        ``previous`` (a :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome` on the part: the
+        slip is the increment since it) or from rest; the outcome on the part. Collective."""
+        offset = start = None
+        if previous is not None:
+            # c = W - A q of the previous state: its relative displacement, the slip's origin
+            offset = previous.shift[:, None] - self.operator.apply(previous.traction)
+            start = previous.traction
+        method = StickSlipCG(
+            self.operator,
+            self.to_part(self.scene.friction.coefficient * np.asarray(pressure).ravel()),
+            force=force,
+            shift=shift,
+            rtol=self.scene.solver.rtol,
+            max_iterations=self.scene.solver.max_cg_iterations,
+            offset=offset,
+            start=start,
+            preconditioned=self.plan.preconditioner == "fourier",
+            monitor=monitor,
+        )
+        return method.solve()
+
+    def dissipated(self, outcome):
+        """``sum q . s dA`` over the part: the energy the step's slip dissipated, N mm.
+        Collective."""
+        from mpi4py import MPI
+
+        local = float(np.sum(outcome.traction * outcome.slip)) * self.operator.grid.patch_area
+        return self.comm.allreduce(local, op=MPI.SUM)
+
+    def embedded(self, outcome):
+        """``outcome`` with its traction, slip and stick set on the blanket's local rows."""
+        return dataclasses.replace(
+            outcome,
+            traction=np.array([self.from_part(component) for component in outcome.traction]),
+            slip=np.array([self.from_part(component) for component in outcome.slip]),
+            stick=self.from_part(outcome.stick, dtype=bool),
+        )
+
+
 def solve_tangential(result, plan, comm, monitor=None):
     """Solve the tangential problem of ``result``'s scene at its pressure. Collective.
 
@@ -96,39 +168,9 @@ def solve_tangential(result, plan, comm, monitor=None):
     and the part's ``(i0, i1, j0, j1)`` (None: the whole blanket).
     """
     started = time.perf_counter()
-    scene, layout = result.scene, result.layout
-    kind, _ = tangential_operator_kind(scene)
-    bound = scene.friction.coefficient * result.pressure.ravel()
-    part = contact_part(layout, comm, (bound > 0.0).reshape(layout.local_shape))
-    grid = result.grid if part is None else part.grid
-    if part is not None:
-        bound = _to_part(layout, part, comm, bound)
-    operator = TangentialInfluence(
-        kind,
-        grid,
-        comm,
-        combined_shear_modulus(scene.body1, scene.body2),
-        combined_poisson_ratio(scene.body1, scene.body2),
-    )
+    scene = result.scene
+    problem = TangentialProblem(scene, plan, result.layout, comm, result.pressure > 0.0)
     load = scene.tangential
-    method = StickSlipCG(
-        operator,
-        bound,
-        force=load.force,
-        shift=load.shift,
-        rtol=scene.solver.rtol,
-        max_iterations=scene.solver.max_cg_iterations,
-        preconditioned=plan.preconditioner == "fourier",
-        monitor=monitor,
-    )
-    outcome = method.solve()
-    del operator, method
-    if part is not None:
-        outcome.traction = np.array(
-            [_from_part(layout, part, comm, component) for component in outcome.traction]
-        )
-        outcome.slip = np.array(
-            [_from_part(layout, part, comm, component) for component in outcome.slip]
-        )
-        outcome.stick = _from_part(layout, part, comm, outcome.stick, dtype=bool)
-    return outcome, kind, time.perf_counter() - started, None if part is None else part.box
+    outcome = problem.solve(result.pressure, load.force, load.shift, monitor=monitor)
+    outcome = problem.embedded(outcome)
+    return outcome, problem.kind, time.perf_counter() - started, problem.box

@@ -50,6 +50,7 @@ LOCAL_CURVATURE = 100.0
 # passes of the force correction after a projection
 FORCE_PASSES = 30
 FORCE_SLACK = 1e-12
+FINAL_FORCE_SLACK = 1e-15
 # a change of a traction below this fraction of its bound is rounding: not made
 EXACT = 1e-13
 
@@ -212,7 +213,7 @@ class StickSlipCG:
         traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
         return traction
 
-    def _correct_force(self, traction):
+    def _correct_force(self, traction, slack=None):
         """Spread the force's shortfall over the patches inside their discs, projecting again,
         until the traction carries the force; whether it changed the traction."""
         if self.force is None:
@@ -223,7 +224,7 @@ class StickSlipCG:
             inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
             totals, count = self._component_sums(traction, self.contact)
             missing = self.force - totals * self.area
-            if np.max(np.abs(missing)) <= FORCE_SLACK * scale:
+            if np.max(np.abs(missing)) <= (FORCE_SLACK if slack is None else slack) * scale:
                 return passes > 0
             if count == 0 or self._sums(np.count_nonzero(inside))[0] == 0:
                 break
@@ -431,6 +432,8 @@ class StickSlipCG:
                 self._report(record, started, steps)
                 continue
             if done and state.released == 0:
+                # the force to the last bits (a change far below the tolerances just met)
+                self._correct_force(traction, FINAL_FORCE_SLACK)
                 record.converged = True
                 self._report(record, started, steps)
                 return self._outcome(traction, state, steps)

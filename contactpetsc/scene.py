@@ -696,6 +696,32 @@ def _read_pair(table, name):
     return (float(value[0]), float(value[1]))
 
 
+def _read_loads(top, grid, friction):
+    """``(normal force, tangential load, history)``: from ``[load]`` and ``[tangential]``, or from
+    the ``[[history]]`` states that replace them (the normal force then the largest state's: the
+    plan, the memory estimate and the checks size the blanket for it)."""
+    history = _read_history(top.raw("history"), friction)
+    if history is None:
+        load = top.table("load")
+        normal_force = load.number("normal_force", required=True, positive=True)
+        load.finish()
+        _check_mean_pressure(grid, normal_force)
+        tangential = _read_tangential(
+            top.table("tangential", required=False), friction, normal_force
+        )
+        return normal_force, tangential, None
+    for name in ("load", "tangential"):
+        if top.has(name):
+            raise SceneError(
+                name,
+                "is replaced by the [[history]] steps (each with normal_force and "
+                "tangential_force or shift): leave it out",
+            )
+    for k, step in enumerate(history):
+        _check_mean_pressure(grid, step.normal_force, f"history[{k}].normal_force")
+    return max(step.normal_force for step in history), None, history
+
+
 def _read_history(data, friction):
     """The ``[[history]]`` steps, or None without the array."""
     if data is None:
@@ -824,27 +850,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     grid, edge_elements = _read_grid(top.table("blanket"))
     body1, body2 = _read_materials(top.table("materials"))
     friction = _read_friction(top.table("friction", required=False))
-    history = _read_history(top.raw("history"), friction)
-    if history is None:
-        load = top.table("load")
-        normal_force = load.number("normal_force", required=True, positive=True)
-        load.finish()
-        _check_mean_pressure(grid, normal_force)
-        tangential = _read_tangential(
-            top.table("tangential", required=False), friction, normal_force
-        )
-    else:
-        for name in ("load", "tangential"):
-            if top.has(name):
-                raise SceneError(
-                    name,
-                    "is replaced by the [[history]] steps (each with normal_force and "
-                    "tangential_force or shift): leave it out",
-                )
-        for k, step in enumerate(history):
-            _check_mean_pressure(grid, step.normal_force, f"history[{k}].normal_force")
-        # the plan, the memory estimate and the checks size the blanket for the largest load
-        normal_force, tangential = max(step.normal_force for step in history), None
+    normal_force, tangential, history = _read_loads(top, grid, friction)
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))

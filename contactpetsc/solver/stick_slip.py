@@ -21,10 +21,12 @@ The iteration is Polonsky and Keer's constrained CG (Wear 231 (1999) 206) carrie
 - a stick patch that leaves its disc is projected onto the rim and slips; a slip patch whose
   slip turns against its traction (``lambda < 0``) sticks; either restarts the conjugacy.
 
-Preconditioner: on the stick patches the inverse of each component's padded circulant (the
-normal problem's Fourier preconditioner), on the rim the inverse of the patch's own stiffness
-plus curvature.  Per iteration two products with the operator (``A t`` and ``A q``), each one
-transform pair per component (two more with ``nu != 0``).
+Preconditioner: ``S^1/2 P M P S^1/2`` with ``M`` the inverse of the 2 x 2 symbol of the padded
+circulant (the normal problem's Fourier preconditioner carried to two components), ``P`` the
+feasible directions and ``S`` the rim's curvature scaling.  Started from the traction solved on
+the blanket with half the patches (nested iteration).  Per iteration one product ``A t`` and one
+preconditioner application, and a second product ``A q`` when a patch was projected, turned or
+put back on its rim (with ``nu != 0`` nearly always): each a transform pair per component.
 
 Pure numpy and mpi4py: no PETSc.  All arrays are the local rows, shape ``(2, local_size)`` for
 the two components.
@@ -92,6 +94,9 @@ class StickSlipCG:
     monitor : callable, optional
         Called with an :class:`~contactpetsc.solver.records.IterationRecord` per iteration (its
         ``approach`` is ``W_x``).
+    nested : bool
+        Start from the solution on the blanket with half the patches (from ``2 NESTED_COARSEST``
+        patches a side, even counts), itself nested.
     """
 
     name = "stick-slip cg"

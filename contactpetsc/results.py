@@ -515,6 +515,13 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
     result.fields["slip_x"], result.fields["slip_y"] = slip[0].copy(), slip[1].copy()
     block = tangential_summary(result, outcome, operator_name, elapsed, box)
     result.summary = dataclasses.replace(result.summary, tangential=block)
+    check = block.displacement_check
+    if check is not None and not check.passed:
+        result.summary = result.summary.with_warning(
+            f"the traction's displacement recomputed by direct sums differs from the method's by "
+            f"{check.value:.2e} of the largest displacement (limit {check.limit:.0e}): the "
+            "tangential operator is suspect"
+        )
 
 
 def tangential_summary(result, outcome, operator_name, elapsed, box=None, control=None):
@@ -562,6 +569,7 @@ def tangential_summary(result, outcome, operator_name, elapsed, box=None, contro
         coarse_iterations=list(outcome.coarse_iterations),
         part=None if box is None else [int(value) for value in box],
         part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
+        displacement_check=outcome.check,
     )
 
 

@@ -321,6 +321,8 @@ class TangentialSummary(Block):
     part_patches: int
     # the rows and columns [i0, i1, j0, j1] of the contact's box it was solved on
     part: list = _optional()
+    # the traction's displacement recomputed by direct sums against the method's product
+    displacement_check: RouteCheck = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -376,3 +376,22 @@ def test_mindlin_deresiewicz_loop():
     assert 0 < sum(step.dissipated_energy for step in history[:6]) < loop
     # the last state is the result's
     assert result.summary.tangential.shift == history[-1].tangential.shift
+
+
+def test_the_displacement_check_passes_and_a_broken_operator_fails_it():
+    """The post-solve check recomputes the traction's displacement by direct sums (not the FFT
+    product the method used): 1e-12 for the right operator; a coupling block of the wrong sign
+    fails it."""
+    from contactpetsc.plan import make_plan
+    from contactpetsc.solver.tangential import TangentialProblem
+
+    scene, _ = sphere(48, 0.3, (30.0, 10.0))
+    result = solve(scene, comm=SELF)
+    check = result.summary.tangential.displacement_check
+    assert check.route == "sampled" and check.passed and check.value < 1e-13, check
+    problem = TangentialProblem(scene, make_plan(scene, SELF), result.layout, SELF, result.contact)
+    outcome = problem.solve(result.pressure, force=(30.0, 10.0))
+    assert problem.check(outcome).passed
+    problem.operator.xy.spectrum *= -1.0  # the coupling block's sign flipped
+    broken = problem.check(outcome)
+    assert not broken.passed and broken.value > 1e-6, broken

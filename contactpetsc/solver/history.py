@@ -81,6 +81,7 @@ def solve_history(scene, comm, solve_normal, monitor=None, progress=None):
                 f"{dissipated:.6g} N mm"
             )
         previous = outcome
+    outcome.check = problem.check(outcome)
     # the last state's own result (another state at its normal force shares the normal one)
     last = dataclasses.replace(normals[-1], fields=dict(normals[-1].fields), scene=scenes[-1])
     add_tangential(

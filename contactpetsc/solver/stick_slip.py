@@ -69,6 +69,8 @@ class StickSlipOutcome:
     products: int = 0
     preconditioner_applications: int = 0
     coarse_iterations: list = field(default_factory=list)
+    # the post-solve check of the displacement on another route (solver/tangential.py)
+    check: object = None
 
 
 class StickSlipCG:

@@ -16,10 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..grid import Grid, RowLayout
+from ..influence.kernels import TangentialKernel
 from ..influence.tangential import TangentialInfluence
 from ..materials import combined_poisson_ratio, combined_shear_modulus
 from ..plan import trim_box
+from ..summary import RouteCheck
+from .gap_scale import largest_magnitude
 from .stick_slip import StickSlipCG
+from .verify import AGREEMENT, contact_lattice, sampled_direct, values_at
 
 
 def tangential_operator_kind(scene):
@@ -150,6 +154,39 @@ class TangentialProblem:
         local = float(np.sum(outcome.traction * outcome.slip)) * self.operator.grid.patch_area
         return self.comm.allreduce(local, op=MPI.SUM)
 
+    def check(self, outcome):
+        """The displacement of ``outcome``'s traction recomputed by direct sums of the
+        coefficients at a lattice of patches over the contact, against the operator's product
+        (the method's route): a :class:`~contactpetsc.summary.RouteCheck` (their largest
+        difference relative to the largest displacement, within ``AGREEMENT["sampled"]``).
+        Collective."""
+        operator = self.operator
+        grid, layout, comm = operator.grid, operator.layout, self.comm
+        traction = outcome.traction
+        contact = (outcome.stick | (np.hypot(traction[0], traction[1]) > 0.0)).reshape(
+            layout.local_shape
+        )
+        points = contact_lattice(grid, comm, layout, contact)
+        applied = operator.apply(traction)
+        shear, nu = operator.shear_modulus, operator.poisson_ratio
+
+        def direct(component, values):
+            kernel = TangentialKernel(shear, nu, component)
+            return sampled_direct(grid, comm, layout, kernel, values, points)
+
+        recomputed = [direct("xx", traction[0]), direct("yy", traction[1])]
+        if nu != 0.0:
+            recomputed[0] = recomputed[0] + direct("xy", traction[1])
+            recomputed[1] = recomputed[1] + direct("xy", traction[0])
+        scale = largest_magnitude(comm, applied)
+        difference = max(
+            float(np.max(np.abs(values_at(comm, layout, applied[k], points) - recomputed[k])))
+            for k in (0, 1)
+        )
+        value = difference / scale if scale > 0 else 0.0
+        limit = AGREEMENT["sampled"]
+        return RouteCheck(route="sampled", value=value, limit=limit, passed=bool(value <= limit))
+
     def embedded(self, outcome):
         """``outcome`` with its traction, slip and stick set on the blanket's local rows."""
         return dataclasses.replace(
@@ -172,5 +209,6 @@ def solve_tangential(result, plan, comm, monitor=None):
     problem = TangentialProblem(scene, plan, result.layout, comm, result.pressure > 0.0)
     load = scene.tangential
     outcome = problem.solve(result.pressure, load.force, load.shift, monitor=monitor)
+    outcome.check = problem.check(outcome)
     outcome = problem.embedded(outcome)
     return outcome, problem.kind, time.perf_counter() - started, problem.box

@@ -145,10 +145,7 @@ def sampled_direct(grid, comm, layout, kernel, unknown, points):
             offset_x = layout.local_x()[rows] - grid.x[i]
             block = kernel(offset_x[:, None], offset_y[None, :], grid.half_x, grid.half_y)
             # source column l seen from field column j: offset index l - j + ny - 1
-            for (
-                index,
-                j,
-            ) in wanted:
+            for index, j in wanted:
                 sums[index] += np.vdot(block[:, ny - 1 - j : 2 * ny - 1 - j], unknown[rows])
     return comm.allreduce(sums, op=MPI.SUM)
 
@@ -177,7 +174,7 @@ def contact_lattice(grid, comm, layout, contact):
     return [(int(i), int(j)) for i in along_i for j in along_j]
 
 
-def _at(comm, layout, values, points):
+def values_at(comm, layout, values, points):
     """The local ``values`` at the global ``points``, on every rank. Collective."""
     values = np.asarray(values).reshape(layout.local_shape)
     first, last = layout.row_start, layout.row_start + layout.row_count
@@ -274,7 +271,7 @@ def verify(scene, plan, comm, layout, surface, displacement, cache=None):
             direct = sampled_singular(
                 scene.grid, comm, layout, plan.kernel, _edge_weight(scene), surface.unknown, points
             )
-        difference = float(np.max(np.abs(_at(comm, layout, displacement, points) - direct)))
+        difference = float(np.max(np.abs(values_at(comm, layout, displacement, points) - direct)))
 
     def relative(value):
         return value / scale if scale > 0 else 0.0

@@ -17,6 +17,20 @@ def _asinh_term(x, y):
     return x * np.arcsinh(ratio)
 
 
+def _four_corners(antiderivative, offset_x, offset_y, half_x, half_y):
+    """The integral over a patch of the function whose mixed antiderivative is ``antiderivative``
+    (the four-corner sum of eq. (13))."""
+    ox = np.asarray(offset_x, dtype=float)
+    oy = np.asarray(offset_y, dtype=float)
+    g = antiderivative
+    return (
+        g(ox + half_x, oy + half_y)
+        + g(ox - half_x, oy - half_y)
+        - g(ox - half_x, oy + half_y)
+        - g(ox + half_x, oy - half_y)
+    )
+
+
 def boussinesq_antiderivative(x, y):
     """Mixed antiderivative of ``1/R``, ``R = sqrt(x^2 + y^2)``.
 
@@ -54,15 +68,7 @@ def boussinesq_patch(offset_x, offset_y, half_x, half_y):
     numpy.ndarray
         ``F`` in mm, even in ``offset_x`` and in ``offset_y``.
     """
-    ox = np.asarray(offset_x, dtype=float)
-    oy = np.asarray(offset_y, dtype=float)
-    g = boussinesq_antiderivative
-    return (
-        g(ox + half_x, oy + half_y)
-        + g(ox - half_x, oy - half_y)
-        - g(ox - half_x, oy + half_y)
-        - g(ox + half_x, oy - half_y)
-    )
+    return _four_corners(boussinesq_antiderivative, offset_x, offset_y, half_x, half_y)
 
 
 def offset_table(kernel, grid):
@@ -108,15 +114,7 @@ def cerruti_patch(offset_x, offset_y, half_x, half_y):
     gap at the field point when a traction ``mu p`` in +x acts on body 2
     (and ``-mu p`` on body 1): see :class:`ContactKernel`.
     """
-    ox = np.asarray(offset_x, dtype=float)
-    oy = np.asarray(offset_y, dtype=float)
-    g = cerruti_antiderivative
-    return (
-        g(ox + half_x, oy + half_y)
-        + g(ox - half_x, oy - half_y)
-        - g(ox - half_x, oy + half_y)
-        - g(ox + half_x, oy - half_y)
-    )
+    return _four_corners(cerruti_antiderivative, offset_x, offset_y, half_x, half_y)
 
 
 class ContactKernel:
@@ -171,20 +169,6 @@ class ContactKernel:
             if sin_t != 0.0:
                 value = value + self.k2 * sin_t * cerruti_patch(offset_y, offset_x, half_y, half_x)
         return value
-
-
-def _four_corners(antiderivative, offset_x, offset_y, half_x, half_y):
-    """The integral over a patch of the function whose mixed antiderivative is ``antiderivative``
-    (the four-corner sum of eq. (13))."""
-    ox = np.asarray(offset_x, dtype=float)
-    oy = np.asarray(offset_y, dtype=float)
-    g = antiderivative
-    return (
-        g(ox + half_x, oy + half_y)
-        + g(ox - half_x, oy - half_y)
-        - g(ox - half_x, oy + half_y)
-        - g(ox + half_x, oy - half_y)
-    )
 
 
 def _minus_distance(x, y):

@@ -236,12 +236,22 @@ def _tangential(scene, reasons):
     ``reasons``."""
     if not scene.friction.shift:
         return None
+    operator, why = tangential_operator(scene)
     reasons["tangential"] = (
         "friction.regime = 'shift': the traction within the discs |q| <= mu p at the normal "
         f"problem's pressure (coupling = '{scene.friction.coupling}'; the traction does not "
-        "change the pressure)"
+        f"change the pressure); operator {operator}: {why}"
     )
     return TANGENTIAL_METHOD
+
+
+def tangential_operator(scene):
+    """The tangential operator's kind and why: ``"dense"`` when the scene names the dense
+    operator, else ``"fft"`` (the dense blocks are three matrices of the blanket's size
+    squared)."""
+    if scene.solver.operator == "dense":
+        return "dense", "solver.operator = 'dense'"
+    return "fft", "three FFT blocks (x, y and their coupling), whatever the normal operator"
 
 
 def _method(scene, kernel, reduced):

@@ -750,13 +750,9 @@ def _read_history(data, friction):
                 + ("both" if step.force is not None else "neither"),
             )
         if step.force is not None:
-            limit = friction.coefficient * step.normal_force
-            if math.hypot(*step.force) >= limit:
-                raise SceneError(
-                    table.key("tangential_force"),
-                    f"|F| = {math.hypot(*step.force):.6g} N is not below mu P = {limit:.6g} N: "
-                    "the contact slides as a whole",
-                )
+            _check_below_sliding(
+                table.key("tangential_force"), step.force, friction.coefficient * step.normal_force
+            )
         steps.append(step)
     return tuple(steps)
 
@@ -785,15 +781,21 @@ def _read_tangential(table, friction, normal_force):
             + ("both" if tangential.force is not None else "neither"),
         )
     if tangential.force is not None:
-        magnitude = math.hypot(*tangential.force)
-        limit = friction.coefficient * normal_force
-        if magnitude >= limit:
-            raise SceneError(
-                "tangential.force",
-                f"|F| = {magnitude:.6g} N is not below mu P = {limit:.6g} N: the contact slides "
-                "as a whole; use friction.regime = 'sliding' (full sliding)",
-            )
+        _check_below_sliding(
+            "tangential.force", tangential.force, friction.coefficient * normal_force
+        )
     return tangential
+
+
+def _check_below_sliding(key, force, limit):
+    """A tangential force must stay below ``mu P`` (``limit``), else the contact slides."""
+    magnitude = math.hypot(*force)
+    if magnitude >= limit:
+        raise SceneError(
+            key,
+            f"|F| = {magnitude:.6g} N is not below mu P = {limit:.6g} N: the contact slides "
+            "as a whole; use friction.regime = 'sliding' (full sliding)",
+        )
 
 
 def _read_output(table, override_directory):

@@ -63,22 +63,22 @@ class TangentialInfluence:
         self.xy = block("xy", self.xx) if coupled else None
         self.layout = self.xx.layout
         self.matvec_count = 0
-        self.precondition_count = 0
+        self._coarse = {}
+        # the inverse symbol's 1 / det, made at the first preconditioner application
+        self._inverse_determinant = None
         self._spectral = coupled and kind == "fft"
         self._work = np.empty(self.layout.local_shape) if coupled and not self._spectral else None
         # the second padded spectrum of a product in Fourier space
         self._second = np.empty_like(self.xx.work) if self._spectral else None
 
     def coarse(self, grid):
-        """The same bodies' operator on another blanket (nested iteration's coarse one)."""
-        return TangentialInfluence(
-            self.name, grid, self.comm, self.shear_modulus, self.poisson_ratio
-        )
-
-    @property
-    def blocks(self):
-        """The distinct scalar operators."""
-        return [self.xx] if self.xy is None else [self.xx, self.yy, self.xy]
+        """The same bodies' operator on another blanket (nested iteration's coarse one), built
+        once: a history's states solve on the same blankets."""
+        if grid not in self._coarse:
+            self._coarse[grid] = TangentialInfluence(
+                self.name, grid, self.comm, self.shear_modulus, self.poisson_ratio
+            )
+        return self._coarse[grid]
 
     @property
     def diagonal(self):
@@ -119,13 +119,15 @@ class TangentialInfluence:
         first[...] = self.xx.transform(field[0].reshape(local))
         second = self.xx.transform(field[1].reshape(local))
         sxx, syy, sxy = self.xx.spectrum, self.yy.spectrum, self.xy.spectrum
+        if inverse and self._inverse_determinant is None:
+            self._inverse_determinant = 1.0 / (sxx * syy - sxy * sxy)
         for lo in range(0, first.shape[0], SPECTRUM_ROWS):
             hi = lo + SPECTRUM_ROWS
             a, b = first[lo:hi], second[lo:hi]
             xx, yy, xy = sxx[lo:hi], syy[lo:hi], sxy[lo:hi]
             if inverse:
-                determinant = xx * yy - xy * xy
-                xx, yy, xy = yy / determinant, xx / determinant, -xy / determinant
+                scale = self._inverse_determinant[lo:hi]
+                xx, yy, xy = yy * scale, xx * scale, -xy * scale
             across = xy * a
             a *= xx
             a += xy * b
@@ -140,7 +142,6 @@ class TangentialInfluence:
         two components; the dense blocks' diagonal otherwise. Collective."""
         out = np.empty_like(residual) if out is None else out
         local = self.layout.local_shape
-        self.precondition_count += 1
         if self._spectral:
             self._in_fourier_space(residual, out, inverse=True)
             return out

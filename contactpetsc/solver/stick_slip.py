@@ -233,9 +233,9 @@ class StickSlipCG:
             missing = self.force - totals * self.area
             if np.max(np.abs(missing)) <= (FORCE_SLACK if slack is None else slack) * scale:
                 return passes > 0
-            if count == 0 or self._sums(np.count_nonzero(inside))[0] == 0:
-                break
             inside_count = self._sums(np.count_nonzero(inside))[0]
+            if count == 0 or inside_count == 0:
+                break
             traction[:, inside] += (missing / (self.area * inside_count))[:, None]
             self._project(traction)
         totals, _ = self._component_sums(traction, self.contact)
@@ -309,18 +309,17 @@ class StickSlipCG:
             out -= (sums / state.stick_count)[:, None] * state.stick
         return out
 
-    def _preconditioned(self, state):
-        """``S^1/2 P M P S^1/2 g``: the gradient on the feasible directions (``P``), the
-        operator's Fourier inverse ``M``, and on the rim the scaling ``S = d / (d + curvature)``
-        (``d`` a patch's own stiffness) that the rim's curvature adds to the quadratic model;
-        symmetric positive definite, as the CG needs."""
+    def _preconditioned(self, state, gradient):
+        """``S^1/2 P M P S^1/2 g`` of the ``gradient`` ``g`` (left as it is): the gradient on the
+        feasible directions (``P``), the operator's Fourier inverse ``M``, and on the rim the
+        scaling ``S = d / (d + curvature)`` (``d`` a patch's own stiffness) that the rim's
+        curvature adds to the quadratic model; symmetric positive definite, as the CG needs."""
         stiffness = self.stiffness.mean()
         root = np.sqrt(np.where(state.rim, stiffness / (stiffness + state.curvature), 1.0))
-        gradient = state.residual * state.stick + state.tangent * (state.across * state.rim)
         if not self.preconditioned:
             return self._on_sets(gradient * (root * root / stiffness), state)
         self.preconditioner_applications += 1
-        gradient *= root
+        gradient = gradient * root
         gradient = self.operator.precondition(self._feasible(gradient, state))
         gradient = self._feasible(gradient, state)
         gradient *= root
@@ -335,8 +334,8 @@ class StickSlipCG:
 
     def _step(self, state, traction, direction, search):
         """Conjugate, take the step along the direction, bring the rim back and the force."""
-        z = self._preconditioned(state)
         gradient = state.residual * state.stick + state.tangent * (state.across * state.rim)
+        z = self._preconditioned(state, gradient)
         previous_gradient = search.get("gradient")
         g_dot_z, previous_dot_z = self._sums(
             np.vdot(gradient, z),
@@ -498,4 +497,4 @@ class _State:
     stick_count: int
     slip_count: int
     # the slip patches the CG moves along their rim (the others turn to their slip's direction)
-    rim: np.ndarray = None
+    rim: np.ndarray

@@ -14,24 +14,17 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from mpi4py import MPI
 
 from ..grid import Grid, RowLayout
 from ..influence.kernels import TangentialKernel
 from ..influence.tangential import TangentialInfluence
 from ..materials import combined_poisson_ratio, combined_shear_modulus
-from ..plan import trim_box
+from ..plan import tangential_operator, trim_box
 from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
 from .stick_slip import StickSlipCG
 from .verify import AGREEMENT, contact_lattice, sampled_direct, values_at
-
-
-def tangential_operator_kind(scene):
-    """``"dense"`` when the scene names the dense operator, else ``"fft"`` (the dense blocks are
-    three matrices of the blanket's size squared), and why."""
-    if scene.solver.operator == "dense":
-        return "dense", "solver.operator = 'dense'"
-    return "fft", "three FFT blocks (x, y and their coupling), whatever the normal operator"
 
 
 @dataclass
@@ -46,8 +39,6 @@ class _Part:
 def contact_part(layout, comm, contact):
     """The part of the blanket around ``contact`` (local rows, bool), or None when it is the whole
     blanket. Collective."""
-    from mpi4py import MPI
-
     grid = layout.grid
     rows = layout.allgather(comm, contact.any(axis=1).astype(np.uint8))
     columns = np.empty(grid.ny, dtype=np.uint8)
@@ -101,7 +92,7 @@ class TangentialProblem:
     def __init__(self, scene, plan, layout, comm, contact):
         self.scene, self.plan, self.layout, self.comm = scene, plan, layout, comm
         self.part = contact_part(layout, comm, contact.reshape(layout.local_shape))
-        self.kind, _ = tangential_operator_kind(scene)
+        self.kind, _ = tangential_operator(scene)
         self.operator = TangentialInfluence(
             self.kind,
             layout.grid if self.part is None else self.part.grid,
@@ -149,8 +140,6 @@ class TangentialProblem:
     def dissipated(self, outcome):
         """``sum q . s dA`` over the part: the energy the step's slip dissipated, N mm.
         Collective."""
-        from mpi4py import MPI
-
         local = float(np.sum(outcome.traction * outcome.slip)) * self.operator.grid.patch_area
         return self.comm.allreduce(local, op=MPI.SUM)
 

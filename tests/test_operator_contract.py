@@ -28,6 +28,7 @@ from contactpetsc.grid import Grid
 from contactpetsc.influence import ContactKernel, make_operator
 from contactpetsc.influence.dense import DenseInfluence
 from contactpetsc.influence.fft import FFTInfluence
+from contactpetsc.influence.kernels import TangentialKernel
 from contactpetsc.influence.singular import (
     EdgeWeight,
     SingularDenseInfluence,
@@ -35,6 +36,7 @@ from contactpetsc.influence.singular import (
     singular_coefficients,
 )
 from contactpetsc.influence.split import SplitInfluence
+from contactpetsc.influence.tangential import TangentialInfluence
 
 SELF = MPI.COMM_SELF
 UNIFORM = Grid(7, 6, 3.5, 2.4)
@@ -243,3 +245,37 @@ class _FalselySymmetric(DenseInfluence):
 def test_a_broken_operator_fails_the_contract(broken, reference, words):
     failures = contract_failures(broken(), reference())
     assert any(words in failure for failure in failures), failures
+
+
+# the tangential operator's blocks (issue 26) as scalar operators, and the 2 x 2 operator itself
+TANGENTIAL_BLOCKS = {
+    component: (
+        lambda component=component: FFTInfluence(
+            UNIFORM, SELF, TangentialKernel(8.0e4, 0.3, component)
+        ),
+        lambda component=component: pair_matrix(TangentialKernel(8.0e4, 0.3, component), UNIFORM),
+    )
+    for component in ("xx", "yy", "xy")
+}
+
+
+@pytest.mark.parametrize("component", sorted(TANGENTIAL_BLOCKS))
+def test_every_tangential_block_passes_the_contract(component):
+    build, reference = TANGENTIAL_BLOCKS[component]
+    assert contract_failures(build(), reference()) == []
+
+
+@pytest.mark.parametrize("kind", ["fft", "dense"])
+def test_the_tangential_operator_is_its_blocks_every_pair_evaluated(kind):
+    """``[[A_xx, A_xy], [A_xy, A_yy]]`` column by column (the FFT's product in Fourier space, or
+    the dense blocks) against the kernels evaluated at every pair; symmetric; one count a product.
+    It has no PETSc Mat: no KSP uses it."""
+    operator = TangentialInfluence(kind, UNIFORM, SELF, 8.0e4, 0.3)
+    blocks = {c: pair_matrix(TangentialKernel(8.0e4, 0.3, c), UNIFORM) for c in ("xx", "yy", "xy")}
+    reference = np.block([[blocks["xx"], blocks["xy"]], [blocks["xy"], blocks["yy"]]])
+    size = 2 * UNIFORM.size
+    matrix = np.array([operator.apply(np.eye(1, size, j).ravel()).ravel() for j in range(size)]).T
+    assert operator.matvec_count == size
+    scale = np.max(np.abs(reference))
+    assert np.max(np.abs(matrix - reference)) <= TOLERANCE * scale
+    assert np.max(np.abs(matrix - matrix.T)) <= TOLERANCE * scale

@@ -71,6 +71,8 @@ class StickSlipOutcome:
     coarse_iterations: list = field(default_factory=list)
     # the post-solve check of the displacement on another route (solver/tangential.py)
     check: object = None
+    # the Panagiotopoulos process's passes of a fully coupled state (solver/coupled.py)
+    coupling: object = None
 
 
 class StickSlipCG:
@@ -238,6 +240,8 @@ class StickSlipCG:
                 break
             traction[:, inside] += (missing / (self.area * inside_count))[:, None]
             self._project(traction)
+        # the patches inside their discs could not carry it: turn every patch towards it
+        self._pull(traction, scale * (FORCE_SLACK if slack is None else slack))
         totals, _ = self._component_sums(traction, self.contact)
         missing = self.force - totals * self.area
         if np.max(np.abs(missing)) > 1e-10 * scale:
@@ -248,6 +252,100 @@ class StickSlipCG:
                 [],
             )
         return True
+
+    def _pull(self, traction, slack):
+        """The force carried by every contact patch when those inside their discs cannot: one
+        vector ``v`` added to each traction and projected onto its disc (a patch on its rim turns
+        towards ``v``), ``v`` found by Newton's method on the force ``sum P(q + v) dA = F`` (the
+        sum grows monotonically towards ``mu P > |F|`` along any ``v``), its steps halved until
+        the shortfall shrinks. Collective."""
+        shift = np.zeros(2)
+        # a patch on its rim stays there (it turns): a slipping patch does not stick by this
+        rim = self.contact & (np.hypot(traction[0], traction[1]) >= self.bound * (1 - RIM))
+        moved, missing, jacobian = self._pulled(traction, shift, rim)
+        for _ in range(FORCE_PASSES):
+            if np.max(np.abs(missing)) <= slack:
+                break
+            step = np.linalg.lstsq(jacobian, missing, rcond=None)[0]
+            for _ in range(60):
+                trial = self._pulled(traction, shift + step, rim)
+                if np.hypot(*trial[1]) < np.hypot(*missing):
+                    break
+                step *= 0.5
+            else:
+                break
+            shift += step
+            moved, missing, jacobian = trial
+        traction[...] = moved
+
+    def _pulled(self, traction, shift, rim):
+        """``P(q + v)`` (onto the disc, onto the circle on the ``rim``), the force it lacks and
+        the Jacobian of its force in ``v``."""
+        moved = traction + shift[:, None]
+        magnitude = np.hypot(moved[0], moved[1])
+        over = self.contact & ((magnitude > self.bound) | rim)
+        inside = self.contact & ~over
+        ratio = np.where(over, self.bound / np.where(over, magnitude, 1.0), 1.0)
+        moved *= np.where(self.contact, ratio, 0.0)
+        # on the rim: d P(z) / dz = (b / |z|) (I - z z^T / |z|^2)
+        unit = moved / self._safe_bound
+        weight = np.where(over, ratio, 0.0)
+        sums = self._sums(
+            *np.sum(moved, axis=1, where=self.contact),
+            np.count_nonzero(inside),
+            np.sum(weight * (1.0 - unit[0] ** 2)),
+            np.sum(weight * -unit[0] * unit[1]),
+            np.sum(weight * (1.0 - unit[1] ** 2)),
+        )
+        missing = self.force - sums[:2] * self.area
+        jacobian = self.area * np.array(
+            [[sums[2] + sums[3], sums[4]], [sums[4], sums[2] + sums[5]]]
+        )
+        return moved, missing, jacobian
+
+    def _sliding_shift(self, residual):
+        """The shift under force control when no patch sticks (the stick zone smaller than a
+        patch, near sliding): the ``W`` at which every patch slipping along ``W - r`` (``r`` its
+        ``A q + c``) carries the force, ``sum mu p (W - r)/|W - r| dA = F``: the minimum of the
+        convex ``sum mu p |W - r| dA - F.W``, by Newton's method with halved steps. Collective."""
+        weight = np.where(self.contact, self.bound, 0.0) * self.area
+        total = self._sums(np.sum(weight))[0]
+        if total == 0.0:
+            return np.zeros(2)
+        shift = self._sums(*np.sum(weight * residual, axis=1))[:2] / total
+
+        def terms(w):
+            d = w[:, None] - residual
+            length = np.maximum(np.hypot(d[0], d[1]), 1e-300)
+            unit = d / length
+            curve = weight / length
+            sums = self._sums(
+                np.sum(weight * length),
+                *np.sum(weight * unit, axis=1),
+                np.sum(curve * (1 - unit[0] ** 2)),
+                np.sum(curve * -unit[0] * unit[1]),
+                np.sum(curve * (1 - unit[1] ** 2)),
+            )
+            energy = sums[0] - float(np.dot(self.force, w))
+            gradient = sums[1:3] - self.force
+            hessian = np.array([[sums[3], sums[4]], [sums[4], sums[5]]])
+            return energy, gradient, hessian
+
+        energy, gradient, hessian = terms(shift)
+        for _ in range(100):
+            step = np.linalg.lstsq(hessian, -gradient, rcond=None)[0]
+            for _ in range(60):
+                trial = terms(shift + step)
+                if trial[0] < energy:
+                    break
+                step *= 0.5
+            else:
+                break
+            shift = shift + step
+            energy, gradient, hessian = trial
+            if np.max(np.abs(gradient)) <= FINAL_FORCE_SLACK * total:
+                break
+        return shift
 
     def _measure(self, traction, displacement):
         """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors."""
@@ -260,7 +358,7 @@ class StickSlipCG:
         deformed = float(np.max(np.abs(residual), initial=0.0))
         if self.force is not None:
             sums, count = self._component_sums(residual, stick)
-            shift = sums / count if count > 0 else np.zeros(2)
+            shift = sums / count if count > 0 else self._sliding_shift(residual)
         else:
             shift = self.shift
         residual -= shift[:, None]

@@ -62,6 +62,13 @@ def cerruti_compliance(material):
     return (1.0 - 2.0 * material.poisson_ratio) / (4.0 * math.pi * material.shear_modulus)
 
 
+def coupling_compliance(body1, body2):
+    """``kappa = (1 - 2 nu1) / (4 pi G1) - (1 - 2 nu2) / (4 pi G2)``, 1/MPa: ``K2`` of eq. (19)
+    without ``mu``, the normal-tangential coupling of the two bodies (zero for identical
+    materials; issue 26's Cerruti operators)."""
+    return cerruti_compliance(body1) - cerruti_compliance(body2)
+
+
 def elastic_constant_k2(body1, body2, friction_coefficient):
     """The elastic constant ``K2`` of eq. (19), 1/MPa.
 
@@ -70,7 +77,7 @@ def elastic_constant_k2(body1, body2, friction_coefficient):
     ``K2 / K1 = -mu beta`` with Dundurs' second parameter ``beta`` (see
     :func:`dundurs_beta`).
     """
-    return friction_coefficient * (cerruti_compliance(body1) - cerruti_compliance(body2))
+    return friction_coefficient * coupling_compliance(body1, body2)
 
 
 def dundurs_beta(body1, body2):

@@ -22,7 +22,7 @@ from .errors import SceneError
 from .geometry import QuadraticGap
 from .grid import Grid
 from .influence.kernels import ContactKernel
-from .materials import elastic_constant_k1, elastic_constant_k2
+from .materials import coupling_compliance, elastic_constant_k1, elastic_constant_k2
 from .option_rules import method_problem
 from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
@@ -32,6 +32,11 @@ from .symmetry import global_gap, mirror_axes
 METHOD_NAMES = ("active-set", "cg", "fixed-point")
 # the tangential problem's method under a shift (solver/stick_slip.py)
 TANGENTIAL_METHOD = "stick-slip cg"
+# the Panagiotopoulos process (friction.coupling = "full"): passes of a normal and a tangential
+# solve until neither the pressure nor the traction changes by more than this fraction of its
+# largest value, at most this many passes
+COUPLING_RTOL = 1e-10
+COUPLING_PASSES = 60
 
 # "auto" picks the dense operator up to this many patches
 AUTO_DENSE_LIMIT = 4096
@@ -127,6 +132,11 @@ class SolvePlan:
     tangential : str or None
         The method of the tangential problem after the normal one (``"stick-slip cg"`` under a
         shift), or None.
+    coupling : str or None
+        Under a shift with dissimilar bodies, how the normal and tangential problems act on each
+        other: ``"full"`` (the Panagiotopoulos process) or ``"goodman"`` (the pressure's
+        tangential displacement alone); None when they do not (identical materials, or
+        ``friction.coupling = "decoupled"``).
     reasons : dict
         Choice name -> why.
     skipped : tuple of str
@@ -148,6 +158,7 @@ class SolvePlan:
     reasons: dict = field(default_factory=dict)
     skipped: tuple = ()
     tangential: str = None
+    coupling: str = None
 
     def summary(self):
         """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with
@@ -163,6 +174,7 @@ class SolvePlan:
         }
         if self.tangential is not None:
             choices["tangential"] = self.tangential
+            choices["coupling"] = self.coupling
         return PlanReport(
             **{
                 name: PlanChoice(choice=value, reason=self.reasons.get(name, ""))
@@ -207,6 +219,7 @@ def make_plan(scene, comm, kernel=None, trim=True):
     # failure
     fallback = "active-set" if method == "fixed-point" and settings.method == "auto" else None
     tangential = _tangential(scene, reasons)
+    coupling, reasons["coupling"] = _coupling(scene)
     reasons["fallback"] = (
         "the active set, if the fixed point does not contract (|K2/K1| = mu |beta| well above 1)"
         if fallback
@@ -228,6 +241,7 @@ def make_plan(scene, comm, kernel=None, trim=True):
         reasons,
         _skipped(scene, kernel),
         tangential,
+        coupling,
     )
 
 
@@ -239,10 +253,43 @@ def _tangential(scene, reasons):
     operator, why = tangential_operator(scene)
     reasons["tangential"] = (
         "friction.regime = 'shift': the traction within the discs |q| <= mu p at the normal "
-        f"problem's pressure (coupling = '{scene.friction.coupling}'; the traction does not "
-        f"change the pressure); operator {operator}: {why}"
+        f"problem's pressure; operator {operator}: {why}"
     )
     return TANGENTIAL_METHOD
+
+
+def _coupling(scene):
+    """How the normal and tangential problems of a shift act on each other, and why."""
+    friction = scene.friction
+    if not friction.shift:
+        return None, "no tangential problem"
+    kappa = coupling_compliance(scene.body1, scene.body2)
+    if kappa == 0.0:
+        return None, "identical materials (K2 = 0): the two problems are independent"
+    if friction.coupling == "decoupled":
+        return None, (
+            f"friction.coupling = 'decoupled': dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa), "
+            "but neither the pressure's tangential displacement nor the traction's normal one "
+            "is taken into account"
+        )
+    if friction.coupling == "goodman":
+        return "goodman", (
+            "friction.coupling = 'goodman' (Goodman's approximation, CONTACT's Johnson process): "
+            "the pressure's tangential displacement in the tangential problem; the traction's "
+            "normal displacement left out (the frictionless pressure)"
+        )
+    return "full", (
+        f"dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa), friction.coupling = 'full': the "
+        "Panagiotopoulos process, a normal and a tangential solve in turn (the traction's gap "
+        "change in the one, the pressure's tangential displacement in the other) until neither "
+        f"changes by {COUPLING_RTOL:.0e} of its largest value"
+    )
+
+
+def couples_fully(scene):
+    """Whether the traction changes the normal problem's gap (the Panagiotopoulos process): then
+    the normal problem is solved on the whole blanket, neither trimmed nor mirror-reduced."""
+    return _coupling(scene)[0] == "full"
 
 
 def tangential_operator(scene):
@@ -271,11 +318,15 @@ def _method(scene, kernel, reduced):
     return "cg", "a symmetric positive definite operator"
 
 
+_FULL_COUPLING = "friction.coupling = 'full': the traction's gap change moves with every pass"
+
+
 def _symmetry(scene, kernel, operator, comm):
     grid, settings = scene.grid, scene.solver
     why_not = _first_reason(
         (
             (settings.symmetry != "auto", "solver.symmetry = 'none'"),
+            (couples_fully(scene), _FULL_COUPLING),
             (
                 not kernel.is_even,
                 "friction coupled into the normal problem (the kernel is not even)",
@@ -319,6 +370,7 @@ def _trim(scene, kernel, operator):
     why_not = _first_reason(
         (
             (scene.solver.trim != "auto", "solver.trim = 'none'"),
+            (couples_fully(scene), _FULL_COUPLING),
             (not grid.is_uniform, "a graded blanket"),
             (min(grid.nx, grid.ny) < TRIM_MIN, f"fewer than {TRIM_MIN} patches a side"),
             (scene.singular_edges, "singular edge elements"),

@@ -570,6 +570,8 @@ def tangential_summary(result, outcome, operator_name, elapsed, box=None, contro
         part=None if box is None else [int(value) for value in box],
         part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
         displacement_check=outcome.check,
+        coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
+        coupling_change=None if outcome.coupling is None else outcome.coupling.change,
     )
 
 

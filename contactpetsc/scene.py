@@ -35,7 +35,9 @@ RESOLUTION_POLICIES = ("warn", "error")
 FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
 # friction.regime: full sliding (the paper's) or stick and slip under a tangential load
 REGIMES = ("sliding", "shift")
-COUPLINGS = ("full", "decoupled")
+# friction.coupling of dissimilar bodies under a shift: both ways (the Panagiotopoulos process),
+# the pressure's tangential displacement alone (Goodman's approximation), or neither
+COUPLINGS = ("full", "goodman", "decoupled")
 # the picture (contact.png) is drawn with matplotlib: written by default where it is installed
 HAS_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
 DEFAULT_FORMATS = FORMATS if HAS_MATPLOTLIB else tuple(name for name in FORMATS if name != "png")
@@ -100,8 +102,9 @@ class Friction:
     the direction in which body 1 slides over body 2), and the opposite one
     on body 1.  Shift: the traction follows from the ``[tangential]`` load
     (:class:`Tangential`), ``|q| <= coefficient * p`` on every patch;
-    ``coupling`` says whether it changes the pressure (``"full"``) or not
-    (``"decoupled"``, Goodman's approximation).
+    ``coupling`` says how the normal and tangential problems of dissimilar bodies act on each
+    other: both ways (``"full"``), the pressure's tangential displacement alone (``"goodman"``,
+    Goodman's approximation, CONTACT's "Johnson process"), or not at all (``"decoupled"``).
     """
 
     coefficient: float = 0.0
@@ -885,14 +888,6 @@ def _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analys
     """What the stick-slip solver does not take (yet): say so, naming the field."""
     if not friction.shift:
         return
-    k2 = elastic_constant_k2(body1, body2, friction.coefficient)
-    if friction.coupling == "full" and k2 != 0.0:
-        raise SceneError(
-            "friction.coupling",
-            f"'full' with dissimilar bodies (K2 = {k2:.3g} 1/MPa, the tangential traction "
-            "changing the pressure) is not implemented yet for regime = 'shift': use coupling = "
-            "'decoupled' (Goodman's approximation: the pressure of the frictionless problem)",
-        )
     if not grid.is_uniform:
         raise SceneError(
             "blanket",

@@ -219,6 +219,7 @@ class PlanReport(Block):
     frictionless_comparison: PlanChoice
     skipped: list
     tangential: PlanChoice = _optional()
+    coupling: PlanChoice = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -323,6 +324,9 @@ class TangentialSummary(Block):
     part: list = _optional()
     # the traction's displacement recomputed by direct sums against the method's product
     displacement_check: RouteCheck = _optional()
+    # fully coupled (the Panagiotopoulos process): its passes and the last one's relative change
+    coupling_passes: int = _optional()
+    coupling_change: float = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)

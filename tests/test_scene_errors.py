@@ -202,8 +202,8 @@ BAD_FIELDS = [
         "history",
     ),
     (
-        "shift: full coupling of dissimilar bodies",
-        _rigid_body1(_shift({"force": [1000.0, 0.0]})),
+        "shift: an unknown coupling",
+        _rigid_body1(_shift({"force": [1000.0, 0.0]}, coupling="both")),
         "friction.coupling",
     ),
     (

@@ -211,12 +211,15 @@ class Domain(abc.ABC):
 
 
 class WholeBlanket(Domain):
-    """The scene's own blanket."""
+    """The scene's own blanket; ``extra_gap`` (local rows, flat) is added to the scene's gap (the
+    coupled traction's gap change, ``solver/coupled.py``)."""
 
-    def __init__(self, scene, plan, comm, cache=None):
+    def __init__(self, scene, plan, comm, cache=None, extra_gap=None):
         self.scene, self.plan, self.comm, self.cache = scene, plan, comm, cache
         self.layout = RowLayout.for_comm(scene.grid, comm)
         self.gap = gap_on_layout(scene.geometry, self.layout)
+        if extra_gap is not None:
+            self.gap = self.gap + np.asarray(extra_gap).reshape(self.layout.local_shape)
 
     def operator(self):
         if self.cache is None:
@@ -303,8 +306,11 @@ class MirrorReduced(Domain):
         }
 
 
-def domain_for(scene, plan, comm, cache=None):
-    """The untrimmed domain of the plan: mirror-reduced or the whole blanket."""
+def domain_for(scene, plan, comm, cache=None, extra_gap=None):
+    """The untrimmed domain of the plan: mirror-reduced or the whole blanket (with an
+    ``extra_gap`` always the whole blanket: the plan does not mirror a fully coupled shift)."""
+    if extra_gap is not None:
+        return WholeBlanket(scene, plan, comm, cache, extra_gap)
     return (MirrorReduced if plan.symmetry else WholeBlanket)(scene, plan, comm, cache)
 
 

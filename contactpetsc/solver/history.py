@@ -2,10 +2,12 @@
 solved from the previous one's tractions and displacements (the slip is the increment since the
 previous state), as Mindlin and Deresiewicz load, unload and reload a contact.
 
-Decoupled (the pressure is the frictionless problem's at each step's normal force): every normal
-problem is solved first, then the tangential problem of each state in order on one part of the
-blanket, the box around the union of the contacts (exact: the traction vanishes outside them).
-No PETSc here.
+Unless the bodies couple fully (the pressure is then the frictionless problem's at each step's
+normal force): every normal problem is solved first, then the tangential problem of each state in
+order on one part of the blanket, the box around the union of the contacts (exact: the traction
+vanishes outside them).  Fully coupled (``friction.coupling = "full"`` with ``K2 != 0``), each
+state is solved by the passes of :mod:`contactpetsc.solver.coupled`, and so is a scene of one
+state without a history.  No PETSc here.
 """
 
 import dataclasses
@@ -17,11 +19,15 @@ from ..plan import make_plan
 from ..results import add_tangential, tangential_summary
 from ..scene import Tangential
 from ..summary import HistoryStepSummary
+from .coupled import FullyCoupledStates
 from .tangential import TangentialProblem
 
 
 def step_scenes(scene):
-    """The scene of each state: its normal force and tangential load, no history."""
+    """The scene of each state: its normal force and tangential load, no history (the scene
+    itself when it has no history)."""
+    if not scene.history:
+        return [scene]
     return [
         dataclasses.replace(
             scene,
@@ -33,34 +39,52 @@ def step_scenes(scene):
     ]
 
 
-def solve_history(scene, comm, solve_normal, monitor=None, progress=None):
-    """Solve every state of ``scene.history``; the last state's result with the summary's
-    ``history`` (one block a state). ``solve_normal(scene, plan)`` solves a state's normal problem
-    (the pipeline's). Collective."""
-    scenes = step_scenes(scene)
-    # a state's pressure depends on its normal force alone (decoupled): one solve for each force
-    solved = {}
-    for state in scenes:
-        if state.normal_force not in solved:
-            solved[state.normal_force] = solve_normal(state, make_plan(state, comm))
-            if progress is not None:
-                progress(f"  history: the normal problem at {state.normal_force:.6g} N solved")
-    normals = [solved[state.normal_force] for state in scenes]
-    union = np.zeros(normals[0].layout.local_size, dtype=bool)
-    for result in normals:
-        union |= result.pressure.ravel() > 0.0
-    plan = make_plan(scenes[-1], comm)
-    problem = TangentialProblem(scene, plan, normals[0].layout, comm, union)
-    previous, blocks, outcome = None, [], None
-    for k, (state, result) in enumerate(zip(scenes, normals, strict=True)):
-        started = time.perf_counter()
+class DecoupledStates:
+    """The states when the traction does not change the pressure: the normal problems solved
+    first (one per normal force), the tangential problems on the box around their contacts.
+    Collective."""
+
+    def __init__(self, scenes, plan, comm, solve_normal, progress=None):
+        self.normals = {}
+        for state in scenes:
+            if state.normal_force not in self.normals:
+                self.normals[state.normal_force] = solve_normal(state, make_plan(state, comm))
+                if progress is not None:
+                    progress(f"  history: the normal problem at {state.normal_force:.6g} N solved")
+        results = list(self.normals.values())
+        union = np.zeros(results[0].layout.local_size, dtype=bool)
+        for result in results:
+            union |= result.pressure.ravel() > 0.0
+        self.problem = TangentialProblem(scenes[-1], plan, results[0].layout, comm, union)
+
+    def solve(self, state, previous=None, previous_pressure=None, monitor=None):
+        result = self.normals[state.normal_force]
         load = state.tangential
-        outcome = problem.solve(result.pressure, load.force, load.shift, previous, monitor)
+        outcome = self.problem.solve(
+            result.pressure, load.force, load.shift, previous, monitor, previous_pressure
+        )
+        return result, outcome
+
+
+def solve_history(scene, comm, solve_normal, monitor=None, progress=None):
+    """Solve every state of ``scene.history`` (or the scene's one state); the last state's result,
+    with the summary's ``history`` (one block a state) when the scene has one.
+    ``solve_normal(scene, plan, **options)`` solves a state's normal problem (the pipeline's).
+    Collective."""
+    scenes = step_scenes(scene)
+    plan = make_plan(scenes[-1], comm)
+    states = (FullyCoupledStates if plan.coupling == "full" else DecoupledStates)(
+        scenes, plan, comm, solve_normal, progress
+    )
+    problem = states.problem
+    previous, pressure, blocks = None, None, []
+    for k, state in enumerate(scenes):
+        started = time.perf_counter()
+        result, outcome = states.solve(state, previous, pressure, monitor)
         elapsed = time.perf_counter() - started
         dissipated = problem.dissipated(outcome)
-        embedded = problem.embedded(outcome)
         block = tangential_summary(
-            result, embedded, problem.kind, elapsed, problem.box, _control(load)
+            result, problem.embedded(outcome), problem.kind, elapsed, problem.box, _control(state)
         )
         normal = result.summary.normal
         blocks.append(
@@ -73,23 +97,27 @@ def solve_history(scene, comm, solve_normal, monitor=None, progress=None):
                 tangential=block,
             )
         )
-        if progress is not None:
-            progress(
-                f"  history: state {k + 1}/{len(scenes)}: {block.iterations} iterations, force "
-                f"({block.force[0]:.6g}, {block.force[1]:.6g}) N, shift ({block.shift[0]:.6g}, "
-                f"{block.shift[1]:.6g}) mm, stick area {block.stick_area:.6g} mm^2, dissipated "
-                f"{dissipated:.6g} N mm"
-            )
-        previous = outcome
+        if progress is not None and scene.history:
+            progress(_state_line(k, len(scenes), block, dissipated))
+        previous, pressure = outcome, result.pressure
     outcome.check = problem.check(outcome)
     # the last state's own result (another state at its normal force shares the normal one)
-    last = dataclasses.replace(normals[-1], fields=dict(normals[-1].fields), scene=scenes[-1])
-    add_tangential(
-        last, problem.embedded(outcome), problem.kind, blocks[-1].tangential.time, problem.box
-    )
-    last.summary = dataclasses.replace(last.summary, history=blocks)
+    last = dataclasses.replace(result, fields=dict(result.fields), scene=scenes[-1])
+    add_tangential(last, problem.embedded(outcome), problem.kind, elapsed, problem.box)
+    if scene.history:
+        last.summary = dataclasses.replace(last.summary, history=blocks)
     return last
 
 
-def _control(load):
+def _state_line(k, count, block, dissipated):
+    return (
+        f"  history: state {k + 1}/{count}: {block.iterations} iterations, force "
+        f"({block.force[0]:.6g}, {block.force[1]:.6g}) N, shift ({block.shift[0]:.6g}, "
+        f"{block.shift[1]:.6g}) mm, stick area {block.stick_area:.6g} mm^2, dissipated "
+        f"{dissipated:.6g} N mm"
+    )
+
+
+def _control(state):
+    load = state.tangential
     return "force" if load.force is not None else "shift"

@@ -83,9 +83,13 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
             f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
             f"{grid.nx * grid.ny**2:,} coefficients"
         )
-    if scene.history:
+    if scene.history or plan.coupling == "full":
         result = solve_history(
-            scene, comm, lambda state, plan: solve_normal(state, plan, comm), monitor, progress
+            scene,
+            comm,
+            lambda state, plan, **options: solve_normal(state, plan, comm, **options),
+            monitor,
+            progress,
         )
         return _finish(result, scene, memory)
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
@@ -158,16 +162,18 @@ def _planned(scene, comm, kernel, cache=None):
     return solve_normal(scene, make_plan(scene, comm, kernel), comm, cache=cache)
 
 
-def solve_normal(scene, plan, comm, monitor=None, cache=None):
+def solve_normal(scene, plan, comm, monitor=None, cache=None, extra_gap=None):
     """One normal-contact solve of ``scene`` as ``plan`` says; returns a checked Result. Collective.
 
     ``cache`` (an :class:`~contactpetsc.solver.domains.OperatorCache`) lends
-    operators already built for the same blanket and kernel.
+    operators already built for the same blanket and kernel.  ``extra_gap`` (local rows) is
+    added to the scene's gap: the result's ``initial_gap`` holds it (the coupled traction's gap
+    change; :mod:`contactpetsc.solver.coupled` moves it to the displacement).
     """
     started = time.perf_counter()
     surface = _solve_trimmed(scene, plan, comm, monitor) if plan.trim else None
     if surface is None:
-        surface = domain_for(scene, plan, comm, cache).solve(monitor)
+        surface = domain_for(scene, plan, comm, cache, extra_gap).solve(monitor)
     timings = surface.timings
     timings["total"] = time.perf_counter() - started
     timings["setup"] = timings["total"] - timings["solve"]

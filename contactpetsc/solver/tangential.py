@@ -17,9 +17,10 @@ import numpy as np
 from mpi4py import MPI
 
 from ..grid import Grid, RowLayout
+from ..influence.coupling import CouplingInfluence
 from ..influence.kernels import TangentialKernel
 from ..influence.tangential import TangentialInfluence
-from ..materials import combined_poisson_ratio, combined_shear_modulus
+from ..materials import combined_poisson_ratio, combined_shear_modulus, coupling_compliance
 from ..plan import tangential_operator, trim_box
 from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
@@ -100,6 +101,12 @@ class TangentialProblem:
             combined_shear_modulus(scene.body1, scene.body2),
             combined_poisson_ratio(scene.body1, scene.body2),
         )
+        # dissimilar bodies coupled: the pressure's tangential displacement, on the whole blanket
+        self.coupling = None
+        if plan.coupling is not None:
+            self.coupling = CouplingInfluence(
+                self.kind, layout.grid, comm, coupling_compliance(scene.body1, scene.body2)
+            )
 
     @property
     def box(self):
@@ -114,18 +121,35 @@ class TangentialProblem:
             return np.asarray(values, dtype=dtype).ravel()
         return _from_part(self.layout, self.part, self.comm, values, dtype)
 
-    def solve(self, pressure, force=None, shift=None, previous=None, monitor=None):
+    def solve(
+        self,
+        pressure,
+        force=None,
+        shift=None,
+        previous=None,
+        monitor=None,
+        previous_pressure=None,
+        start=None,
+    ):
         """The state at ``pressure`` (the blanket's local rows) under ``force`` or ``shift``, from
         ``previous`` (a :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome` on the part: the
-        slip is the increment since it) or from rest; the outcome on the part. Collective."""
-        offset = start = None
+        slip is the increment since it) at ``previous_pressure`` or from rest; the outcome on the
+        part. ``start``: a traction on the part to start from (default the previous state's).
+        Collective."""
+        pressure = np.asarray(pressure).ravel()
+        offset = None
         if previous is not None:
             # c = W - A q of the previous state: its relative displacement, the slip's origin
             offset = previous.shift[:, None] - self.operator.apply(previous.traction)
-            start = previous.traction
+            start = previous.traction if start is None else start
+        if self.coupling is not None:
+            # and the relative tangential displacement of the pressure's change since then
+            change = pressure if previous_pressure is None else pressure - previous_pressure.ravel()
+            moved = np.array([self.to_part(part) for part in self.coupling.tangential(change)])
+            offset = moved if offset is None else offset + moved
         method = StickSlipCG(
             self.operator,
-            self.to_part(self.scene.friction.coefficient * np.asarray(pressure).ravel()),
+            self.to_part(self.scene.friction.coefficient * pressure),
             force=force,
             shift=shift,
             rtol=self.scene.solver.rtol,

@@ -801,9 +801,11 @@ def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
         assert_allclose(sampled, [whole[i, j] for i, j in points], rtol=1e-13, atol=0.0)
 
 
-def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
-    """A shift of dissimilar bodies (decoupled), a force at an angle, nu != 0 (the coupling block):
-    the traction, stick set and shift of several ranks equal one rank's to 1e-10."""
+@pytest.mark.parametrize("coupling", ["decoupled", "goodman", "full"])
+def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
+    """A shift of dissimilar bodies (each coupling), a force at an angle, nu != 0 (the coupling
+    block): the pressure, traction, stick set and shift of several ranks equal one rank's to
+    1e-10."""
     from contactpetsc.builders import build, hertz
 
     data = hertz(
@@ -815,15 +817,15 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
         body1={"young_modulus": 7.0e4, "poisson_ratio": 0.33},
         body2={"young_modulus": 2.1e5, "poisson_ratio": 0.28},
         solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
-        friction={"coefficient": 0.4, "regime": "shift", "coupling": "decoupled"},
+        friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
     )
     data["tangential"] = {"force": [20.0, 12.0]}
     scene = build(data)
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
     rows = distributed.layout.rows
-    scale = np.abs(alone.fields["traction_x"]).max()
-    for name in ("traction_x", "traction_y", "slip_x", "slip_y"):
+    for name in ("pressure", "traction_x", "traction_y", "slip_x", "slip_y"):
+        scale = np.abs(alone.fields[name]).max()
         difference = np.abs(distributed.fields[name] - alone.fields[name][rows]).max()
         assert WORLD.allreduce(difference, op=MPI.MAX) < 1e-10 * scale, name
     assert_allclose(
@@ -832,7 +834,9 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank():
     )
     first, second = distributed.summary.tangential, alone.summary.tangential
     # solved on the contact's box: the part's rows fetched from and embedded into the ranks' rows
-    assert first.part is not None and first.part == second.part
+    # (fully coupled: the whole blanket)
+    assert (first.part is None) == (coupling == "full") and first.part == second.part
+    assert first.coupling_passes == second.coupling_passes
     assert first.stick_patches == second.stick_patches
     assert_allclose(first.shift, second.shift, rtol=1e-10)
     assert_allclose(first.force, [20.0, 12.0], rtol=1e-12)

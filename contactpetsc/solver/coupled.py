@@ -1,0 +1,118 @@
+"""The normal and tangential problems of dissimilar bodies solved together
+(``friction.coupling = "full"``, ``K2 != 0``; issue 26): the Panagiotopoulos process.
+
+Each pass solves the normal problem with the gap changed by the traction's normal displacement
+``N q`` (:class:`~contactpetsc.influence.coupling.CouplingInfluence`), then the tangential
+problem at that pressure with the pressure's relative tangential displacement ``N^T p`` in its
+slip, until neither the pressure nor the traction changes by more than ``COUPLING_RTOL`` of its
+largest value between passes.  The fixed point is the coupled problem's solution: its gap
+``f + K p + N q - delta`` and its slip both hold the two bodies' whole displacements.  The
+passes contract at about ``mu |beta|`` (Dundurs' beta: at most ``mu / 2``).
+
+Both problems are solved on the whole blanket (the plan neither trims nor mirrors a fully coupled
+scene: the gap moves with every pass), the normal operator built once for all passes and states.
+No PETSc here.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from mpi4py import MPI
+
+from ..errors import ConvergenceError
+from ..grid import RowLayout
+from ..plan import COUPLING_PASSES, COUPLING_RTOL
+from .domains import OperatorCache
+from .tangential import TangentialProblem
+
+
+@dataclass(frozen=True)
+class CouplingPasses:
+    """How the Panagiotopoulos process converged: its passes and the last pass's change (of the
+    pressure and of the traction, the larger, relative to their largest values)."""
+
+    passes: int
+    change: float
+
+
+class FullyCoupledStates:
+    """The states of a history (or the one state of a scene) under full coupling, each solved by
+    passes from the previous one (see the module doc). Collective.
+
+    ``solve_normal(scene, plan, extra_gap=..., cache=...)`` is the pipeline's normal solve.
+    """
+
+    def __init__(self, scenes, plan, comm, solve_normal, progress=None):
+        self.plan, self.comm, self.progress = plan, comm, progress
+        self.solve_normal = solve_normal
+        layout = RowLayout.for_comm(scenes[0].grid, comm)
+        every = np.ones(layout.local_size, dtype=bool)
+        self.problem = TangentialProblem(scenes[-1], plan, layout, comm, every)
+        self.cache = OperatorCache()
+
+    def solve(self, state, previous=None, previous_pressure=None, monitor=None):
+        """``state`` from ``previous`` (the previous state's outcome, at ``previous_pressure``)
+        or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes. Collective."""
+        load = state.tangential
+        traction = None if previous is None else previous.traction
+        pressure = None
+        for passes in range(1, COUPLING_PASSES + 1):
+            lift = None if traction is None else self.problem.coupling.normal(traction)
+            result = self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
+            outcome = self.problem.solve(
+                result.pressure,
+                load.force,
+                load.shift,
+                previous,
+                monitor,
+                previous_pressure,
+                start=traction,
+            )
+            change = self._change(pressure, result.pressure, traction, outcome.traction)
+            pressure, traction = result.pressure, outcome.traction
+            if self.progress is not None:
+                self.progress(
+                    f"  coupling: pass {passes}: {len(outcome.steps)} stick-slip iterations, "
+                    f"change {change:.2e}"
+                )
+            if change <= COUPLING_RTOL:
+                break
+        else:
+            raise ConvergenceError(
+                f"the normal and tangential problems of the dissimilar bodies did not settle in "
+                f"{COUPLING_PASSES} passes (last change {change:.2e} of the largest values, "
+                f"wanted {COUPLING_RTOL:.0e}); try friction.coupling = 'goodman'",
+                [],
+            )
+        outcome.coupling = CouplingPasses(passes, change)
+        _lift_to_displacement(result, lift)
+        return result, outcome
+
+    def _change(self, pressure, new_pressure, traction, new_traction):
+        """The larger of the pressure's and the traction's changes relative to their largest
+        values (infinite at the first pass). Collective."""
+        if pressure is None or traction is None:
+            return np.inf
+        bound = self.problem.scene.friction.coefficient
+        local = np.array(
+            [
+                np.max(np.abs(new_pressure - pressure), initial=0.0),
+                np.max(np.abs(new_pressure), initial=0.0),
+                np.max(np.abs(new_traction - traction), initial=0.0),
+            ]
+        )
+        largest = np.empty(3)
+        self.comm.Allreduce(local, largest, op=MPI.MAX)
+        if largest[1] == 0.0:
+            return 0.0
+        return float(max(largest[0], largest[2] / bound) / largest[1])
+
+
+def _lift_to_displacement(result, lift):
+    """The traction's gap change, solved as part of the initial gap, moved to the displacement:
+    the fields then say what the bodies' surfaces did (the gap is unchanged)."""
+    if lift is None:
+        return
+    lift = lift.reshape(result.layout.local_shape)
+    result.fields["displacement"] = result.fields["displacement"] + lift
+    result.fields["initial_gap"] = result.fields["initial_gap"] - lift

@@ -126,6 +126,24 @@ def test_decoupled_spence_has_no_traction_and_goodman_sticks_more():
     assert goodman.summary.normal.max_pressure == decoupled.summary.normal.max_pressure
 
 
+def rigid_sphere(n, nu, ratio, coupling):
+    """A rigid sphere (R 10 mm) pressed by 100 N on a half-space (E 210 GPa, ``nu``), mu 0.4,
+    under a force ``ratio`` mu P along x from rest."""
+    data = hertz(
+        n,
+        size=0.5,
+        radius_x=10.0,
+        radius_y=10.0,
+        force=100.0,
+        body1={"rigid": True},
+        body2={"young_modulus": 2.1e5, "poisson_ratio": nu},
+        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
+        friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
+    )
+    data["tangential"] = {"force": [ratio * 0.4 * 100.0, 0.0]}
+    return data
+
+
 def _dense(scene, grid):
     body1, body2 = scene.body1, scene.body2
     tangential = TangentialInfluence(
@@ -149,19 +167,7 @@ def test_the_coupled_state_solves_the_coupled_problem():
     non-negative and zero where p > 0 (1e-9 of the approach), the stick patches do not slip
     (``A q + N^T p = W`` to 1e-8 of the shift) and the slip patches' traction is mu p along their
     slip."""
-    data = hertz(
-        48,
-        size=0.5,
-        radius_x=10.0,
-        radius_y=10.0,
-        force=100.0,
-        body1={"rigid": True},
-        body2={"young_modulus": 2.1e5, "poisson_ratio": 0.1},
-        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
-        friction={"coefficient": 0.4, "regime": "shift"},
-    )
-    data["tangential"] = {"force": [0.6 * 0.4 * 100.0, 0.0]}
-    scene = build(data)
+    scene = build(rigid_sphere(48, 0.1, 0.6, "full"))
     result = solve(scene, comm=SELF)
     block = result.summary.tangential
     assert block.coupling_passes > 2 and block.stick_patches > 0 and block.slip_patches > 0
@@ -217,19 +223,7 @@ def test_a_force_near_sliding_is_carried_with_no_patch_sticking(coupling):
     """Q = 0.99 mu P of dissimilar bodies: with Goodman's approximation no patch sticks on this
     grid (the stick zone is below a patch), the force is found by the shift at which every
     patch slips along its slip; decoupled a few patches stick. Both carry the force to 1e-12."""
-    data = hertz(
-        64,
-        size=0.5,
-        radius_x=10.0,
-        radius_y=10.0,
-        force=100.0,
-        body1={"rigid": True},
-        body2={"young_modulus": 2.1e5, "poisson_ratio": 0.0},
-        solver={"operator": "fft", "method": "cg", "rtol": 1e-12},
-        friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
-    )
-    data["tangential"] = {"force": [0.99 * 40.0, 0.0]}
-    result = solve(build(data), comm=SELF)
+    result = solve(build(rigid_sphere(64, 0.0, 0.99, coupling)), comm=SELF)
     block = result.summary.tangential
     assert block.force[0] == pytest.approx(39.6, rel=1e-12)
     assert (block.stick_patches == 0) == (coupling == "goodman")

@@ -83,6 +83,14 @@ PAPER = {
         "normal_force": 100.0,
         "grid.nx": 128,
     },
+    # issue 26's Spence compression: dissimilar bodies fully coupled, a normal ramp of 24 states
+    "spence.toml": {
+        "friction.regime": "shift",
+        "friction.coupling": "full",
+        "friction.coefficient": 0.2986,
+        "normal_force": (35.0 / 45.0) ** 3,
+        "grid.nx": 96,
+    },
     # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
     "fretting_history.toml": {
         "friction.regime": "shift",

@@ -48,6 +48,11 @@ FIELD_BYTES_A_PATCH = (
 # (nu != 0: three real spectra, two complex buffers; nu = 0: one of each); measured 269 - 185 MB
 # for a box of 0.3 M patches at 1024^2 (docs/bench_stick_slip.md), about 280 B a patch
 TANGENTIAL_BYTES_A_PATCH = {True: 300.0, False: 240.0}
+# dissimilar bodies coupled (solver/coupled.py): the two Cerruti operators' complex spectra (32 B
+# a patch each) and their shared padded buffer (32 B), the pressure's displacement and the
+# traction's gap change (24 B); fully coupled the normal problem's operator is held for every
+# pass beside the tangential one
+COUPLING_BYTES_A_PATCH = 120.0
 OUTPUT_BYTES_A_PATCH = {"xdmf": 24.0, "vtk": 40.0, "png": 0.0, "summary": 0.0, "boundary": 0.0}
 # the dense matrix's copies at assembly: uniform, graded blanket
 DENSE_COPIES = {
@@ -109,6 +114,10 @@ def estimate(scene, plan, ranks):
     if getattr(plan, "tangential", None) is not None:
         coupled = combined_poisson_ratio(scene.body1, scene.body2) != 0.0
         stages["tangential"] = fields + TANGENTIAL_BYTES_A_PATCH[coupled] * patches
+        if getattr(plan, "coupling", None) is not None:
+            stages["tangential"] += COUPLING_BYTES_A_PATCH * patches
+        if getattr(plan, "coupling", None) == "full":
+            stages["tangential"] += method_bytes(grid, plan, ranks, settings=settings)
     subsurface = getattr(scene, "subsurface", None)
     if subsurface is not None:
         stages["subsurface"] = fields + _subsurface_bytes(scene, ranks)

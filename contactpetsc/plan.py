@@ -37,6 +37,9 @@ TANGENTIAL_METHOD = "stick-slip cg"
 # largest value, at most this many passes
 COUPLING_RTOL = 1e-10
 COUPLING_PASSES = 60
+# a pass's tangential solve is loose while the passes change much: its rtol this fraction of the
+# last change (at most this; at least solver.rtol)
+PASS_RTOL = 1e-3
 
 # "auto" picks the dense operator up to this many patches
 AUTO_DENSE_LIMIT = 4096

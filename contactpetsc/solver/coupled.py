@@ -7,7 +7,11 @@ problem at that pressure with the pressure's relative tangential displacement ``
 slip, until neither the pressure nor the traction changes by more than ``COUPLING_RTOL`` of its
 largest value between passes.  The fixed point is the coupled problem's solution: its gap
 ``f + K p + N q - delta`` and its slip both hold the two bodies' whole displacements.  The
-passes contract at about ``mu |beta|`` (Dundurs' beta: at most ``mu / 2``).
+passes contract at about ``mu |beta|`` (Dundurs' beta: at most ``mu / 2``): 0.15-0.2 a pass
+measured at ``mu |beta|`` 0.16-0.2, 15-17 passes.  Each pass's tangential solve starts from the
+nested solve and is only as tight as the passes' change needs (``PASS_RTOL`` of it): at 512^2 a
+rigid sphere on a ``nu = 0.1`` half-space took 49.6 s where exact passes warm-started from the
+last one took 742 s (Anderson's mixing of the passes saved 1 or 2 of 16 and was left out).
 
 Both problems are solved on the whole blanket (the plan neither trims nor mirrors a fully coupled
 scene: the gap moves with every pass), the normal operator built once for all passes and states.
@@ -21,7 +25,7 @@ from mpi4py import MPI
 
 from ..errors import ConvergenceError
 from ..grid import RowLayout
-from ..plan import COUPLING_PASSES, COUPLING_RTOL
+from ..plan import COUPLING_PASSES, COUPLING_RTOL, PASS_RTOL
 from .domains import OperatorCache
 from .tangential import TangentialProblem
 
@@ -55,10 +59,13 @@ class FullyCoupledStates:
         or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes. Collective."""
         load = state.tangential
         traction = None if previous is None else previous.traction
-        pressure = None
+        pressure, change, rtol = None, np.inf, self.problem.scene.solver.rtol
         for passes in range(1, COUPLING_PASSES + 1):
             lift = None if traction is None else self.problem.coupling.normal(traction)
             result = self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
+            # each pass from the nested start (a warm start from the last pass's traction takes
+            # half as many iterations again: its stick set is nearly right, but each patch that
+            # must stick again restarts the conjugacy), as loose as the passes' change allows
             outcome = self.problem.solve(
                 result.pressure,
                 load.force,
@@ -66,7 +73,8 @@ class FullyCoupledStates:
                 previous,
                 monitor,
                 previous_pressure,
-                start=traction,
+                warm=False,
+                rtol=max(rtol, min(PASS_RTOL, PASS_RTOL * change)),
             )
             change = self._change(pressure, result.pressure, traction, outcome.traction)
             pressure, traction = result.pressure, outcome.traction

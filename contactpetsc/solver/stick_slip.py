@@ -55,6 +55,8 @@ FORCE_SLACK = 1e-12
 FINAL_FORCE_SLACK = 1e-15
 # a change of a traction below this fraction of its bound is rounding: not made
 EXACT = 1e-13
+# Powell's restart of the conjugacy: |g_k . z_{k+1}| >= POWELL g_{k+1} . z_{k+1}
+POWELL = 0.2
 
 
 @dataclass
@@ -444,6 +446,11 @@ class StickSlipCG:
         beta = 0.0
         if search["conjugate"] and previous_gradient is not None:
             beta = max(0.0, (g_dot_z - previous_dot_z) / search["previous"])
+        # Powell's restart: when the last two gradients are far from conjugate the quadratic model
+        # no longer holds (a gradient that flips between steps), and its betas compound into an
+        # overflow
+        if abs(previous_dot_z) >= POWELL * g_dot_z:
+            beta = 0.0
         search["previous"] = g_dot_z
         search["gradient"] = gradient
         direction *= beta

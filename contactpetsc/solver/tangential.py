@@ -129,19 +129,20 @@ class TangentialProblem:
         previous=None,
         monitor=None,
         previous_pressure=None,
-        start=None,
+        warm=True,
+        rtol=None,
     ):
         """The state at ``pressure`` (the blanket's local rows) under ``force`` or ``shift``, from
         ``previous`` (a :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome` on the part: the
         slip is the increment since it) at ``previous_pressure`` or from rest; the outcome on the
-        part. ``start``: a traction on the part to start from (default the previous state's).
-        Collective."""
+        part, started from the previous state's traction (``warm``) or from the nested solve, to
+        ``rtol`` (default ``solver.rtol``). Collective."""
         pressure = np.asarray(pressure).ravel()
-        offset = None
+        offset = start = None
         if previous is not None:
             # c = W - A q of the previous state: its relative displacement, the slip's origin
             offset = previous.shift[:, None] - self.operator.apply(previous.traction)
-            start = previous.traction if start is None else start
+            start = previous.traction if warm else None
         if self.coupling is not None:
             # and the relative tangential displacement of the pressure's change since then
             change = pressure if previous_pressure is None else pressure - previous_pressure.ravel()
@@ -152,7 +153,7 @@ class TangentialProblem:
             self.to_part(self.scene.friction.coefficient * pressure),
             force=force,
             shift=shift,
-            rtol=self.scene.solver.rtol,
+            rtol=self.scene.solver.rtol if rtol is None else rtol,
             max_iterations=self.scene.solver.max_cg_iterations,
             offset=offset,
             start=start,

@@ -380,3 +380,28 @@ def test_the_vtu_file_carries_the_units_as_field_data(written):
     }
     assert units["points"] == "mm" and units["pressure"] == "MPa" and units["gap"] == "mm"
     assert units["contact"] == "1"
+
+
+def test_a_load_historys_states_are_the_summarys_history(tmp_path):
+    """summary.json's ``history`` of a scene with [[history]] lists its states (each its normal
+    force, dissipated energy and tangential block, as the summary's), and ``solver_history``
+    keeps the last normal solve's iteration records; without one both are the records."""
+    from contactpetsc.builders import build, hertz
+
+    data = hertz(24, size=0.4, radius_x=10.0, radius_y=10.0, force=100.0)
+    data["friction"] = {"coefficient": 0.5, "regime": "shift"}
+    data["output"] = {"formats": ["summary"], "directory": str(tmp_path)}
+    del data["load"]
+    data["history"] = [
+        {"normal_force": 100.0, "tangential_force": [force, 0.0]} for force in (10.0, 20.0, 5.0)
+    ]
+    result = solve(build(data), comm=MPI.COMM_SELF)
+    write_result(result)
+    with open(tmp_path / "summary.json") as stream:
+        summary = json.load(stream)
+    states = summary["history"]
+    assert [state["tangential"]["force"][0] for state in states] == pytest.approx([10, 20, 5])
+    assert states == [state.as_dict() for state in result.summary.history]
+    assert states[2]["dissipated_energy"] > 0.0
+    assert summary["solver_history"] == [step.as_dict() for step in result.steps]
+    assert summary["solver_history"][-1]["converged"]

@@ -53,7 +53,11 @@ def summary_document(result):
     source = result.scene.source  # "<string>", "<dict>": built in memory, not read from a file
     document["scene"]["source"] = None if source.startswith("<") else os.path.abspath(source)
     document["units"] = {"length": "mm", "force": "N", "stress": "MPa", "fields": FIELD_UNITS}
-    document["history"] = [step.as_dict() for step in result.steps]
+    # the method's iteration records; ``history`` is the load history's states when the scene has
+    # one (issue 26), else these records too (as before)
+    document["solver_history"] = [step.as_dict() for step in result.steps]
+    if result.summary.history is None:
+        document["history"] = document["solver_history"]
     return document
 
 

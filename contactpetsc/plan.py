@@ -281,11 +281,14 @@ def _coupling(scene):
             "the pressure's tangential displacement in the tangential problem; the traction's "
             "normal displacement left out (the frictionless pressure)"
         )
+    settled = max(scene.solver.rtol, COUPLING_RTOL)
     return "full", (
         f"dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa), friction.coupling = 'full': the "
         "Panagiotopoulos process, a normal and a tangential solve in turn (the traction's gap "
         "change in the one, the pressure's tangential displacement in the other) until neither "
-        f"changes by {COUPLING_RTOL:.0e} of its largest value"
+        f"changes by {settled:.0e} of its largest value (solver.rtol, at least "
+        f"{COUPLING_RTOL:.0e}); the tangential problem on the box around the frictionless "
+        "contact at the largest normal force, grown"
     )
 
 

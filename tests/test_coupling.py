@@ -126,12 +126,12 @@ def test_decoupled_spence_has_no_traction_and_goodman_sticks_more():
     assert goodman.summary.normal.max_pressure == decoupled.summary.normal.max_pressure
 
 
-def rigid_sphere(n, nu, ratio, coupling):
+def rigid_sphere(n, nu, ratio, coupling, size=0.5):
     """A rigid sphere (R 10 mm) pressed by 100 N on a half-space (E 210 GPa, ``nu``), mu 0.4,
     under a force ``ratio`` mu P along x from rest."""
     data = hertz(
         n,
-        size=0.5,
+        size=size,
         radius_x=10.0,
         radius_y=10.0,
         force=100.0,
@@ -227,3 +227,23 @@ def test_a_force_near_sliding_is_carried_with_no_patch_sticking(coupling):
     block = result.summary.tangential
     assert block.force[0] == pytest.approx(39.6, rel=1e-12)
     assert (block.stick_patches == 0) == (coupling == "goodman")
+
+
+def test_a_contact_that_outgrows_the_box_is_solved_on_the_whole_blanket(monkeypatch):
+    """Fully coupled, the tangential problem is solved on the box around the frictionless
+    contact; when a pass's contact reaches the box's sides the history is solved again on the
+    whole blanket (forced here): the same state to 1e-10, on another part of the blanket."""
+    from contactpetsc.solver.tangential import TangentialProblem
+
+    scene = build(rigid_sphere(64, 0.1, 0.6, "full", size=0.8))
+    boxed = solve(scene, comm=SELF)
+    assert boxed.summary.tangential.part is not None
+    holds = TangentialProblem.holds
+    monkeypatch.setattr(
+        TangentialProblem, "holds", lambda self, p: self.part is None and holds(self, p)
+    )
+    whole = solve(scene, comm=SELF)
+    assert whole.summary.tangential.part is None
+    for name in ("pressure", "traction_x", "traction_y"):
+        scale = np.abs(boxed.fields[name]).max()
+        assert np.abs(whole.fields[name] - boxed.fields[name]).max() < 1e-10 * scale, name

@@ -13,9 +13,12 @@ nested solve and is only as tight as the passes' change needs (``PASS_RTOL`` of 
 rigid sphere on a ``nu = 0.1`` half-space took 49.6 s where exact passes warm-started from the
 last one took 742 s (Anderson's mixing of the passes saved 1 or 2 of 16 and was left out).
 
-Both problems are solved on the whole blanket (the plan neither trims nor mirrors a fully coupled
-scene: the gap moves with every pass), the normal operator built once for all passes and states.
-No PETSc here.
+The normal problem is solved on the whole blanket (the plan neither trims nor mirrors a fully
+coupled scene: the gap moves with every pass), its operator built once for all passes and
+states; the tangential problem on the box around the frictionless contact at the largest normal
+force, ``BOX_GROWTH`` of its extent wider on each side.  A pass whose contact reaches the box's
+sides stops the passes (:class:`BoxTooSmall`), and the history is solved again on the whole
+blanket.  No PETSc here.
 """
 
 from dataclasses import dataclass
@@ -29,6 +32,9 @@ from ..plan import COUPLING_PASSES, COUPLING_RTOL, PASS_RTOL
 from .domains import OperatorCache
 from .tangential import TangentialProblem
 
+# the tangential problem's box: the frictionless contact's, this fraction of its extent wider
+BOX_GROWTH = 0.1
+
 
 @dataclass(frozen=True)
 class CouplingPasses:
@@ -39,30 +45,43 @@ class CouplingPasses:
     change: float
 
 
+class BoxTooSmall(Exception):
+    """A pass's contact reached the sides of the tangential problem's box."""
+
+
 class FullyCoupledStates:
     """The states of a history (or the one state of a scene) under full coupling, each solved by
     passes from the previous one (see the module doc). Collective.
 
-    ``solve_normal(scene, plan, extra_gap=..., cache=...)`` is the pipeline's normal solve.
+    ``solve_normal(scene, plan, extra_gap=..., cache=...)`` is the pipeline's normal solve; with
+    ``whole`` the tangential problem is solved on the whole blanket.
     """
 
-    def __init__(self, scenes, plan, comm, solve_normal, progress=None):
+    def __init__(self, scenes, plan, comm, solve_normal, progress=None, whole=False):
         self.plan, self.comm, self.progress = plan, comm, progress
         self.solve_normal = solve_normal
-        layout = RowLayout.for_comm(scenes[0].grid, comm)
-        every = np.ones(layout.local_size, dtype=bool)
-        self.problem = TangentialProblem(scenes[-1], plan, layout, comm, every)
         self.cache = OperatorCache()
+        layout = RowLayout.for_comm(scenes[0].grid, comm)
+        if whole:
+            contact = np.ones(layout.local_size, dtype=bool)
+        else:
+            largest = max(scenes, key=lambda state: state.normal_force)
+            contact = solve_normal(largest, plan, cache=self.cache).pressure.ravel() > 0.0
+        self.problem = TangentialProblem(scenes[-1], plan, layout, comm, contact, growth=BOX_GROWTH)
 
     def solve(self, state, previous=None, previous_pressure=None, monitor=None):
         """``state`` from ``previous`` (the previous state's outcome, at ``previous_pressure``)
         or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes. Collective."""
         load = state.tangential
         traction = None if previous is None else previous.traction
-        pressure, change, rtol = None, np.inf, self.problem.scene.solver.rtol
+        # the passes to the solver's tolerance, at least to COUPLING_RTOL
+        rtol = self.problem.scene.solver.rtol
+        pressure, change, settled = None, np.inf, max(rtol, COUPLING_RTOL)
         for passes in range(1, COUPLING_PASSES + 1):
-            lift = None if traction is None else self.problem.coupling.normal(traction)
+            lift = None if traction is None else self.problem.gap_change(traction)
             result = self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
+            if not self.problem.holds(result.pressure):
+                raise BoxTooSmall()
             # each pass from the nested start (a warm start from the last pass's traction takes
             # half as many iterations again: its stick set is nearly right, but each patch that
             # must stick again restarts the conjugacy), as loose as the passes' change allows
@@ -83,13 +102,13 @@ class FullyCoupledStates:
                     f"  coupling: pass {passes}: {len(outcome.steps)} stick-slip iterations, "
                     f"change {change:.2e}"
                 )
-            if change <= COUPLING_RTOL:
+            if change <= settled:
                 break
         else:
             raise ConvergenceError(
                 f"the normal and tangential problems of the dissimilar bodies did not settle in "
                 f"{COUPLING_PASSES} passes (last change {change:.2e} of the largest values, "
-                f"wanted {COUPLING_RTOL:.0e}); try friction.coupling = 'goodman'",
+                f"wanted {settled:.0e}); try friction.coupling = 'goodman'",
                 [],
             )
         outcome.coupling = CouplingPasses(passes, change)

@@ -19,7 +19,7 @@ from ..plan import make_plan
 from ..results import add_tangential, tangential_summary
 from ..scene import Tangential
 from ..summary import HistoryStepSummary
-from .coupled import FullyCoupledStates
+from .coupled import BoxTooSmall, FullyCoupledStates
 from .tangential import TangentialProblem
 
 
@@ -73,9 +73,21 @@ def solve_history(scene, comm, solve_normal, monitor=None, progress=None):
     Collective."""
     scenes = step_scenes(scene)
     plan = make_plan(scenes[-1], comm)
-    states = (FullyCoupledStates if plan.coupling == "full" else DecoupledStates)(
-        scenes, plan, comm, solve_normal, progress
-    )
+    if plan.coupling != "full":
+        states = DecoupledStates(scenes, plan, comm, solve_normal, progress)
+        return _solve_states(scene, scenes, states, monitor, progress)
+    try:
+        states = FullyCoupledStates(scenes, plan, comm, solve_normal, progress)
+        return _solve_states(scene, scenes, states, monitor, progress)
+    except BoxTooSmall:
+        if progress is not None:
+            progress("  coupling: the contact outgrew the tangential box: the whole blanket")
+        states = FullyCoupledStates(scenes, plan, comm, solve_normal, progress, whole=True)
+        return _solve_states(scene, scenes, states, monitor, progress)
+
+
+def _solve_states(scene, scenes, states, monitor, progress):
+    """The states in order, each from the previous one; the last state's result. Collective."""
     problem = states.problem
     previous, pressure, blocks = None, None, []
     for k, state in enumerate(scenes):

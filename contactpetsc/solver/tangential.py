@@ -21,7 +21,7 @@ from ..influence.coupling import CouplingInfluence
 from ..influence.kernels import TangentialKernel
 from ..influence.tangential import TangentialInfluence
 from ..materials import combined_poisson_ratio, combined_shear_modulus, coupling_compliance
-from ..plan import tangential_operator, trim_box
+from ..plan import TRIM_MARGIN, tangential_operator, trim_box
 from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
 from .stick_slip import StickSlipCG
@@ -37,14 +37,18 @@ class _Part:
     layout: RowLayout
 
 
-def contact_part(layout, comm, contact):
-    """The part of the blanket around ``contact`` (local rows, bool), or None when it is the whole
+def contact_part(layout, comm, contact, growth=0.0):
+    """The part of the blanket around ``contact`` (local rows, bool), ``growth`` times its larger
+    extent wider on each side (and ``TRIM_MARGIN`` patches), or None when it is the whole
     blanket. Collective."""
     grid = layout.grid
-    rows = layout.allgather(comm, contact.any(axis=1).astype(np.uint8))
+    rows = layout.allgather(comm, contact.any(axis=1).astype(np.uint8)).astype(bool)
     columns = np.empty(grid.ny, dtype=np.uint8)
     comm.Allreduce(contact.any(axis=0).astype(np.uint8), columns, op=MPI.MAX)
-    box = trim_box(rows.astype(bool), columns.astype(bool), worth=1.0)
+    columns = columns.astype(bool)
+    extent = max(np.count_nonzero(rows), np.count_nonzero(columns))
+    margin = TRIM_MARGIN + int(np.ceil(growth * extent))
+    box = trim_box(rows, columns, margin=margin, worth=1.0)
     if box is None or box == (0, grid.nx, 0, grid.ny):
         return None
     i0, i1, j0, j1 = box
@@ -90,9 +94,9 @@ class TangentialProblem:
     rows, bool; the whole blanket when that is all of it): its operator, built once, and the
     transfers between the blanket's rows and the part's. Collective."""
 
-    def __init__(self, scene, plan, layout, comm, contact):
+    def __init__(self, scene, plan, layout, comm, contact, growth=0.0):
         self.scene, self.plan, self.layout, self.comm = scene, plan, layout, comm
-        self.part = contact_part(layout, comm, contact.reshape(layout.local_shape))
+        self.part = contact_part(layout, comm, contact.reshape(layout.local_shape), growth)
         self.kind, _ = tangential_operator(scene)
         self.operator = TangentialInfluence(
             self.kind,
@@ -111,6 +115,27 @@ class TangentialProblem:
     @property
     def box(self):
         return None if self.part is None else self.part.box
+
+    def gap_change(self, traction):
+        """The normal displacement ``N q`` of a traction on the part, on the blanket's local rows
+        (flat; dissimilar bodies coupled). Collective."""
+        return self.coupling.normal(np.array([self.from_part(part) for part in traction]))
+
+    def holds(self, pressure):
+        """Whether the contact of ``pressure`` (the blanket's local rows) lies inside the part,
+        off its sides within the blanket (a contact that reaches them may go on beyond).
+        Collective."""
+        if self.part is None:
+            return True
+        grid, layout = self.layout.grid, self.layout
+        i0, i1, j0, j1 = self.part.box
+        inside = np.zeros(layout.local_shape, dtype=bool)
+        rows = np.arange(layout.row_start, layout.row_start + layout.row_count)
+        low, high = i0 + (i0 > 0), i1 - (i1 < grid.nx)
+        left, right = j0 + (j0 > 0), j1 - (j1 < grid.ny)
+        inside[(rows >= low) & (rows < high), left:right] = True
+        outside = np.asarray(pressure).reshape(layout.local_shape)[~inside] > 0.0
+        return not self.comm.allreduce(bool(outside.any()), op=MPI.LOR)
 
     def to_part(self, values):
         values = np.asarray(values).ravel()

@@ -834,8 +834,7 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
     )
     first, second = distributed.summary.tangential, alone.summary.tangential
     # solved on the contact's box: the part's rows fetched from and embedded into the ranks' rows
-    # (fully coupled: the whole blanket)
-    assert (first.part is None) == (coupling == "full") and first.part == second.part
+    assert first.part is not None and first.part == second.part
     assert first.coupling_passes == second.coupling_passes
     assert first.stick_patches == second.stick_patches
     assert_allclose(first.shift, second.shift, rtol=1e-10)

@@ -53,6 +53,9 @@ TANGENTIAL_BYTES_A_PATCH = {True: 300.0, False: 240.0}
 # traction's gap change (24 B); fully coupled the normal problem's operator is held for every
 # pass beside the tangential one
 COUPLING_BYTES_A_PATCH = 120.0
+# a load history written as an XDMF time series keeps each state's fields until the end: the
+# pressure, the traction (3 components), its two components, stick and the two slips
+STATE_BYTES_A_PATCH = 72.0
 OUTPUT_BYTES_A_PATCH = {"xdmf": 24.0, "vtk": 40.0, "png": 0.0, "summary": 0.0, "boundary": 0.0}
 # the dense matrix's copies at assembly: uniform, graded blanket
 DENSE_COPIES = {
@@ -118,6 +121,9 @@ def estimate(scene, plan, ranks):
             stages["tangential"] += COUPLING_BYTES_A_PATCH * patches
         if getattr(plan, "coupling", None) == "full":
             stages["tangential"] += method_bytes(grid, plan, ranks, settings=settings)
+        history = getattr(scene, "history", None)
+        if history and "xdmf" in scene.output.formats:
+            stages["tangential"] += len(history) * STATE_BYTES_A_PATCH * patches
     subsurface = getattr(scene, "subsurface", None)
     if subsurface is not None:
         stages["subsurface"] = fields + _subsurface_bytes(scene, ranks)

@@ -83,6 +83,10 @@ class Result:
         The layers of the stresses under the surface, when the scene asks
         for them with XDMF output and they are small enough to keep
         (:mod:`contactpetsc.subsurface`).
+    states : list of dict or None
+        A load history's fields at each state (``pressure`` and the
+        tangential ones, local rows), when the scene asks for XDMF output:
+        the time series ``<basename>_history.xdmf``.
     """
 
     scene: object
@@ -99,6 +103,7 @@ class Result:
     summary: Summary = None
     boundary_points: object = None
     subsurface_volume: object = None
+    states: list = None
 
     @property
     def unknown(self):
@@ -504,15 +509,7 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
     sticks or is out of contact).  ``box``: the rows and columns ``(i0, i1, j0, j1)`` of the part
     of the blanket the tangential problem was solved on (None: the whole blanket).
     """
-    shape = result.layout.local_shape
-    traction = outcome.traction.reshape((2,) + shape)
-    contact = (result.pressure > 0.0).reshape(shape)
-    result.fields["traction"] = np.stack([traction[0], traction[1], np.zeros(shape)], axis=-1)
-    result.fields["traction_x"] = traction[0].copy()
-    result.fields["traction_y"] = traction[1].copy()
-    result.fields["stick"] = np.where(contact, outcome.stick.reshape(shape).astype(float), np.nan)
-    slip = outcome.slip.reshape((2,) + shape)
-    result.fields["slip_x"], result.fields["slip_y"] = slip[0].copy(), slip[1].copy()
+    result.fields.update(tangential_fields(result, outcome))
     block = tangential_summary(result, outcome, operator_name, elapsed, box)
     result.summary = dataclasses.replace(result.summary, tangential=block)
     check = block.displacement_check
@@ -522,6 +519,23 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
             f"{check.value:.2e} of the largest displacement (limit {check.limit:.0e}): the "
             "tangential operator is suspect"
         )
+
+
+def tangential_fields(result, outcome):
+    """The fields of a stick-slip ``outcome`` at ``result``'s pressure (local rows; see
+    :func:`add_tangential`)."""
+    shape = result.layout.local_shape
+    traction = outcome.traction.reshape((2,) + shape)
+    contact = (result.pressure > 0.0).reshape(shape)
+    slip = outcome.slip.reshape((2,) + shape)
+    return {
+        "traction": np.stack([traction[0], traction[1], np.zeros(shape)], axis=-1),
+        "traction_x": traction[0].copy(),
+        "traction_y": traction[1].copy(),
+        "stick": np.where(contact, outcome.stick.reshape(shape).astype(float), np.nan),
+        "slip_x": slip[0].copy(),
+        "slip_y": slip[1].copy(),
+    }
 
 
 def tangential_summary(result, outcome, operator_name, elapsed, box=None, control=None):

@@ -405,3 +405,46 @@ def test_a_load_historys_states_are_the_summarys_history(tmp_path):
     assert states[2]["dissipated_energy"] > 0.0
     assert summary["solver_history"] == [step.as_dict() for step in result.steps]
     assert summary["solver_history"][-1]["converged"]
+
+
+def test_a_load_history_is_an_xdmf_time_series_and_a_hysteresis_picture(tmp_path):
+    """With [[history]] and XDMF output: ``contact_history.xdmf`` is a temporal collection of one
+    grid a state at times 1..N, each in its own ``contact_history_<k>.h5`` whose traction sums to
+    that state's force (the summary's, summed on another route: the state's outcome); ParaView's
+    reader (VTK's, where installed) sees the N time steps. ``contact_hysteresis.png`` is drawn."""
+    import re
+    import xml.etree.ElementTree as ElementTree
+
+    import h5py
+
+    from contactpetsc.builders import build, hertz
+
+    data = hertz(24, size=0.4, radius_x=10.0, radius_y=10.0, force=100.0)
+    data["friction"] = {"coefficient": 0.5, "regime": "shift"}
+    data["output"] = {"directory": str(tmp_path), "formats": ["xdmf", "summary", "png"]}
+    del data["load"]
+    forces = (10.0, 20.0, -5.0)
+    data["history"] = [{"normal_force": 100.0, "tangential_force": [f, 0.0]} for f in forces]
+    result = solve(build(data), comm=MPI.COMM_SELF)
+    write_result(result)
+    series = ElementTree.parse(tmp_path / "contact_history.xdmf").getroot()
+    collection = series.find("Domain/Grid")
+    assert collection.get("CollectionType") == "Temporal"
+    grids = collection.findall("Grid")
+    assert [float(grid.find("Time").get("Value")) for grid in grids] == [1.0, 2.0, 3.0]
+    area = result.grid.patch_area
+    for k, (grid, force) in enumerate(zip(grids, forces, strict=True), start=1):
+        item = grid.find("Attribute[@Name='traction_x']/DataItem").text.strip()
+        h5_name, path = re.match(r"(.+):(.+)", item).groups()
+        assert h5_name == f"contact_history_{k:03d}.h5"
+        with h5py.File(tmp_path / h5_name, "r") as h5:
+            assert float(np.sum(h5[path][()])) * area == pytest.approx(force, rel=1e-10)
+            stick = h5["fields/stick"][()]
+            assert np.nanmax(stick) == 1.0 and np.nanmin(stick) == 0.0
+    assert (tmp_path / "contact_hysteresis.png").stat().st_size > 0
+    vtk = pytest.importorskip("vtk")
+    reader = vtk.vtkXdmf3Reader() if hasattr(vtk, "vtkXdmf3Reader") else vtk.vtkXdmfReader()
+    reader.SetFileName(str(tmp_path / "contact_history.xdmf"))
+    reader.UpdateInformation()
+    steps = reader.GetOutputInformation(0).Get(vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS())
+    assert tuple(steps) == (1.0, 2.0, 3.0)

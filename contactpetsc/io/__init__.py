@@ -16,10 +16,10 @@ from mpi4py import MPI
 
 from ..errors import ContactPetscError
 from ..results import FIELD_UNITS
-from .picture import write_png
+from .picture import write_hysteresis, write_png
 from .summary import scene_record, write_boundary, write_summary
 from .vtk import write_vtk
-from .xdmf import write_xdmf
+from .xdmf import write_xdmf, write_xdmf_series
 
 FIELD_WRITERS = {"xdmf": write_xdmf, "vtk": write_vtk}
 # the staging folder's name in the output folder, while a run writes (removed when it ends)
@@ -162,6 +162,23 @@ def _publish(staged, staging, directory, comm):
     return paths
 
 
+def _write_states(result, settings):
+    """A load history's states as the XDMF time series ``<basename>_history.xdmf``. Collective;
+    ``(paths, error)``."""
+    return write_xdmf_series(
+        settings.directory,
+        f"{settings.basename}_history",
+        result.grid,
+        result.layout,
+        result.comm,
+        [
+            {name: state[name] for name in settings.fields if name in state}
+            for state in result.states
+        ],
+        title=result.scene.title,
+    )
+
+
 def _write_staged(result, settings, progress):
     """Every output file into ``settings.directory`` (the staging folder); their paths.
     Collective."""
@@ -187,12 +204,18 @@ def _write_staged(result, settings, progress):
         paths += written
         failures = [message for message in comm.allgather(failure) if message]
         error = failures[0] if failures else None
+    if result.states and "xdmf" in settings.formats and error is None:
+        written, error = _write_states(result, settings)
+        paths += written
     if result.scene.subsurface is not None and "xdmf" in settings.formats and error is None:
         paths_volume, error = _write_subsurface(result, settings, progress)
         paths += paths_volume
     if "png" in settings.formats and error is None:
         written, error = write_png(settings.directory, settings.basename, result)
         paths += written
+        if result.summary.history and error is None:
+            written, error = write_hysteresis(settings.directory, settings.basename, result)
+            paths += written
     write_time = comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
     # on every rank: the versions import PETSc, whose initialisation is collective
     document = summary_document(result) if "summary" in settings.formats else None

@@ -12,6 +12,7 @@ pieces.
 
 import math
 import os
+import textwrap
 
 import numpy as np
 
@@ -142,4 +143,61 @@ def _draw(path, result, sampled, lines, section):
             title=f"von Mises, section through the centre (body {body})",
         )
     figure.savefig(path, dpi=110)
+    pyplot.close(figure)
+
+
+def write_hysteresis(directory, basename, result):
+    """``<basename>_hysteresis.png``: a load history's tangential force against its shift, a point
+    a state (numbered), each component that moves; from the summary (the same on every rank),
+    drawn on rank 0. Collective; ``(paths, error)``."""
+    path = os.path.join(directory, f"{basename}_hysteresis.png")
+    error = None
+    if result.comm.Get_rank() == 0:
+        try:
+            _draw_hysteresis(path, result)
+        except OSError as failure:
+            error = str(failure)
+    return [path], result.comm.bcast(error, root=0)
+
+
+def _draw_hysteresis(path, result):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot
+
+    states = result.summary.history
+    force = np.array([state.tangential.force for state in states])
+    shift = np.array([state.tangential.shift for state in states])
+    figure, axes = pyplot.subplots(figsize=(5.6, 4.4), constrained_layout=True)
+    # a component that stays at rounding of the other's size is left out
+    force_scale, shift_scale = np.max(np.abs(force)), np.max(np.abs(shift))
+    for k, name in enumerate("xy"):
+        if (
+            np.max(np.abs(force[:, k])) <= 1e-9 * force_scale
+            and np.max(np.abs(shift[:, k])) <= 1e-9 * shift_scale
+        ):
+            continue
+        # from the unloaded state through every state in order
+        axes.plot(
+            np.concatenate([[0.0], 1e3 * shift[:, k]]),
+            np.concatenate([[0.0], force[:, k]]),
+            ".-",
+            label=f"F{name} against W{name}",
+        )
+        for number, (w, f) in enumerate(zip(shift[:, k], force[:, k], strict=True), start=1):
+            axes.annotate(
+                str(number), (1e3 * w, f), fontsize=6, xytext=(3, 3), textcoords="offset points"
+            )
+    dissipated = sum(state.dissipated_energy for state in states)
+    axes.axhline(0.0, color="0.8", lw=0.5)
+    axes.axvline(0.0, color="0.8", lw=0.5)
+    axes.set(
+        xlabel="shift (µm)",
+        ylabel="tangential force (N)",
+        title=f"{textwrap.shorten(result.scene.title, 60)}\n{len(states)} states, dissipated "
+        f"{dissipated:.4g} N mm",
+    )
+    axes.legend(fontsize=7)
+    figure.savefig(path, dpi=120)
     pyplot.close(figure)

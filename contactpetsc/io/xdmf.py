@@ -16,6 +16,7 @@ import os
 
 import h5py
 import numpy as np
+from mpi4py import MPI
 
 from ..results import FIELD_UNITS
 from .mesh import CornerField, field_blocks, point_blocks, quad_blocks
@@ -26,10 +27,14 @@ _NUMBER_TYPE = {
     np.dtype(np.int32): ("Int", 4),
 }
 
-_TEMPLATE = """<?xml version="1.0"?>
+_DOCUMENT = """<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
   <Domain>
-    <Grid Name="{title}" GridType="Uniform">
+{grids}
+  </Domain>
+</Xdmf>
+"""
+_GRID = """    <Grid Name="{title}" GridType="Uniform">{time}
       <Topology TopologyType="{topology_type}" NumberOfElements="{cells}" NodesPerElement="{nodes}">
 {topology}
       </Topology>
@@ -37,10 +42,10 @@ _TEMPLATE = """<?xml version="1.0"?>
 {geometry}
       </Geometry>
 {attributes}
-    </Grid>
-  </Domain>
-</Xdmf>
-"""
+    </Grid>"""
+_SERIES = """    <Grid Name="{title}" GridType="Collection" CollectionType="Temporal">
+{grids}
+    </Grid>"""
 
 
 def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fields):
@@ -50,13 +55,21 @@ def xdmf_document(h5_name, title, topology_type, nodes, topology, geometry, fiel
     ``fields``: ``[(name, attribute type, dataset path, dtype, shape, centre)]``,
     the centre "Cell" or "Node".
     """
+    return _DOCUMENT.format(
+        grids=xdmf_grid(h5_name, title, topology_type, nodes, topology, geometry, fields)
+    )
+
+
+def xdmf_grid(h5_name, title, topology_type, nodes, topology, geometry, fields, time=None):
+    """The ``<Grid>`` element of :func:`xdmf_document` (at ``time`` in a time series)."""
     attributes = "\n".join(
         f'      <Attribute Name="{xml_escape(name)}" AttributeType="{kind}" Center="{center}">\n'
         f"{data_item(h5_name, path, dtype, shape)}\n      </Attribute>"
         for name, kind, path, dtype, shape, center in fields
     )
-    return _TEMPLATE.format(
+    return _GRID.format(
         title=xml_escape(title),
+        time="" if time is None else f'\n      <Time Value="{time!r}"/>',
         topology_type=topology_type,
         nodes=nodes,
         cells=topology[2][0],
@@ -176,6 +189,39 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
     message or None (every rank takes part in every step even after an
     error, so that none waits for ever).
     """
+    paths, error, _ = _write_one(directory, basename, grid, layout, comm, fields, title)
+    return paths, error
+
+
+def write_xdmf_series(directory, basename, grid, layout, comm, states, title="contact"):
+    """A time series of ``states`` (a list of ``fields`` as :func:`write_xdmf` takes them): each
+    state in ``<basename>_<k>.xdmf/.h5`` (k from 1) and ``<basename>.xdmf`` the temporal
+    collection of their grids at times 1, 2, ... (ParaView plays it). Collective; ``(paths,
+    error)``."""
+    paths, grids, error = [], [], None
+    for k, fields in enumerate(states, start=1):
+        written, error, text = _write_one(
+            directory, f"{basename}_{k:03d}", grid, layout, comm, fields, f"{title}: state {k}", k
+        )
+        paths += written
+        error = comm.allreduce([error] if error else [], op=MPI.SUM)
+        error = error[0] if error else None
+        if error is not None:
+            return paths, error
+        grids.append(text)
+    series_path = os.path.join(directory, f"{basename}.xdmf")
+    if comm.Get_rank() == 0:
+        series = _SERIES.format(title=xml_escape(title), grids="\n".join(grids))
+        try:
+            with open(series_path, "w") as stream:
+                stream.write(_DOCUMENT.format(grids=series))
+        except OSError as failure:
+            error = str(failure)
+    return [series_path] + paths, comm.bcast(error, root=0)
+
+
+def _write_one(directory, basename, grid, layout, comm, fields, title, time=None):
+    """:func:`write_xdmf`, and the text of its ``<Grid>`` (on rank 0). Collective."""
     h5_name = f"{basename}.h5"
     h5_path = os.path.join(directory, h5_name)
     xdmf_path = os.path.join(directory, f"{basename}.xdmf")
@@ -186,14 +232,15 @@ def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact")
         {name: CornerField(values, layout, comm) for name, values in fields.items()},
     )
     error = _write_h5(h5_path, pieces, comm)
+    grid_text = None
     if comm.Get_rank() == 0 and error is None:
-        text = _xdmf_text(h5_name, title, pieces)
+        grid_text = _grid_text(h5_name, title, pieces, time)
         try:
             with open(xdmf_path, "w") as stream:
-                stream.write(text)
+                stream.write(_DOCUMENT.format(grids=_grid_text(h5_name, title, pieces)))
         except OSError as failure:
             error = str(failure)
-    return [xdmf_path, h5_path], error
+    return [xdmf_path, h5_path], error, grid_text
 
 
 def _write_h5(h5_path, pieces, comm):
@@ -224,8 +271,8 @@ def _write_h5(h5_path, pieces, comm):
     return error
 
 
-def _xdmf_text(h5_name, title, pieces):
-    """The XDMF document of the pieces written to ``h5_name``."""
+def _grid_text(h5_name, title, pieces, time=None):
+    """The ``<Grid>`` of the pieces written to ``h5_name`` (at ``time`` in a series)."""
     fields = [
         (
             path.split("/")[1],
@@ -242,7 +289,7 @@ def _xdmf_text(h5_name, title, pieces):
         pieces.shapes["mesh/points"],
         pieces.shapes["mesh/quads"],
     )
-    return xdmf_document(
+    return xdmf_grid(
         h5_name,
         title,
         "Quadrilateral",
@@ -250,4 +297,5 @@ def _xdmf_text(h5_name, title, pieces):
         ("/mesh/quads", quad_type, quads),
         ("/mesh/points", point_type, points),
         fields,
+        time,
     )

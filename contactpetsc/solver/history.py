@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from ..plan import make_plan
-from ..results import add_tangential, tangential_summary
+from ..results import add_tangential, tangential_fields, tangential_summary
 from ..scene import Tangential
 from ..summary import HistoryStepSummary
 from .coupled import BoxTooSmall, FullyCoupledStates
@@ -90,14 +90,19 @@ def _solve_states(scene, scenes, states, monitor, progress):
     """The states in order, each from the previous one; the last state's result. Collective."""
     problem = states.problem
     previous, pressure, blocks = None, None, []
+    # each state's fields for the XDMF time series
+    kept = [] if scene.history and "xdmf" in scene.output.formats else None
     for k, state in enumerate(scenes):
         started = time.perf_counter()
         result, outcome = states.solve(state, previous, pressure, monitor)
         elapsed = time.perf_counter() - started
         dissipated = problem.dissipated(outcome)
+        embedded = problem.embedded(outcome)
         block = tangential_summary(
-            result, problem.embedded(outcome), problem.kind, elapsed, problem.box, _control(state)
+            result, embedded, problem.kind, elapsed, problem.box, _control(state)
         )
+        if kept is not None:
+            kept.append({"pressure": result.pressure, **tangential_fields(result, embedded)})
         normal = result.summary.normal
         blocks.append(
             HistoryStepSummary(
@@ -118,6 +123,7 @@ def _solve_states(scene, scenes, states, monitor, progress):
     add_tangential(last, problem.embedded(outcome), problem.kind, elapsed, problem.box)
     if scene.history:
         last.summary = dataclasses.replace(last.summary, history=blocks)
+        last.states = kept
     return last
 
 

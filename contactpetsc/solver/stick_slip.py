@@ -13,7 +13,9 @@ against body 2 since the previous state, whose ``c`` it holds), a patch sticks (
 The iteration is Polonsky and Keer's constrained CG (Wear 231 (1999) 206) carried over to discs:
 
 - the *stick* patches (``|q| < mu p``) move freely in both components, the force control's
-  ``W`` eliminated as the mean of ``A q + c`` over them (the direction has zero mean there);
+  ``W`` the mean of ``A q + c`` over them (the direction carries no force: its sum over the
+  contact is taken off the stick patches, so the step's second derivative is ``t.A t`` and the
+  rim's curvature alone);
 - the *slip* patches (on their disc's rim) move along the rim only: their direction of search is
   the residual's component along the rim's tangent, and the quadratic model adds the rim's
   curvature ``lambda / (mu p)`` with ``lambda = s.q / |q|`` the length of the slip (the multiplier
@@ -457,16 +459,15 @@ class StickSlipCG:
         direction += z
         direction[...] = self._on_sets(direction, state)
         product = self.operator.apply(direction)
-        stick_product, count = self._component_sums(product, state.stick)
-        stick_direction, _ = self._component_sums(direction, state.stick)
         numerator, raw, curved = self._sums(
             np.vdot(gradient, direction),
             np.vdot(product, direction),
             np.sum(state.curvature * (direction[0] ** 2 + direction[1] ** 2)),
         )
+        # the exact second derivative along the direction: its force is zero over the contact,
+        # so the shift's multiplier adds nothing (Polonsky and Keer's stick-set mean term, kept
+        # before, was of their other elimination and changed no iteration count: 38 and 50)
         denominator = raw + curved
-        if self.force is not None and count > 0:
-            denominator -= np.dot(stick_product, stick_direction) / count
         if not denominator > 0.0:
             raise ConvergenceError(
                 "the stick-slip CG broke down (the tangential operator is not positive definite "

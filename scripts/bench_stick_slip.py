@@ -7,7 +7,8 @@ the same scene (issue 26, acceptance 6).
 
 The paper's Hertz case (two steel bodies: K2 = 0; FFT operator, summary only) on n x n patches,
 frictionless, and with friction.regime = "shift", mu = 0.5 and a tangential force of 0.5 mu P
-along x.  Each run is a process of its own (its peak resident memory by GNU time); the times are
+along x; and a load history of ten states to that force (F_k = k/10 of it, the normal force
+unchanged) against the one shift solve.  Each run is a process of its own (its peak resident memory by GNU time); the times are
 the solve's own (``solve()``), medians of the repeats; the ratios are taken between the medians of
 the same run.
 """
@@ -38,12 +39,20 @@ def case(n, kind):
     )
     if kind == "shift":
         data["tangential"] = {"force": [0.5 * mu * HERTZ_FORCE, 0.0]}
+    if kind == "history":
+        del data["load"]
+        data["friction"] = {"coefficient": mu, "regime": "shift"}
+        data["history"] = [
+            {"normal_force": HERTZ_FORCE, "tangential_force": [0.05 * k * mu * HERTZ_FORCE, 0.0]}
+            for k in range(1, 11)
+        ]
     scene = build(data)
     started = time.perf_counter()
     result = solve(scene, comm=MPI.COMM_SELF)
     elapsed = time.perf_counter() - started
     summary = result.summary
     tangential = summary.tangential
+    states = summary.history or []
     row = {
         "n": n,
         "kind": kind,
@@ -54,6 +63,7 @@ def case(n, kind):
         "tangential_time": tangential.time if tangential else None,
         "stick_area": tangential.stick_area if tangential else None,
         "shift": tangential.shift[0] if tangential else None,
+        "state_iterations": [state.tangential.iterations for state in states],
     }
     print(json.dumps(row), flush=True)
 
@@ -79,13 +89,17 @@ def main():
         return
     parser = harness.parser(__doc__)
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512, 1024])
+    parser.add_argument(
+        "--history-up-to", type=int, default=1024, help="the largest grid of the history case"
+    )
     args = parser.parse_args()
     harness.require_pinned()
     records, rows = [], []
     for n in args.sizes:
         plain = measure(n, "frictionless", args.repeats)
         shift = measure(n, "shift", args.repeats)
-        records += [plain, shift]
+        history = measure(n, "history", args.repeats) if n <= args.history_up_to else None
+        records += [plain, shift] + ([history] if history else [])
         rows.append(
             (
                 f"{n}^2",
@@ -99,6 +113,8 @@ def main():
                 f"{plain['peak_mb']:.0f}",
                 f"{shift['peak_mb']:.0f}",
                 f"{shift['peak_mb'] / plain['peak_mb']:.2f}",
+                f"{history['time']:.2f}" if history else "-",
+                f"{history['time'] / shift['time']:.1f}" if history else "-",
             )
         )
         print(f"{n}: frictionless {plain['time']:.2f} s, shift {shift['time']:.2f} s", flush=True)
@@ -118,6 +134,8 @@ def main():
             "frictionless MB",
             "shift MB",
             "memory ratio",
+            "10-state history s",
+            "history / shift",
         ],
         rows,
         records,

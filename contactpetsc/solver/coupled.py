@@ -82,9 +82,8 @@ class FullyCoupledStates:
             result = self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
             if not self.problem.holds(result.pressure):
                 raise BoxTooSmall()
-            # each pass from the nested start (a warm start from the last pass's traction takes
-            # half as many iterations again: its stick set is nearly right, but each patch that
-            # must stick again restarts the conjugacy), as loose as the passes' change allows
+            # each pass from the nested start (a warm start from the last pass's traction took
+            # half as many iterations again), as loose as the passes' change allows
             outcome = self.problem.solve(
                 result.pressure,
                 load.force,
@@ -92,7 +91,6 @@ class FullyCoupledStates:
                 previous,
                 monitor,
                 previous_pressure,
-                warm=False,
                 rtol=max(rtol, min(PASS_RTOL, PASS_RTOL * change)),
             )
             change = self._change(pressure, result.pressure, traction, outcome.traction)

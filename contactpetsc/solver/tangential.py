@@ -154,20 +154,20 @@ class TangentialProblem:
         previous=None,
         monitor=None,
         previous_pressure=None,
-        warm=True,
         rtol=None,
     ):
         """The state at ``pressure`` (the blanket's local rows) under ``force`` or ``shift``, from
         ``previous`` (a :class:`~contactpetsc.solver.stick_slip.StickSlipOutcome` on the part: the
         slip is the increment since it) at ``previous_pressure`` or from rest; the outcome on the
-        part, started from the previous state's traction (``warm``) or from the nested solve, to
-        ``rtol`` (default ``solver.rtol``). Collective."""
+        part, to ``rtol`` (default ``solver.rtol``).  Started from the nested solve (the coarse
+        ones with the same offset), not from the previous state's traction: at 512^2 a history of
+        ten states took 12.5 s so and 15.3 s warm (each patch that must stick again restarts the
+        conjugacy; 24-42 iterations a state against 24-60). Collective."""
         pressure = np.asarray(pressure).ravel()
-        offset = start = None
+        offset = None
         if previous is not None:
             # c = W - A q of the previous state: its relative displacement, the slip's origin
             offset = previous.shift[:, None] - self.operator.apply(previous.traction)
-            start = previous.traction if warm else None
         if self.coupling is not None:
             # and the relative tangential displacement of the pressure's change since then
             change = pressure if previous_pressure is None else pressure - previous_pressure.ravel()
@@ -181,7 +181,6 @@ class TangentialProblem:
             rtol=self.scene.solver.rtol if rtol is None else rtol,
             max_iterations=self.scene.solver.max_cg_iterations,
             offset=offset,
-            start=start,
             preconditioned=self.plan.preconditioner == "fourier",
             monitor=monitor,
         )

@@ -8,9 +8,9 @@ the same scene (issue 26, acceptance 6).
 The paper's Hertz case (two steel bodies: K2 = 0; FFT operator, summary only) on n x n patches,
 frictionless, and with friction.regime = "shift", mu = 0.5 and a tangential force of 0.5 mu P
 along x; and a load history of ten states to that force (F_k = k/10 of it, the normal force
-unchanged) against the one shift solve.  Each run is a process of its own (its peak resident memory by GNU time); the times are
-the solve's own (``solve()``), medians of the repeats; the ratios are taken between the medians of
-the same run.
+unchanged) against the one shift solve.  Each run is a process of its own (its peak resident
+memory by GNU time); the times are the solve's own (``solve()``), medians of the repeats; the
+ratios are taken between the medians of the same run.
 """
 
 import json

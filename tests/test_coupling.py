@@ -247,3 +247,21 @@ def test_a_contact_that_outgrows_the_box_is_solved_on_the_whole_blanket(monkeypa
     for name in ("pressure", "traction_x", "traction_y"):
         scale = np.abs(boxed.fields[name]).max()
         assert np.abs(whole.fields[name] - boxed.fields[name]).max() < 1e-10 * scale, name
+
+
+def test_fully_coupled_dense_equals_fft():
+    """The fully coupled shift of a rigid sphere on a nu = 0.1 half-space solved with dense
+    matrices (normal, tangential and coupling operators: direct sums of the coefficients) and
+    with FFT products: the same pressure, traction and shift to 1e-10."""
+    answers = {}
+    for kind in ("dense", "fft"):
+        data = rigid_sphere(32, 0.1, 0.6, "full", size=0.45)
+        data["solver"] = {"operator": kind, "rtol": 1e-12}
+        answers[kind] = solve(build(data), comm=SELF)
+    dense, fft = answers["dense"], answers["fft"]
+    assert dense.summary.tangential.operator == "dense"
+    assert fft.summary.tangential.operator == "fft"
+    for name in ("pressure", "traction_x", "traction_y"):
+        scale = np.abs(fft.fields[name]).max()
+        assert np.abs(dense.fields[name] - fft.fields[name]).max() < 1e-10 * scale, name
+    assert_allclose(dense.summary.tangential.shift[0], fft.summary.tangential.shift[0], rtol=1e-10)

@@ -839,3 +839,42 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
     assert first.stick_patches == second.stick_patches
     assert_allclose(first.shift, second.shift, rtol=1e-10)
     assert_allclose(first.force, [20.0, 12.0], rtol=1e-12)
+
+
+def test_a_load_historys_time_series_on_several_ranks_equals_one_ranks(tmp_path_factory):
+    """Issue 26: a three-state history solved and written as its XDMF time series by several
+    ranks (each its rows of every state) holds the fields of the same history solved on one rank
+    (to 1e-10 of each field's largest value), and the same series document."""
+    import h5py
+
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.io import write_result
+
+    root = tmp_path_factory.mktemp("history_series") if WORLD.Get_rank() == 0 else None
+    root = WORLD.bcast(str(root) if root else None, root=0)
+    data = hertz(30, size=0.4, radius_x=10.0, radius_y=10.0, force=100.0)
+    data["friction"] = {"coefficient": 0.5, "regime": "shift"}
+    del data["load"]
+    data["history"] = [
+        {"normal_force": 100.0, "tangential_force": [force, 0.0]} for force in (12.0, 24.0, -6.0)
+    ]
+    for kind, comm in (("many", WORLD), ("one", MPI.COMM_SELF)):
+        if kind == "one" and WORLD.Get_rank() != 0:
+            break
+        data["output"] = {"directory": os.path.join(root, kind), "formats": ["xdmf"]}
+        write_result(solve(build(data), comm=comm))
+    WORLD.Barrier()
+    if WORLD.Get_rank() != 0:
+        return
+    texts = [
+        open(os.path.join(root, kind, "contact_history.xdmf")).read() for kind in ("many", "one")
+    ]
+    assert texts[0] == texts[1] and texts[0].count('<Time Value="') == 3
+    for k in (1, 2, 3):
+        name = f"contact_history_{k:03d}.h5"
+        with h5py.File(os.path.join(root, "many", name)) as many:
+            with h5py.File(os.path.join(root, "one", name)) as one:
+                for field in ("pressure", "traction_x", "traction_y", "slip_x"):
+                    expected = one[f"fields/{field}"][()]
+                    difference = np.abs(many[f"fields/{field}"][()] - expected).max()
+                    assert difference <= 1e-10 * np.abs(expected).max(), (k, field)

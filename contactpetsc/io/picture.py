@@ -170,13 +170,13 @@ def _draw_hysteresis(path, result):
     force = np.array([state.tangential.force for state in states])
     shift = np.array([state.tangential.shift for state in states])
     figure, axes = pyplot.subplots(figsize=(5.6, 4.4), constrained_layout=True)
-    # a component that stays at rounding of the other's size is left out
-    force_scale, shift_scale = np.max(np.abs(force)), np.max(np.abs(shift))
+    # a component whose force stays at rounding of the contact's capacity mu P is left out (and
+    # with it every one of a history without a tangential load: Spence's compression)
+    capacity = result.scene.friction.coefficient * max(state.normal_force for state in states)
+    force_scale = max(np.max(np.abs(force)), 1e-6 * capacity)
+    drawn = 0
     for k, name in enumerate("xy"):
-        if (
-            np.max(np.abs(force[:, k])) <= 1e-9 * force_scale
-            and np.max(np.abs(shift[:, k])) <= 1e-9 * shift_scale
-        ):
+        if np.max(np.abs(force[:, k])) <= 1e-9 * force_scale:
             continue
         # from the unloaded state through every state in order
         axes.plot(
@@ -185,10 +185,17 @@ def _draw_hysteresis(path, result):
             ".-",
             label=f"F{name} against W{name}",
         )
+        drawn += 1
         for number, (w, f) in enumerate(zip(shift[:, k], force[:, k], strict=True), start=1):
             axes.annotate(
                 str(number), (1e3 * w, f), fontsize=6, xytext=(3, 3), textcoords="offset points"
             )
+    if drawn:
+        axes.legend(fontsize=7)
+    else:
+        axes.text(
+            0.5, 0.5, "no tangential force in this history", ha="center", transform=axes.transAxes
+        )
     dissipated = sum(state.dissipated_energy for state in states)
     axes.axhline(0.0, color="0.8", lw=0.5)
     axes.axvline(0.0, color="0.8", lw=0.5)
@@ -198,6 +205,5 @@ def _draw_hysteresis(path, result):
         title=f"{textwrap.shorten(result.scene.title, 60)}\n{len(states)} states, dissipated "
         f"{dissipated:.4g} N mm",
     )
-    axes.legend(fontsize=7)
     figure.savefig(path, dpi=120)
     pyplot.close(figure)

@@ -60,7 +60,7 @@ SKIPPED = (
 )
 # leaves that say how far an iterative solve went (module doc): listed when they differ, not counted
 DIAGNOSTICS = re.compile(
-    r"(^|\.)(\w*iterations\w*|matvecs|products|residual|preconditioner_applications|error_estimate|observed_order\w*|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)|checks\.\w+\.value)(\[\d+\])*$"
+    r"(^|\.)(\w*iterations\w*|matvecs|products|residual|coupling_(passes|change)|preconditioner_applications|error_estimate|observed_order\w*|relative_(penetration|contact_gap|complementarity)|max_(penetration|contact_gap)|checks\.\w+\.value)(\[\d+\])*$"
 )
 # relative errors against an exact solution: compared in absolute terms (module doc)
 RELATIVE_ERRORS = re.compile(r"(^|\.)error_\w+(\[\d+\])*$")

@@ -41,6 +41,13 @@ COUPLING_PASSES = 60
 # last change (at most this; at least solver.rtol)
 PASS_RTOL = 1e-3
 
+
+def coupling_rtol(settings):
+    """The passes' tolerance of a fully coupled shift: ``solver.rtol``, at least
+    ``COUPLING_RTOL``."""
+    return max(settings.rtol, COUPLING_RTOL)
+
+
 # "auto" picks the dense operator up to this many patches
 AUTO_DENSE_LIMIT = 4096
 # trimming: tried from this many patches a side; the coarse grid that bounds the approach; the
@@ -281,7 +288,7 @@ def _coupling(scene):
             "the pressure's tangential displacement in the tangential problem; the traction's "
             "normal displacement left out (the frictionless pressure)"
         )
-    settled = max(scene.solver.rtol, COUPLING_RTOL)
+    settled = coupling_rtol(scene.solver)
     return "full", (
         f"dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa), friction.coupling = 'full': the "
         "Panagiotopoulos process, a normal and a tangential solve in turn (the traction's gap "

@@ -16,7 +16,6 @@ import os
 
 import h5py
 import numpy as np
-from mpi4py import MPI
 
 from ..results import FIELD_UNITS
 from .mesh import CornerField, field_blocks, point_blocks, quad_blocks
@@ -204,10 +203,9 @@ def write_xdmf_series(directory, basename, grid, layout, comm, states, title="co
             directory, f"{basename}_{k:03d}", grid, layout, comm, fields, f"{title}: state {k}", k
         )
         paths += written
-        error = comm.allreduce([error] if error else [], op=MPI.SUM)
-        error = error[0] if error else None
-        if error is not None:
-            return paths, error
+        failures = [message for message in comm.allgather(error) if message]
+        if failures:
+            return paths, failures[0]
         grids.append(text)
     series_path = os.path.join(directory, f"{basename}.xdmf")
     if comm.Get_rank() == 0:

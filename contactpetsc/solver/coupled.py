@@ -28,7 +28,7 @@ from mpi4py import MPI
 
 from ..errors import ConvergenceError
 from ..grid import RowLayout
-from ..plan import COUPLING_PASSES, COUPLING_RTOL, PASS_RTOL
+from ..plan import COUPLING_PASSES, PASS_RTOL, coupling_rtol
 from .domains import OperatorCache
 from .tangential import TangentialProblem
 
@@ -62,11 +62,14 @@ class FullyCoupledStates:
         self.solve_normal = solve_normal
         self.cache = OperatorCache()
         layout = RowLayout.for_comm(scenes[0].grid, comm)
+        # the frictionless solve the box was made from: the first pass of that state from rest
+        self._frictionless = None
         if whole:
             contact = np.ones(layout.local_size, dtype=bool)
         else:
             largest = max(scenes, key=lambda state: state.normal_force)
-            contact = solve_normal(largest, plan, cache=self.cache).pressure.ravel() > 0.0
+            self._frictionless = (largest, solve_normal(largest, plan, cache=self.cache))
+            contact = self._frictionless[1].pressure.ravel() > 0.0
         self.problem = TangentialProblem(scenes[-1], plan, layout, comm, contact, growth=BOX_GROWTH)
 
     def solve(self, state, previous=None, previous_pressure=None, monitor=None):
@@ -74,12 +77,11 @@ class FullyCoupledStates:
         or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes. Collective."""
         load = state.tangential
         traction = None if previous is None else previous.traction
-        # the passes to the solver's tolerance, at least to COUPLING_RTOL
         rtol = self.problem.scene.solver.rtol
-        pressure, change, settled = None, np.inf, max(rtol, COUPLING_RTOL)
+        pressure, change, settled = None, np.inf, coupling_rtol(self.problem.scene.solver)
         for passes in range(1, COUPLING_PASSES + 1):
             lift = None if traction is None else self.problem.gap_change(traction)
-            result = self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
+            result = self._normal(state, lift)
             if not self.problem.holds(result.pressure):
                 raise BoxTooSmall()
             # each pass from the nested start (a warm start from the last pass's traction took
@@ -112,6 +114,14 @@ class FullyCoupledStates:
         outcome.coupling = CouplingPasses(passes, change)
         _lift_to_displacement(result, lift)
         return result, outcome
+
+    def _normal(self, state, lift):
+        """The normal problem of ``state`` with the gap change ``lift`` (None: frictionless, and
+        then the box's solve when it was this state's). Collective."""
+        made, self._frictionless = self._frictionless, None
+        if lift is None and made is not None and made[0] is state:
+            return made[1]
+        return self.solve_normal(state, self.plan, extra_gap=lift, cache=self.cache)
 
     def _change(self, pressure, new_pressure, traction, new_traction):
         """The larger of the pressure's and the traction's changes relative to their largest

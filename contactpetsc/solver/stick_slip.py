@@ -263,23 +263,14 @@ class StickSlipCG:
         towards ``v``), ``v`` found by Newton's method on the force ``sum P(q + v) dA = F`` (the
         sum grows monotonically towards ``mu P > |F|`` along any ``v``), its steps halved until
         the shortfall shrinks. Collective."""
-        shift = np.zeros(2)
         # a patch on its rim stays there (it turns): a slipping patch does not stick by this
         rim = self.contact & (np.hypot(traction[0], traction[1]) >= self.bound * (1 - RIM))
-        moved, missing, jacobian = self._pulled(traction, shift, rim)
-        for _ in range(FORCE_PASSES):
-            if np.max(np.abs(missing)) <= slack:
-                break
-            step = np.linalg.lstsq(jacobian, missing, rcond=None)[0]
-            for _ in range(60):
-                trial = self._pulled(traction, shift + step, rim)
-                if np.hypot(*trial[1]) < np.hypot(*missing):
-                    break
-                step *= 0.5
-            else:
-                break
-            shift += step
-            moved, missing, jacobian = trial
+
+        def terms(v):
+            moved, missing, jacobian = self._pulled(traction, v, rim)
+            return np.hypot(*missing), -missing, jacobian, moved
+
+        _, _, _, moved = _damped_newton(terms, np.zeros(2), slack, FORCE_PASSES)
         traction[...] = moved
 
     def _pulled(self, traction, shift, rim):
@@ -333,23 +324,9 @@ class StickSlipCG:
             energy = sums[0] - float(np.dot(self.force, w))
             gradient = sums[1:3] - self.force
             hessian = np.array([[sums[3], sums[4]], [sums[4], sums[5]]])
-            return energy, gradient, hessian
+            return energy, gradient, hessian, w
 
-        energy, gradient, hessian = terms(shift)
-        for _ in range(100):
-            step = np.linalg.lstsq(hessian, -gradient, rcond=None)[0]
-            for _ in range(60):
-                trial = terms(shift + step)
-                if trial[0] < energy:
-                    break
-                step *= 0.5
-            else:
-                break
-            shift = shift + step
-            energy, gradient, hessian = trial
-            if np.max(np.abs(gradient)) <= FINAL_FORCE_SLACK * total:
-                break
-        return shift
+        return _damped_newton(terms, shift, FINAL_FORCE_SLACK * total, 100)[3]
 
     def _measure(self, traction, displacement):
         """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors."""
@@ -604,3 +581,24 @@ class _State:
     slip_count: int
     # the slip patches the CG moves along their rim (the others turn to their slip's direction)
     rim: np.ndarray
+
+
+def _damped_newton(terms, x, tolerance, passes):
+    """Newton's method on a 2-vector ``x``: ``terms(x) = (merit, g, J, payload)`` with ``g`` the
+    function whose zero is sought (the merit's gradient or the residual) and ``J`` its Jacobian;
+    each step ``-J^+ g`` halved until the merit falls, until ``max |g| <= tolerance``, ``passes``
+    steps, or no halving helps.  The last accepted ``terms``."""
+    current = terms(x)
+    for _ in range(passes):
+        if np.max(np.abs(current[1])) <= tolerance:
+            break
+        step = -np.linalg.lstsq(current[2], current[1], rcond=None)[0]
+        for _ in range(60):
+            trial = terms(x + step)
+            if trial[0] < current[0]:
+                break
+            step *= 0.5
+        else:
+            break
+        x, current = x + step, trial
+    return current

@@ -27,7 +27,7 @@ from contactpetsc.influence.kernels import TangentialKernel, boussinesq_patch, t
 from contactpetsc.influence.tangential import TangentialInfluence
 from contactpetsc.materials import Material
 from contactpetsc.reference import cattaneo_stick_radius, cattaneo_traction, mindlin_shift
-from contactpetsc.solver import solve
+from contactpetsc.solver import solve, stick_slip
 
 SELF = MPI.COMM_SELF
 INTEGRANDS = {
@@ -85,6 +85,90 @@ def test_at_nu_zero_the_tangential_blocks_are_the_normal_kernel():
         kernel(ox, oy, 0.3, 0.2), boussinesq_patch(ox, oy, 0.3, 0.2) / (math.pi * 8.0e4)
     )
     assert TangentialKernel(8.0e4, 0.0, "xy")(ox, oy, 0.3, 0.2).max() == 0.0
+
+
+def _padded_table(kernel, grid):
+    """The kernel at the padded circular offsets (index m: offset m h up to n, m - 2n beyond),
+    evaluated point by point: the padded circulant's first column, built here independently of
+    the operator's transforms."""
+    nx, ny = grid.shape
+    mx, my = np.arange(2 * nx), np.arange(2 * ny)
+    ox = np.where(mx <= nx, mx, mx - 2 * nx) * grid.patch_size_x
+    oy = np.where(my <= ny, my, my - 2 * ny) * grid.patch_size_y
+    return kernel(-ox[:, None], -oy[None, :], grid.half_x, grid.half_y)
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.3])
+def test_the_shifted_preconditioner_inverts_the_mean_padded_circulant(nu):
+    """``precondition_shifted`` against numpy's full 2-D FFT of the padded tables: the inverse of
+    ``(C_xx + C_yy) / 2 + c`` on the zero-padded field, restricted (the operator takes real
+    transforms along y, pruned, and mpi4py-fft's transposes)."""
+    grid = Grid(6, 5, 1.3, 1.1)
+    operator = TangentialInfluence("fft", grid, SELF, 8.0e4, nu)
+    shift = 3.0 * operator.diagonal[0]
+    symbol = 0.5 * sum(
+        np.fft.fft2(_padded_table(TangentialKernel(8.0e4, nu, part), grid)) for part in ("xx", "yy")
+    )
+    field = np.random.default_rng(7).normal(size=grid.shape)
+    padded = np.zeros((2 * grid.nx, 2 * grid.ny))
+    padded[: grid.nx, : grid.ny] = field
+    expected = np.fft.ifft2(np.fft.fft2(padded) / (symbol + shift)).real[: grid.nx, : grid.ny]
+    got = operator.precondition_shifted(field.ravel(), shift).reshape(grid.shape)
+    assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    dense = TangentialInfluence("dense", grid, SELF, 8.0e4, nu)
+    assert_allclose(
+        dense.precondition_shifted(field.ravel(), shift),
+        field.ravel() / (0.5 * sum(dense.diagonal) + shift),
+    )
+
+
+def test_the_preconditioners_level_weights_interpolate_and_sum_to_one():
+    ratios = np.concatenate(([0.0], np.geomspace(1e-4, 1e6, 200)))
+    coordinate = stick_slip.level_coordinate(ratios)
+    weights = [stick_slip.level_root(coordinate, j) ** 2 for j in range(3)]
+    assert_allclose(sum(weights), 1.0, rtol=0, atol=1e-14)
+    # each level's weight is 1 at its own curvature, the last one's beyond it
+    nodes = stick_slip.level_coordinate(np.array([0.0, *stick_slip.CURVATURE_LEVELS]))
+    for j, node in enumerate(nodes):
+        assert stick_slip.level_root(np.array([node]), j)[0] == pytest.approx(1.0)
+    assert weights[-1][ratios > stick_slip.CURVATURE_LEVELS[-1]].min() == 1.0
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.3])
+def test_the_row_norm_bound_bounds_every_rows_norm(nu):
+    """The bound of ``max |A d| / |d|_2`` from the spectra (Parseval) against the dense rows'
+    own 2-norms: never below them, and not loose by more than the padded table's extra terms."""
+    grid = Grid(9, 7, 1.8, 1.5)
+    fft = TangentialInfluence("fft", grid, SELF, 8.0e4, nu)
+    dense = TangentialInfluence("dense", grid, SELF, 8.0e4, nu)
+    rows = []
+    for block, across in ((dense.xx, dense.xy), (dense.yy, dense.xy)):
+        squares = np.sum(block.local_rows() ** 2, axis=1)
+        if across is not None:
+            squares = squares + np.sum(across.local_rows() ** 2, axis=1)
+        rows.append(np.sqrt(squares.max()))
+    largest = max(rows)
+    assert dense.row_norm_bound == pytest.approx(largest, rel=1e-12)
+    assert largest <= fft.row_norm_bound <= 1.5 * largest
+    # the bound holds for a random traction
+    d = np.random.default_rng(3).normal(size=(2, grid.size))
+    assert np.abs(fft.apply(d)).max() <= fft.row_norm_bound * np.linalg.norm(d)
+
+
+def test_the_lagged_displacement_changes_no_answer(monkeypatch):
+    """The displacement carried with its error bound against one measured afresh after every
+    step that moved the traction off its line (``LAG = 0``): the same state to the tolerance."""
+    answers = []
+    for lag in (stick_slip.LAG, 0.0):
+        monkeypatch.setattr(stick_slip, "LAG", lag)
+        scene, _ = sphere(48, 0.3, (30.0, 10.0))
+        answers.append(solve(scene, comm=SELF))
+    lagged, fresh = answers
+    scale = np.abs(fresh.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        assert np.abs(lagged.fields[name] - fresh.fields[name]).max() < 1e-9 * scale
+    assert lagged.summary.tangential.shift == pytest.approx(fresh.summary.tangential.shift)
+    assert lagged.summary.tangential.products < fresh.summary.tangential.products
 
 
 # -- scenes -----------------------------------------------------------------------------------

@@ -48,6 +48,24 @@ def _padded_offsets(count, spacing):
     return np.where(m <= count, m, m - 2 * count) * spacing
 
 
+class _Workspace:
+    """The padded work buffer of the operators on one grid: made when first used, released
+    between solves (:meth:`FFTInfluence.release_work`)."""
+
+    def __init__(self, shape):
+        self.shape = shape
+        self._buffer = None
+
+    @property
+    def buffer(self):
+        if self._buffer is None:
+            self._buffer = np.empty(self.shape, dtype=complex)
+        return self._buffer
+
+    def release(self):
+        self._buffer = None
+
+
 class FFTInfluence(InfluenceOperator):
     """The kernel applied by zero-padded FFT convolution (see module doc).
 
@@ -79,11 +97,11 @@ class FFTInfluence(InfluenceOperator):
         other = share_buffers_with
         if other is not None and other.grid == grid and other.comm is comm:
             # products of two operators on one grid never overlap: one work buffer
-            self._padded = other._padded
+            self._workspace = other._workspace
             return
         # the x-transform works in place in one padded buffer, whose first half the
         # transposes fill (and read) a block of rows at a time
-        self._padded = np.empty((2 * nx, self._data.col_count), dtype=complex)
+        self._workspace = _Workspace((2 * nx, self._data.col_count))
 
     def _kernel_spectrum(self):
         """2-D spectrum of the padded kernel, x-aligned columns of this rank. Collective.
@@ -142,10 +160,26 @@ class FFTInfluence(InfluenceOperator):
             padded.forward(rows_hat, out)
         self._fft_in_place(out)
 
+    def table_square_sum(self):
+        """The sum of the squares of the padded offset table (Parseval on the kernel's spectrum):
+        at least the sum of the squares of any row of the operator's matrix. Collective."""
+        nx, ny = self.grid.shape
+        columns = self._data.col_start + np.arange(self._data.col_count)
+        # the real transform along y keeps ny + 1 of 2 ny frequencies: the others mirror these
+        weights = np.where((columns == 0) | (columns == ny), 1.0, 2.0)
+        local = float(np.sum(np.abs(self.spectrum) ** 2 * weights)) / (4.0 * nx * ny)
+        return self.comm.allreduce(local)
+
     @property
     def work(self):
-        """The padded work buffer, complex ``(2 nx, col_count)`` (overwritten by every product)."""
-        return self._padded
+        """The padded work buffer, complex ``(2 nx, col_count)`` (overwritten by every product;
+        made at the first use after :meth:`release_work`)."""
+        return self._workspace.buffer
+
+    def release_work(self):
+        """Let the work buffer go (shared: for every operator that shares it) until the next
+        product: a coarse level's between its solves."""
+        self._workspace.release()
 
     def _apply(self, pressure, out):
         self._convolve(pressure, out, self.spectrum)
@@ -170,7 +204,7 @@ class FFTInfluence(InfluenceOperator):
         :class:`~contactpetsc.influence.singular_fast.SingularSplitInfluence`).
         """
         nx, ny = self.grid.shape
-        padded = self._padded
+        padded = self.work
 
         # the y-transforms go in blocks of rows, so that their temporaries stay small
         def rows_hat(lo, hi):

@@ -255,7 +255,7 @@ class SingularSplitInfluence(EdgeElementFactors, InfluenceOperator):
             mirror = factors(-t, node_weight) if t > 0.0 else None
             self.far.append(operator)
             self.far_factors.append((factors(t, node_weight), mirror))
-        self._far_sum = np.empty_like(self.far[0]._padded)
+        self._far_sum = np.empty_like(self.far[0].work)
 
     # -- the interface ----------------------------------------------------
     @property

@@ -15,6 +15,7 @@ rows of the blanket this rank owns).
 """
 
 import numpy as np
+from mpi4py import MPI
 
 from .dense import DenseInfluence
 from .fft import FFTInfluence
@@ -64,12 +65,11 @@ class TangentialInfluence:
         self.layout = self.xx.layout
         self.matvec_count = 0
         self._coarse = {}
-        # the inverse symbol's 1 / det, made at the first preconditioner application
-        self._inverse_determinant = None
+        self._row_norm = None
         self._spectral = coupled and kind == "fft"
         self._work = np.empty(self.layout.local_shape) if coupled and not self._spectral else None
-        # the second padded spectrum of a product in Fourier space
-        self._second = np.empty_like(self.xx.work) if self._spectral else None
+        # the second padded spectrum of a product in Fourier space, made when first used
+        self._second = None
 
     def coarse(self, grid):
         """The same bodies' operator on another blanket (nested iteration's coarse one), built
@@ -79,6 +79,35 @@ class TangentialInfluence:
                 self.name, grid, self.comm, self.shear_modulus, self.poisson_ratio
             )
         return self._coarse[grid]
+
+    def release_work(self):
+        """Let the padded work buffers go until the next product (a coarse level's between
+        the states of a history)."""
+        self._second = None
+        for block in (self.xx, self.yy, self.xy):
+            if isinstance(block, FFTInfluence):
+                block.release_work()
+
+    @property
+    def row_norm_bound(self):
+        """A bound on the largest 2-norm of a row of the matrix ``[[A_xx, A_xy], [A_xy, A_yy]]``
+        (mm/MPa), so that ``max |A d| <= row_norm_bound * |d|_2``: the sums of the squares of
+        the ``xx`` (or ``yy``) and the ``xy`` offset tables (a row's coefficients are some of
+        them) from their spectra, or the dense rows' own. Made once. Collective."""
+        if self._row_norm is None:
+            if isinstance(self.xx, FFTInfluence):
+                squares = max(self.xx.table_square_sum(), self.yy.table_square_sum())
+                if self.xy is not None:
+                    squares += self.xy.table_square_sum()
+            else:
+                rows = [np.sum(block.local_rows() ** 2, axis=1) for block in (self.xx, self.yy)]
+                if self.xy is not None:
+                    across = np.sum(self.xy.local_rows() ** 2, axis=1)
+                    rows = [row + across for row in rows]
+                largest = max(float(np.max(row, initial=0.0)) for row in rows)
+                squares = self.comm.allreduce(largest, op=MPI.MAX)
+            self._row_norm = float(np.sqrt(squares))
+        return self._row_norm
 
     @property
     def diagonal(self):
@@ -115,18 +144,19 @@ class TangentialInfluence:
         components: each transformed once, combined a block of spectrum rows at a time.
         Collective."""
         local = self.layout.local_shape
+        if self._second is None:
+            self._second = np.empty_like(self.xx.work)
         first = self._second
         first[...] = self.xx.transform(field[0].reshape(local))
         second = self.xx.transform(field[1].reshape(local))
         sxx, syy, sxy = self.xx.spectrum, self.yy.spectrum, self.xy.spectrum
-        if inverse and self._inverse_determinant is None:
-            self._inverse_determinant = 1.0 / (sxx * syy - sxy * sxy)
         for lo in range(0, first.shape[0], SPECTRUM_ROWS):
             hi = lo + SPECTRUM_ROWS
             a, b = first[lo:hi], second[lo:hi]
             xx, yy, xy = sxx[lo:hi], syy[lo:hi], sxy[lo:hi]
             if inverse:
-                scale = self._inverse_determinant[lo:hi]
+                # the inverse symbol, a block at a time (no array of the spectra's size kept)
+                scale = 1.0 / (xx * yy - xy * xy)
                 xx, yy, xy = yy * scale, xx * scale, -xy * scale
             across = xy * a
             a *= xx
@@ -150,4 +180,27 @@ class TangentialInfluence:
                 block.solve_circulant(residual[k], out=out[k].reshape(local))
             else:
                 out[k] = residual[k] / block.self_influence
+        return out
+
+    def precondition_shifted(self, residual, shift, out=None):
+        """The inverse of ``(A_xx + A_yy) / 2 + shift I`` for one scalar field ``(local_size,)``:
+        the Fourier inverse of the mean of the two diagonal symbols plus ``shift`` (mm/MPa), its
+        patches' own stiffness plus ``shift`` for dense blocks.  The stick-slip CG preconditions
+        the rim's tangential direction with it, where the rim's curvature adds ``shift`` to the
+        operator (:mod:`~contactpetsc.solver.stick_slip`).  Collective."""
+        residual = np.asarray(residual, dtype=float).ravel()
+        out = np.empty_like(residual) if out is None else out
+        xx, yy = self.xx, self.yy
+        if not isinstance(xx, FFTInfluence):
+            out[...] = residual / (0.5 * (xx.self_influence + yy.self_influence) + shift)
+            return out
+        local = self.layout.local_shape
+        padded = xx.transform(residual.reshape(local))
+        for lo in range(0, padded.shape[0], SPECTRUM_ROWS):
+            hi = lo + SPECTRUM_ROWS
+            symbol = xx.spectrum[lo:hi] + yy.spectrum[lo:hi]
+            symbol *= 0.5
+            symbol += shift
+            padded[lo:hi] /= symbol
+        xx.transform_back(padded, out.reshape(local))
         return out

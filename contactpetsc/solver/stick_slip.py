@@ -23,12 +23,20 @@ The iteration is Polonsky and Keer's constrained CG (Wear 231 (1999) 206) carrie
 - a stick patch that leaves its disc is projected onto the rim and slips; a slip patch whose
   slip turns against its traction (``lambda < 0``) sticks; either restarts the conjugacy.
 
-Preconditioner: ``S^1/2 P M P S^1/2`` with ``M`` the inverse of the 2 x 2 symbol of the padded
-circulant (the normal problem's Fourier preconditioner carried to two components), ``P`` the
-feasible directions and ``S`` the rim's curvature scaling.  Started from the traction solved on
-the blanket with half the patches (nested iteration).  Per iteration one product ``A t`` and one
-preconditioner application, and a second product ``A q`` when a patch was projected, turned or
-put back on its rim (with ``nu != 0`` nearly always): each a transform pair per component.
+Preconditioner: ``sum_j W_j^1/2 P M_j P W_j^1/2`` with ``P`` the feasible directions, ``M_0``
+the inverse of the 2 x 2 symbol of the padded circulant (the normal problem's Fourier
+preconditioner carried to two components) and ``M_j`` the inverse of the mean diagonal symbol plus
+the curvature ``c_j`` of a level (``CURVATURE_LEVELS``, on the rim's direction), ``W_j`` the
+weights that interpolate a patch's own curvature between the levels.  The rim's curvature is
+grid-independent while a patch's stiffness is proportional to its size, so that one Fourier
+inverse scaled by ``d / (d + c)`` (as CONTACT's TangCG does) conditions the rim worse on every
+finer grid; the levels keep the iteration count nearly flat.  Started from the traction solved on
+the blanket with half the patches (nested iteration).  Per iteration one product ``A t`` and the
+preconditioner (a transform pair of two components and one of one component a level); the rim's
+retraction and the force's correction move the traction off the line of the step by
+second-order amounts, whose displacement is carried as an error bound (``LAG``) and measured
+afresh by a second product when the bound grows past a fraction of the residual, and before
+convergence is declared.
 
 Pure numpy and mpi4py: no PETSc.  All arrays are the local rows, shape ``(2, local_size)`` for
 the two components.
@@ -57,8 +65,16 @@ FORCE_SLACK = 1e-12
 FINAL_FORCE_SLACK = 1e-15
 # a change of a traction below this fraction of its bound is rounding: not made
 EXACT = 1e-13
+# the lagged displacement's error bound, at most this fraction of the slip residual (solve())
+LAG = 0.5
 # Powell's restart of the conjugacy: |g_k . z_{k+1}| >= POWELL g_{k+1} . z_{k+1}
 POWELL = 0.2
+# the preconditioner's levels of the rim's curvature, in multiples of a patch's own stiffness: the
+# curvature grows against the stiffness as the patches shrink (the slip length and the bound stay,
+# the stiffness is proportional to the patch size), so that a Fourier inverse of the operator
+# alone, scaled, conditions the rim's direction worse on each finer grid (58 iterations to 1e-10
+# at 512^2 and 74 at 1024^2 on the Hertz case's fixed sets, against 24 and 25 with these levels)
+CURVATURE_LEVELS = (1.0, 30.0)
 
 
 @dataclass
@@ -144,7 +160,6 @@ class StickSlipCG:
         self.coarse_iterations = []
         self.stiffness = np.array(operator.diagonal)
         self.preconditioner_applications = 0
-        self._safe_bound = np.where(self.contact, self.bound, 1.0)
         self.capacity = self._sums(np.sum(self.bound) * self.area)[0]
 
     # -- reductions -------------------------------------------------------
@@ -162,6 +177,10 @@ class StickSlipCG:
         return sums[:2], sums[2]
 
     # -- the state --------------------------------------------------------
+    def _safe_bound(self):
+        """The bound, 1 outside the contact (a divisor)."""
+        return np.where(self.contact, self.bound, 1.0)
+
     def _project(self, traction):
         """Each patch's traction onto its disc ``|q| <= mu p`` (radially)."""
         magnitude = np.hypot(traction[0], traction[1])
@@ -214,6 +233,8 @@ class StickSlipCG:
             preconditioned=self.preconditioned,
         )
         outcome = coarse.solve()
+        # the coarse operator stays for a history's next state, its work buffers not
+        operator.release_work()
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
         self.preconditioner_applications += coarse.preconditioner_applications
         traction = np.array(
@@ -228,24 +249,29 @@ class StickSlipCG:
 
     def _correct_force(self, traction, slack=None):
         """Spread the force's shortfall over the patches inside their discs, projecting again,
-        until the traction carries the force; whether it changed the traction."""
+        until the traction carries the force; a bound on the 2-norm of the traction's change over
+        the patches (MPa, the same on every rank; 0 when unchanged)."""
         if self.force is None:
-            return False
+            return 0.0
         # the force's scale: the contact's capacity mu P (a zero force is carried exactly too)
         scale = max(float(np.max(np.abs(self.force))), self.capacity, 1e-300)
-        for passes in range(FORCE_PASSES):
+        # the projection onto a disc moves a traction no further than what was added to it
+        change = 0.0
+        for _ in range(FORCE_PASSES):
             inside = self.contact & (np.hypot(traction[0], traction[1]) < self.bound * (1 - RIM))
             totals, count = self._component_sums(traction, self.contact)
             missing = self.force - totals * self.area
             if np.max(np.abs(missing)) <= (FORCE_SLACK if slack is None else slack) * scale:
-                return passes > 0
+                return change
             inside_count = self._sums(np.count_nonzero(inside))[0]
             if count == 0 or inside_count == 0:
                 break
-            traction[:, inside] += (missing / (self.area * inside_count))[:, None]
+            added = missing / (self.area * inside_count)
+            traction[:, inside] += added[:, None]
             self._project(traction)
+            change += float(np.hypot(*added)) * np.sqrt(inside_count)
         # the patches inside their discs could not carry it: turn every patch towards it
-        self._pull(traction, scale * (FORCE_SLACK if slack is None else slack))
+        change += self._pull(traction, scale * (FORCE_SLACK if slack is None else slack))
         totals, _ = self._component_sums(traction, self.contact)
         missing = self.force - totals * self.area
         if np.max(np.abs(missing)) > 1e-10 * scale:
@@ -255,23 +281,26 @@ class StickSlipCG:
                 "contact slides; use friction.regime = 'sliding'",
                 [],
             )
-        return True
+        return change
 
     def _pull(self, traction, slack):
         """The force carried by every contact patch when those inside their discs cannot: one
         vector ``v`` added to each traction and projected onto its disc (a patch on its rim turns
         towards ``v``), ``v`` found by Newton's method on the force ``sum P(q + v) dA = F`` (the
         sum grows monotonically towards ``mu P > |F|`` along any ``v``), its steps halved until
-        the shortfall shrinks. Collective."""
+        the shortfall shrinks; a bound on the 2-norm of the change over the patches (a patch moves
+        by ``|v|`` inside its disc, by twice that at most turned on its rim). Collective."""
         # a patch on its rim stays there (it turns): a slipping patch does not stick by this
         rim = self.contact & (np.hypot(traction[0], traction[1]) >= self.bound * (1 - RIM))
 
         def terms(v):
             moved, missing, jacobian = self._pulled(traction, v, rim)
-            return np.hypot(*missing), -missing, jacobian, moved
+            return np.hypot(*missing), -missing, jacobian, (moved, v)
 
-        _, _, _, moved = _damped_newton(terms, np.zeros(2), slack, FORCE_PASSES)
+        _, _, _, (moved, shift) = _damped_newton(terms, np.zeros(2), slack, FORCE_PASSES)
         traction[...] = moved
+        count = self._sums(np.count_nonzero(self.contact))[0]
+        return 2.0 * float(np.hypot(*shift)) * np.sqrt(count)
 
     def _pulled(self, traction, shift, rim):
         """``P(q + v)`` (onto the disc, onto the circle on the ``rim``), the force it lacks and
@@ -283,7 +312,7 @@ class StickSlipCG:
         ratio = np.where(over, self.bound / np.where(over, magnitude, 1.0), 1.0)
         moved *= np.where(self.contact, ratio, 0.0)
         # on the rim: d P(z) / dz = (b / |z|) (I - z z^T / |z|^2)
-        unit = moved / self._safe_bound
+        unit = moved / self._safe_bound()
         weight = np.where(over, ratio, 0.0)
         sums = self._sums(
             *np.sum(moved, axis=1, where=self.contact),
@@ -328,30 +357,43 @@ class StickSlipCG:
 
         return _damped_newton(terms, shift, FINAL_FORCE_SLACK * total, 100)[3]
 
-    def _measure(self, traction, displacement):
-        """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors."""
+    def _measure(self, traction, residual, reference):
+        """The sets, the shift, the residual ``A q + c - W``, the rim's geometry and the errors,
+        from ``residual`` = ``A q + c - reference`` (the last shift taken off; the array becomes
+        the state's residual)."""
         magnitude = np.hypot(traction[0], traction[1])
         slip = self.contact & (magnitude >= self.bound * (1 - RIM))
         stick = self.contact & ~slip
-        residual = displacement.copy()
-        if self.offset is not None:
-            residual += self.offset
-        deformed = float(np.max(np.abs(residual), initial=0.0))
+        deformed = max(
+            float(np.max(np.abs(part + moved), initial=0.0))
+            for part, moved in zip(residual, reference, strict=True)
+        )
         if self.force is not None:
+            # the shift's change: the sliding shift is one of the residual's, moved with it
             sums, count = self._component_sums(residual, stick)
-            shift = sums / count if count > 0 else self._sliding_shift(residual)
+            change = sums / count if count > 0 else self._sliding_shift(residual)
+            shift = reference + change
+            for part, moved in zip(residual, change, strict=True):
+                part -= moved
         else:
             shift = self.shift
-        residual -= shift[:, None]
-        unit = traction / self._safe_bound
+        # the rim's tangent, the unit traction turned a quarter: (-q_y, q_x) / mu p
+        safe_bound = self._safe_bound()
+        tangent = np.empty_like(traction)
+        np.divide(traction[1], safe_bound, out=tangent[0])
+        tangent[0] *= -1.0
+        np.divide(traction[0], safe_bound, out=tangent[1])
         # the slip's length along the traction: negative where the patch wants to stick
-        along = -(residual[0] * unit[0] + residual[1] * unit[1])
+        along = tangent[0] * residual[1]
+        along -= tangent[1] * residual[0]
         release = slip & (along < 0.0)
         slip &= ~release
         stick |= release
-        tangent = np.array([-unit[1], unit[0]])
-        curvature = np.where(slip, along / self._safe_bound, 0.0)
-        across = residual[0] * tangent[0] + residual[1] * tangent[1]
+        along /= safe_bound
+        curvature = np.where(slip, along, 0.0)
+        del along, safe_bound
+        across = residual[0] * tangent[0]
+        across += residual[1] * tangent[1]
         scale, stick_error, slip_error = self._max(
             max(deformed, *np.abs(shift)),
             float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
@@ -366,7 +408,6 @@ class StickSlipCG:
             shift=shift,
             residual=residual,
             tangent=tangent,
-            across=across,
             curvature=curvature,
             rim=slip & ~(curvature > LOCAL_CURVATURE * self.stiffness.mean()),
             scale=max(scale, 1e-300),
@@ -378,42 +419,73 @@ class StickSlipCG:
         )
 
     # -- one iteration ----------------------------------------------------
-    def _on_sets(self, values, state):
+    def _on_sets(self, values, state, out=None):
         """Both components on the stick patches, the rim's tangent on the slip patches; under
         force control no change of the force (the sum over all patches taken off the stick
-        ones)."""
-        out = self._feasible(values, state)
+        ones). Into ``out``, which may be ``values``."""
+        out = self._feasible(values, state, out=out)
         if self.force is not None and state.stick_count > 0:
             sums, _ = self._component_sums(out, self.contact)
-            out -= (sums / state.stick_count)[:, None] * state.stick
+            for part, total in zip(out, sums / state.stick_count, strict=True):
+                part -= total * state.stick
         return out
 
     def _preconditioned(self, state, gradient):
-        """``S^1/2 P M P S^1/2 g`` of the ``gradient`` ``g`` (left as it is): the gradient on the
-        feasible directions (``P``), the operator's Fourier inverse ``M``, and on the rim the
-        scaling ``S = d / (d + curvature)`` (``d`` a patch's own stiffness) that the rim's
-        curvature adds to the quadratic model; symmetric positive definite, as the CG needs."""
+        """``sum_j W_j^1/2 P M_j P W_j^1/2 g`` of the ``gradient`` ``g`` (left as it is): the
+        gradient on the feasible directions (``P``) and the inverse ``M_j`` of the operator plus
+        the curvature ``c_j`` of a level (module doc), interpolated between the levels by the
+        weights ``W_j`` of each patch's own curvature; symmetric positive definite, as the CG
+        needs. Collective."""
         stiffness = self.stiffness.mean()
-        root = np.sqrt(np.where(state.rim, stiffness / (stiffness + state.curvature), 1.0))
         if not self.preconditioned:
-            return self._on_sets(gradient * (root * root / stiffness), state)
+            return self._on_sets(gradient / (stiffness + state.curvature * state.rim), state)
         self.preconditioner_applications += 1
-        gradient = gradient * root
-        gradient = self.operator.precondition(self._feasible(gradient, state))
-        gradient = self._feasible(gradient, state)
-        gradient *= root
-        return self._on_sets(gradient, state)
+        coordinate = level_coordinate(np.where(state.rim, state.curvature / stiffness, 0.0))
+        root = np.where(state.rim, level_root(coordinate, 0), 1.0)
+        # one array through the level without curvature (each step reads before it writes)
+        out = gradient * root
+        self._feasible(out, state, out=out)
+        self.operator.precondition(out, out=out)
+        self._feasible(out, state, out=out)
+        out *= root
+        del root
+        for level, shift in enumerate(CURVATURE_LEVELS, start=1):
+            root = level_root(coordinate, level)
+            root *= state.rim
+            weighted = gradient[0] * state.tangent[0]
+            weighted += gradient[1] * state.tangent[1]
+            weighted *= root
+            if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
+                continue
+            self.preconditioner_applications += 1
+            self.operator.precondition_shifted(weighted, shift * stiffness, out=weighted)
+            weighted *= root
+            for part, tangent in zip(out, state.tangent, strict=True):
+                part += tangent * weighted
+        return self._on_sets(out, state)
 
     @staticmethod
-    def _feasible(values, state):
+    def _feasible(values, state, out=None):
         """Both components on the stick patches, the component along the rim on the slip ones,
-        zero elsewhere."""
-        along = values[0] * state.tangent[0] + values[1] * state.tangent[1]
-        return values * state.stick + state.tangent * (along * state.rim)
+        zero elsewhere (into ``out``, which may be ``values``)."""
+        along = values[0] * state.tangent[0]
+        along += values[1] * state.tangent[1]
+        along *= state.rim
+        out = np.multiply(values, state.stick, out=out)
+        for part, tangent in zip(out, state.tangent, strict=True):
+            part += tangent * along
+        return out
 
     def _step(self, state, traction, direction, search):
         """Conjugate, take the step along the direction, bring the rim back and the force."""
-        gradient = state.residual * state.stick + state.tangent * (state.across * state.rim)
+        gradient = state.residual * state.stick
+        # the slip across the traction, on the rim
+        across = state.residual[0] * state.tangent[0]
+        across += state.residual[1] * state.tangent[1]
+        across *= state.rim
+        for part, tangent in zip(gradient, state.tangent, strict=True):
+            part += tangent * across
+        del across
         z = self._preconditioned(state, gradient)
         previous_gradient = search.get("gradient")
         g_dot_z, previous_dot_z = self._sums(
@@ -434,7 +506,8 @@ class StickSlipCG:
         search["gradient"] = gradient
         direction *= beta
         direction += z
-        direction[...] = self._on_sets(direction, state)
+        del z
+        self._on_sets(direction, state, out=direction)
         product = self.operator.apply(direction)
         numerator, raw, curved = self._sums(
             np.vdot(gradient, direction),
@@ -452,36 +525,37 @@ class StickSlipCG:
                 [],
             )
         tau = numerator / denominator
-        traction -= tau * direction
-        moved = self._onto_discs(traction, state)
-        corrected = self._correct_force(traction)
-        left, moved = self._sums(moved[0], moved[1] + corrected)
+        for part, along in zip(traction, direction, strict=True):
+            part -= tau * along
+        left, squares = self._sums(*self._onto_discs(traction, state))
+        change = np.sqrt(squares) + self._correct_force(traction)
         # as Polonsky and Keer's clipping, a patch that reaches its rim (a degree of freedom less)
         # keeps the conjugacy; one that sticks again (a degree more) restarts it
         search["conjugate"] = state.released == 0
-        # exact: the traction moved by -tau t alone, so that its displacement moves by -tau A t
-        return int(left + state.released), product, tau, left + moved == 0
+        return int(left + state.released), product, tau, change
 
     def _onto_discs(self, traction, state):
         """After a step: stick patches beyond their rim onto it, the slip patches back to their
         rim, the stiff ones turned to their slip's direction; a change below ``EXACT`` of the
-        bound is left (it is rounding).  ``(patches that reached the rim, others moved)`` on
-        this rank."""
+        bound is left (it is rounding).  ``(patches that reached the rim, the sum of the squares
+        of the changes)`` on this rank."""
         magnitude = np.hypot(traction[0], traction[1])
         left = self.contact & ~state.slip & (magnitude > self.bound)
-        off_rim = state.slip & (np.abs(magnitude - self.bound) > EXACT * self._safe_bound)
+        off_rim = state.slip & (np.abs(magnitude - self.bound) > EXACT * self.bound)
         fixed = left | off_rim
         traction[:, fixed] *= self.bound[fixed] / np.where(
             magnitude[fixed] > 0, magnitude[fixed], 1
         )
+        # a radial move: by the difference of the magnitudes
+        squares = float(np.sum((magnitude[fixed] - self.bound[fixed]) ** 2))
         local = state.slip & ~state.rim
         length = np.hypot(state.residual[0, local], state.residual[1, local])
         turned = -state.residual[:, local] * (self.bound[local] / length)
-        change = np.hypot(*(turned - traction[:, local])) > EXACT * self.bound[local]
-        turned_count = int(np.count_nonzero(change))
-        if turned_count:
+        turn = np.hypot(*(turned - traction[:, local]))
+        if np.any(turn > EXACT * self.bound[local]):
             traction[:, local] = turned
-        return np.count_nonzero(left), np.count_nonzero(off_rim) + turned_count
+            squares += float(np.sum(turn**2))
+        return np.count_nonzero(left), squares
 
     # -- the iteration ----------------------------------------------------
     def solve(self):
@@ -491,30 +565,19 @@ class StickSlipCG:
         search = {"previous": 1.0, "conjugate": False}
         steps = []
         tolerance = self.rtol
-        displacement, updated = None, False
+        # A q + c - reference, the residual at the last shift (one array: measured afresh or
+        # moved with the steps)
+        displacement, updated, lagged = None, False, 0.0
+        row_norm = self.operator.row_norm_bound
         for iteration in range(1, self.max_iterations + 1):
             started = time.perf_counter()
             if displacement is None:
-                displacement, updated = self.operator.apply(traction), False
-            state = self._measure(traction, displacement)
-            stick_relative = state.stick_error / state.scale
-            slip_relative = state.slip_error / state.scale
-            record = IterationRecord(
-                iteration,
-                state.stick_count + state.slip_count,
-                max(stick_relative, slip_relative),
-                state.released,
-                0,
-                float(state.shift[0]),
-                method=self.name,
-                counters={
-                    "stick_patches": state.stick_count,
-                    "slip_patches": state.slip_count,
-                    "stick_residual": stick_relative,
-                    "slip_residual": slip_relative,
-                },
-            )
-            done = stick_relative <= tolerance and slip_relative <= tolerance
+                displacement, updated, lagged = self._displacement(traction), False, 0.0
+                reference = np.zeros(2) if self.force is not None else self.shift
+            state = self._measure(traction, displacement, reference)
+            reference = state.shift
+            record = self._record(iteration, state)
+            done = record.residual <= tolerance
             if done and state.released == 0 and updated:
                 # an updated displacement carries the updates' rounding: measure it afresh
                 displacement = None
@@ -526,9 +589,17 @@ class StickSlipCG:
                 record.converged = True
                 self._report(record, started, steps)
                 return self._outcome(traction, state, steps)
-            record.entered, product, tau, exact = self._step(state, traction, direction, search)
-            if exact:
-                displacement -= tau * product
+            record.entered, product, tau, change = self._step(state, traction, direction, search)
+            # the traction moved by -tau t and, off that line, by `change` in 2-norm at most (the
+            # rim's and the force's corrections): its displacement by -tau A t and by at most
+            # `row_norm * change` a patch. That error is carried while it stays below LAG of the
+            # residual (the corrections shrink quadratically, the residual linearly), and the
+            # displacement is measured afresh when it grows past it and before convergence is
+            # declared
+            lagged += row_norm * change
+            if lagged <= LAG * max(state.stick_error, state.slip_error):
+                for part, moved in zip(displacement, product, strict=True):
+                    part -= tau * moved
                 updated = True
             else:
                 displacement = None
@@ -540,6 +611,35 @@ class StickSlipCG:
             "loosen solver.rtol)",
             steps,
         )
+
+    def _record(self, iteration, state):
+        """The iteration's record: its residual the larger of the stick and slip residuals."""
+        stick_relative = state.stick_error / state.scale
+        slip_relative = state.slip_error / state.scale
+        return IterationRecord(
+            iteration,
+            state.stick_count + state.slip_count,
+            max(stick_relative, slip_relative),
+            state.released,
+            0,
+            float(state.shift[0]),
+            method=self.name,
+            counters={
+                "stick_patches": state.stick_count,
+                "slip_patches": state.slip_count,
+                "stick_residual": stick_relative,
+                "slip_residual": slip_relative,
+            },
+        )
+
+    def _displacement(self, traction):
+        """``A q + c``, less the shift under shift control. Collective."""
+        displacement = self.operator.apply(traction)
+        if self.offset is not None:
+            displacement += self.offset
+        if self.force is None:
+            displacement -= self.shift[:, None]
+        return displacement
 
     def _report(self, record, started, steps):
         record.wall_time = time.perf_counter() - started
@@ -571,7 +671,6 @@ class _State:
     shift: np.ndarray
     residual: np.ndarray
     tangent: np.ndarray
-    across: np.ndarray
     curvature: np.ndarray
     scale: float
     stick_error: float
@@ -581,6 +680,28 @@ class _State:
     slip_count: int
     # the slip patches the CG moves along their rim (the others turn to their slip's direction)
     rim: np.ndarray
+
+
+def _level_nodes():
+    levels = np.asarray(CURVATURE_LEVELS, dtype=float)
+    return np.concatenate(([0.0], 1.0 + np.log(levels / levels[0])))
+
+
+def level_coordinate(ratio):
+    """The coordinate of the preconditioner's levels for patches whose curvature is ``ratio``
+    times a patch's own stiffness: the ratio over the first level up to it, one plus the
+    logarithm of that above it (:func:`level_root`)."""
+    scaled = np.asarray(ratio, dtype=float) / CURVATURE_LEVELS[0]
+    return np.where(scaled <= 1.0, scaled, 1.0 + np.log(np.maximum(scaled, 1.0)))
+
+
+def level_root(coordinate, level):
+    """The square root of the weight of ``level`` (0: no curvature, then ``CURVATURE_LEVELS``)
+    at a patch's ``coordinate`` (:func:`level_coordinate`): hat functions, linear in the ratio up
+    to the first level and in its logarithm above it, the last level's weight 1 beyond it; the
+    weights of a patch sum to 1."""
+    nodes = _level_nodes()
+    return np.sqrt(np.interp(coordinate, nodes, np.eye(len(nodes))[level]))
 
 
 def _damped_newton(terms, x, tolerance, passes):

@@ -125,13 +125,17 @@ def test_the_shifted_preconditioner_inverts_the_mean_padded_circulant(nu):
 def test_the_preconditioners_level_weights_interpolate_and_sum_to_one():
     ratios = np.concatenate(([0.0], np.geomspace(1e-4, 1e6, 200)))
     coordinate = stick_slip.level_coordinate(ratios)
-    weights = [stick_slip.level_root(coordinate, j) ** 2 for j in range(3)]
-    assert_allclose(sum(weights), 1.0, rtol=0, atol=1e-14)
-    # each level's weight is 1 at its own curvature, the last one's beyond it
+    levels = len(stick_slip.CURVATURE_LEVELS) + 1
+    weights = [stick_slip.level_root(coordinate, j) ** 2 for j in range(levels)]
+    last = stick_slip.CURVATURE_LEVELS[-1]
+    within = ratios <= last
+    assert_allclose(sum(weights)[within], 1.0, rtol=0, atol=1e-14)
+    # each level's weight is 1 at its own curvature; beyond the last, Jacobi's c_last / c
     nodes = stick_slip.level_coordinate(np.array([0.0, *stick_slip.CURVATURE_LEVELS]))
     for j, node in enumerate(nodes):
         assert stick_slip.level_root(np.array([node]), j)[0] == pytest.approx(1.0)
-    assert weights[-1][ratios > stick_slip.CURVATURE_LEVELS[-1]].min() == 1.0
+    assert_allclose(weights[-1][~within], last / ratios[~within], rtol=1e-12)
+    assert_allclose(sum(weights[:-1])[~within], 0.0, atol=1e-15)
 
 
 @pytest.mark.parametrize("nu", [0.0, 0.3])
@@ -153,6 +157,39 @@ def test_the_row_norm_bound_bounds_every_rows_norm(nu):
     # the bound holds for a random traction
     d = np.random.default_rng(3).normal(size=(2, grid.size))
     assert np.abs(fft.apply(d)).max() <= fft.row_norm_bound * np.linalg.norm(d)
+
+
+def _level_method(grid, comm=SELF, nu=0.3):
+    operator = TangentialInfluence("fft", grid, comm, 8.0e4, nu)
+    bound = np.ones(operator.layout.local_size)
+    return stick_slip.StickSlipCG(operator, bound, force=(0.0, 0.0), nested=False)
+
+
+def test_a_coarse_level_inverse_is_symmetric_positive_and_near_the_fine_one():
+    """A level's inverse made on the halved blankets (``1/c - P H R``) against the same level on
+    the patches' own blanket (``precondition_shifted``): symmetric to rounding, positive, and
+    its Rayleigh quotients within a factor 2 of the fine inverse's for smooth and rough fields."""
+    grid = Grid(64, 48, 3.2, 2.4)
+    method = _level_method(grid)
+    rng = np.random.default_rng(11)
+    x, y = rng.normal(size=(2, grid.size))
+    xs, ys = np.meshgrid(np.linspace(0, 1, grid.nx), np.linspace(0, 1, grid.ny), indexing="ij")
+    smooth = (np.sin(3 * xs) * np.cos(2 * ys)).ravel()
+    for level in (2, 3):
+        chain = method._level_chain(level)
+        assert len(chain) >= 1, level
+
+        def inverse(values, level=level):
+            out = np.array(values, dtype=float)
+            method._level_inverse(out, level)
+            return out
+
+        assert np.vdot(inverse(x), y) == pytest.approx(np.vdot(x, inverse(y)), rel=1e-12)
+        shift = stick_slip.CURVATURE_LEVELS[level - 1] * method.stiffness.mean()
+        for field in (x, smooth):
+            fine = np.vdot(field, method.operator.precondition_shifted(field, shift))
+            quotient = np.vdot(field, inverse(field))
+            assert 0.5 * fine < quotient < 2.0 * fine, (level, quotient / fine)
 
 
 def test_the_lagged_displacement_changes_no_answer(monkeypatch):

@@ -12,11 +12,11 @@ from ..grid import Grid, RowLayout
 from ..plan import NESTED_COARSEST
 
 
-def coarse_level(layout, comm):
+def coarse_level(layout, comm, coarsest=NESTED_COARSEST):
     """``(coarse grid, coarse layout)`` of ``layout``'s blanket halved along each axis, or None
-    below ``2 * NESTED_COARSEST`` patches a side or with odd counts."""
+    below ``2 * coarsest`` patches a side or with odd counts."""
     grid = layout.grid
-    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * NESTED_COARSEST):
+    if not (grid.nx % 2 == 0 and grid.ny % 2 == 0 and min(grid.nx, grid.ny) >= 2 * coarsest):
         return None
     coarse_grid = Grid(
         grid.nx // 2, grid.ny // 2, grid.size_x, grid.size_y, grid.centre_x, grid.centre_y

@@ -55,26 +55,31 @@ from .records import IterationRecord
 
 # a traction within this fraction of its bound is on the rim
 RIM = 1e-12
-# a slip patch whose rim curvature (slip length over bound) exceeds this many times a patch's own
-# stiffness is nearly decoupled from the others: it turns to its slip's direction at once instead
-# of moving with the CG (whose one step length suits it badly)
-LOCAL_CURVATURE = 100.0
 # passes of the force correction after a projection
 FORCE_PASSES = 30
 FORCE_SLACK = 1e-12
 FINAL_FORCE_SLACK = 1e-15
 # a change of a traction below this fraction of its bound is rounding: not made
 EXACT = 1e-13
-# the lagged displacement's error bound, at most this fraction of the slip residual (solve())
-LAG = 0.5
+# the lagged displacement's error bound, at most this fraction of the slip residual (solve()); on
+# the Hertz shift at 2048^2, 0.25 took 23 iterations and 29 products, 0.5 24 and 30
+LAG = 0.25
 # Powell's restart of the conjugacy: |g_k . z_{k+1}| >= POWELL g_{k+1} . z_{k+1}
 POWELL = 0.2
 # the preconditioner's levels of the rim's curvature, in multiples of a patch's own stiffness: the
 # curvature grows against the stiffness as the patches shrink (the slip length and the bound stay,
 # the stiffness is proportional to the patch size), so that a Fourier inverse of the operator
-# alone, scaled, conditions the rim's direction worse on each finer grid (58 iterations to 1e-10
-# at 512^2 and 74 at 1024^2 on the Hertz case's fixed sets, against 24 and 25 with these levels)
-CURVATURE_LEVELS = (1.0, 30.0)
+# alone, scaled, conditions the rim's direction worse on each finer grid (linear PCG on the Hertz
+# shift's fixed sets: 58 iterations to 1e-10 at 512^2 and 74 at 1024^2 so, 22 and 24 with levels).
+# The stick-slip CG's iterations on that shift at 256/512/1024/2048^2: 18/19/20/23 with these
+# levels, 19/26/26/32 with (1, 30), 38/50/61 (and no convergence at 2048^2) without levels
+CURVATURE_LEVELS = (2.0, 20.0, 200.0)
+# a level's inverse (s + c)^-1 is 1/c less a correction that lives where the symbol s exceeds about
+# c: made on the blanket halved k times, 2^k <= c / (COARSENING_MARGIN d) (the symbol grows about
+# twice with each halving; the high frequencies it leaves out are within 1/COARSENING_MARGIN of the
+# 1/c kept), down to LEVEL_COARSEST patches a side
+COARSENING_MARGIN = 4.0
+LEVEL_COARSEST = 8
 
 
 @dataclass
@@ -160,6 +165,8 @@ class StickSlipCG:
         self.coarse_iterations = []
         self.stiffness = np.array(operator.diagonal)
         self.preconditioner_applications = 0
+        # the coarse operators of each level of the preconditioner (made when first used)
+        self._chains = {}
         self.capacity = self._sums(np.sum(self.bound) * self.area)[0]
 
     # -- reductions -------------------------------------------------------
@@ -409,7 +416,6 @@ class StickSlipCG:
             residual=residual,
             tangent=tangent,
             curvature=curvature,
-            rim=slip & ~(curvature > LOCAL_CURVATURE * self.stiffness.mean()),
             scale=max(scale, 1e-300),
             stick_error=stick_error,
             slip_error=slip_error,
@@ -438,10 +444,10 @@ class StickSlipCG:
         needs. Collective."""
         stiffness = self.stiffness.mean()
         if not self.preconditioned:
-            return self._on_sets(gradient / (stiffness + state.curvature * state.rim), state)
+            return self._on_sets(gradient / (stiffness + state.curvature * state.slip), state)
         self.preconditioner_applications += 1
-        coordinate = level_coordinate(np.where(state.rim, state.curvature / stiffness, 0.0))
-        root = np.where(state.rim, level_root(coordinate, 0), 1.0)
+        coordinate = level_coordinate(np.where(state.slip, state.curvature / stiffness, 0.0))
+        root = np.where(state.slip, level_root(coordinate, 0), 1.0)
         # one array through the level without curvature (each step reads before it writes)
         out = gradient * root
         self._feasible(out, state, out=out)
@@ -449,20 +455,58 @@ class StickSlipCG:
         self._feasible(out, state, out=out)
         out *= root
         del root
-        for level, shift in enumerate(CURVATURE_LEVELS, start=1):
+        for level in range(1, len(CURVATURE_LEVELS) + 1):
             root = level_root(coordinate, level)
-            root *= state.rim
+            root *= state.slip
             weighted = gradient[0] * state.tangent[0]
             weighted += gradient[1] * state.tangent[1]
             weighted *= root
             if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
                 continue
             self.preconditioner_applications += 1
-            self.operator.precondition_shifted(weighted, shift * stiffness, out=weighted)
+            self._level_inverse(weighted, level)
             weighted *= root
             for part, tangent in zip(out, state.tangent, strict=True):
                 part += tangent * weighted
         return self._on_sets(out, state)
+
+    def _level_inverse(self, values, level):
+        """``values`` (one component, the rim's direction) times the inverse of the mean diagonal
+        symbol plus the ``level``'s curvature ``c``, in place: on the patches' own blanket, or as
+        ``1/c - P H R`` with ``H = 1/c - (s_k + c)^-1`` made on the blanket halved ``k`` times
+        (``R`` its block means, ``P`` their copies back: symmetric, and positive definite since
+        ``0 <= H < 1/c``). Collective."""
+        shift = CURVATURE_LEVELS[level - 1] * self.stiffness.mean()
+        chain = self._level_chain(level)
+        if not chain:
+            self.operator.precondition_shifted(values, shift, out=values)
+            return
+        coarse = values
+        layouts = [self.operator.layout] + [operator.layout for operator in chain]
+        for fine, below in zip(layouts[:-1], layouts[1:], strict=True):
+            coarse = restrict(fine, below, self.comm, coarse).ravel()
+        correction = coarse / shift
+        correction -= chain[-1].precondition_shifted(coarse, shift)
+        for fine, below in zip(layouts[-2::-1], layouts[:0:-1], strict=True):
+            correction = prolong(fine, below, self.comm, correction)
+        values /= shift
+        values -= correction
+
+    def _level_chain(self, level):
+        """The coarse operators of ``level`` (:meth:`_level_inverse`), finest first: the
+        blanket halved while ``2^k <= c / (COARSENING_MARGIN d)``, down to ``LEVEL_COARSEST``
+        patches a side with even counts (the coarse operators shared with nested iteration)."""
+        if level not in self._chains:
+            ratio = CURVATURE_LEVELS[level - 1] / COARSENING_MARGIN
+            chain, operator = [], self.operator
+            while 2.0 ** (len(chain) + 1) <= ratio:
+                below = coarse_level(operator.layout, self.comm, LEVEL_COARSEST)
+                if below is None:
+                    break
+                operator = operator.coarse(below[0])
+                chain.append(operator)
+            self._chains[level] = chain
+        return self._chains[level]
 
     @staticmethod
     def _feasible(values, state, out=None):
@@ -470,7 +514,7 @@ class StickSlipCG:
         zero elsewhere (into ``out``, which may be ``values``)."""
         along = values[0] * state.tangent[0]
         along += values[1] * state.tangent[1]
-        along *= state.rim
+        along *= state.slip
         out = np.multiply(values, state.stick, out=out)
         for part, tangent in zip(out, state.tangent, strict=True):
             part += tangent * along
@@ -482,7 +526,7 @@ class StickSlipCG:
         # the slip across the traction, on the rim
         across = state.residual[0] * state.tangent[0]
         across += state.residual[1] * state.tangent[1]
-        across *= state.rim
+        across *= state.slip
         for part, tangent in zip(gradient, state.tangent, strict=True):
             part += tangent * across
         del across
@@ -536,9 +580,8 @@ class StickSlipCG:
 
     def _onto_discs(self, traction, state):
         """After a step: stick patches beyond their rim onto it, the slip patches back to their
-        rim, the stiff ones turned to their slip's direction; a change below ``EXACT`` of the
-        bound is left (it is rounding).  ``(patches that reached the rim, the sum of the squares
-        of the changes)`` on this rank."""
+        rim; a change below ``EXACT`` of the bound is left (it is rounding).  ``(patches that
+        reached the rim, the sum of the squares of the changes)`` on this rank."""
         magnitude = np.hypot(traction[0], traction[1])
         left = self.contact & ~state.slip & (magnitude > self.bound)
         off_rim = state.slip & (np.abs(magnitude - self.bound) > EXACT * self.bound)
@@ -548,13 +591,6 @@ class StickSlipCG:
         )
         # a radial move: by the difference of the magnitudes
         squares = float(np.sum((magnitude[fixed] - self.bound[fixed]) ** 2))
-        local = state.slip & ~state.rim
-        length = np.hypot(state.residual[0, local], state.residual[1, local])
-        turned = -state.residual[:, local] * (self.bound[local] / length)
-        turn = np.hypot(*(turned - traction[:, local]))
-        if np.any(turn > EXACT * self.bound[local]):
-            traction[:, local] = turned
-            squares += float(np.sum(turn**2))
         return np.count_nonzero(left), squares
 
     # -- the iteration ----------------------------------------------------
@@ -678,8 +714,6 @@ class _State:
     released: int
     stick_count: int
     slip_count: int
-    # the slip patches the CG moves along their rim (the others turn to their slip's direction)
-    rim: np.ndarray
 
 
 def _level_nodes():
@@ -698,10 +732,15 @@ def level_coordinate(ratio):
 def level_root(coordinate, level):
     """The square root of the weight of ``level`` (0: no curvature, then ``CURVATURE_LEVELS``)
     at a patch's ``coordinate`` (:func:`level_coordinate`): hat functions, linear in the ratio up
-    to the first level and in its logarithm above it, the last level's weight 1 beyond it; the
-    weights of a patch sum to 1."""
+    to the first level and in its logarithm above it, the weights of a patch summing to 1 up to
+    the last level, the last one's falling as ``c_last / c`` beyond it."""
     nodes = _level_nodes()
-    return np.sqrt(np.interp(coordinate, nodes, np.eye(len(nodes))[level]))
+    weight = np.interp(coordinate, nodes, np.eye(len(nodes))[level])
+    if level == len(nodes) - 1:
+        # beyond the last level the curvature c dominates a patch's high frequencies: its weight
+        # c_last / c, Jacobi's scaling (weight 1 there let the CG diverge at 512^2)
+        weight = weight * np.exp(-np.maximum(coordinate - nodes[-1], 0.0))
+    return np.sqrt(weight)
 
 
 def _damped_newton(terms, x, tolerance, passes):

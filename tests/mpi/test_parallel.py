@@ -841,6 +841,30 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
     assert_allclose(first.force, [20.0, 12.0], rtol=1e-12)
 
 
+def test_the_stick_slip_preconditioners_coarse_levels_match_one_rank():
+    """Issue 26: a level of the stick-slip preconditioner made on halved blankets (block means
+    fetched across ranks, copies back) on several ranks equals one rank's to rounding."""
+    from contactpetsc.influence.tangential import TangentialInfluence
+    from contactpetsc.solver import stick_slip
+
+    grid = Grid(64, 48, 3.2, 2.4)
+    values = np.random.default_rng(5).normal(size=grid.shape)
+    answers = []
+    for comm in (WORLD, MPI.COMM_SELF):
+        operator = TangentialInfluence("fft", grid, comm, 8.0e4, 0.3)
+        method = stick_slip.StickSlipCG(
+            operator, np.ones(operator.layout.local_size), force=(0.0, 0.0), nested=False
+        )
+        rows = operator.layout.rows
+        out = np.array(values[rows].ravel())
+        method._level_inverse(out, 3)
+        assert method._level_chain(3), "no coarse level"
+        answers.append((rows, out.reshape(-1, grid.ny)))
+    (rows, distributed), (_, alone) = answers
+    difference = np.abs(distributed - alone[rows]).max()
+    assert WORLD.allreduce(difference, op=MPI.MAX) < 1e-13 * np.abs(alone).max()
+
+
 def test_a_load_historys_time_series_on_several_ranks_equals_one_ranks(tmp_path_factory):
     """Issue 26: a three-state history solved and written as its XDMF time series by several
     ranks (each its rows of every state) holds the fields of the same history solved on one rank

@@ -203,8 +203,18 @@ class FFTInfluence(InfluenceOperator):
         that combine several spectra (the far part of
         :class:`~contactpetsc.influence.singular_fast.SingularSplitInfluence`).
         """
-        nx, ny = self.grid.shape
+        nx = self.grid.nx
         padded = self.work
+        self.transform_rows(field, padded[:nx])
+        padded[nx:] = 0.0
+        self._fft_in_place(padded)
+        return padded
+
+    def transform_rows(self, field, out):
+        """The first half of :meth:`transform`: the y-transforms of a field of local rows (padded
+        to ``2 ny``) into ``out``, complex ``(nx, col_count)`` x-aligned columns (contiguous).
+        Collective."""
+        ny = self.grid.ny
 
         # the y-transforms go in blocks of rows, so that their temporaries stay small
         def rows_hat(lo, hi):
@@ -213,12 +223,9 @@ class FFTInfluence(InfluenceOperator):
         if self._serial:
             for lo in range(0, field.shape[0], row_block(ny)):
                 hi = min(lo + row_block(ny), field.shape[0])
-                padded[lo:hi] = rows_hat(lo, hi)
+                out[lo:hi] = rows_hat(lo, hi)
         else:
-            self._data.forward(rows_hat, padded[:nx])
-        padded[nx:] = 0.0
-        self._fft_in_place(padded)
-        return padded
+            self._data.forward(rows_hat, out)
 
     def transform_back(self, padded, out, conjugated=False):
         """``out`` = the restricted inverse transform of ``padded`` (the work buffer, overwritten).
@@ -235,6 +242,13 @@ class FFTInfluence(InfluenceOperator):
         columns = padded[:nx]
         np.conjugate(columns, out=columns)
         columns *= 1.0 / (2 * nx)
+        self.transform_rows_back(columns, out)
+
+    def transform_rows_back(self, columns, out):
+        """The last half of :meth:`transform_back`: ``out`` (local rows) = the inverse
+        y-transforms of ``columns``, complex ``(nx, col_count)`` x-aligned columns (contiguous,
+        overwritten), restricted to ``ny``. Collective."""
+        ny = self.grid.ny
 
         def rows(lo, hi, block):
             out[lo:hi] = scipy.fft.irfft(block, n=2 * ny, axis=1)[:, :ny]

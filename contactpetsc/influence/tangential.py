@@ -4,7 +4,8 @@ bodies per unit traction, a 2 x 2 block of scalar operators (issue 26).
 ``u_x = A_xx q_x + A_xy q_y`` and ``u_y = A_xy q_x + A_yy q_y`` with the blocks of
 :class:`~contactpetsc.influence.kernels.TangentialKernel`; each block is an FFT (or dense)
 operator of its own.  The FFT product transforms each component once and combines the three
-spectra in Fourier space (four transforms, as two scalar products; one more padded buffer), and
+spectra in Fourier space (four transforms, as two scalar products, in the one padded buffer: the
+two components' y-transforms in its halves, the x-transforms a block of columns at a time), and
 the preconditioner inverts the 2 x 2 symbol there.  At ``nu = 0`` the coupling block vanishes and
 ``A_xx = A_yy``: one block serves both components.  The matrix is symmetric
 and positive definite on a uniform blanket (Cerruti's displacements derive from the elastic
@@ -15,6 +16,7 @@ rows of the blanket this rank owns).
 """
 
 import numpy as np
+import scipy.fft
 from mpi4py import MPI
 
 from .dense import DenseInfluence
@@ -24,6 +26,8 @@ from .kernels import TangentialKernel
 KINDS = ("dense", "fft")
 # rows of the padded spectra combined at a time (bounds the temporaries)
 SPECTRUM_ROWS = 64
+# bytes of the two padded column blocks of a product in Fourier space
+COLUMN_BYTES = 1 << 22
 
 
 class TangentialInfluence:
@@ -68,8 +72,6 @@ class TangentialInfluence:
         self._row_norm = None
         self._spectral = coupled and kind == "fft"
         self._work = np.empty(self.layout.local_shape) if coupled and not self._spectral else None
-        # the second padded spectrum of a product in Fourier space, made when first used
-        self._second = None
 
     def coarse(self, grid):
         """The same bodies' operator on another blanket (nested iteration's coarse one), built
@@ -83,7 +85,6 @@ class TangentialInfluence:
     def release_work(self):
         """Let the padded work buffers go until the next product (a coarse level's between
         the states of a history)."""
-        self._second = None
         for block in (self.xx, self.yy, self.xy):
             if isinstance(block, FFTInfluence):
                 block.release_work()
@@ -141,30 +142,33 @@ class TangentialInfluence:
 
     def _in_fourier_space(self, field, out, inverse):
         """``out`` = the padded circulant of the 2 x 2 symbol (or its inverse) applied to both
-        components: each transformed once, combined a block of spectrum rows at a time.
-        Collective."""
+        components, in one padded buffer: each component's y-transforms in one half of it, then
+        a block of columns at a time padded along x, transformed, combined and transformed back
+        (the x-transforms of a column are independent of the others'). Collective."""
         local = self.layout.local_shape
-        if self._second is None:
-            self._second = np.empty_like(self.xx.work)
-        first = self._second
-        first[...] = self.xx.transform(field[0].reshape(local))
-        second = self.xx.transform(field[1].reshape(local))
-        sxx, syy, sxy = self.xx.spectrum, self.yy.spectrum, self.xy.spectrum
-        for lo in range(0, first.shape[0], SPECTRUM_ROWS):
-            hi = lo + SPECTRUM_ROWS
-            a, b = first[lo:hi], second[lo:hi]
-            xx, yy, xy = sxx[lo:hi], syy[lo:hi], sxy[lo:hi]
-            if inverse:
-                # the inverse symbol, a block at a time (no array of the spectra's size kept)
-                scale = 1.0 / (xx * yy - xy * xy)
-                xx, yy, xy = yy * scale, xx * scale, -xy * scale
-            across = xy * a
-            a *= xx
-            a += xy * b
-            b *= yy
-            b += across
-        self.xx.transform_back(first, out[0].reshape(local))
-        self.xx.transform_back(second, out[1].reshape(local))
+        nx = self.grid.nx
+        buffer = self.xx.work
+        first, second = buffer[:nx], buffer[nx:]
+        self.xx.transform_rows(field[0].reshape(local), first)
+        self.xx.transform_rows(field[1].reshape(local), second)
+        columns = buffer.shape[1]
+        block = max(1, COLUMN_BYTES // (32 * nx))
+        for lo in range(0, columns, block):
+            hi = min(lo + block, columns)
+            a = scipy.fft.fft(first[:, lo:hi], n=2 * nx, axis=0)
+            b = scipy.fft.fft(second[:, lo:hi], n=2 * nx, axis=0)
+            _combine(
+                a,
+                b,
+                self.xx.spectrum[:, lo:hi],
+                self.yy.spectrum[:, lo:hi],
+                self.xy.spectrum[:, lo:hi],
+                inverse,
+            )
+            first[:, lo:hi] = scipy.fft.ifft(a, axis=0, overwrite_x=True)[:nx]
+            second[:, lo:hi] = scipy.fft.ifft(b, axis=0, overwrite_x=True)[:nx]
+        self.xx.transform_rows_back(first, out[0].reshape(local))
+        self.xx.transform_rows_back(second, out[1].reshape(local))
 
     def precondition(self, residual, out=None):
         """The approximate inverse: the inverse of the padded circulant of the 2 x 2 symbol (with
@@ -204,3 +208,16 @@ class TangentialInfluence:
             padded[lo:hi] /= symbol
         xx.transform_back(padded, out.reshape(local))
         return out
+
+
+def _combine(a, b, xx, yy, xy, inverse):
+    """``(a, b)`` <- the 2 x 2 symbol ``[[xx, xy], [xy, yy]]`` (or its inverse) times ``(a, b)``,
+    in place, element by element."""
+    if inverse:
+        scale = 1.0 / (xx * yy - xy * xy)
+        xx, yy, xy = yy * scale, xx * scale, -xy * scale
+    across = xy * a
+    a *= xx
+    a += xy * b
+    b *= yy
+    b += across

@@ -397,7 +397,8 @@ class StickSlipCG:
         slip &= ~release
         stick |= release
         along /= safe_bound
-        curvature = np.where(slip, along, 0.0)
+        # single precision: it shapes the steps, not the state they converge to
+        curvature = np.where(slip, along, 0.0).astype(np.float32)
         del along, safe_bound
         across = residual[0] * tangent[0]
         across += residual[1] * tangent[1]
@@ -446,8 +447,7 @@ class StickSlipCG:
         if not self.preconditioned:
             return self._on_sets(gradient / (stiffness + state.curvature * state.slip), state)
         self.preconditioner_applications += 1
-        coordinate = level_coordinate(np.where(state.slip, state.curvature / stiffness, 0.0))
-        root = np.where(state.slip, level_root(coordinate, 0), 1.0)
+        root = np.where(state.slip, self._level_root(state, 0), 1.0)
         # one array through the level without curvature (each step reads before it writes)
         out = gradient * root
         self._feasible(out, state, out=out)
@@ -456,7 +456,7 @@ class StickSlipCG:
         out *= root
         del root
         for level in range(1, len(CURVATURE_LEVELS) + 1):
-            root = level_root(coordinate, level)
+            root = self._level_root(state, level)
             root *= state.slip
             weighted = gradient[0] * state.tangent[0]
             weighted += gradient[1] * state.tangent[1]
@@ -469,6 +469,12 @@ class StickSlipCG:
             for part, tangent in zip(out, state.tangent, strict=True):
                 part += tangent * weighted
         return self._on_sets(out, state)
+
+    def _level_root(self, state, level):
+        """The square root of ``level``'s weight on each patch (:func:`level_root`; zero off the
+        slip patches for the levels with curvature)."""
+        ratio = np.where(state.slip, state.curvature / self.stiffness.mean(), 0.0)
+        return level_root(level_coordinate(ratio), level)
 
     def _level_inverse(self, values, level):
         """``values`` (one component, the rim's direction) times the inverse of the mean diagonal
@@ -531,24 +537,7 @@ class StickSlipCG:
             part += tangent * across
         del across
         z = self._preconditioned(state, gradient)
-        previous_gradient = search.get("gradient")
-        g_dot_z, previous_dot_z = self._sums(
-            np.vdot(gradient, z),
-            0.0 if previous_gradient is None else np.vdot(previous_gradient, z),
-        )
-        # Polak-Ribiere (clipped at 0): the rim's curvature and retraction make the problem
-        # non-quadratic, where Fletcher-Reeves' beta keeps too much of the old direction
-        beta = 0.0
-        if search["conjugate"] and previous_gradient is not None:
-            beta = max(0.0, (g_dot_z - previous_dot_z) / search["previous"])
-        # Powell's restart: when the last two gradients are far from conjugate the quadratic model
-        # no longer holds (a gradient that flips between steps), and its betas compound into an
-        # overflow
-        if abs(previous_dot_z) >= POWELL * g_dot_z:
-            beta = 0.0
-        search["previous"] = g_dot_z
-        search["gradient"] = gradient
-        direction *= beta
+        direction *= self._beta(search, gradient, z)
         direction += z
         del z
         self._on_sets(direction, state, out=direction)
@@ -577,6 +566,31 @@ class StickSlipCG:
         # keeps the conjugacy; one that sticks again (a degree more) restarts it
         search["conjugate"] = state.released == 0
         return int(left + state.released), product, tau, change
+
+    def _beta(self, search, gradient, z):
+        """Polak-Ribiere's beta (clipped at 0: the rim's curvature and retraction make the
+        problem non-quadratic, where Fletcher-Reeves' keeps too much of the old direction), 0 at a
+        restart; the gradient kept for the next one. Collective."""
+        previous_gradient = search.get("gradient")
+        g_dot_z, previous_dot_z = self._sums(
+            np.vdot(gradient, z),
+            0.0
+            if previous_gradient is None
+            else sum(np.dot(old, new) for old, new in zip(previous_gradient, z, strict=True)),
+        )
+        beta = 0.0
+        if search["conjugate"] and previous_gradient is not None:
+            beta = max(0.0, (g_dot_z - previous_dot_z) / search["previous"])
+        # Powell's restart: when the last two gradients are far from conjugate the quadratic model
+        # no longer holds (a gradient that flips between steps), and its betas compound into an
+        # overflow
+        if abs(previous_dot_z) >= POWELL * g_dot_z:
+            beta = 0.0
+        search["previous"] = g_dot_z
+        # kept for the next beta alone, in single precision (half the memory; beta is a choice of
+        # direction, not part of the state the CG converges to)
+        search["gradient"] = gradient.astype(np.float32)
+        return beta
 
     def _onto_discs(self, traction, state):
         """After a step: stick patches beyond their rim onto it, the slip patches back to their

@@ -128,7 +128,7 @@ def test_cerruti_part_alone_has_an_imaginary_spectrum_and_the_split_sum_is_the_c
     pressure = np.random.default_rng(5).uniform(0.0, 1000.0, grid.shape)
     coupled = make_operator("fft", grid, COMM, kernel).apply(pressure)
     split = make_operator("fft", grid, COMM, kernel, split=True)
-    assert split.cerruti.spectrum.dtype == float and split.cerruti._padded is split.normal._padded
+    assert split.cerruti.spectrum.dtype == float and split.cerruti.work is split.normal.work
     dense = make_operator("dense", grid, COMM, kernel).apply(pressure)
     for result in (
         split.apply(pressure),

@@ -84,10 +84,9 @@ class TangentialInfluence:
 
     def release_work(self):
         """Let the padded work buffers go until the next product (a coarse level's between
-        the states of a history)."""
-        for block in (self.xx, self.yy, self.xy):
-            if isinstance(block, FFTInfluence):
-                block.release_work()
+        the states of a history): the blocks share one."""
+        if isinstance(self.xx, FFTInfluence):
+            self.xx.release_work()
 
     @property
     def row_norm_bound(self):

@@ -400,8 +400,7 @@ class StickSlipCG:
         # single precision: it shapes the steps, not the state they converge to
         curvature = np.where(slip, along, 0.0).astype(np.float32)
         del along, safe_bound
-        across = residual[0] * tangent[0]
-        across += residual[1] * tangent[1]
+        across = _along(residual, tangent)
         scale, stick_error, slip_error = self._max(
             max(deformed, *np.abs(shift)),
             float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
@@ -458,16 +457,14 @@ class StickSlipCG:
         for level in range(1, len(CURVATURE_LEVELS) + 1):
             root = self._level_root(state, level)
             root *= state.slip
-            weighted = gradient[0] * state.tangent[0]
-            weighted += gradient[1] * state.tangent[1]
+            weighted = _along(gradient, state.tangent)
             weighted *= root
             if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
                 continue
             self.preconditioner_applications += 1
             self._level_inverse(weighted, level)
             weighted *= root
-            for part, tangent in zip(out, state.tangent, strict=True):
-                part += tangent * weighted
+            _add_along(out, state.tangent, weighted)
         return self._on_sets(out, state)
 
     def _level_root(self, state, level):
@@ -518,23 +515,19 @@ class StickSlipCG:
     def _feasible(values, state, out=None):
         """Both components on the stick patches, the component along the rim on the slip ones,
         zero elsewhere (into ``out``, which may be ``values``)."""
-        along = values[0] * state.tangent[0]
-        along += values[1] * state.tangent[1]
+        along = _along(values, state.tangent)
         along *= state.slip
         out = np.multiply(values, state.stick, out=out)
-        for part, tangent in zip(out, state.tangent, strict=True):
-            part += tangent * along
+        _add_along(out, state.tangent, along)
         return out
 
     def _step(self, state, traction, direction, search):
         """Conjugate, take the step along the direction, bring the rim back and the force."""
         gradient = state.residual * state.stick
         # the slip across the traction, on the rim
-        across = state.residual[0] * state.tangent[0]
-        across += state.residual[1] * state.tangent[1]
+        across = _along(state.residual, state.tangent)
         across *= state.slip
-        for part, tangent in zip(gradient, state.tangent, strict=True):
-            part += tangent * across
+        _add_along(gradient, state.tangent, across)
         del across
         z = self._preconditioned(state, gradient)
         direction *= self._beta(search, gradient, z)
@@ -728,6 +721,19 @@ class _State:
     released: int
     stick_count: int
     slip_count: int
+
+
+def _along(values, tangent):
+    """``values . t`` on every patch (both of shape ``(2, local_size)``)."""
+    out = values[0] * tangent[0]
+    out += values[1] * tangent[1]
+    return out
+
+
+def _add_along(out, tangent, weights):
+    """``out += t * weights`` on every patch, in place."""
+    for part, component in zip(out, tangent, strict=True):
+        part += component * weights
 
 
 def _level_nodes():

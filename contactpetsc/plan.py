@@ -63,6 +63,11 @@ TRIM_COARSE_RTOL = 1e-8
 # tolerance of the coarse solves (solver/cg.py)
 NESTED_COARSEST = 64
 NESTED_COARSE_RTOL = 1e-6
+# the stick-slip CG's coarse solves (solver/stick_slip.py): looser, since its fine iteration starts
+# at 1e-3 to 1e-2 of the prolonged coarse traction whatever the coarse tolerance (the blankets'
+# discretizations differ by that much). Measured, Hertz at 512^2, a history of ten states to
+# 0.5 mu P: coarse iterations 12 and 8 -> 9 and 5 a state, the fine ones the same, 6 % less time
+STICK_SLIP_COARSE_RTOL = 1e-4
 
 
 def contact_kernel(scene):

@@ -49,7 +49,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ..errors import ConvergenceError
-from ..plan import NESTED_COARSE_RTOL
+from ..plan import STICK_SLIP_COARSE_RTOL
 from .nested import coarse_level, prolong, restrict
 from .records import IterationRecord
 
@@ -150,6 +150,11 @@ class StickSlipCG:
         self.comm = operator.comm
         self.bound = np.asarray(bound, dtype=float).ravel()
         self.contact = self.bound > 0.0
+        # 1 / (mu p) on the contact, 0 off it: the rim's tangent is the traction turned a quarter
+        # times it, made when used (:class:`_State`)
+        self.inverse_bound = np.divide(
+            1.0, self.bound, out=np.zeros_like(self.bound), where=self.contact
+        )
         self.area = operator.grid.patch_area
         self.force = None if force is None else np.asarray(force, dtype=float)
         self.shift = None if shift is None else np.asarray(shift, dtype=float)
@@ -217,7 +222,7 @@ class StickSlipCG:
         """The traction solved on the blanket with half the patches along each axis (its bound
         and offset the 2 x 2 means), prolonged; None below ``2 * NESTED_COARSEST`` a side.
 
-        The coarse solve is loose (``NESTED_COARSE_RTOL``) and itself starts from a coarser
+        The coarse solve is loose (``STICK_SLIP_COARSE_RTOL``) and itself starts from a coarser
         one: the fine iteration then mostly adjusts the stick zone's boundary. Collective.
         """
         layout, comm = self.operator.layout, self.comm
@@ -234,7 +239,7 @@ class StickSlipCG:
             restrict(layout, coarse_layout, comm, self.bound).ravel(),
             force=self.force,
             shift=self.shift,
-            rtol=max(self.rtol, NESTED_COARSE_RTOL),
+            rtol=max(self.rtol, STICK_SLIP_COARSE_RTOL),
             max_iterations=self.max_iterations,
             offset=offset,
             preconditioned=self.preconditioned,
@@ -384,23 +389,22 @@ class StickSlipCG:
                 part -= moved
         else:
             shift = self.shift
-        # the rim's tangent, the unit traction turned a quarter: (-q_y, q_x) / mu p
-        safe_bound = self._safe_bound()
-        tangent = np.empty_like(traction)
-        np.divide(traction[1], safe_bound, out=tangent[0])
-        tangent[0] *= -1.0
-        np.divide(traction[0], safe_bound, out=tangent[1])
-        # the slip's length along the traction: negative where the patch wants to stick
-        along = tangent[0] * residual[1]
-        along -= tangent[1] * residual[0]
+        # the slip's length along the traction, q.s / mu p with s = -residual: negative where
+        # the patch wants to stick
+        along = traction[0] * residual[0]
+        along += traction[1] * residual[1]
+        along *= self.inverse_bound
+        np.negative(along, out=along)
         release = slip & (along < 0.0)
         slip &= ~release
         stick |= release
-        along /= safe_bound
-        # single precision: it shapes the steps, not the state they converge to
-        curvature = np.where(slip, along, 0.0).astype(np.float32)
-        del along, safe_bound
-        across = _along(residual, tangent)
+        # the rim's curvature on the slip patches alone (the levels' weights and the steps' second
+        # derivative are made there: a fraction of the contact)
+        slip_index = np.flatnonzero(slip)
+        curvature = along[slip_index]
+        curvature *= self.inverse_bound[slip_index]
+        del along
+        across = _along(residual, traction, self.inverse_bound)
         scale, stick_error, slip_error = self._max(
             max(deformed, *np.abs(shift)),
             float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
@@ -412,9 +416,11 @@ class StickSlipCG:
         return _State(
             stick=stick,
             slip=slip,
+            traction=traction,
+            inverse_bound=self.inverse_bound,
             shift=shift,
             residual=residual,
-            tangent=tangent,
+            slip_index=slip_index,
             curvature=curvature,
             scale=max(scale, 1e-300),
             stick_error=stick_error,
@@ -436,42 +442,54 @@ class StickSlipCG:
                 part -= total * state.stick
         return out
 
-    def _preconditioned(self, state, gradient):
-        """``sum_j W_j^1/2 P M_j P W_j^1/2 g`` of the ``gradient`` ``g`` (left as it is): the
-        gradient on the feasible directions (``P``) and the inverse ``M_j`` of the operator plus
-        the curvature ``c_j`` of a level (module doc), interpolated between the levels by the
-        weights ``W_j`` of each patch's own curvature; symmetric positive definite, as the CG
-        needs. Collective."""
+    def _preconditioned(self, state):
+        """``sum_j W_j^1/2 P M_j P W_j^1/2 r`` of the residual ``r`` (left as it is): the
+        gradient on the feasible directions (``P r``; ``P`` and the diagonal ``W_j`` commute, so
+        the gradient itself is not held) and the inverse ``M_j`` of the operator plus the
+        curvature ``c_j`` of a level (module doc), interpolated between the levels by the weights
+        ``W_j`` of each patch's own curvature; symmetric positive definite, as the CG needs.
+        Collective."""
+        residual = state.residual
         stiffness = self.stiffness.mean()
         if not self.preconditioned:
-            return self._on_sets(gradient / (stiffness + state.curvature * state.slip), state)
+            denominator = np.full(residual.shape[1], stiffness)
+            denominator[state.slip_index] += state.curvature
+            return self._on_sets(residual / denominator, state)
         self.preconditioner_applications += 1
-        root = np.where(state.slip, self._level_root(state, 0), 1.0)
+        # single precision: a weight of the preconditioner, the same on both sides of M_0
+        root = self._level_root(state, 0, np.float32)
         # one array through the level without curvature (each step reads before it writes)
-        out = gradient * root
+        out = residual * root
         self._feasible(out, state, out=out)
         self.operator.precondition(out, out=out)
         self._feasible(out, state, out=out)
         out *= root
         del root
         for level in range(1, len(CURVATURE_LEVELS) + 1):
-            root = self._level_root(state, level)
-            root *= state.slip
-            weighted = _along(gradient, state.tangent)
-            weighted *= root
-            if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
-                continue
-            self.preconditioner_applications += 1
-            self._level_inverse(weighted, level)
-            weighted *= root
-            _add_along(out, state.tangent, weighted)
+            self._add_level(out, state, level)
         return self._on_sets(out, state)
 
-    def _level_root(self, state, level):
-        """The square root of ``level``'s weight on each patch (:func:`level_root`; zero off the
-        slip patches for the levels with curvature)."""
-        ratio = np.where(state.slip, state.curvature / self.stiffness.mean(), 0.0)
-        return level_root(level_coordinate(ratio), level)
+    def _add_level(self, out, state, level):
+        """``out += W_j^1/2 P M_j P W_j^1/2 r`` of a level with curvature, on the rim's
+        direction (none where no slip patch has weight in it). Collective."""
+        root = self._level_root(state, level)
+        weighted = state.along(state.residual)
+        weighted *= root
+        if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
+            return
+        self.preconditioner_applications += 1
+        self._level_inverse(weighted, level)
+        weighted *= root
+        del root
+        state.add_along(out, weighted)
+
+    def _level_root(self, state, level, dtype=float):
+        """The square root of ``level``'s weight on each patch (:func:`level_root`; off the slip
+        patches 1 for the level without curvature, 0 for the others)."""
+        root = np.full(self.bound.size, 1.0 if level == 0 else 0.0, dtype=dtype)
+        ratio = state.curvature / self.stiffness.mean()
+        root[state.slip_index] = level_root(level_coordinate(ratio), level)
+        return root
 
     def _level_inverse(self, values, level):
         """``values`` (one component, the rim's direction) times the inverse of the mean diagonal
@@ -515,30 +533,32 @@ class StickSlipCG:
     def _feasible(values, state, out=None):
         """Both components on the stick patches, the component along the rim on the slip ones,
         zero elsewhere (into ``out``, which may be ``values``)."""
-        along = _along(values, state.tangent)
+        along = state.along(values)
         along *= state.slip
         out = np.multiply(values, state.stick, out=out)
-        _add_along(out, state.tangent, along)
+        state.add_along(out, along)
         return out
 
     def _step(self, state, traction, direction, search):
-        """Conjugate, take the step along the direction, bring the rim back and the force."""
-        gradient = state.residual * state.stick
-        # the slip across the traction, on the rim
-        across = _along(state.residual, state.tangent)
-        across *= state.slip
-        _add_along(gradient, state.tangent, across)
-        del across
-        z = self._preconditioned(state, gradient)
-        direction *= self._beta(search, gradient, z)
+        """Conjugate, take the step along the direction, bring the rim back and the force.
+
+        The gradient is the residual on the feasible directions, ``g = P r``; its products with
+        the directions (which are feasible) are the residual's, ``g.d = r.P d = r.d``, so that it
+        is made only to be kept, in single precision, for the next beta."""
+        residual = state.residual
+        z = self._preconditioned(state)
+        direction *= self._beta(search, state, z)
         direction += z
         del z
         self._on_sets(direction, state, out=direction)
         product = self.operator.apply(direction)
         numerator, raw, curved = self._sums(
-            np.vdot(gradient, direction),
+            np.vdot(residual, direction),
             np.vdot(product, direction),
-            np.sum(state.curvature * (direction[0] ** 2 + direction[1] ** 2)),
+            np.sum(
+                state.curvature
+                * (direction[0, state.slip_index] ** 2 + direction[1, state.slip_index] ** 2)
+            ),
         )
         # the exact second derivative along the direction: its force is zero over the contact,
         # so the shift's multiplier adds nothing (Polonsky and Keer's stick-set mean term, kept
@@ -560,13 +580,13 @@ class StickSlipCG:
         search["conjugate"] = state.released == 0
         return int(left + state.released), product, tau, change
 
-    def _beta(self, search, gradient, z):
+    def _beta(self, search, state, z):
         """Polak-Ribiere's beta (clipped at 0: the rim's curvature and retraction make the
         problem non-quadratic, where Fletcher-Reeves' keeps too much of the old direction), 0 at a
         restart; the gradient kept for the next one. Collective."""
         previous_gradient = search.get("gradient")
         g_dot_z, previous_dot_z = self._sums(
-            np.vdot(gradient, z),
+            np.vdot(state.residual, z),
             0.0
             if previous_gradient is None
             else sum(np.dot(old, new) for old, new in zip(previous_gradient, z, strict=True)),
@@ -582,7 +602,7 @@ class StickSlipCG:
         search["previous"] = g_dot_z
         # kept for the next beta alone, in single precision (half the memory; beta is a choice of
         # direction, not part of the state the CG converges to)
-        search["gradient"] = gradient.astype(np.float32)
+        search["gradient"] = self._feasible(state.residual, state).astype(np.float32)
         return beta
 
     def _onto_discs(self, traction, state):
@@ -641,8 +661,9 @@ class StickSlipCG:
             # declared
             lagged += row_norm * change
             if lagged <= LAG * max(state.stick_error, state.slip_error):
-                for part, moved in zip(displacement, product, strict=True):
-                    part -= tau * moved
+                # in place: no view of the product outlives it
+                product *= tau
+                displacement -= product
                 updated = True
             else:
                 displacement = None
@@ -707,13 +728,21 @@ class StickSlipCG:
 
 @dataclass
 class _State:
-    """One iteration's measured state (the sets local, the numbers reduced)."""
+    """One iteration's measured state (the sets local, the numbers reduced).
+
+    The rim's tangent ``t = (-q_y, q_x) / mu p`` (the unit traction turned a quarter) is made
+    from the measured traction when used, not held: the traction changes only after the state's
+    last use (in :meth:`StickSlipCG._step`, after the product).
+    """
 
     stick: np.ndarray
     slip: np.ndarray
+    traction: np.ndarray
+    inverse_bound: np.ndarray
     shift: np.ndarray
     residual: np.ndarray
-    tangent: np.ndarray
+    # the slip patches' indices and the rim's curvature on them
+    slip_index: np.ndarray
     curvature: np.ndarray
     scale: float
     stick_error: float
@@ -722,18 +751,28 @@ class _State:
     stick_count: int
     slip_count: int
 
+    def along(self, values):
+        return _along(values, self.traction, self.inverse_bound)
 
-def _along(values, tangent):
-    """``values . t`` on every patch (both of shape ``(2, local_size)``)."""
-    out = values[0] * tangent[0]
-    out += values[1] * tangent[1]
+    def add_along(self, out, weights):
+        _add_along(out, self.traction, self.inverse_bound, weights)
+
+
+def _along(values, traction, inverse_bound):
+    """``values . t`` on every patch, ``t = (-q_y, q_x) / mu p`` the rim's tangent of the
+    ``traction`` (``values`` and ``traction`` of shape ``(2, local_size)``)."""
+    out = traction[0] * values[1]
+    out -= traction[1] * values[0]
+    out *= inverse_bound
     return out
 
 
-def _add_along(out, tangent, weights):
-    """``out += t * weights`` on every patch, in place."""
-    for part, component in zip(out, tangent, strict=True):
-        part += component * weights
+def _add_along(out, traction, inverse_bound, weights):
+    """``out += t * weights`` on every patch with the rim's tangent ``t`` of the ``traction``, in
+    place (``weights`` overwritten)."""
+    weights *= inverse_bound
+    out[0] -= traction[1] * weights
+    out[1] += traction[0] * weights
 
 
 def _level_nodes():

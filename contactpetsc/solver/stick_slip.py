@@ -98,6 +98,8 @@ class StickSlipOutcome:
     check: object = None
     # the Panagiotopoulos process's passes of a fully coupled state (solver/coupled.py)
     coupling: object = None
+    # c = W - A q, the relative displacement that the next state's slip starts from (its offset)
+    offset: np.ndarray = None
 
 
 class StickSlipCG:
@@ -714,6 +716,11 @@ class StickSlipCG:
     def _outcome(self, traction, state, steps):
         slip = -state.residual * self.contact
         slip[:, state.stick] = 0.0
+        # the next state's offset W - A q = c - (A q + c - W), from the residual measured afresh
+        # at convergence (no product; its array becomes the offset)
+        offset = np.negative(state.residual, out=state.residual)
+        if self.offset is not None:
+            offset += self.offset
         return StickSlipOutcome(
             traction=traction,
             shift=np.array(state.shift, dtype=float),
@@ -723,6 +730,7 @@ class StickSlipCG:
             products=self.operator.matvec_count,
             preconditioner_applications=self.preconditioner_applications,
             coarse_iterations=self.coarse_iterations,
+            offset=offset,
         )
 
 

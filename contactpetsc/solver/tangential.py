@@ -105,8 +105,6 @@ class TangentialProblem:
             combined_shear_modulus(scene.body1, scene.body2),
             combined_poisson_ratio(scene.body1, scene.body2),
         )
-        # the previous state and its offset (the passes of a fully coupled state share them)
-        self._previous = None
         # dissimilar bodies coupled: the pressure's tangential displacement, on the whole blanket
         self.coupling = None
         if plan.coupling is not None:
@@ -166,7 +164,9 @@ class TangentialProblem:
         ten states took 12.5 s so and 15.3 s warm (each patch that must stick again restarts the
         conjugacy; 24-42 iterations a state against 24-60). Collective."""
         pressure = np.asarray(pressure).ravel()
-        offset = None if previous is None else self._offset(previous)
+        # the previous state's W - A q (read only: the pressure's displacement is added into a new
+        # array, the method reads it)
+        offset = None if previous is None else previous.offset
         if self.coupling is not None:
             # and the relative tangential displacement of the pressure's change since then
             change = pressure if previous_pressure is None else pressure - previous_pressure.ravel()
@@ -184,15 +184,6 @@ class TangentialProblem:
             monitor=monitor,
         )
         return method.solve()
-
-    def _offset(self, previous):
-        """``c = W - A q`` of the previous state (its relative displacement, the slip's origin),
-        made once for the passes of a state. Collective."""
-        if self._previous is None or self._previous[0] is not previous:
-            offset = previous.shift[:, None] - self.operator.apply(previous.traction)
-            self._previous = (previous, offset)
-        # read only: the pressure's displacement is added into a new array, the method reads it
-        return self._previous[1]
 
     def dissipated(self, outcome):
         """``sum q . s dA`` over the part: the energy the step's slip dissipated, N mm.

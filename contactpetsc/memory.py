@@ -146,10 +146,16 @@ def _subsurface_bytes(scene, ranks):
     """The layers' transforms, and the volume when it is kept for the XDMF writer
     (``subsurface``)."""
     from .subsurface import KEPT_VOLUME_BYTES
-    from .subsurface.volume import TABLES_PER_PASS, layer_depths, output_arrays
+    from .subsurface.volume import (
+        TABLES_PER_PASS,
+        layer_depths,
+        load_fields,
+        output_arrays,
+        spectra_bytes,
+    )
 
     grid, settings = scene.grid, scene.subsurface
-    spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / ranks
+    spectra = spectra_bytes(grid, ranks, load_fields(scene))
     quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / ranks
     layer = 6 * 8 * grid.size / ranks
     volume = (

@@ -863,7 +863,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     subsurface = _read_subsurface(top.table("subsurface", required=False), grid, body1, body2)
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
-    _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analysis)
+    _check_shift(friction, grid, edge_elements, analysis)
     _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(
         title,
@@ -884,7 +884,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     )
 
 
-def _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analysis):
+def _check_shift(friction, grid, edge_elements, analysis):
     """What the stick-slip solver does not take (yet): say so, naming the field."""
     if not friction.shift:
         return
@@ -898,12 +898,6 @@ def _check_shift(friction, grid, edge_elements, body1, body2, subsurface, analys
             "blanket.edge_elements",
             "regime = 'shift' takes constant edge elements only (the stick-slip solver has no "
             "singular traction elements yet); use 'constant'",
-        )
-    if subsurface is not None:
-        raise SceneError(
-            "subsurface",
-            "the stresses under a stick-slip traction are not computed yet (they are for full "
-            "sliding): leave [subsurface] out with regime = 'shift'",
         )
     if analysis.critical_slope or analysis.edge_extrapolation:
         raise SceneError("analysis", "its extra solves are for the normal problem alone")

@@ -360,3 +360,149 @@ def test_singular_edge_patches_load_the_volume_with_their_whole_load():
     assert abs(np.sum(mean * areas) - load) < 1e-12 * load
     # the centre values lose load
     assert np.sum(result.fields["pressure"] * areas) < (1 - 1e-3) * load
+
+
+def _direct_traction_layer(grid, pressure, traction, z, nu):
+    """The six components at every patch centre of a pressure and a shear traction of their own
+    (``(2,) + grid.shape``) by direct summation of the patch coefficients."""
+    x, y = grid.x, grid.y
+    dx = x[:, None, None, None] - x[None, None, :, None]
+    dy = y[None, :, None, None] - y[None, None, None, :]
+    total = 0.0
+    for load, values in zip(
+        ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), (pressure, *traction), strict=True
+    ):
+        coefficients = patch_stresses(dx, dy, z, grid.half_x, grid.half_y, nu, load)
+        total = total + np.einsum("cijkl,kl->cij", coefficients, values)
+    return total
+
+
+@pytest.mark.parametrize("shape", [(9, 6), (6, 7), (2, 3)])
+@pytest.mark.parametrize("z", [0.0, 0.07, 1.3])
+def test_fft_layers_of_a_traction_field_equal_direct_summation(shape, z):
+    """Issue 26: a stick-slip traction is a field of its own, not mu p along one direction: the
+    layers of a pressure and two independent shear fields (each its own spectrum, the products of
+    a component summed before its inverse transform) equal the direct sum over patches of the
+    patch coefficients (another route: no FFT, no quarter tables), relative 1e-12."""
+    from mpi4py import MPI
+
+    from contactpetsc.grid import Grid
+    from contactpetsc.subsurface.volume import StressLayers
+
+    grid = Grid(*shape, 1.8, 0.9)
+    rng = np.random.default_rng(2)
+    pressure = rng.uniform(0.0, 100.0, grid.shape)
+    traction = rng.uniform(-40.0, 40.0, (2,) + grid.shape)
+    computed = StressLayers(grid, MPI.COMM_SELF, 0.27, pressure, traction=traction)(z)
+    exact = _direct_traction_layer(grid, pressure, traction, z, 0.27)
+    assert_allclose(computed, exact, rtol=0, atol=1e-12 * np.max(np.abs(exact)))
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0), (0.0, -1.0), (0.6, 0.8)])
+def test_a_traction_field_proportional_to_the_pressure_gives_the_sliding_layers(direction):
+    """The traction-field route (three fields) and the sliding route (one field, mu p s folded into
+    each component's table) agree to 1e-13 when the traction is mu p s."""
+    from mpi4py import MPI
+
+    from contactpetsc.grid import Grid
+    from contactpetsc.subsurface.volume import StressLayers
+
+    grid = Grid(31, 24, 2.5, 2.0)
+    r2 = grid.x[:, None] ** 2 + (grid.y[None, :] / 0.8) ** 2
+    pressure = 1000.0 * np.sqrt(np.clip(1.0 - r2, 0.0, None))
+    shear = (0.4 * direction[0], 0.4 * direction[1])
+    traction = np.array([shear[0] * pressure, shear[1] * pressure])
+    sliding = StressLayers(grid, MPI.COMM_SELF, 0.3, pressure, shear)
+    field = StressLayers(grid, MPI.COMM_SELF, 0.3, pressure, traction=traction)
+    for z in (0.0, 0.3):
+        expected = sliding(z)
+        assert_allclose(field(z), expected, rtol=0, atol=1e-13 * np.max(np.abs(expected)))
+
+
+def _cattaneo_exact(x0, y0, z, a, c, p0, mu, nu):
+    """The exact stresses of Cattaneo's tractions (the Hertz pressure, the shear mu p less the shear
+    mu (c/a) p0 sqrt(1 - r^2/c^2) of the stick circle) at a point inside the stick circle: the
+    superposition of Hertz fields with their shear (:func:`hertz_traction_stress`, the quadrature
+    of the point loads; Hamilton's 1983 field), the inner disc's shear alone as the difference of
+    its field with and without shear."""
+    inner = p0 * c / a
+    return (
+        hertz_traction_stress(x0, y0, z, a, p0, mu, nu, angles=96, order=16)
+        - hertz_traction_stress(x0, y0, z, c, inner, mu, nu, angles=96, order=16)
+        + hertz_traction_stress(x0, y0, z, c, inner, 0.0, nu, angles=96, order=16)
+    )
+
+
+# points inside the stick circle, (x, y, z) / a
+CATTANEO_POINTS = ((0.0, 0.0, 0.5), (0.3, 0.2, 0.25), (-0.4, 0.0, 0.1))
+
+
+def test_cattaneo_tractions_stresses_converge_to_the_exact_field():
+    """Issue 26 (the stresses under a stick-slip traction): Cattaneo's exact tractions (Hertz
+    pressure, c = 0.6 a) sampled at the patch centres give the exact field (the point loads'
+    quadrature, another route) within 2e-4 p0 in every component at a / h = 40, and second order:
+    the error at a / h = 80 is below a third of it."""
+    from mpi4py import MPI
+
+    from contactpetsc.grid import Grid
+    from contactpetsc.subsurface.volume import StressLayers
+
+    a, c, p0, mu, nu = 1.0, 0.6, 1000.0, 0.4, 0.3
+    errors = []
+    for n in (101, 201):
+        grid = Grid(n, n, 2.5 * a, 2.5 * a)
+        r2 = grid.x[:, None] ** 2 + grid.y[None, :] ** 2
+        pressure = p0 * np.sqrt(np.clip(1.0 - r2 / a**2, 0.0, None))
+        shear = mu * pressure - mu * (c / a) * p0 * np.sqrt(np.clip(1.0 - r2 / c**2, 0.0, None))
+        layers = StressLayers(
+            grid, MPI.COMM_SELF, nu, pressure, traction=(shear, np.zeros(grid.shape))
+        )
+        worst = 0.0
+        for x, y, z in CATTANEO_POINTS:
+            i, j = int(np.argmin(np.abs(grid.x - x * a))), int(np.argmin(np.abs(grid.y - y * a)))
+            exact = _cattaneo_exact(grid.x[i], grid.y[j], z * a, a, c, p0, mu, nu)
+            worst = max(worst, float(np.max(np.abs(layers(z * a)[:, i, j] - exact))))
+        errors.append(worst / p0)
+    assert errors[0] < 2e-4, errors
+    assert errors[1] < errors[0] / 3, errors
+
+
+@pytest.mark.parametrize("body", [1, 2])
+def test_a_solved_cattaneo_shift_loads_each_body_with_its_traction(body):
+    """Issue 26: configs/cattaneo.toml (a/h = 60) with a [subsurface] table: the volume of the
+    solved pressure and stick-slip traction against Cattaneo's exact field (Hertz's a and p0,
+    Mindlin's stick radius; the point loads' quadrature) within 1e-3 p0 in every component at
+    points of the stick circle, on body 2 (loaded by q) and body 1 (by -q in its mirrored frame:
+    the opposite sign of the shear would be 0.1 p0 off). The summary says the shear is a field of
+    its own."""
+    import tomllib
+
+    from mpi4py import MPI
+
+    from contactpetsc.builders import build
+    from contactpetsc.solver import solve
+    from contactpetsc.subsurface.volume import TENSOR6
+    from tests.helpers import ROOT
+
+    with open(f"{ROOT}/configs/cattaneo.toml", "rb") as handle:
+        data = tomllib.load(handle)
+    data["output"] = {"formats": ["xdmf"]}
+    data["subsurface"] = {"depth": 0.1, "layers": 5, "body": body}
+    result = solve(build(data), comm=MPI.COMM_SELF)
+    assert result.summary.subsurface.shear_traction_per_pressure is None
+    force, radius, mu, nu = 100.0, 10.0, 0.5, 0.3
+    modulus = 210000.0 / (2 * (1 - nu * nu))
+    a = (3 * force * radius / (4 * modulus)) ** (1 / 3)
+    p0 = 3 * force / (2 * math.pi * a * a)
+    c = a * (1 - 0.5) ** (1 / 3)
+    sign = 1.0 if body == 2 else -1.0
+    grid, volume = result.grid, result.subsurface_volume
+    order = [("xx", "yy", "zz", "xy", "xz", "yz").index(name) for name in TENSOR6]
+    worst = 0.0
+    for k, z in enumerate(volume.depths[1:], start=1):
+        stress = volume.layers[k]["stress"]
+        for x, y, _ in CATTANEO_POINTS:
+            i, j = int(np.argmin(np.abs(grid.x - x * a))), int(np.argmin(np.abs(grid.y - y * a)))
+            exact = _cattaneo_exact(grid.x[i], grid.y[j], z, a, c, p0, sign * mu, nu)[order]
+            worst = max(worst, float(np.max(np.abs(stress[i, j] - exact))) / p0)
+    assert worst < 1e-3, worst

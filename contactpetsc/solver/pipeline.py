@@ -91,6 +91,8 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
             monitor,
             progress,
         )
+        # the last state's stresses (nothing without a [subsurface] table)
+        add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
         return _finish(result, scene, memory)
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
     cache = OperatorCache() if plan.critical_slope else None

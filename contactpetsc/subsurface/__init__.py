@@ -36,6 +36,14 @@ def surface_pressure(result):
     return result.unknown * result.load_factors / result.grid.areas(result.layout.rows)
 
 
+def surface_traction(result):
+    """The stick-slip traction on body 2, ``(traction_x, traction_y)`` local rows MPa, under
+    ``friction.regime = "shift"``; None otherwise (the sliding traction is ``mu p``)."""
+    if not result.scene.friction.shift:
+        return None
+    return (result.fields["traction_x"], result.fields["traction_y"])
+
+
 @dataclasses.dataclass
 class SubsurfaceVolume:
     """The layers of a volume, as computed: ``layers[k]`` is ``{array name: local rows}`` at
@@ -79,7 +87,13 @@ def add_subsurface(result, writer=None, progress=None, keep=False):
             list(layer_depths(settings)), output_arrays(settings)
         )
     block = compute_subsurface(
-        result.scene, result.layout, result.comm, surface_pressure(result), writer, progress
+        result.scene,
+        result.layout,
+        result.comm,
+        surface_pressure(result),
+        writer,
+        progress,
+        traction=surface_traction(result),
     )
     result.summary = dataclasses.replace(result.summary, subsurface=block)
     return block
@@ -88,6 +102,7 @@ def add_subsurface(result, writer=None, progress=None, keep=False):
 __all__ = [
     "add_subsurface",
     "surface_pressure",
+    "surface_traction",
     "compute_subsurface",
     "layer_depths",
     "output_arrays",

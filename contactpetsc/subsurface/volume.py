@@ -45,6 +45,8 @@ QUARTER_BLOCK_VALUES = 1 << 16
 # makes: six, a layer's worth (one class a component without friction, so one pass; two or three
 # with)
 TABLES_PER_PASS = 6
+# the load fields of a shear traction of its own: q_x and q_y, each a unit traction per unit field
+UNIT_SHEARS = ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 MAXIMA = {
     "max_shear": "max",
     "von_mises": "max",
@@ -86,7 +88,12 @@ class StressLayers:
     """The six stress components on the local rows of the blanket at any depth. Collective.
 
     ``pressure``: the local rows of ``p`` (MPa, into the body); ``shear``:
-    the shear traction on the body per unit pressure, ``(q_x / p, q_y / p)``.
+    the shear traction on the body per unit pressure, ``(q_x / p, q_y / p)`` (full sliding); or
+    ``traction``: the shear traction's components on the body, ``(2, local rows)`` MPa, a field
+    of its own (stick and slip: ``friction.regime = "shift"``).  A load proportional to ``p`` is
+    one field, whose products with every term of a component are one; a traction of its own adds
+    two fields, each with its own spectrum, and a component's products with the three are summed
+    before its inverse transform (one a component either way).
 
     Per layer and component the table of the combined normal + tangential
     kernel is made for the offsets ``dx, dy >= 0`` only, split by parity in
@@ -100,18 +107,32 @@ class StressLayers:
     at most :data:`TABLES_PER_PASS` quarters).
     """
 
-    def __init__(self, grid, comm, poisson_ratio, pressure, shear=(0.0, 0.0)):
+    def __init__(self, grid, comm, poisson_ratio, pressure, shear=(0.0, 0.0), traction=None):
         self.grid, self.comm, self.nu = grid, comm, poisson_ratio
-        self.shear = tuple(float(value) for value in shear)
         self.operator = FFTInfluence(grid, comm, None)
         self.layout = self.operator.layout
-        # the conjugate of the traction's spectrum, once for all layers and components (the products
+        # each load field with its traction per unit field, (p, q_x, q_y)
+        if traction is None:
+            fields = [(pressure, (1.0,) + tuple(float(value) for value in shear))]
+        else:
+            fields = [(pressure, (1.0, 0.0, 0.0))]
+            fields += [(part, unit) for part, unit in zip(traction, UNIT_SHEARS, strict=True)]
+        self.units = [unit for _, unit in fields]
+        # the conjugate of each field's spectrum, once for all layers and components (the products
         # are formed conjugated, which saves the inverse transform a pass)
-        spectrum = self.operator.transform(np.ascontiguousarray(pressure, dtype=float))
-        self.load_conj = np.conjugate(spectrum)
+        self.loads_conj = [
+            np.conjugate(
+                self.operator.transform(
+                    np.ascontiguousarray(values, dtype=float).reshape(self.layout.local_shape)
+                )
+            )
+            for values, _ in fields
+        ]
+        # a component's products with several fields are summed here
+        self._sum = None if len(fields) == 1 else np.empty_like(self.loads_conj[0])
         nx, ny = grid.shape
         self._quarter = StreamedTranspose(comm, (nx + 1, ny + 1), row_block(ny), dtype=float)
-        if self._quarter.col_count != self.load_conj.shape[1]:
+        if self._quarter.col_count != self.loads_conj[0].shape[1]:
             raise RuntimeError(
                 "the quarter tables' columns are distributed unlike the traction's spectrum"
             )
@@ -120,24 +141,47 @@ class StressLayers:
         """``(6, row_count, ny)``: the components of
         :data:`~contactpetsc.subsurface.kernels.COMPONENTS`, MPa."""
         out = np.empty((6,) + self.layout.local_shape)
-        # the tables are linear in the coefficients: the 1 / (2 pi) of the stresses goes there
+        # a component's terms by load field and parity class, {(field, parity): terms}; the tables
+        # are linear in the coefficients: the 1 / (2 pi) of the stresses goes there
         classes = [
-            parity_classes(
-                {
-                    name: coefficient / (2.0 * math.pi)
-                    for name, coefficient in component_terms(
-                        component, z, self.nu, (1.0,) + self.shear
-                    ).items()
-                }
-            )
+            {
+                (field, key): terms
+                for field, unit in enumerate(self.units)
+                for key, terms in parity_classes(
+                    {
+                        name: coefficient / (2.0 * math.pi)
+                        for name, coefficient in component_terms(
+                            component, z, self.nu, unit
+                        ).items()
+                    }
+                ).items()
+            }
             for component in COMPONENTS
         ]
         for group in _passes([len(component) for component in classes]):
             rows = self._quarter_rows(z, {k: classes[k] for k in group})
             for k in group:
-                self._product({key: self._columns(rows.pop((k, key))) for key in classes[k]})
-                self.operator.transform_back(self.operator.work, out[k], conjugated=True)
+                columns = {key: self._columns(rows.pop((k, key))) for key in classes[k]}
+                self.operator.transform_back(self._products(columns), out[k], conjugated=True)
         return out
+
+    def _products(self, columns):
+        """The conjugate of a component's padded spectrum times the load's, summed over the load
+        fields (``columns``: ``{(field, parity): x-aligned columns}``); in ``operator.work`` for
+        one field. Collective."""
+        fields = sorted({field for field, _ in columns})
+        work = self.operator.work
+        if self._sum is not None:
+            self._sum[...] = 0.0
+        for field in fields:
+            self._product(
+                {key: values for (owner, key), values in columns.items() if owner == field},
+                self.loads_conj[field],
+            )
+            if self._sum is None:
+                return work
+            self._sum += work
+        return work if self._sum is None else self._sum
 
     def _quarter_rows(self, z, classes):
         """``{(component, parity): this rank's quarter rows, transformed along y}``."""
@@ -160,7 +204,7 @@ class StressLayers:
                 grid.patch_size_y,
                 out=blocks,
             )
-            for (_, (_, py)), block in zip(keys, blocks, strict=True):
+            for (_, (_, (_, py))), block in zip(keys, blocks, strict=True):
                 _sine_or_cosine(block, py, axis=1)
         return rows
 
@@ -171,9 +215,9 @@ class StressLayers:
         columns = np.empty((self.grid.nx + 1, self._quarter.col_count))
         return self._quarter.forward(lambda lo, hi: rows[lo:hi], columns)
 
-    def _product(self, columns):
-        """``operator.work`` = the conjugate of (the component's padded spectrum times the
-        traction's).
+    def _product(self, columns, load):
+        """``operator.work`` = the conjugate of (the component's padded spectrum times a load
+        field's; ``load`` its conjugate spectrum).
 
         From the columns of the component's parity classes ``(px, py)``: with
         ``S`` a class's sine/cosine transform along x, the spectrum at the
@@ -181,7 +225,7 @@ class StressLayers:
         (-i)^(number of odd parities)``) and at ``2 nx - m`` ``sum phase * px * S``.
         """
         nx = self.grid.nx
-        work, load = self.operator.work, self.load_conj
+        work = self.operator.work
         parts = [
             (_sine_or_cosine(values, px, axis=0), np.conjugate((-1j) ** ((px < 0) + (py < 0))), px)
             for (px, py), values in columns.items()
@@ -386,10 +430,22 @@ def layer_fields(stress, arrays):
     return values
 
 
-def layer_bytes(grid, layout, comm):
-    """What a rank holds for the layers: the traction's spectrum and the work buffer (complex,
-    padded), a pass's quarter tables and one layer of six components."""
-    spectra = 2 * 16 * 2 * grid.nx * (grid.ny + 1) / comm.Get_size()
+def load_fields(scene):
+    """The load fields of ``scene``'s volume: the pressure (with the sliding shear folded in), and
+    under a shift the traction's two components."""
+    return 3 if scene.friction.shift else 1
+
+
+def spectra_bytes(grid, ranks, fields=1):
+    """A rank's share of the load fields' spectra and the work buffer (complex, padded; with
+    several fields, their sum too)."""
+    return (fields + 1 + (fields > 1)) * 16 * 2 * grid.nx * (grid.ny + 1) / ranks
+
+
+def layer_bytes(grid, layout, comm, fields=1):
+    """What a rank holds for the layers: the spectra (:func:`spectra_bytes`), a pass's quarter
+    tables and one layer of six components."""
+    spectra = spectra_bytes(grid, comm.Get_size(), fields)
     quarters = TABLES_PER_PASS * 8 * (grid.nx + 1) * (grid.ny + 1) / comm.Get_size()
     return spectra + quarters + 6 * 8 * layout.local_size
 
@@ -414,19 +470,28 @@ def _track(maxima, tracked, comm, stress, values, depth):
             maxima.update(name, values[name], depth)
 
 
-def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None):
+def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None, traction=None):
     """The subsurface summary block of ``scene.subsurface``; each layer's fields to ``writer``.
     Collective.
 
-    ``pressure``: the local rows of the surface pressure (MPa).
+    ``pressure``: the local rows of the surface pressure (MPa); ``traction``: the stick-slip
+    traction on body 2, ``(2, local rows)`` MPa (``friction.regime = "shift"``; body 1 carries its
+    opposite), or None: the sliding traction ``mu p`` (none without friction).
     """
     settings = scene.subsurface
     started = time.perf_counter()
     body = (scene.body1, scene.body2)[settings.body - 1]
-    shear = _shear_per_pressure(scene.friction, settings.body)
     depths = layer_depths(settings)
     arrays = output_arrays(settings)
-    layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, shear)
+    if traction is None:
+        shear = _shear_per_pressure(scene.friction, settings.body)
+        layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, shear)
+    else:
+        shear = None
+        sign = 1.0 if settings.body == 2 else -1.0
+        on_body = [sign * np.asarray(part, dtype=float) for part in traction]
+        layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, traction=on_body)
+        del on_body
     tracked = [name for name in MAXIMA if name in settings.fields]
     maxima = _Maxima(layout, scene.grid, tracked)
     report = max(1, len(depths) // 8)
@@ -434,8 +499,8 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
         grid = scene.grid
         progress(
             f"  subsurface: body {settings.body}, {len(depths)} layers to {settings.depth:g} mm on "
-            f"{grid.nx} x {grid.ny} points, about {layer_bytes(grid, layout, comm) / 2**20:.0f} "
-            "MiB a rank"
+            f"{grid.nx} x {grid.ny} points, about "
+            f"{layer_bytes(grid, layout, comm, len(layers.units)) / 2**20:.0f} MiB a rank"
         )
     for k, z in enumerate(depths):
         stress = layers(float(z))
@@ -455,7 +520,7 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
     return SubsurfaceSummary(
         body=settings.body,
         poisson_ratio=body.poisson_ratio,
-        shear_traction_per_pressure=list(shear),
+        shear_traction_per_pressure=None if shear is None else list(shear),
         layers=len(depths),
         spacing=settings.spacing,
         depths=[float(z) for z in depths],

@@ -805,7 +805,8 @@ def test_the_checks_direct_sums_are_those_of_one_rank(spacing_y):
 def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
     """A shift of dissimilar bodies (each coupling), a force at an angle, nu != 0 (the coupling
     block): the pressure, traction, stick set and shift of several ranks equal one rank's to
-    1e-10."""
+    1e-10, and so do the stresses under the surface of the stick-slip traction (the largest von
+    Mises stress and its place)."""
     from contactpetsc.builders import build, hertz
 
     data = hertz(
@@ -820,9 +821,13 @@ def test_stick_slip_of_dissimilar_bodies_matches_one_rank(coupling):
         friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
     )
     data["tangential"] = {"force": [20.0, 12.0]}
+    data["subsurface"] = {"depth": 0.3, "layers": 4, "fields": ["von_mises"]}
     scene = build(data)
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene, comm=MPI.COMM_SELF)
+    many, one = (run.summary.subsurface.maxima["von_mises"] for run in (distributed, alone))
+    assert_allclose(many.value, one.value, rtol=1e-10)
+    assert_allclose(many.location, one.location, rtol=0, atol=1e-12)
     rows = distributed.layout.rows
     for name in ("pressure", "traction_x", "traction_y", "slip_x", "slip_y"):
         scale = np.abs(alone.fields[name]).max()

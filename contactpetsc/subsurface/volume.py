@@ -470,6 +470,19 @@ def _track(maxima, tracked, comm, stress, values, depth):
             maxima.update(name, values[name], depth)
 
 
+def _stress_layers(scene, comm, pressure, traction):
+    """The layers of the chosen body's load, and its sliding shear over the pressure (None for a
+    stick-slip ``traction`` on body 2, of which body 1 carries the opposite)."""
+    settings = scene.subsurface
+    nu = (scene.body1, scene.body2)[settings.body - 1].poisson_ratio
+    if traction is None:
+        shear = _shear_per_pressure(scene.friction, settings.body)
+        return StressLayers(scene.grid, comm, nu, pressure, shear), shear
+    sign = 1.0 if settings.body == 2 else -1.0
+    on_body = [sign * np.asarray(part, dtype=float) for part in traction]
+    return StressLayers(scene.grid, comm, nu, pressure, traction=on_body), None
+
+
 def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None, traction=None):
     """The subsurface summary block of ``scene.subsurface``; each layer's fields to ``writer``.
     Collective.
@@ -483,15 +496,7 @@ def compute_subsurface(scene, layout, comm, pressure, writer=None, progress=None
     body = (scene.body1, scene.body2)[settings.body - 1]
     depths = layer_depths(settings)
     arrays = output_arrays(settings)
-    if traction is None:
-        shear = _shear_per_pressure(scene.friction, settings.body)
-        layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, shear)
-    else:
-        shear = None
-        sign = 1.0 if settings.body == 2 else -1.0
-        on_body = [sign * np.asarray(part, dtype=float) for part in traction]
-        layers = StressLayers(scene.grid, comm, body.poisson_ratio, pressure, traction=on_body)
-        del on_body
+    layers, shear = _stress_layers(scene, comm, pressure, traction)
     tracked = [name for name in MAXIMA if name in settings.fields]
     maxima = _Maxima(layout, scene.grid, tracked)
     report = max(1, len(depths) // 8)

@@ -49,12 +49,31 @@ def input_warnings(scene):
 
 
 def result_warnings(summary):
-    """Warnings about a solved summary's numbers (a pressure above any solid's strength). Not
-    collective."""
+    """Warnings about a solved summary's numbers (a pressure above any solid's strength; a
+    tangential force carried with no patch sticking). Not collective."""
+    warnings = []
     pressure = summary.normal.max_pressure
     if pressure > LARGEST_PRESSURE:
-        return [
+        warnings.append(
             f"the largest pressure, {pressure:g} MPa, is above what any solid carries "
             f"({LARGEST_PRESSURE:g} MPa): check the units of the moduli (MPa) and the load (N)"
-        ]
-    return []
+        )
+    blocks = [step.tangential for step in summary.history or []] or [summary.tangential]
+    sliding = [
+        k + 1
+        for k, block in enumerate(blocks)
+        if block is not None
+        and block.control == "force"
+        and block.stick_patches == 0
+        and any(block.force)
+    ]
+    if sliding:
+        where = "" if summary.history is None else f" (states {', '.join(map(str, sliding))})"
+        warnings.append(
+            f"no patch sticks under the tangential force{where}: the stick zone is smaller than "
+            "a patch (for a sphere a (1 - Q/(mu P))^(1/3)), and the traction's slip directions "
+            "spread to carry the force instead, so the rigid shift there is the grid's, not the "
+            "contact's (it grows without bound as Q -> mu P); refine the blanket, or use "
+            "regime = 'sliding' for the traction at saturation"
+        )
+    return warnings

@@ -293,10 +293,11 @@ def test_ciavarella_jager_for_a_crowned_roller_with_sharp_ends():
     assert block.slip_patches > 0 and block.stick_patches > 0
 
 
-@pytest.mark.parametrize("ratio", [0.2, 0.5, 0.9])
+@pytest.mark.parametrize("ratio", [0.2, 0.5, 0.9, 0.999])
 def test_cattaneo_mindlin(ratio):
     """Identical bodies, nu = 0.3, a/h = 53: shift within 1 % of Mindlin's, the stick radius
-    within two patches of Cattaneo's, the traction within 3 % (L2 over the contact)."""
+    within two patches of Cattaneo's, the traction within 3 % (L2 over the contact); at 0.999 mu P
+    too, where the stick circle is five patches across."""
     mu, normal_force, n = 0.5, 100.0, 128
     force = ratio * mu * normal_force
     scene, a = sphere(n, 0.3, (force, 0.0), normal_force=normal_force, mu=mu)
@@ -325,6 +326,30 @@ def test_cattaneo_mindlin(ratio):
         mu * result.pressure[on_rim],
         rtol=1e-12,
     )
+
+
+@pytest.mark.parametrize("ratio", [0.9999, 0.99999])
+def test_near_sliding_with_no_patch_sticking_converges_and_says_so(ratio):
+    """Q within 1e-4 of mu P on a/h = 27: Cattaneo's stick circle (a (1 - Q/(mu P))^(1/3) < 0.6
+    patch) holds no patch, every patch slips and the shift is the one at which the slip
+    directions spread enough to carry the force.  The CG converges to rtol 1e-12 (it stalled at
+    1e-9 when the shift's Newton iteration stopped at the rounding of its merit), the force is
+    carried to 1e-12, every patch is on its rim, and the summary warns that the shift is the
+    grid's."""
+    mu, normal_force, n = 0.5, 100.0, 64
+    force = ratio * mu * normal_force
+    scene, a = sphere(n, 0.3, (force, 0.0), normal_force=normal_force, mu=mu)
+    result = solve(scene, comm=SELF)
+    block = result.summary.tangential
+    assert block.stick_patches == 0 and block.residual <= 1e-12
+    assert block.force == pytest.approx([force, 0.0], abs=1e-12 * force)
+    contact = result.contact
+    assert_allclose(
+        np.hypot(result.fields["traction_x"], result.fields["traction_y"])[contact],
+        mu * result.pressure[contact],
+        rtol=1e-12,
+    )
+    assert any("no patch sticks" in message for message in result.summary.warnings)
 
 
 def test_contacts_guide_case():

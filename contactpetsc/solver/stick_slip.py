@@ -57,6 +57,9 @@ from .records import IterationRecord
 RIM = 1e-12
 # passes of the force correction after a projection
 FORCE_PASSES = 30
+# the relative rounding of a merit summed over the patches, below which Newton's steps are judged
+# by their residual (_damped_newton)
+MERIT_ROUNDING = 1e-12
 FORCE_SLACK = 1e-12
 FINAL_FORCE_SLACK = 1e-15
 # a change of a traction below this fraction of its bound is rounding: not made
@@ -814,7 +817,11 @@ def _damped_newton(terms, x, tolerance, passes):
     """Newton's method on a 2-vector ``x``: ``terms(x) = (merit, g, J, payload)`` with ``g`` the
     function whose zero is sought (the merit's gradient or the residual) and ``J`` its Jacobian;
     each step ``-J^+ g`` halved until the merit falls, until ``max |g| <= tolerance``, ``passes``
-    steps, or no halving helps.  The last accepted ``terms``."""
+    steps, or no halving helps.  Near the zero the merit's changes (quadratic in the step) fall
+    below its rounding (a sum over every patch): a step that does not raise it by more than that
+    (``MERIT_ROUNDING`` of it) and shrinks ``g`` is taken too (otherwise Newton stops where the
+    merit's last bits stop, ``g`` about the square root of the rounding; near sliding the CG then
+    stalled at 1e-9 of the shift).  The last accepted ``terms``."""
     current = terms(x)
     for _ in range(passes):
         if np.max(np.abs(current[1])) <= tolerance:
@@ -822,7 +829,10 @@ def _damped_newton(terms, x, tolerance, passes):
         step = -np.linalg.lstsq(current[2], current[1], rcond=None)[0]
         for _ in range(60):
             trial = terms(x + step)
-            if trial[0] < current[0]:
+            if trial[0] < current[0] or (
+                trial[0] <= current[0] + MERIT_ROUNDING * abs(current[0])
+                and np.max(np.abs(trial[1])) < np.max(np.abs(current[1]))
+            ):
                 break
             step *= 0.5
         else:

@@ -523,18 +523,19 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
 
 def tangential_fields(result, outcome):
     """The fields of a stick-slip ``outcome`` at ``result``'s pressure (local rows; see
-    :func:`add_tangential`)."""
+    :func:`add_tangential`). The components are views of the outcome's traction and slip (an
+    embedded outcome's, made for the result: no second copy of them is held)."""
     shape = result.layout.local_shape
     traction = outcome.traction.reshape((2,) + shape)
     contact = (result.pressure > 0.0).reshape(shape)
     slip = outcome.slip.reshape((2,) + shape)
     return {
         "traction": np.stack([traction[0], traction[1], np.zeros(shape)], axis=-1),
-        "traction_x": traction[0].copy(),
-        "traction_y": traction[1].copy(),
+        "traction_x": traction[0],
+        "traction_y": traction[1],
         "stick": np.where(contact, outcome.stick.reshape(shape).astype(float), np.nan),
-        "slip_x": slip[0].copy(),
-        "slip_y": slip[1].copy(),
+        "slip_x": slip[0],
+        "slip_y": slip[1],
     }
 
 

@@ -117,10 +117,13 @@ def _solve_states(scene, scenes, states, monitor, progress):
         if progress is not None and scene.history:
             progress(_state_line(k, len(scenes), block, dissipated))
         previous, pressure = outcome, result.pressure
-    outcome.check = problem.check(outcome)
+    # the last state: no next state starts from its offset
+    outcome.offset = None
+    # its embedded arrays are the result's (not embedded a second time)
+    embedded = dataclasses.replace(embedded, offset=None, check=problem.check(outcome))
     # the last state's own result (another state at its normal force shares the normal one)
     last = dataclasses.replace(result, fields=dict(result.fields), scene=scenes[-1])
-    add_tangential(last, problem.embedded(outcome), problem.kind, elapsed, problem.box)
+    add_tangential(last, embedded, problem.kind, elapsed, problem.box)
     if scene.history:
         last.summary = dataclasses.replace(last.summary, history=blocks)
         last.states = kept

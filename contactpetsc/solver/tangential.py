@@ -246,6 +246,8 @@ def solve_tangential(result, plan, comm, monitor=None):
     problem = TangentialProblem(scene, plan, result.layout, comm, result.pressure > 0.0)
     load = scene.tangential
     outcome = problem.solve(result.pressure, load.force, load.shift, monitor=monitor)
+    # one state: no next state starts from its offset
+    outcome.offset = None
     outcome.check = problem.check(outcome)
     outcome = problem.embedded(outcome)
     return outcome, problem.kind, time.perf_counter() - started, problem.box

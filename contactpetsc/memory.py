@@ -11,6 +11,11 @@ A rank's peak is the process (Python, numpy, scipy, PETSc, MPI: ``PROCESS_BYTES`
   size), the singular edge elements' fast operator ``SINGULAR_BYTES_A_PATCH``, their dense table;
 * ``comparison`` (the frictionless solve with friction) and ``extrapolation`` (the singular ends'
   solves on half and a quarter of the y-patches): the first result's fields and one more solve;
+* ``tangential`` (``friction.regime = "shift"``): the fields and the stick-slip CG on the contact's
+  box (the plan's ``tangential_box``: Hertz's contact for a quadratic gap, else the whole
+  blanket), or the stick-slip result's fields when they are more; dissimilar bodies add the
+  Cerruti operators, full coupling the normal operator, a history written to XDMF every state's
+  fields;
 * ``subsurface``: the fields, the layers' spectra and tables and, when kept for XDMF, the volume;
 * ``output``: the fields and the writers' copies of them.
 
@@ -43,11 +48,16 @@ SINGULAR_BYTES_A_PATCH = 215.0  # the fast singular-edge operator's near part an
 FIELD_BYTES_A_PATCH = (
     60.0  # the result's fields (pressure, displacement, gap, initial gap, contact, ...)
 )
-# the stick-slip CG on the contact's box, bounded here by the whole blanket: about a dozen
-# two-component work arrays (16 B a patch each) and the FFT blocks' spectra and padded buffers
-# (nu != 0: three real spectra, two complex buffers; nu = 0: one of each); measured 269 - 185 MB
-# for a box of 0.3 M patches at 1024^2 (docs/bench_stick_slip.md), about 280 B a patch
-TANGENTIAL_BYTES_A_PATCH = {True: 300.0, False: 240.0}
+# the stick-slip CG a patch of the contact's box (solver/stick_slip.py at its peak, the Fourier
+# inverse of a step): four two-component arrays (traction, direction, residual, the preconditioned
+# residual: 64 B), the previous gradient and level 0's weight in single precision (12 B), the
+# bound and its inverse (16 B), the padded buffer (32 B), the spectra (nu != 0: three real, 48 B;
+# nu = 0: one, 16 B), the nested start's coarse operators (about a third of that) and the slip
+# patches' curvature; measured 2048^2 Hertz shift 676 MB peak (docs/bench_stick_slip.md)
+TANGENTIAL_BYTES_A_PATCH = {True: 200.0, False: 160.0}
+# the stick-slip result's fields on the blanket (the traction as a 3-vector, stick, the embedded
+# traction and slip): after the CG's arrays are freed, so the larger of the two counts
+TANGENTIAL_FIELD_BYTES_A_PATCH = 65.0
 # dissimilar bodies coupled (solver/coupled.py): the two Cerruti operators' complex spectra (32 B
 # a patch each) and their shared padded buffer (32 B), the pressure's displacement and the
 # traction's gap change (24 B); fully coupled the normal problem's operator is held for every
@@ -116,7 +126,8 @@ def estimate(scene, plan, ranks):
         stages["extrapolation"] = fields + method_bytes(half, plan, ranks, settings=settings)
     if getattr(plan, "tangential", None) is not None:
         coupled = combined_poisson_ratio(scene.body1, scene.body2) != 0.0
-        stages["tangential"] = fields + TANGENTIAL_BYTES_A_PATCH[coupled] * patches
+        box = TANGENTIAL_BYTES_A_PATCH[coupled] * getattr(plan, "tangential_box", 1.0)
+        stages["tangential"] = fields + max(box, TANGENTIAL_FIELD_BYTES_A_PATCH) * patches
         if getattr(plan, "coupling", None) is not None:
             stages["tangential"] += COUPLING_BYTES_A_PATCH * patches
         if getattr(plan, "coupling", None) == "full":

@@ -22,8 +22,14 @@ from .errors import SceneError
 from .geometry import QuadraticGap
 from .grid import Grid
 from .influence.kernels import ContactKernel
-from .materials import coupling_compliance, elastic_constant_k1, elastic_constant_k2
+from .materials import (
+    contact_modulus,
+    coupling_compliance,
+    elastic_constant_k1,
+    elastic_constant_k2,
+)
 from .option_rules import method_problem
+from .reference import hertz_elliptic
 from .summary import PlanChoice, PlanReport
 from .symmetry import global_gap, mirror_axes
 
@@ -37,6 +43,12 @@ TANGENTIAL_METHOD = "stick-slip cg"
 # largest value, at most this many passes
 COUPLING_RTOL = 1e-10
 COUPLING_PASSES = 60
+# a fully coupled history's tangential box (solver/coupled.py): the frictionless contact's at the
+# largest normal force, this fraction of its extent wider on each side
+BOX_GROWTH = 0.1
+# the contact's box is predicted for a quadratic gap from Hertz's semi-axes at the largest normal
+# force, this much wider on each axis (the discrete contact reaches a patch beyond them)
+TANGENTIAL_BOX_SAFETY = 1.1
 # a pass's tangential solve is loose while the passes change much: its rtol this fraction of the
 # last change (at most this; at least solver.rtol)
 PASS_RTOL = 1e-3
@@ -174,6 +186,8 @@ class SolvePlan:
     skipped: tuple = ()
     tangential: str = None
     coupling: str = None
+    # the fraction of the blanket the tangential problem's box is expected to take (memory.py)
+    tangential_box: float = 1.0
 
     def summary(self):
         """The plan for the summary (a :class:`~contactpetsc.summary.PlanReport`): each choice with
@@ -257,7 +271,35 @@ def make_plan(scene, comm, kernel=None, trim=True):
         _skipped(scene, kernel),
         tangential,
         coupling,
+        tangential_box=1.0 if tangential is None else _tangential_box(scene, coupling),
     )
+
+
+def _tangential_box(scene, coupling):
+    """The fraction of the blanket that the tangential problem's box is expected to take
+    (:func:`~contactpetsc.solver.tangential.contact_part`), for the memory estimate made before
+    the solve: for a quadratic gap Hertz's contact at the largest normal force
+    (``TANGENTIAL_BOX_SAFETY`` wider, grown by ``BOX_GROWTH`` when fully coupled, with the box's
+    margins), at most 1; the whole blanket for any other gap."""
+    geometry, grid = scene.geometry, scene.grid
+    if not (
+        isinstance(geometry, QuadraticGap) and geometry.curvature_x > 0 and geometry.curvature_y > 0
+    ):
+        return 1.0
+    forces = [state.normal_force for state in scene.history or []] or [scene.normal_force]
+    exact = hertz_elliptic(
+        geometry.curvature_x,
+        geometry.curvature_y,
+        max(forces),
+        contact_modulus(scene.body1, scene.body2),
+    )
+    axes = (exact.semi_axis_x / grid.patch_size_x, exact.semi_axis_y / grid.patch_size_y)
+    growth = BOX_GROWTH * 2.0 * TANGENTIAL_BOX_SAFETY * max(axes) if coupling == "full" else 0.0
+    counts = [
+        min(count, 2.0 * TANGENTIAL_BOX_SAFETY * axis + 2.0 * (TRIM_MARGIN + growth))
+        for axis, count in zip(axes, grid.shape, strict=True)
+    ]
+    return counts[0] * counts[1] / (grid.nx * grid.ny)
 
 
 def _tangential(scene, reasons):

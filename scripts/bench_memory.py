@@ -7,9 +7,9 @@ peak.
 
 Every scene of ``configs/`` as it is (its own output formats) and the benchmark sizes (Hertz with
 the CG to 2048², the active set and the fixed point to 1024², the dense operator at 64², a dense
-graded roller), each ``contactpetsc run`` in a process of its own under GNU time (``%M``, the peak
-resident set), one rank, pinned threads. A row passes when the estimate is within 30 % of the
-measured peak.
+graded roller, the Hertz shift of ``bench_stick_slip.py`` to 2048²), each ``contactpetsc run`` in
+a process of its own under GNU time (``%M``, the peak resident set), one rank, pinned threads. A
+row passes when the estimate is within 30 % of the measured peak.
 """
 
 import glob
@@ -61,7 +61,20 @@ def benchmark_scenes():
             ),
         ),
         ("graded roller dense 48x96", builders.roller(48, 96, spacing_y="cosine")),
+        *((f"hertz shift {n}²", _shift(builders, n)) for n in (512, 1024, 2048)),
     ]
+
+
+def _shift(builders, n):
+    """The Hertz case under a tangential force of 0.5 mu P (mu 0.5; scripts/bench_stick_slip.py's
+    shift)."""
+    data = builders.hertz(
+        n,
+        solver={"operator": "fft", "method": "cg"},
+        friction={"coefficient": 0.5, "regime": "shift"},
+    )
+    data["tangential"] = {"force": [0.25 * 88960.0, 0.0]}
+    return data
 
 
 def cases(folder):

@@ -115,3 +115,30 @@ def test_a_fallback_that_cannot_fit_is_not_started(monkeypatch):
         assert "forced" in str(error) and "its fallback, active-set, would need about" in str(error)
     else:
         raise AssertionError("no error")
+
+
+def test_the_tangential_box_is_hertzs_contact_for_a_quadratic_gap_and_the_blanket_otherwise():
+    """Issue 26: the stick-slip CG's arrays are on the contact's box. For the Hertz case the box
+    predicted from Hertz's semi-axes (10 % wider, with the box's margins) is about the one the
+    solve takes (the contact's bounding box; checked on a solved 128^2 shift within 25 %); a
+    roller's is the whole blanket."""
+    from mpi4py import MPI
+
+    from contactpetsc.solver import solve
+
+    data = builders.hertz(
+        128,
+        solver={"operator": "fft", "method": "cg"},
+        friction={"coefficient": 0.5, "regime": "shift"},
+        output={"formats": ["summary"]},
+    )
+    data["tangential"] = {"force": [0.25 * 88960.0, 0.0]}
+    scene, plan = _planned(data)
+    predicted = plan.tangential_box
+    block = solve(scene, comm=MPI.COMM_SELF).summary.tangential
+    i0, i1, j0, j1 = block.part
+    solved = (i1 - i0) * (j1 - j0) / scene.grid.size
+    assert 0.3 < solved < 0.7 and abs(predicted / solved - 1) < 0.25, (predicted, solved)
+    roller = builders.roller(32, 64, friction={"coefficient": 0.3, "regime": "shift"})
+    roller["tangential"] = {"force": [10.0, 0.0]}
+    assert _planned(roller)[1].tangential_box == 1.0

@@ -28,12 +28,9 @@ from mpi4py import MPI
 
 from ..errors import ConvergenceError
 from ..grid import RowLayout
-from ..plan import COUPLING_PASSES, PASS_RTOL, coupling_rtol
+from ..plan import BOX_GROWTH, COUPLING_PASSES, PASS_RTOL, coupling_rtol
 from .domains import OperatorCache
 from .tangential import TangentialProblem
-
-# the tangential problem's box: the frictionless contact's, this fraction of its extent wider
-BOX_GROWTH = 0.1
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ import traceback
 import warnings
 
 from .commands import COMMANDS
-from .commands.common import INTERRUPTS, agree_and_exit, interrupted, stopped
+from .commands.common import INTERRUPTS, agree_and_exit, interrupted, leave, stopped
 from .commands.info import two_mpis_linked
 from .errors import EnvironmentCheckError
 
@@ -87,7 +87,7 @@ def main(argv=None):
     except Exception as error:  # a bug: show where, and never leave ranks hanging
         if INTERRUPTS:  # the interrupt, raised inside a PETSc callback, came back as PETSc's error
             return stopped(comm)
-        return agree_and_exit(comm, 70, f"internal error: {error!r}", traceback.format_exc())
+        return leave(agree_and_exit(comm, 70, f"internal error: {error!r}", traceback.format_exc()))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """What every command shares: rank-0 output, and errors and interrupts that end every rank alike."""
 
+import os
 import signal
 import sys
 import time
@@ -12,6 +13,11 @@ ERROR_AGREEMENT_SECONDS = 15.0
 # mpiexec sends SIGKILL one second after its SIGTERM (odls_base_sigkill_timeout), so the message
 # must come before that
 INTERRUPT_AGREEMENT_SECONDS = 0.5
+# how long a rank that aborts the job waits after writing its message: the launcher stops the
+# job at once and dropped the message of one that did not (an interrupted 2-rank MPICH run, rank 0
+# held in a collective, rank 1's message written and lost: 1 interrupt in 40 on a loaded machine);
+# within Open MPI's second before SIGKILL, with INTERRUPT_AGREEMENT_SECONDS
+ABORT_FLUSH_SECONDS = 0.3
 
 
 class Printer:
@@ -69,6 +75,7 @@ def agree_and_exit(comm, code, message, trace=None, label="error", seconds=ERROR
             if trace:
                 sys.stderr.write(trace)
             sys.stderr.flush()
+            time.sleep(ABORT_FLUSH_SECONDS)
             comm.Abort(code)
         time.sleep(0.01)
     if comm.Get_rank() == 0:
@@ -99,14 +106,29 @@ def interrupted(signum, frame):
 def stopped(comm):
     """Exit 130 with a message: cleanly when every rank was interrupted, else (a rank that the
     signal reached inside a collective waits there) the job is aborted, never left hanging."""
-    return agree_and_exit(
-        comm,
-        EXIT_INTERRUPTED,
-        "stopped; no half-written output is left (the files of a run are moved into the output "
-        "folder when all are complete)",
-        label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
-        seconds=INTERRUPT_AGREEMENT_SECONDS,
+    return leave(
+        agree_and_exit(
+            comm,
+            EXIT_INTERRUPTED,
+            "stopped; no half-written output is left (the files of a run are moved into the output "
+            "folder when all are complete)",
+            label=f"interrupted ({', '.join(dict.fromkeys(INTERRUPTS)) or 'SIGINT'})",
+            seconds=INTERRUPT_AGREEMENT_SECONDS,
+        )
     )
+
+
+def leave(code):
+    """End the process now with ``code``, without PETSc's and MPI's finalisation.
+
+    Ranks that an interrupt or an unexpected error unwound from different points hold different
+    PETSc objects, and PetscFinalize's collective clean-up of them then waits for ever: an
+    interrupted 2-rank run under MPICH hung with rank 0 in PetscGarbageCleanup's Allreduce and
+    rank 1 in MPI_Finalize (1 interrupt in 34 on a loaded machine). Every rank has agreed and the
+    message is written when this is called; the launcher sees each rank's exit code."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def report(line):

@@ -224,6 +224,8 @@ def test_a_blanket_that_cannot_fit_is_refused_before_allocating(tmp_path, ranks)
         ("hertz_fine.toml", ["--frobnicate"], "unknown option --frobnicate"),
         ("hertz_fine.toml", ["-cs_ksp_typo", "gmres"], "solved by 'cg', which has none"),
         ("hertz.toml", ["-cs_ksp_typo", "gmres"], "unknown PETSc option -cs_ksp_typo"),
+        # a value that PETSc refuses: its reason, not an internal error with PETSc's traceback
+        ("hertz.toml", ["-cs_ksp_type", "nosuch"], "Unable to find requested KSP type nosuch"),
     ],
 )
 def test_unknown_command_line_options_are_errors_with_every_method(
@@ -231,7 +233,8 @@ def test_unknown_command_line_options_are_errors_with_every_method(
 ):
     """Issue 15: an unknown flag, or a contact-KSP option that nothing reads, is an error (exit 2)
     whatever the method, on one rank and two (one message), and nothing is written; before, the
-    constrained CG only let PETSc warn at exit and returned 0."""
+    constrained CG only let PETSc warn at exit and returned 0. So is a KSP type that PETSc does not
+    know (it was an internal error, exit 70, with PETSc's traceback)."""
     completed = run(
         ["run", os.path.join(ROOT, "configs", config), "--output", str(tmp_path / "out"), *extra],
         ranks=ranks,

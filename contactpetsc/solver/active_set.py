@@ -12,6 +12,7 @@ rule, which only removes patches and so terminates.
 """
 
 import hashlib
+import re
 import time
 
 import numpy as np
@@ -105,9 +106,17 @@ class ActiveSetSolver(Method):
         ours = not self.direct and not options.hasName("ksp_gmres_preallocate")
         if ours:
             options.setValue("ksp_gmres_preallocate", True)
-        ksp.setFromOptions()
-        if ours:
-            options.delValue("ksp_gmres_preallocate")
+        try:
+            ksp.setFromOptions()
+        except PETSc.Error as error:  # a PETSc option of the command line that PETSc refuses
+            lines = [re.sub(r"^\[\d+\]\s*", "", line) for line in str(error).splitlines()]
+            raise UsageError(
+                f"the PETSc options -{PREFIX}*: {[line for line in lines if line][-1]} "
+                f"(PETSc error {error.ierr}; from the command line or solver.petsc_options)"
+            ) from None
+        finally:
+            if ours:
+                options.delValue("ksp_gmres_preallocate")
 
     def _set_preconditioner(self, ksp):
         pc = ksp.getPC()

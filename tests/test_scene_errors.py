@@ -451,10 +451,46 @@ def test_bad_field_is_named_by_the_library(tmp_path, case, change, key):
     assert error.value.key == key, str(error.value)
 
 
+# under mpiexec: cases checked from what one rank reads or computes (a height map, inline heights,
+# the PETSc options, sizes that overflow), where an error raised on rank 0 alone would leave the
+# other waiting; the first case of every table besides
+COLLECTIVE_CASES = {
+    "height map of the wrong shape",
+    "height map with NaN",
+    "height map missing",
+    "complex height map",
+    "text height map that does not parse",
+    "inline heights of the wrong shape",
+    "unknown PETSc option",
+    "non-KSP PETSc option",
+    "patches whose area underflows",
+    "a blanket whose area overflows",
+    "a load whose pressure underflows",
+    "history step sliding",
+}
+
+
+def _command_line_cases(ranks):
+    """Every case on one rank; under mpiexec (2.2 s a launch against 0.6 s: 185 s for all 85) the
+    first case of each table and ``COLLECTIVE_CASES``: the message path is the same for every
+    case (the serial run checks each), what mpiexec adds is that every rank raises it."""
+    names = {case for case, _, _ in BAD_FIELDS}
+    assert COLLECTIVE_CASES <= names, sorted(COLLECTIVE_CASES - names)
+    if not ranks:
+        return BAD_FIELDS
+    tables, chosen = set(), []
+    for case, change, key in BAD_FIELDS:
+        table = key.split(".")[0].split("[")[0]
+        if table not in tables or case in COLLECTIVE_CASES:
+            chosen.append((case, change, key))
+        tables.add(table)
+    return chosen
+
+
 @pytest.mark.parametrize("ranks", [None, 2], ids=["serial", "mpiexec-n2"])
 def test_bad_fields_through_the_command_line(tmp_path, ranks):
     failures = []
-    for case, change, key in BAD_FIELDS:
+    for case, change, key in _command_line_cases(ranks):
         directory = tmp_path / case.replace(" ", "_")
         directory.mkdir()
         path = write_bad_scene(str(directory), change)

@@ -907,3 +907,54 @@ def test_a_load_historys_time_series_on_several_ranks_equals_one_ranks(tmp_path_
                     expected = one[f"fields/{field}"][()]
                     difference = np.abs(many[f"fields/{field}"][()] - expected).max()
                     assert difference <= 1e-10 * np.abs(expected).max(), (k, field)
+
+
+@pytest.mark.parametrize("nx", [128, 130])
+def test_steady_rolling_matches_one_rank(nx):
+    """Issue 27: steady rolling with partial slip and spin (the upwind difference's row from the
+    next rank, its inverse's sums from the later ranks, GMRES's inner products, the nested start
+    at 128 rows) on several ranks equals one rank's to 1e-10; 130 rows are shared unevenly."""
+    from contactpetsc.influence.tangential import TangentialInfluence
+    from contactpetsc.solver.rolling import SteadyRolling
+
+    grid = Grid(nx, 128, 2.3, 1.61)
+    x, y = grid.x[:, None], grid.y[None, :]
+    pressure = np.sqrt(np.clip(1.0 - x**2 - (y / 0.7) ** 2, 0.0, None))
+    states = []
+    for comm in (WORLD, MPI.COMM_SELF):
+        operator = TangentialInfluence("fft", grid, comm, 1.0, 0.3)
+        rows = operator.layout.rows
+        bound = 0.4 * pressure[rows].ravel()
+        states.append(
+            (rows, SteadyRolling(operator, bound, (0.05, 0.03), 0.02, rtol=1e-11).solve())
+        )
+    (rows, distributed), (_, alone) = states
+    scale = np.abs(alone.traction).max()
+    local = alone.traction.reshape(2, nx, 128)[:, rows].reshape(2, -1)
+    difference = WORLD.allreduce(float(np.abs(distributed.traction - local).max()), op=MPI.MAX)
+    assert difference <= 1e-10 * scale
+    stick = alone.stick.reshape(nx, 128)[rows].ravel()
+    assert WORLD.allreduce(bool(np.array_equal(distributed.stick, stick)), op=MPI.LAND)
+    assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=0)
+    assert 0 < np.count_nonzero(alone.stick) < np.count_nonzero(pressure)
+
+
+@pytest.mark.parametrize("nx", [9, 16])
+def test_the_upwind_difference_and_its_inverse_match_one_rank(nx):
+    """Issue 27: the rolling preconditioner's D^-1 (sums over the rows downstream, across ranks)
+    and D (the next rank's first row) on several ranks equal one rank's; 9 rows leave a rank of 4
+    with 2."""
+    from contactpetsc.solver.rolling import Upwind
+
+    grid = Grid(nx, 5, 0.1 * nx, 0.5)
+    values = np.random.default_rng(7).normal(size=(2, nx, 5))
+    answers = []
+    for comm in (WORLD, MPI.COMM_SELF):
+        layout = RowLayout.for_comm(grid, comm)
+        upwind = Upwind(layout, comm)
+        mine = np.ascontiguousarray(values[:, layout.rows]).reshape(2, -1)
+        answers.append((layout.rows, upwind.inverse(mine), upwind.difference(mine)))
+    (rows, inverse, difference), (_, inverse_alone, difference_alone) = answers
+    for distributed, alone in ((inverse, inverse_alone), (difference, difference_alone)):
+        local = alone.reshape(2, nx, 5)[:, rows].reshape(2, -1)
+        assert WORLD.allreduce(float(np.abs(distributed - local).max()), op=MPI.MAX) < 1e-12

@@ -1,0 +1,406 @@
+"""Steady rolling at a given pressure: the tangential traction, the stick and slip zones and the
+creep force of a contact that rolls along x with creepage and spin (issue 27, its numerics).
+
+Kalker's steady state on the grid (Kalker, Three-Dimensional Elastic Bodies in Rolling Contact,
+1990): the contact moves one patch ``h`` along +x in a step, so that a material point of a
+patch was one patch upstream (at +x) a step before, and the slip of body 1 against body 2 per
+rolled distance at patch ``i`` is
+
+    s_i = W_i - (u_i - u_{i+1}) / h,    W = (xi - phi y, eta + phi x),    u = A q,
+
+with ``xi, eta`` the creepages (dimensionless), ``phi`` the spin (1/mm), ``u`` the relative
+tangential displacement of the traction ``q`` (on body 2, the force that body 1 exerts: the
+convention of :mod:`~contactpetsc.solver.stick_slip`) and ``i + 1`` the next row.  Coulomb: a
+patch sticks (``s = 0``, ``|q| <= g``, ``g = mu p``) or slips (``q = g s / |s|``).  ``D`` below is
+the upwind difference ``(D u)_i = (u_i - u_{i+1}) / h`` (zero beyond the last row, which a contact
+does not reach); the operator ``D A`` is not symmetric, so the shift's CG does not apply.
+
+The conditions are ``F(q) = q - P(q + rho s(q)) = 0`` with ``P`` the projection onto the discs
+``|q| <= g`` and ``rho = 1 / (D A)_ii``; semi-smooth Newton solves them.  Its generalised
+Jacobian is ``rho D A`` on the stick rows (``|z| <= g``, ``z = q + rho s``) and
+``I - Q (I - rho D A)`` on the slip rows, ``Q = g / |z| (I - n n^T)``, ``n = z / |z|``; each step
+is a GMRES solve (restarted, right-preconditioned) to a forcing tolerance that falls with the
+residual (inexact Newton), with backtracking on ``|F|``.  The preconditioner is ``M_0 D^-1 / rho``
+on the stick rows, ``D^-1`` exact (``h`` times the sum over the rows upstream), ``M_0`` the
+inverse of the 2 x 2 symbol (the shift's Fourier preconditioner), and the identity on the slip
+rows (whose diagonal is the identity at this ``rho``).  In full stick (small creepages) the
+problem is linear, Kalker's linear theory: one Newton step per forcing tolerance.
+
+Pure numpy and mpi4py: no PETSc.  Fields are the operator's local rows, ``(2, local_size)``;
+the unknowns are the contact's patches (``g > 0``) only.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from mpi4py import MPI
+
+from ..errors import ConvergenceError
+from ..grid import block_distribution
+from ..influence.kernels import TangentialKernel
+from .nested import coarse_level, prolong, restrict
+from .records import IterationRecord
+
+# GMRES: the Krylov vectors kept before a restart, and the largest number of its iterations in a
+# Newton step
+RESTART = 40
+LINEAR_ITERATIONS = 200
+# inexact Newton: a step's linear tolerance is the residual's relative norm, within these bounds
+FORCING_LARGEST, FORCING_SMALLEST = 0.1, 1e-4
+# backtracking: Armijo's fraction, and the shortest step tried
+ARMIJO, SHORTEST_STEP = 1e-4, 1.0 / 1024.0
+# the nested start's coarse solves stop at this relative residual (the fine one adjusts the zones)
+COARSE_RTOL = 1e-3
+
+
+@dataclass
+class RollingOutcome:
+    """The converged state of steady rolling (local rows of the operator's blanket)."""
+
+    traction: np.ndarray
+    slip: np.ndarray
+    stick: np.ndarray
+    force: tuple
+    steps: list = field(default_factory=list)
+    products: int = 0
+    linear_iterations: int = 0
+
+
+class Upwind:
+    """``D`` of the module doc along the rows (x) of ``layout`` and its exact inverse.
+    Collective."""
+
+    def __init__(self, layout, comm):
+        self.layout, self.comm = layout, comm
+        self.h = layout.grid.patch_size_x
+        nx, size = layout.grid.nx, comm.Get_size()
+        blocks = [block_distribution(nx, size, r) for r in range(size)]
+        start, count = layout.row_start, layout.row_count
+        # the rank that owns the row after this rank's last (None: the blanket's last row), and the
+        # one that owns the row before this rank's first, which needs that first row
+        self.after = _owner(blocks, start + count) if count and start + count < nx else None
+        self.before = _owner(blocks, start - 1) if count and start > 0 else None
+        self.later = [r for r in range(size) if blocks[r][0] > start and blocks[r][1]]
+
+    def difference(self, u):
+        """``(u_i - u_{i+1}) / h`` of a field ``(2, local_size)``. Collective."""
+        rows, ny = self.layout.local_shape
+        values = u.reshape(2, rows, ny)
+        first = np.ascontiguousarray(values[:, 0]) if rows else None
+        after = np.zeros((2, ny))
+        requests = []
+        if self.before is not None:
+            requests.append(self.comm.Isend(first, dest=self.before))
+        if self.after is not None:
+            requests.append(self.comm.Irecv(after, source=self.after))
+        MPI.Request.Waitall(requests)
+        out = values.copy()
+        if rows:
+            out[:, :-1] -= values[:, 1:]
+            out[:, -1] -= after
+        out /= self.h
+        return out.reshape(2, -1)
+
+    def inverse(self, v):
+        """The field ``u`` with ``D u = v``: ``h`` times the sum of ``v`` over the rows at and
+        after each row. Collective."""
+        rows, ny = self.layout.local_shape
+        values = v.reshape(2, rows, ny)
+        totals = np.empty((self.comm.Get_size(), 2, ny))
+        self.comm.Allgather(np.ascontiguousarray(values.sum(axis=1)), totals)
+        out = np.flip(np.cumsum(np.flip(values, axis=1), axis=1), axis=1)
+        out += totals[self.later].sum(axis=0)[:, None, :]
+        out *= self.h
+        return out.reshape(2, -1)
+
+
+def _owner(blocks, row):
+    return next(r for r, (first, count) in enumerate(blocks) if first <= row < first + count)
+
+
+class SteadyRolling:
+    """Steady rolling along +x at a fixed pressure (see the module doc). Collective.
+
+    Parameters
+    ----------
+    operator : TangentialInfluence
+        On a uniform blanket; its rows are x.
+    bound : numpy.ndarray
+        ``mu p`` on the local patches (flat), MPa; zero outside the contact.
+    creepage : sequence of two floats
+        ``(xi, eta)``, dimensionless.
+    spin : float
+        ``phi``, 1/mm, about the blanket's origin.
+    rtol : float
+        ``|F(q)| / |q|`` at convergence (2-norms over the contact).
+    max_iterations : int
+        Newton steps.
+    monitor : callable, optional
+        Called with an :class:`~contactpetsc.solver.records.IterationRecord` per Newton step (its
+        ``approach`` is ``F_x`` in N).
+    nested : bool
+        Start from the traction solved on the blanket with half the patches (itself nested, down
+        to ``NESTED_COARSEST`` patches a side), projected onto the discs.
+    """
+
+    name = "semi-smooth newton"
+
+    def __init__(
+        self,
+        operator,
+        bound,
+        creepage,
+        spin=0.0,
+        rtol=1e-8,
+        max_iterations=60,
+        monitor=None,
+        nested=True,
+    ):
+        self.operator, self.comm = operator, operator.comm
+        layout, grid = operator.layout, operator.grid
+        self.upwind = Upwind(layout, self.comm)
+        bound = np.asarray(bound, dtype=float).ravel()
+        self.index = np.flatnonzero(bound > 0.0)
+        self.bound = bound[self.index]
+        self.size = layout.local_size
+        x = np.repeat(grid.x[layout.rows], grid.ny)[self.index]
+        y = np.tile(grid.y, layout.row_count)[self.index]
+        xi, eta = (float(c) for c in creepage)
+        self.creepages = (xi, eta)
+        self.creepage = np.array([xi - spin * y, eta + spin * x])
+        self.rho = _rho(operator)
+        self.rtol, self.max_iterations, self.monitor = rtol, max_iterations, monitor
+        self.spin, self.nested = float(spin), nested
+        self.products = 0
+        self.linear_iterations = 0
+        self.coarse_steps = []
+
+    def _dot(self, a, b):
+        return self.comm.allreduce(float(np.vdot(a, b)), op=MPI.SUM)
+
+    def _embed(self, values):
+        whole = np.zeros((2, self.size))
+        whole[:, self.index] = values.reshape(2, -1)
+        return whole
+
+    def _difference_of(self, q):
+        """``D A q`` on the contact, for ``q`` on the contact ``(2, m)``. Collective."""
+        self.products += 1
+        u = self.operator.apply(self._embed(q))
+        return self.upwind.difference(u)[:, self.index]
+
+    def slip(self, q):
+        """``s = W - D A q`` on the contact. Collective."""
+        return self.creepage - self._difference_of(q)
+
+    def _residual(self, q):
+        """``F(q)``, ``z = q + rho s`` and ``|z|`` on the contact. Collective."""
+        z = q + self.rho * self.slip(q)
+        length = np.hypot(z[0], z[1])
+        scale = np.where(length > self.bound, self.bound / np.where(length > 0, length, 1), 1.0)
+        return q - scale * z, z, length
+
+    def solve(self):
+        started = time.perf_counter()
+        q = self._start()
+        residual, z, length = self._residual(q)
+        steps = []
+        for iteration in range(1, self.max_iterations + 1):
+            relative = self._relative(residual, q)
+            if relative <= self.rtol:
+                return self._outcome(q, z, length, steps)
+            forcing = min(FORCING_LARGEST, max(FORCING_SMALLEST, relative))
+            direction, count = self._newton_direction(residual, z, length, forcing)
+            q, residual, z, length = self._backtrack(q, direction, residual)
+            steps.append(self._record(iteration, relative, count, length, q, started))
+        raise ConvergenceError(
+            f"steady rolling: the Newton iteration did not converge in {self.max_iterations} "
+            f"steps (relative residual {relative:.3e}, solver.rtol {self.rtol:g})"
+        )
+
+    def _start(self):
+        """The nested start on the contact (zero without one), inside the discs. Collective."""
+        q = np.zeros((2, self.index.size))
+        layout, comm = self.operator.layout, self.comm
+        level = coarse_level(layout, comm) if self.nested else None
+        if level is None:
+            return q
+        coarse_grid, coarse_layout = level
+        bound = np.zeros(self.size)
+        bound[self.index] = self.bound
+        coarse = SteadyRolling(
+            self.operator.coarse(coarse_grid),
+            restrict(layout, coarse_layout, comm, bound).ravel(),
+            self.creepages,
+            self.spin,
+            rtol=max(self.rtol, COARSE_RTOL),
+            max_iterations=self.max_iterations,
+        )
+        outcome = coarse.solve()
+        self.products += coarse.products
+        self.linear_iterations += coarse.linear_iterations
+        self.coarse_steps = coarse.coarse_steps + [len(outcome.steps)]
+        for k in (0, 1):
+            q[k] = prolong(layout, coarse_layout, comm, outcome.traction[k]).ravel()[self.index]
+        length = np.hypot(q[0], q[1])
+        q *= np.where(length > self.bound, self.bound / np.where(length > 0, length, 1), 1.0)
+        return q
+
+    def _relative(self, residual, q):
+        """``|F(q)| / |q|`` (2-norms over the contact): the traction's relative error, to first
+        order; zero for ``F = 0`` (no creepage: no traction). Collective."""
+        error, size = np.sqrt(self._dot(residual, residual)), np.sqrt(self._dot(q, q))
+        return 0.0 if error == 0.0 else error / size if size > 0.0 else np.inf
+
+    def _newton_direction(self, residual, z, length, forcing):
+        """The step ``J d = -F`` to ``forcing`` by GMRES. Collective."""
+        slipping = length > self.bound
+        unit = z / np.where(length > 0, length, 1)
+        weight = np.where(slipping, self.bound / np.where(length > 0, length, 1), 0.0)
+        rho = self.rho
+
+        def jacobian(d):
+            rows = rho * self._difference_of(d)
+            moved = d - rows
+            across = moved - unit * np.sum(unit * moved, axis=0)
+            return np.where(slipping, d - weight * across, rows)
+
+        def precondition(r):
+            sticking = np.where(slipping, 0.0, r) / rho
+            inverse = self.operator.precondition(self.upwind.inverse(self._embed(sticking)))
+            return np.where(slipping, r, inverse[:, self.index])
+
+        direction, count = gmres(jacobian, -residual, precondition, forcing, self._dot)
+        self.linear_iterations += count
+        return direction, count
+
+    def _backtrack(self, q, direction, residual):
+        """The step along ``direction`` that lowers ``|F|`` by Armijo's rule (halved from 1).
+        Collective."""
+        merit = self._dot(residual, residual)
+        step = 1.0
+        while True:
+            trial = q + step * direction
+            new, z, length = self._residual(trial)
+            if self._dot(new, new) <= (1.0 - ARMIJO * step) ** 2 * merit or step <= SHORTEST_STEP:
+                return trial, new, z, length
+            step *= 0.5
+
+    def _record(self, iteration, relative, count, length, q, started):
+        """The step's record: the residual before it, the slip patches after it, its GMRES
+        iterations."""
+        local = np.array([self.index.size, np.count_nonzero(length > self.bound)])
+        contact, slipping = (int(v) for v in self.comm.allreduce(local, op=MPI.SUM))
+        record = IterationRecord(
+            iteration,
+            contact,
+            relative,
+            0,
+            0,
+            self._force(q)[0],
+            wall_time=time.perf_counter() - started,
+            method=self.name,
+            counters={
+                "stick_patches": contact - slipping,
+                "slip_patches": slipping,
+                "linear_iterations": count,
+            },
+        )
+        if self.monitor is not None:
+            self.monitor(record)
+        return record
+
+    def _force(self, q):
+        area = self.operator.grid.patch_area
+        local = np.sum(q, axis=1) * area
+        return tuple(float(self.comm.allreduce(float(v), op=MPI.SUM)) for v in local)
+
+    def _outcome(self, q, z, length, steps):
+        stick = np.zeros(self.size, dtype=bool)
+        stick[self.index] = length <= self.bound
+        return RollingOutcome(
+            traction=self._embed(q),
+            slip=self._embed(np.where(length > self.bound, self.slip(q), 0.0)),
+            stick=stick,
+            force=self._force(q),
+            steps=steps,
+            products=self.products,
+            linear_iterations=self.linear_iterations,
+        )
+
+
+def _rho(operator):
+    """``1 / (D A)_ii`` of the ``xx`` and ``yy`` blocks' mean: ``h`` over a patch's own
+    coefficient less that of the patch one row on."""
+    grid = operator.grid
+    h, half_x, half_y = grid.patch_size_x, grid.half_x, grid.half_y
+    shear, nu = operator.shear_modulus, operator.poisson_ratio
+    drop = 0.0
+    for component in ("xx", "yy"):
+        kernel = TangentialKernel(shear, nu, component)
+        drop += 0.5 * float(kernel(0.0, 0.0, half_x, half_y) - kernel(h, 0.0, half_x, half_y))
+    return h / drop
+
+
+def gmres(apply, rhs, precondition, rtol, dot, restart=RESTART, max_iterations=LINEAR_ITERATIONS):
+    """``x`` with ``|apply(x) - rhs| <= rtol |rhs|`` by right-preconditioned restarted GMRES
+    (modified Gram-Schmidt, Givens rotations), from zero; ``(x, iterations)``. ``dot(a, b)`` is
+    the distributed inner product. Collective."""
+    x = np.zeros_like(rhs)
+    target = rtol * np.sqrt(dot(rhs, rhs))
+    residual = rhs.copy()
+    done = 0
+    while done < max_iterations:
+        beta = np.sqrt(dot(residual, residual))
+        if beta <= target:
+            break
+        basis, hessenberg, rotations, g = [residual / beta], [], [], [beta]
+        preconditioned = []
+        for _ in range(min(restart, max_iterations - done)):
+            z = precondition(basis[-1])
+            w = apply(z)
+            column = []
+            for v in basis:
+                column.append(dot(w, v))
+                w = w - column[-1] * v
+            norm = np.sqrt(dot(w, w))
+            column.append(norm)
+            _rotate(column, rotations, g)
+            hessenberg.append(column)
+            preconditioned.append(z)
+            done += 1
+            if abs(g[-1]) <= target or norm == 0.0:
+                break
+            basis.append(w / norm)
+        x = x + _combination(hessenberg, g, preconditioned)
+        residual = rhs - apply(x)
+    return x, done
+
+
+def _rotate(column, rotations, g):
+    """Apply the earlier Givens rotations to a new Hessenberg column, make and apply its own,
+    and carry it to the residual's vector ``g``."""
+    for k, (c, s) in enumerate(rotations):
+        column[k], column[k + 1] = (
+            c * column[k] + s * column[k + 1],
+            -s * column[k] + c * column[k + 1],
+        )
+    k = len(column) - 2
+    radius = np.hypot(column[k], column[k + 1])
+    c, s = (1.0, 0.0) if radius == 0.0 else (column[k] / radius, column[k + 1] / radius)
+    rotations.append((c, s))
+    column[k], column[k + 1] = radius, 0.0
+    g.append(-s * g[k])
+    g[k] = c * g[k]
+
+
+def _combination(hessenberg, g, preconditioned):
+    """``sum_k y_k z_k`` with ``y`` the least-squares coefficients of the rotated Hessenberg
+    matrix (upper triangular)."""
+    m = len(hessenberg)
+    upper = np.zeros((m, m))
+    for k, column in enumerate(hessenberg):
+        upper[: k + 1, k] = column[: k + 1]
+    y = np.linalg.solve(upper, np.asarray(g[:m]))
+    return sum(coefficient * z for coefficient, z in zip(y, preconditioned, strict=True))

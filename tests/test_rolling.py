@@ -1,0 +1,151 @@
+"""Steady rolling at a given pressure (issue 27, its numerics: contactpetsc.solver.rolling).
+
+Each check is against an independent result: Kalker's table of the creep coefficients (his
+linear theory, by another discretisation), Carter's closed form, the limit of full sliding, a
+direct solve of the linear system, the dense operator against the FFT one."""
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from contactpetsc.grid import Grid, RowLayout
+from contactpetsc.influence.tangential import TangentialInfluence
+from contactpetsc.solver.rolling import SteadyRolling, Upwind, gmres
+
+SELF = MPI.COMM_SELF
+# the blanket's side over the contact's
+MARGIN = 1.15
+
+
+def ellipse(n, a, b, nu=0.25, kind="fft", shear=1.0):
+    """The operator on ``n x n`` patches around the ellipse of semi-axes ``a`` (along x, the
+    rolling direction) and ``b``, and Hertz's pressure shape on it (peak 1)."""
+    grid = Grid(n, n, 2 * a * MARGIN, 2 * b * MARGIN, 0.0, 0.0)
+    operator = TangentialInfluence(kind, grid, SELF, shear, nu)
+    x, y = grid.x[:, None], grid.y[None, :]
+    pressure = np.sqrt(np.clip(1.0 - (x / a) ** 2 - (y / b) ** 2, 0.0, None))
+    return operator, pressure.ravel()
+
+
+def test_the_upwind_difference_and_its_inverse_are_exact():
+    grid = Grid(12, 7, 1.2, 0.7, 0.0, 0.0)
+    upwind = Upwind(RowLayout.for_comm(grid, SELF), SELF)
+    v = np.random.default_rng(3).standard_normal((2, grid.size))
+    u = upwind.inverse(v)
+    assert np.allclose(upwind.difference(u), v, rtol=0, atol=1e-13)
+    # (u_i - u_{i+1}) / h row by row, zero beyond the last row
+    field = u.reshape(2, 12, 7)
+    expected = (field - np.concatenate([field[:, 1:], np.zeros((2, 1, 7))], axis=1)) / 0.1
+    assert np.allclose(upwind.difference(u).reshape(2, 12, 7), expected, rtol=0, atol=1e-12)
+
+
+def test_gmres_solves_a_nonsymmetric_system_as_a_direct_solve():
+    rng = np.random.default_rng(5)
+    matrix = np.eye(60) * 4 + rng.standard_normal((60, 60)) * 0.3
+    rhs = rng.standard_normal(60)
+    x, count = gmres(
+        lambda v: matrix @ v,
+        rhs,
+        lambda v: v / 4,
+        1e-12,
+        lambda p, q: float(p @ q),
+        restart=15,
+    )
+    assert np.allclose(x, np.linalg.solve(matrix, rhs), rtol=0, atol=1e-10), count
+    assert count > 15  # restarted
+
+
+# Kalker's table (nu = 0.25): a/b -> C11, C22, C23
+KALKER = {1.0: (4.12, 3.67, 1.47), 0.5: (3.62, 3.01, 0.929), 2.0: (5.10, 4.90, 2.62)}
+
+
+@pytest.mark.parametrize("ratio", sorted(KALKER))
+def test_full_stick_creep_coefficients_match_kalkers_table(ratio):
+    """Linear theory: creepages so small against mu p that the whole contact sticks, a/h = 45
+    along the rolling direction; in the convention of the traction on body 2 (the force body 1
+    exerts) Fx = G c^2 C11 xi, Fy = G c^2 C22 eta + G c^3 C23 phi, c = sqrt(ab)."""
+    a, b = 1.0, 1.0 / ratio
+    operator, pressure = ellipse(104, a, b)
+    bound = 1e9 * pressure
+    c = np.sqrt(a * b)
+    area = operator.grid.patch_area
+
+    def force(creepage, spin=0.0):
+        outcome = SteadyRolling(operator, bound, creepage, spin, rtol=1e-9).solve()
+        assert outcome.stick[pressure > 0].all()
+        return np.array(outcome.force), outcome
+
+    fx, _ = force((1e-4, 0.0))
+    fy, _ = force((0.0, 1e-4))
+    fs, outcome = force((0.0, 0.0), spin=1e-4)
+    measured = (fx[0] / (c**2 * 1e-4), fy[1] / (c**2 * 1e-4), fs[1] / (c**3 * 1e-4))
+    assert np.allclose(measured, KALKER[ratio], rtol=0.02), measured
+    # symmetric: no force across the creepage
+    assert abs(fx[1]) < 1e-10 * abs(fx[0]) and abs(fy[0]) < 1e-10 * abs(fy[1])
+    # the traction is the one summed: the force is its integral
+    assert np.isclose(outcome.traction[1].sum() * area, fs[1], rtol=1e-12)
+
+
+def test_the_creep_force_rises_monotonically_to_full_sliding():
+    """Sphere, mu = 0.3: the force along the creepage grows with it, and at a creepage a hundred
+    times saturation's the whole contact slides, |F| within 1e-3 of mu Fn."""
+    operator, pressure = ellipse(48, 1.0, 1.0)
+    mu = 0.3
+    full = mu * pressure.sum() * operator.grid.patch_area
+    # saturation's creepage by linear theory: G c^2 C11 xi = mu Fn = mu 2 pi a^2 p0 / 3
+    saturation = mu * 2 * np.pi / 3 / 4.12
+    forces = []
+    for fraction in (0.05, 0.2, 0.5, 1.0, 2.0, 100.0):
+        outcome = SteadyRolling(operator, mu * pressure, (fraction * saturation, 0.0)).solve()
+        forces.append(outcome.force[0] / full)
+    assert all(later > earlier for earlier, later in zip(forces, forces[1:], strict=False))
+    assert 0.0 < forces[0] < 0.2 and abs(forces[-1] - 1.0) < 1e-3, forces
+    assert not outcome.stick.any()
+
+
+def test_carter_in_the_middle_of_a_long_cylinder():
+    """Carter's plane case: a strip of Hertz line pressure 40 contact half-widths long, a/h = 40
+    across it (G 1, nu 0.28, mu 0.3), the creepage of a stick zone c = 0.6 a (CONTACT's guide
+    case): xi = 2 (1 - nu) mu p0 (1 - c/a) / G (mu (a - c) / R).  In the middle of the length the
+    traction is Carter's within 3 % (L2), the stick zone the 2c at the leading edge within two
+    patches, the force mu Fn (1 - (c/a)^2) within 1 %."""
+    shear, nu, mu, p0, a, ratio, per_a, hy, length = 1.0, 0.28, 0.3, 0.01, 1.0, 0.6, 40, 0.5, 40.0
+    nx, ny = 92, 88
+    grid = Grid(nx, ny, nx / per_a, ny * hy, 0.0, 0.0)
+    operator = TangentialInfluence("fft", grid, SELF, shear, nu)
+    x, y = grid.x[:, None], grid.y[None, :]
+    line = p0 * np.sqrt(np.clip(1.0 - (x / a) ** 2, 0.0, None))
+    pressure = np.where(np.abs(y) < length / 2, line, 0.0)
+    xi = 2 * (1 - nu) * mu * p0 * (1 - ratio) / shear
+    outcome = SteadyRolling(operator, (mu * pressure).ravel(), (xi, 0.0), rtol=1e-9).solve()
+    middle = ny // 2
+    traction = outcome.traction.reshape(2, nx, ny)[0, :, middle]
+    stick = outcome.stick.reshape(nx, ny)[:, middle]
+    c, centre, xs = ratio * a, a - ratio * a, grid.x
+    inner = np.where(
+        np.abs(xs - centre) < c,
+        (c / a) * np.sqrt(np.clip(1 - ((xs - centre) / c) ** 2, 0, None)),
+        0,
+    )
+    carter = mu * p0 * (np.sqrt(np.clip(1 - (xs / a) ** 2, 0, None)) - inner)
+    assert np.linalg.norm(traction - carter) / np.linalg.norm(carter) < 0.03
+    h = grid.patch_size_x
+    sticking = xs[stick]
+    assert abs((sticking.max() - sticking.min() + h) - 2 * c) <= 2 * h
+    assert abs(sticking.max() + h / 2 - a) <= 2 * h  # at the leading edge (+x)
+    force = traction.sum() / (mu * pressure[:, middle].sum())
+    assert abs(force - (1 - ratio**2)) < 0.01 * (1 - ratio**2), force
+
+
+def test_dense_and_fft_operators_roll_alike():
+    """Partial slip with spin on an ellipse: the dense operator's state equals the FFT one's to
+    1e-10 (the products differ in their last bits only)."""
+    states = []
+    for kind in ("dense", "fft"):
+        operator, pressure = ellipse(24, 1.0, 0.6, nu=0.3, kind=kind)
+        rolling = SteadyRolling(operator, 0.4 * pressure, (0.05, 0.03), 0.02, rtol=1e-12)
+        states.append(rolling.solve())
+    dense, fft = states
+    scale = np.abs(fft.traction).max()
+    assert np.abs(dense.traction - fft.traction).max() <= 1e-10 * scale
+    assert np.array_equal(dense.stick, fft.stick) and dense.stick.any() and not dense.stick.all()

@@ -11,9 +11,10 @@ A rank's peak is the process (Python, numpy, scipy, PETSc, MPI: ``PROCESS_BYTES`
   size), the singular edge elements' fast operator ``SINGULAR_BYTES_A_PATCH``, their dense table;
 * ``comparison`` (the frictionless solve with friction) and ``extrapolation`` (the singular ends'
   solves on half and a quarter of the y-patches): the first result's fields and one more solve;
-* ``tangential`` (``friction.regime = "shift"``): the fields and the stick-slip CG on the contact's
-  box (the plan's ``tangential_box``: Hertz's contact for a quadratic gap, else the whole
-  blanket), or the stick-slip result's fields when they are more; dissimilar bodies add the
+* ``tangential`` (``friction.regime = "shift"`` or ``"rolling"``): the fields and the stick-slip
+  CG (or steady rolling's Newton and GMRES) on the contact's box (the plan's ``tangential_box``:
+  Hertz's contact for a quadratic gap, else the whole blanket), or the stick-slip result's fields
+  when they are more; dissimilar bodies add the
   Cerruti operators, full coupling the normal operator, a history written to XDMF every state's
   fields;
 * ``subsurface``: the fields, the layers' spectra and tables and, when kept for XDMF, the volume;
@@ -55,6 +56,19 @@ FIELD_BYTES_A_PATCH = (
 # nu = 0: one, 16 B), the nested start's coarse operators (about a third of that) and the slip
 # patches' curvature; measured 2048^2 Hertz shift 676 MB peak (docs/bench_stick_slip.md)
 TANGENTIAL_BYTES_A_PATCH = {True: 200.0, False: 160.0}
+# steady rolling a patch of the contact's box (solver/rolling.py), counted from its arrays (not yet
+# measured): the operator's padded buffer, spectra and coarse levels as the stick-slip CG's (about
+# 110 B, 64 at nu = 0), GMRES's 41 Krylov vectors of two components (656 B a contact patch) and
+# Newton's ten two-component arrays (160 B) on the contact, taken as 0.6 of the box (Hertz's
+# ellipse in its box with the margins), the displacement, its difference and the embedded
+# traction on the box (48 B)
+ROLLING_BYTES_A_PATCH = {True: 650.0, False: 600.0}
+# by the plan's tangential method (plan.TANGENTIAL_METHOD, plan.ROLLING_METHOD: a test holds the
+# names alike)
+TANGENTIAL_METHOD_BYTES = {
+    "stick-slip cg": TANGENTIAL_BYTES_A_PATCH,
+    "semi-smooth newton": ROLLING_BYTES_A_PATCH,
+}
 # the stick-slip result's fields on the blanket (the traction as a 3-vector, stick, the embedded
 # traction and slip): after the CG's arrays are freed, so the larger of the two counts
 TANGENTIAL_FIELD_BYTES_A_PATCH = 65.0
@@ -126,7 +140,8 @@ def estimate(scene, plan, ranks):
         stages["extrapolation"] = fields + method_bytes(half, plan, ranks, settings=settings)
     if getattr(plan, "tangential", None) is not None:
         coupled = combined_poisson_ratio(scene.body1, scene.body2) != 0.0
-        box = TANGENTIAL_BYTES_A_PATCH[coupled] * getattr(plan, "tangential_box", 1.0)
+        per_patch = TANGENTIAL_METHOD_BYTES[plan.tangential]
+        box = per_patch[coupled] * getattr(plan, "tangential_box", 1.0)
         stages["tangential"] = fields + max(box, TANGENTIAL_FIELD_BYTES_A_PATCH) * patches
         if getattr(plan, "coupling", None) is not None:
             stages["tangential"] += COUPLING_BYTES_A_PATCH * patches

@@ -36,8 +36,10 @@ from .symmetry import global_gap, mirror_axes
 # the iteration methods, by the names the scene, the plan and the summary use (solver/methods.py
 # builds them)
 METHOD_NAMES = ("active-set", "cg", "fixed-point")
-# the tangential problem's method under a shift (solver/stick_slip.py)
+# the tangential problem's method under a shift (solver/stick_slip.py) and in steady rolling
+# (solver/rolling.py)
 TANGENTIAL_METHOD = "stick-slip cg"
+ROLLING_METHOD = "semi-smooth newton"
 # the Panagiotopoulos process (friction.coupling = "full"): passes of a normal and a tangential
 # solve until neither the pressure nor the traction changes by more than this fraction of its
 # largest value, at most this many passes
@@ -158,7 +160,7 @@ class SolvePlan:
         Also solve without friction, for the shifts of the pressure.
     tangential : str or None
         The method of the tangential problem after the normal one (``"stick-slip cg"`` under a
-        shift), or None.
+        shift, ``"semi-smooth newton"`` in steady rolling), or None.
     coupling : str or None
         Under a shift with dissimilar bodies, how the normal and tangential problems act on each
         other: ``"full"`` (the Panagiotopoulos process) or ``"goodman"`` (the pressure's
@@ -303,8 +305,15 @@ def _tangential_box(scene, coupling):
 
 
 def _tangential(scene, reasons):
-    """The tangential problem's method under a shift (None otherwise), its reason in
-    ``reasons``."""
+    """The tangential problem's method under a shift or in rolling (None otherwise), its reason
+    in ``reasons``."""
+    if scene.friction.rolling:
+        operator, why = tangential_operator(scene)
+        reasons["tangential"] = (
+            "friction.regime = 'rolling': Kalker's steady state at the normal problem's pressure "
+            f"(the upwind difference of the displacement along x); operator {operator}: {why}"
+        )
+        return ROLLING_METHOD
     if not scene.friction.shift:
         return None
     operator, why = tangential_operator(scene)
@@ -318,7 +327,7 @@ def _tangential(scene, reasons):
 def _coupling(scene):
     """How the normal and tangential problems of a shift act on each other, and why."""
     friction = scene.friction
-    if not friction.shift:
+    if not (friction.shift or friction.rolling):
         return None, "no tangential problem"
     kappa = coupling_compliance(scene.body1, scene.body2)
     if kappa == 0.0:
@@ -455,8 +464,8 @@ def _comparison(scene, kernel):
     friction = scene.friction
     if friction.coefficient == 0.0:
         return False, "no friction"
-    if friction.shift:
-        return False, "regime = 'shift': the pressure is the frictionless problem's"
+    if friction.shift or friction.rolling:
+        return False, f"regime = '{friction.regime}': the pressure is the frictionless problem's"
     if not friction.compare_frictionless:
         return False, "friction.compare_frictionless = false"
     if kernel.is_even:

@@ -76,4 +76,15 @@ def result_warnings(summary):
             "contact's (it grows without bound as Q -> mu P); refine the blanket, or use "
             "regime = 'sliding' for the traction at saturation"
         )
+    rolling = summary.rolling
+    if (
+        rolling is not None
+        and rolling.stick_patches == 0
+        and any(rolling.creepage + [rolling.spin])
+    ):
+        warnings.append(
+            "no patch sticks in rolling: the creepage saturates the contact (the creep force is "
+            f"mu Fn along the slip, |F| = {math.hypot(*rolling.force):.6g} N); a smaller "
+            "rolling.creepage gives the rising part of the creep curve"
+        )
     return warnings

@@ -35,6 +35,7 @@ from .summary import (
     NormalSummary,
     ReferenceErrors,
     Residuals,
+    RollingSummary,
     SolveSummary,
     StressIntensity,
     Summary,
@@ -55,6 +56,18 @@ FIELD_UNITS = {
     "slip_x": "mm",
     "slip_y": "mm",
 }
+# in steady rolling the slip is per rolled distance (a velocity over the rolling speed), and q . s
+# a power per rolling speed and area (N/mm^2)
+ROLLING_FIELD_UNITS = {"slip_x": "1", "slip_y": "1", "power_density": "MPa"}
+# rolling in full adhesion (Kalker's creep coefficients reported): at most this fraction of the
+# contact's patches slips (the leading edge's, where the pressure vanishes and the linear theory's
+# traction is singular, slip at any creepage)
+FULL_ADHESION = 0.01
+
+
+def field_units(scene):
+    """Each field's unit for ``scene``'s results (name -> unit)."""
+    return {**FIELD_UNITS, **(ROLLING_FIELD_UNITS if scene.friction.rolling else {})}
 
 
 @dataclass
@@ -512,7 +525,11 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
     result.fields.update(tangential_fields(result, outcome))
     block = tangential_summary(result, outcome, operator_name, elapsed, box)
     result.summary = dataclasses.replace(result.summary, tangential=block)
-    check = block.displacement_check
+    _warn_of_the_check(result, block.displacement_check)
+
+
+def _warn_of_the_check(result, check):
+    """A warning when the traction's displacement on another route disagrees."""
     if check is not None and not check.passed:
         result.summary = result.summary.with_warning(
             f"the traction's displacement recomputed by direct sums differs from the method's by "
@@ -588,6 +605,109 @@ def tangential_summary(result, outcome, operator_name, elapsed, box=None, contro
         coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
         coupling_change=None if outcome.coupling is None else outcome.coupling.change,
     )
+
+
+def add_rolling(result, outcome, operator_name, elapsed, box=None):
+    """Add steady rolling's traction (``outcome``, a
+    :class:`~contactpetsc.solver.rolling.RollingOutcome`), its fields and its summary block to
+    ``result``. Collective.
+
+    Fields: those of :func:`add_tangential` (``slip_x``, ``slip_y`` the slip per rolled distance,
+    dimensionless) and ``power_density``, ``q . s`` (MPa: W per m/s and mm^2).
+    """
+    fields = tangential_fields(result, outcome)
+    fields["power_density"] = np.sum(outcome.traction * outcome.slip, axis=0).reshape(
+        result.layout.local_shape
+    )
+    result.fields.update(fields)
+    block = rolling_summary(result, outcome, operator_name, elapsed, box)
+    result.summary = dataclasses.replace(result.summary, rolling=block)
+    _warn_of_the_check(result, block.displacement_check)
+
+
+def rolling_summary(result, outcome, operator_name, elapsed, box=None):
+    """The :class:`~contactpetsc.summary.RollingSummary` of ``outcome`` at ``result``'s pressure.
+    Collective."""
+    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    traction = outcome.traction.reshape((2,) + shape)
+    contact = (result.pressure > 0.0).reshape(shape)
+    stick = outcome.stick.reshape(shape)
+    x, y = result.layout.local_x()[:, None], result.grid.y[None, :]
+    area = result.grid.patch_area
+    sums = comm.allreduce(
+        np.array(
+            [
+                traction[0].sum(),
+                traction[1].sum(),
+                (x * traction[1] - y * traction[0]).sum(),
+                np.sum(outcome.traction * outcome.slip),
+                np.count_nonzero(stick),
+                np.count_nonzero(contact & ~stick),
+            ],
+            dtype=float,
+        ),
+        op=MPI.SUM,
+    )
+    force = [float(sums[0] * area), float(sums[1] * area)]
+    rolling, body1, body2 = scene.rolling, scene.body1, scene.body2
+    shear = combined_shear_modulus(body1, body2)
+    return RollingSummary(
+        creepage=list(rolling.creepage),
+        spin=rolling.spin,
+        direction=rolling.direction,
+        force=force,
+        spin_moment=float(sums[2] * area),
+        coefficient=scene.friction.coefficient,
+        stick_area=float(sums[4] * area),
+        slip_area=float(sums[5] * area),
+        stick_patches=int(sums[4]),
+        slip_patches=int(sums[5]),
+        max_traction=comm.allreduce(
+            float(np.max(np.hypot(traction[0], traction[1]), initial=0.0)), op=MPI.MAX
+        ),
+        frictional_power=float(sums[3] * area),
+        shear_modulus=shear,
+        poisson_ratio=combined_poisson_ratio(body1, body2),
+        method=outcome.steps[-1].method if outcome.steps else "semi-smooth newton",
+        operator=operator_name,
+        iterations=len(outcome.steps),
+        products=outcome.products,
+        linear_iterations=outcome.linear_iterations,
+        residual=outcome.residual,
+        time=comm.allreduce(elapsed, op=MPI.MAX),
+        coarse_iterations=list(outcome.coarse_steps),
+        part=None if box is None else [int(value) for value in box],
+        part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
+        creep_coefficients=_creep_coefficients(
+            result, rolling, force, shear, sums[5] / max(sums[4] + sums[5], 1.0)
+        ),
+        displacement_check=outcome.check,
+    )
+
+
+def _creep_coefficients(result, rolling, force, shear, slipping):
+    """Kalker's ``C11``, ``C22``, ``C23`` of a contact in full adhesion (``slipping``, the
+    fraction of its patches that slip, at most ``FULL_ADHESION``; None otherwise, or with no
+    creepage): ``c = sqrt(a b)`` with Hertz's semi-axes where the scene has them (the exact
+    solution's: the measured extent is a patch coarse), else the contact's extent."""
+    summary = result.summary
+    axes = summary.reference if summary.reference is not None else summary.normal
+    (xi, eta), phi = rolling.creepage, rolling.spin
+    if slipping > FULL_ADHESION or not (xi or eta or phi):
+        return None
+    if not axes.semi_axis_x or not axes.semi_axis_y:
+        return None
+    c = math.sqrt(axes.semi_axis_x * axes.semi_axis_y)
+    coefficients = {}
+    if xi:
+        coefficients["C11"] = force[0] / (shear * c**2 * xi)
+    if eta and not phi:
+        coefficients["C22"] = force[1] / (shear * c**2 * eta)
+    if phi and not eta:
+        coefficients["C23"] = force[1] / (shear * c**3 * phi)
+    coefficients["c"] = c
+    coefficients["semi_axes"] = "hertz" if summary.reference is not None else "contact extent"
+    return coefficients
 
 
 def _nearest_maximum(frictionless, normal):

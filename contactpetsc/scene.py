@@ -20,7 +20,7 @@ import numpy as np
 from .errors import SceneError
 from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
 from .grid import SPACINGS, Grid
-from .materials import Material, elastic_constant_k2
+from .materials import Material, coupling_compliance, elastic_constant_k2
 from .option_rules import scene_option_problem
 from .plan import METHOD_NAMES, cg_unavailable, resolve_operator
 
@@ -34,7 +34,7 @@ EDGE_POLICIES = ("error", "warn")
 RESOLUTION_POLICIES = ("warn", "error")
 FORMATS = ("xdmf", "vtk", "summary", "boundary", "png")
 # friction.regime: full sliding (the paper's) or stick and slip under a tangential load
-REGIMES = ("sliding", "shift")
+REGIMES = ("sliding", "shift", "rolling")
 # friction.coupling of dissimilar bodies under a shift: both ways (the Panagiotopoulos process),
 # the pressure's tangential displacement alone (Goodman's approximation), or neither
 COUPLINGS = ("full", "goodman", "decoupled")
@@ -55,6 +55,8 @@ FIELDS = (
     "stick",
     "slip_x",
     "slip_y",
+    # regime = "rolling": q . s, the frictional power per rolling speed and area
+    "power_density",
 )
 HEIGHT_MAP_SUFFIXES = (".npy", ".txt", ".csv", ".dat")
 SUBSURFACE_FIELDS = (
@@ -125,6 +127,11 @@ class Friction:
         return self.regime == "shift"
 
     @property
+    def rolling(self):
+        """True for steady rolling with creepage and spin (``[rolling]``, issue 27)."""
+        return self.regime == "rolling"
+
+    @property
     def direction_vector(self):
         angle = math.radians(self.sliding_direction)
         cos_t, sin_t = math.cos(angle), math.sin(angle)
@@ -141,6 +148,18 @@ class Tangential:
 
     force: tuple = None
     shift: tuple = None
+
+
+@dataclass(frozen=True)
+class Rolling:
+    """Steady rolling (``[rolling]``, with ``friction.regime = "rolling"``): along +x
+    (``direction`` 0 degrees), with the creepages ``(xi, eta)`` of body 1 against body 2
+    (dimensionless: their relative velocity over the rolling speed) and the spin ``phi`` (1/mm)
+    about the blanket's origin."""
+
+    creepage: tuple
+    spin: float = 0.0
+    direction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -202,6 +221,7 @@ class Scene:
     subsurface: Subsurface = None
     tangential: Tangential = None
     history: tuple = None
+    rolling: Rolling = None
 
     @property
     def singular_edges(self):
@@ -659,13 +679,14 @@ def _read_friction(table):
     if table is None:
         return Friction()
     regime = table.string("regime", default="sliding", choices=REGIMES)
-    if regime == "shift":
+    if regime != "sliding":
         for name in ("sliding_direction", "compare_frictionless"):
             if table.has(name):
                 raise SceneError(
                     table.key(name),
-                    "applies to regime = 'sliding' only: under a shift the [tangential] load sets "
-                    "the traction's direction",
+                    f"applies to regime = 'sliding' only: under regime = '{regime}' the "
+                    + ("[tangential] load" if regime == "shift" else "[rolling] creepage")
+                    + " sets the traction's direction",
                 )
     friction = Friction(
         coefficient=table.number("coefficient", required=True, minimum=0.0),
@@ -675,13 +696,52 @@ def _read_friction(table):
         coupling=table.string("coupling", default="full", choices=COUPLINGS),
     )
     table.finish()
-    if friction.shift and not friction.coefficient > 0.0:
+    if regime != "sliding" and not friction.coefficient > 0.0:
         raise SceneError(
             table.key("coefficient"),
-            f"must be > 0 with regime = 'shift' (the discs |q| <= mu p), got "
+            f"must be > 0 with regime = '{regime}' (the discs |q| <= mu p), got "
             f"{friction.coefficient:g}",
         )
     return friction
+
+
+def _read_rolling(table, friction):
+    """The ``[rolling]`` table (required with ``regime = "rolling"``, refused otherwise)."""
+    if table is None:
+        if friction.rolling:
+            raise SceneError(
+                "rolling",
+                "is required with friction.regime = 'rolling': give creepage = [xi, eta] "
+                "(and spin, 1/mm)",
+            )
+        return None
+    if not friction.rolling:
+        raise SceneError(
+            "rolling",
+            f"applies to friction.regime = 'rolling' (steady rolling), not "
+            f"'{friction.regime}'; set it in [friction]",
+        )
+    if table.has("force"):
+        raise SceneError(
+            table.key("force"),
+            "force control of rolling is not available yet: give creepage = [xi, eta] (the "
+            "creep force is the result)",
+        )
+    rolling = Rolling(
+        creepage=_read_pair(table, "creepage"),
+        spin=table.number("spin", default=0.0),
+        direction=table.number("direction", default=0.0),
+    )
+    table.finish()
+    if rolling.creepage is None:
+        raise SceneError(table.key("creepage"), "is required but missing: give [xi, eta]")
+    if rolling.direction != 0.0:
+        raise SceneError(
+            table.key("direction"),
+            f"only 0 (rolling along +x) so far, got {rolling.direction:g}: turn the scene's "
+            "geometry so that it rolls along +x",
+        )
+    return rolling
 
 
 def _read_pair(table, name):
@@ -856,6 +916,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     body1, body2 = _read_materials(top.table("materials"))
     friction = _read_friction(top.table("friction", required=False))
     normal_force, tangential, history = _read_loads(top, grid, friction)
+    rolling = _read_rolling(top.table("rolling", required=False), friction)
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))
@@ -864,6 +925,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
     _check_shift(friction, grid, edge_elements, analysis)
+    _check_rolling(friction, body1, body2, subsurface)
     _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(
         title,
@@ -881,26 +943,46 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
         subsurface,
         tangential,
         history,
+        rolling,
     )
 
 
 def _check_shift(friction, grid, edge_elements, analysis):
-    """What the stick-slip solver does not take (yet): say so, naming the field."""
-    if not friction.shift:
+    """What the stick-slip and rolling solvers do not take (yet): say so, naming the field."""
+    if not (friction.shift or friction.rolling):
         return
+    regime = friction.regime
     if not grid.is_uniform:
         raise SceneError(
             "blanket",
-            "regime = 'shift' needs a uniform blanket (spacing_x and spacing_y = 'uniform')",
+            f"regime = '{regime}' needs a uniform blanket (spacing_x and spacing_y = 'uniform')",
         )
     if edge_elements != "constant":
         raise SceneError(
             "blanket.edge_elements",
-            "regime = 'shift' takes constant edge elements only (the stick-slip solver has no "
-            "singular traction elements yet); use 'constant'",
+            f"regime = '{regime}' takes constant edge elements only (the tangential solvers have "
+            "no singular traction elements yet); use 'constant'",
         )
     if analysis.critical_slope or analysis.edge_extrapolation:
         raise SceneError("analysis", "its extra solves are for the normal problem alone")
+
+
+def _check_rolling(friction, body1, body2, subsurface):
+    """Rolling is solved at the frictionless pressure, its stresses not yet: say so."""
+    if not friction.rolling:
+        return
+    kappa = coupling_compliance(body1, body2)
+    if kappa != 0.0 and friction.coupling != "decoupled":
+        raise SceneError(
+            "friction.coupling",
+            f"rolling of dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa) is solved decoupled only "
+            "so far (the pressure the frictionless one): set coupling = 'decoupled', or use "
+            "quasi-identical bodies (K2 = 0)",
+        )
+    if subsurface is not None:
+        raise SceneError(
+            "subsurface", "under rolling is not available yet (the surface traction is)"
+        )
 
 
 def _read_subsurface(table, grid, body1, body2):

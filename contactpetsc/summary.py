@@ -330,6 +330,46 @@ class TangentialSummary(Block):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RollingSummary(Block):
+    """Steady rolling (``friction.regime = "rolling"``): the creepages and spin given, the creep
+    force and spin moment that body 1 exerts on body 2 through the traction, the stick and slip
+    areas, the frictional power per rolling speed (``sum q . s dA``, N: W per m/s) and how the
+    problem was solved.  ``creep_coefficients`` in full adhesion (at most 1 % of the contact's
+    patches slip: those at the leading edge, where the pressure vanishes; Kalker's linear
+    theory): ``C11 = Fx / (G c^2 xi)``, ``C22 = Fy / (G c^2 eta)`` (no spin),
+    ``C23 = Fy / (G c^3 phi)`` (no lateral creepage), ``c = sqrt(a b)`` with the contact's
+    semi-axes; the force on body 2 is minus Kalker's on body 1, so these are his table's
+    values."""
+
+    creepage: list
+    spin: float
+    direction: float
+    force: list
+    spin_moment: float
+    coefficient: float
+    stick_area: float
+    slip_area: float
+    stick_patches: int
+    slip_patches: int
+    max_traction: float
+    frictional_power: float
+    shear_modulus: float
+    poisson_ratio: float
+    method: str
+    operator: str
+    iterations: int
+    products: int
+    linear_iterations: int
+    residual: float
+    time: float
+    coarse_iterations: list
+    part_patches: int
+    creep_coefficients: dict = _optional()
+    part: list = _optional()
+    displacement_check: RouteCheck = _optional()
+
+
+@dataclass(frozen=True, kw_only=True)
 class HistoryStepSummary(Block):
     """One state of a load history: its normal problem's numbers, the energy its slip dissipated
     (``sum q . s dA`` with the step's slip ``s``, N mm) and its tangential block."""
@@ -480,6 +520,7 @@ class Summary(Block):
     error: str = _optional()
     friction: FrictionSummary = _optional()
     tangential: TangentialSummary = _optional()
+    rolling: RollingSummary = _optional()
     history: list = _optional()
     critical_slope: CriticalSlope = _optional()
     subsurface: SubsurfaceSummary = _optional()

@@ -69,18 +69,7 @@ def case(n, kind):
 
 
 def measure(n, kind, repeats):
-    times, peaks, row = [], [], None
-    for _ in range(repeats):
-        _, peak_kb, completed = harness.run(
-            [sys.executable, os.path.abspath(__file__), "--case", str(n), kind]
-        )
-        if completed.returncode:
-            raise RuntimeError(completed.stderr[-2000:])
-        row = json.loads(completed.stdout.strip().splitlines()[-1])
-        times.append(row["time"])
-        peaks.append(peak_kb)
-    row.update(time=harness.median(times), peak_mb=harness.median(peaks) / 1024.0)
-    return row
+    return harness.json_case(os.path.abspath(__file__), (n, kind), repeats)
 
 
 def main():

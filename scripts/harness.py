@@ -125,6 +125,23 @@ def repeated(command, repeats, timeout=3600):
     return {"seconds": median(times), "peak_kb": median(peaks), "runs": len(times)}, completed
 
 
+def json_case(script, arguments, repeats):
+    """``repeats`` runs of ``script --case *arguments``, a process each that prints its row as the
+    last JSON line: the last row, its ``time`` the median of the rows' and ``peak_mb`` the median
+    of the processes' peaks (GNU time)."""
+
+    times, peaks, row = [], [], None
+    for _ in range(repeats):
+        _, peak_kb, completed = run([sys.executable, script, "--case", *map(str, arguments)])
+        if completed.returncode:
+            raise RuntimeError(completed.stderr[-2000:])
+        row = json.loads(completed.stdout.strip().splitlines()[-1])
+        times.append(row["time"])
+        peaks.append(peak_kb)
+    row.update(time=median(times), peak_mb=median(peaks) / 1024.0)
+    return row
+
+
 def markdown_table(headers, rows):
     """A markdown table of ``rows`` (sequences of cells, already formatted)."""
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]

@@ -91,6 +91,23 @@ PAPER = {
         "normal_force": (35.0 / 45.0) ** 3,
         "grid.nx": 96,
     },
+    # issue 27's steady rolling: a sphere at about half saturation, a crowned roller with sharp
+    # ends
+    "rolling_sphere.toml": {
+        "friction.regime": "rolling",
+        "friction.coefficient": 0.3,
+        "rolling.creepage": (5e-4, 0.0),
+        "normal_force": 1000.0,
+        "grid.nx": 96,
+    },
+    "rolling_roller.toml": {
+        "friction.regime": "rolling",
+        "friction.coupling": "decoupled",
+        "rolling.creepage": (1.5e-3, 0.0),
+        "geometry.crown_radius": 762.0,
+        "normal_force": 26700.0,
+        "grid.nx": 64,
+    },
     # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
     "fretting_history.toml": {
         "friction.regime": "shift",

@@ -48,7 +48,7 @@ def test_gmres_solves_a_nonsymmetric_system_as_a_direct_solve():
         rhs,
         lambda v: v / 4,
         1e-12,
-        lambda p, q: float(p @ q),
+        lambda values: values,
         restart=15,
     )
     assert np.allclose(x, np.linalg.solve(matrix, rhs), rtol=0, atol=1e-10), count
@@ -149,3 +149,95 @@ def test_dense_and_fft_operators_roll_alike():
     scale = np.abs(fft.traction).max()
     assert np.abs(dense.traction - fft.traction).max() <= 1e-10 * scale
     assert np.array_equal(dense.stick, fft.stick) and dense.stick.any() and not dense.stick.all()
+
+
+def sphere_scene(
+    n=96, creepage=(1e-6, 0.0), spin=0.0, mu=0.3, formats=("summary",), directory=None
+):
+    """A steel sphere (R 100 mm, nu 0.25, both bodies alike: K2 = 0) rolling on a steel plane under
+    1000 N: Hertz's a = 0.875 mm, a/h = 42 on n = 96."""
+    from contactpetsc.scene import scene_from_dict
+
+    steel = {"young_modulus": 210000.0, "poisson_ratio": 0.25}
+    output = {"formats": list(formats)}
+    if directory is not None:
+        output["directory"] = str(directory)
+    return scene_from_dict(
+        {
+            "title": "rolling sphere",
+            "geometry": {"type": "quadratic", "radius_x": 100.0, "radius_y": 100.0},
+            "materials": {"body1": dict(steel), "body2": dict(steel)},
+            "load": {"normal_force": 1000.0},
+            "blanket": {"patches_x": n, "patches_y": n, "size_x": 2.0, "size_y": 2.0},
+            "friction": {"coefficient": mu, "regime": "rolling"},
+            "rolling": {"creepage": list(creepage), "spin": spin},
+            "output": output,
+        }
+    )
+
+
+def test_a_rolling_scene_reports_kalkers_coefficient_in_full_stick():
+    """Through the pipeline: the frictionless pressure, then rolling on it; at a creepage a
+    thousandth of saturation's the contact sticks but at its leading edge (where the pressure
+    vanishes) and the summary's C11 (with Hertz's c) is Kalker's 4.12 within 2 %; at half
+    saturation it reports none."""
+    from contactpetsc.solver import solve
+
+    result = solve(sphere_scene(creepage=(1e-6, 0.0)), comm=SELF)
+    block = result.summary.rolling
+    assert block.slip_patches <= 0.01 * block.stick_patches and block.iterations >= 1
+    coefficients = block.creep_coefficients
+    assert coefficients["semi_axes"] == "hertz"
+    assert abs(coefficients["C11"] / 4.12 - 1.0) < 0.02, coefficients
+    assert abs(coefficients["c"] - 0.875) < 0.01
+
+
+def test_a_rolling_scene_dissipates_where_it_slips_and_says_so_in_its_files(tmp_path):
+    """Half saturation with spin: q . s >= 0 on every patch (friction dissipates) and zero where
+    the contact sticks; the frictional power is its integral, the areas add up to the contact's,
+    the creep force is along the creepage; the files carry slip_x in units of 1 (per rolled
+    distance) and power_density in MPa."""
+    import h5py
+
+    from contactpetsc.io import write_result
+    from contactpetsc.solver import solve
+
+    scene = sphere_scene(
+        creepage=(5e-4, 0.0), spin=1e-4, formats=("summary", "xdmf"), directory=tmp_path
+    )
+    result = solve(scene, comm=SELF)
+    block = result.summary.rolling
+    power = result.fields["power_density"]
+    stick = result.fields["stick"] == 1.0
+    assert np.all(power >= -1e-12 * power.max()) and np.all(power[stick] == 0.0)
+    area = result.grid.patch_area
+    assert np.isclose(block.frictional_power, power.sum() * area, rtol=1e-12)
+    assert block.stick_patches + block.slip_patches == result.summary.normal.contact_patches
+    assert 0 < block.stick_patches and block.force[0] > 0 and block.creep_coefficients is None
+    assert 0.0 < block.residual <= scene.solver.rtol
+    write_result(result)
+    with h5py.File(tmp_path / "contact.h5") as stream:
+        assert stream["fields/slip_x"].attrs["units"] == "1"
+        assert stream["fields/power_density"].attrs["units"] == "MPa"
+
+
+def test_the_plan_names_the_rolling_method_and_memory_counts_it():
+    from contactpetsc import memory, plan
+
+    scene = sphere_scene()
+    chosen = plan.make_plan(scene, SELF)
+    assert chosen.tangential == plan.ROLLING_METHOD and chosen.coupling is None
+    assert set(memory.TANGENTIAL_METHOD_BYTES) == {plan.TANGENTIAL_METHOD, plan.ROLLING_METHOD}
+    assert "tangential" in memory.estimate(scene, chosen, 1).stages
+
+
+def test_a_saturated_rolling_contact_says_so():
+    """At a creepage a hundred times saturation's nothing sticks: the creep force is mu Fn
+    within 1e-3 and the summary warns that the creepage saturates the contact."""
+    from contactpetsc.solver import solve
+
+    result = solve(sphere_scene(n=48, creepage=(0.1, 0.0)), comm=SELF)
+    block = result.summary.rolling
+    assert block.stick_patches == 0
+    assert abs(np.hypot(*block.force) / (0.3 * 1000.0) - 1.0) < 1e-3
+    assert any("no patch sticks in rolling" in text for text in result.summary.warnings)

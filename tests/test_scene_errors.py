@@ -78,6 +78,23 @@ def _shift(tangential, **friction):
     return change
 
 
+def _rolling(rolling, **friction):
+    """A rolling scene: ``[friction]`` with ``regime = "rolling"`` (and ``friction``'s fields),
+    ``[rolling]`` = ``rolling`` (None: no table)."""
+
+    def change(scene):
+        scene["friction"] = {"coefficient": 0.3, "regime": "rolling", **friction}
+        if rolling is not None:
+            scene["rolling"] = dict(rolling)
+
+    return change
+
+
+def _dissimilar_rolling(scene):
+    _rolling({"creepage": [1e-4, 0.0]})(scene)
+    scene["materials"]["body1"] = {"rigid": True}
+
+
 def _history(steps, keep_load=False):
     """A scene with a load history ``[[history]]`` of ``steps`` (and no [load] unless
     ``keep_load``)."""
@@ -205,6 +222,63 @@ BAD_FIELDS = [
         "shift: an unknown coupling",
         _rigid_body1(_shift({"force": [1000.0, 0.0]}, coupling="both")),
         "friction.coupling",
+    ),
+    ("rolling without [rolling]", _rolling(None), "rolling"),
+    (
+        "[rolling] while sliding",
+        lambda s: s.update(friction={"coefficient": 0.3}, rolling={"creepage": [1e-4, 0.0]}),
+        "rolling",
+    ),
+    ("rolling without a creepage", _rolling({"spin": 0.1}), "rolling.creepage"),
+    (
+        "rolling creepage not finite",
+        _rolling({"creepage": [float("nan"), 0.0]}),
+        "rolling.creepage",
+    ),
+    (
+        "rolling spin not finite",
+        _rolling({"creepage": [0.0, 0.0], "spin": float("inf")}),
+        "rolling.spin",
+    ),
+    (
+        "rolling direction not a number",
+        _rolling({"creepage": [0.0, 0.0], "direction": "x"}),
+        "rolling.direction",
+    ),
+    (
+        "rolling direction not along x",
+        _rolling({"creepage": [0.0, 0.0], "direction": 90.0}),
+        "rolling.direction",
+    ),
+    ("rolling under force control", _rolling({"force": [1.0, 0.0]}), "rolling.force"),
+    (
+        "rolling with an unknown key",
+        _rolling({"creepage": [0.0, 0.0], "speed": 1.0}),
+        "rolling.speed",
+    ),
+    (
+        "rolling: zero mu",
+        _rolling({"creepage": [0.0, 0.0]}, coefficient=0.0),
+        "friction.coefficient",
+    ),
+    ("rolling of dissimilar bodies coupled", _dissimilar_rolling, "friction.coupling"),
+    (
+        "rolling with [tangential]",
+        lambda s: (
+            _rolling({"creepage": [0.0, 0.0]})(s),
+            s.update(tangential={"force": [1.0, 0.0]}),
+        ),
+        "tangential",
+    ),
+    (
+        "rolling with a sliding direction",
+        _rolling({"creepage": [0.0, 0.0]}, sliding_direction=0.0),
+        "friction.sliding_direction",
+    ),
+    (
+        "rolling with subsurface stresses",
+        lambda s: (_rolling({"creepage": [0.0, 0.0]})(s), s.update(subsurface={"depth": 1.0})),
+        "subsurface",
     ),
     (
         "NaN sliding direction",

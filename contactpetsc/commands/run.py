@@ -49,6 +49,7 @@ def _summary_table(summary):
     rows += _boundary_rows(summary.get("contact_boundary"))
     rows += _edge_rows(summary.get("stress_intensity"), summary.get("critical_slope"))
     rows += _tangential_rows(summary.get("tangential"))
+    rows += _rolling_rows(summary.get("rolling"))
     rows += _subsurface_rows(summary.get("subsurface"))
     rows += _reference_rows(summary.get("reference"))
     width = max(len(name) for name, _ in rows)
@@ -117,6 +118,38 @@ def _tangential_rows(tangential):
             f"{tangential['products']} products, {tangential['time']:.3f} s",
         ),
     ]
+
+
+def _rolling_rows(rolling):
+    if not rolling:
+        return []
+    force, creepage = rolling["force"], rolling["creepage"]
+    rows = [
+        (
+            "rolling",
+            f"creep force ({force[0]:.6g}, {force[1]:.6g}) N, spin moment "
+            f"{rolling['spin_moment']:.6g} N mm at creepage ({creepage[0]:.6g}, "
+            f"{creepage[1]:.6g}), spin {rolling['spin']:.6g} 1/mm (mu {rolling['coefficient']:g})",
+        ),
+        (
+            "stick / slip",
+            f"{rolling['stick_area']:.6g} / {rolling['slip_area']:.6g} mm^2 "
+            f"({rolling['stick_patches']} / {rolling['slip_patches']} patches), frictional power "
+            f"{rolling['frictional_power']:.6g} W per m/s",
+        ),
+        (
+            "rolling solve",
+            f"{rolling['iterations']} {rolling['method']} steps, {rolling['linear_iterations']} "
+            f"GMRES iterations, {rolling['products']} products, {rolling['time']:.3f} s",
+        ),
+    ]
+    coefficients = rolling.get("creep_coefficients")
+    if coefficients:
+        text = ", ".join(
+            f"{name} {value:.4g}" for name, value in coefficients.items() if name.startswith("C")
+        )
+        rows.append(("creep coefficients", f"{text} (c {coefficients['c']:.5g} mm, full stick)"))
+    return rows
 
 
 def _boundary_rows(boundary):

@@ -15,7 +15,7 @@ import time
 from mpi4py import MPI
 
 from ..errors import ContactPetscError
-from ..results import FIELD_UNITS
+from ..results import field_units
 from .picture import write_hysteresis, write_png
 from .summary import scene_record, write_boundary, write_summary
 from .vtk import write_vtk
@@ -52,7 +52,12 @@ def summary_document(result):
     document["scene"] = scene_record(result.scene)
     source = result.scene.source  # "<string>", "<dict>": built in memory, not read from a file
     document["scene"]["source"] = None if source.startswith("<") else os.path.abspath(source)
-    document["units"] = {"length": "mm", "force": "N", "stress": "MPa", "fields": FIELD_UNITS}
+    document["units"] = {
+        "length": "mm",
+        "force": "N",
+        "stress": "MPa",
+        "fields": field_units(result.scene),
+    }
     # the method's iteration records; ``history`` is the load history's states when the scene has
     # one (issue 26), else these records too (as before)
     document["solver_history"] = [step.as_dict() for step in result.steps]
@@ -200,6 +205,7 @@ def _write_staged(result, settings, progress):
             comm,
             fields,
             title=result.scene.title,
+            units=field_units(result.scene),
         )
         paths += written
         failures = [message for message in comm.allgather(failure) if message]

@@ -157,11 +157,14 @@ def _cell_arrays(grid, start, stop):
     ]
 
 
-def _units(fields):
+def _units(fields, units=None):
     """Field data ``units_<name>``: each field's unit (and the points', mm) as the ASCII codes of
     its text (UInt8: VTK's String arrays stop meshio's reader; ``bytes(array).decode()`` gives the
     text back)."""
-    units = {"points": "mm", **{name: dataset_units(f"fields/{name}") for name in fields}}
+    units = {
+        "points": "mm",
+        **{name: dataset_units(f"fields/{name}", units=units) for name in fields},
+    }
     return "\n".join(
         f'      <DataArray type="UInt8" Name="units_{xml_escape(name)}" '
         f'NumberOfTuples="{len(unit)}" '
@@ -170,7 +173,7 @@ def _units(fields):
     )
 
 
-def _piece(path, grid, layout, fields, corners):
+def _piece(path, grid, layout, fields, corners, units=None):
     """Write the cells of this rank's rows and their corner points to ``path``, the fields as cell
     data and their corner means (``corners``: name -> :class:`~contactpetsc.io.mesh.CornerField`) as
     point data."""
@@ -207,7 +210,7 @@ def _piece(path, grid, layout, fields, corners):
 
     def head():
         return _VTU_HEAD.format(
-            units=_units(fields),
+            units=_units(fields, units),
             points=points.count,
             cells=layout.local_size,
             points_array=points.tag(),
@@ -229,16 +232,16 @@ def _piece(path, grid, layout, fields, corners):
             raise RuntimeError("VTK header changed length")
 
 
-def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
-    """Write ``fields`` (name -> this rank's rows). Collective; returns ``(paths, error)`` as the
-    XDMF writer."""
+def write_vtk(directory, basename, grid, layout, comm, fields, title="contact", units=None):
+    """Write ``fields`` (name -> this rank's rows; ``units`` as the XDMF writer's). Collective;
+    returns ``(paths, error)`` as the XDMF writer."""
     size, rank = comm.Get_size(), comm.Get_rank()
     # collective
     corners = {name: CornerField(values, layout, comm) for name, values in fields.items()}
     if size == 1:
         path = os.path.join(directory, f"{basename}.vtu")
         try:
-            _piece(path, grid, layout, fields, corners)
+            _piece(path, grid, layout, fields, corners, units)
             return [path], None
         except OSError as failure:
             return [path], str(failure)
@@ -247,7 +250,14 @@ def write_vtk(directory, basename, grid, layout, comm, fields, title="contact"):
     error = None
     try:
         if layout.row_count:
-            _piece(os.path.join(directory, f"{basename}_{rank}.vtu"), grid, layout, fields, corners)
+            _piece(
+                os.path.join(directory, f"{basename}_{rank}.vtu"),
+                grid,
+                layout,
+                fields,
+                corners,
+                units,
+            )
         if rank == 0:
             arrays = "\n".join(
                 f'      <PDataArray type="Float64" Name="{xml_escape(name)}"'

@@ -78,10 +78,10 @@ def xdmf_grid(h5_name, title, topology_type, nodes, topology, geometry, fields, 
     )
 
 
-def dataset_units(path, field_units=None):
+def dataset_units(path, field_units=None, units=None):
     """The ``units`` attribute of a dataset of the HDF5 files: mm for the points, 1 for the cells'
-    indices, the field's own unit (``FIELD_UNITS``, or ``field_units`` for every field) for
-    ``fields/<name>``.
+    indices, the field's own unit (``units``, name -> unit, default ``FIELD_UNITS``; or
+    ``field_units`` for every field) for ``fields/<name>``.
 
     The XDMF files do not repeat them: an ``Information`` element in a grid stops meshio's XDMF
     reader.
@@ -91,7 +91,7 @@ def dataset_units(path, field_units=None):
     if path.startswith("mesh/"):
         return "1"
     name = path.split("/", 1)[1]  # fields/<name>, point_fields/<name>
-    return field_units or FIELD_UNITS.get(name, "1")
+    return field_units or (units or FIELD_UNITS).get(name, "1")
 
 
 def parallel_hdf5():
@@ -137,8 +137,9 @@ class _Pieces:
     ``(first global row, data)`` of a dataset's local part.
     """
 
-    def __init__(self, grid, layout, fields, corners):
+    def __init__(self, grid, layout, fields, corners, units=None):
         self.grid, self.layout, self.fields, self.corners = grid, layout, fields, corners
+        self.units = units
         points = (grid.nx + 1) * (grid.ny + 1)
         self.shapes = {
             "mesh/points": ((points, 3), np.float64),
@@ -172,7 +173,7 @@ class _Pieces:
             for path, (shape, dtype) in self.shapes.items()
         }
         for path, dataset in datasets.items():
-            dataset.attrs["units"] = dataset_units(path)
+            dataset.attrs["units"] = dataset_units(path, units=self.units)
         return datasets
 
     def write(self, datasets):
@@ -181,14 +182,17 @@ class _Pieces:
                 dataset[first : first + len(data)] = data
 
 
-def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact"):
-    """Write ``fields`` (name -> this rank's rows ``(row_count, ny[, k])``). Collective.
+def write_xdmf(directory, basename, grid, layout, comm, fields, title="contact", units=None):
+    """Write ``fields`` (name -> this rank's rows ``(row_count, ny[, k])``; ``units``: name ->
+    unit, default ``FIELD_UNITS``). Collective.
 
     Returns ``(paths, error)``: the paths written, and this rank's OSError
     message or None (every rank takes part in every step even after an
     error, so that none waits for ever).
     """
-    paths, error, _ = _write_one(directory, basename, grid, layout, comm, fields, title)
+    paths, error, _ = _write_one(
+        directory, basename, grid, layout, comm, fields, title, units=units
+    )
     return paths, error
 
 
@@ -218,7 +222,7 @@ def write_xdmf_series(directory, basename, grid, layout, comm, states, title="co
     return [series_path] + paths, comm.bcast(error, root=0)
 
 
-def _write_one(directory, basename, grid, layout, comm, fields, title, time=None):
+def _write_one(directory, basename, grid, layout, comm, fields, title, time=None, units=None):
     """:func:`write_xdmf`, and the text of its ``<Grid>`` (on rank 0). Collective."""
     h5_name = f"{basename}.h5"
     h5_path = os.path.join(directory, h5_name)
@@ -228,6 +232,7 @@ def _write_one(directory, basename, grid, layout, comm, fields, title, time=None
         layout,
         fields,
         {name: CornerField(values, layout, comm) for name, values in fields.items()},
+        units,
     )
     error = _write_h5(h5_path, pieces, comm)
     grid_text = None

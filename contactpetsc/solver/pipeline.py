@@ -20,13 +20,14 @@ from mpi4py import MPI
 from ..grid import RowLayout
 from ..influence import ContactKernel
 from ..memory import check_fits, estimate
-from ..plan import make_plan, trim_coarse_scene
+from ..plan import ROLLING_METHOD, make_plan, trim_coarse_scene
 from ..plausibility import input_warnings, result_warnings
 from ..results import (
     Result,
     add_edge_extrapolation,
     add_edge_intensity,
     add_friction,
+    add_rolling,
     add_tangential,
     summarize,
 )
@@ -38,7 +39,7 @@ from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
 from .history import solve_history
 from .slope import critical_slope
-from .tangential import solve_tangential
+from .tangential import solve_rolling, solve_tangential
 from .verify import verify
 
 
@@ -115,7 +116,17 @@ def _finish(result, scene, memory):
 def _add_analyses(result, scene, plan, comm, progress, cache):
     """The solves beyond the main one that the plan asks for: the frictionless comparison, the
     edge extrapolation's coarser grids, the critical slope's trials. Collective."""
-    if plan.tangential is not None:
+    if plan.tangential == ROLLING_METHOD:
+        outcome, operator_name, elapsed, box = solve_rolling(result, plan, comm)
+        add_rolling(result, outcome, operator_name, elapsed, box)
+        if progress is not None:
+            block = result.summary.rolling
+            progress(
+                f"  rolling: {block.iterations} Newton steps ({block.linear_iterations} GMRES "
+                f"iterations), creep force ({block.force[0]:.6g}, {block.force[1]:.6g}) N, stick "
+                f"area {block.stick_area:.6g} mm^2 ({block.stick_patches} patches)"
+            )
+    elif plan.tangential is not None:
         outcome, operator_name, elapsed, box = solve_tangential(result, plan, comm)
         add_tangential(result, outcome, operator_name, elapsed, box)
         if progress is not None:

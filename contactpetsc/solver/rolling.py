@@ -52,6 +52,8 @@ FORCING_LARGEST, FORCING_SMALLEST = 0.1, 1e-4
 ARMIJO, SHORTEST_STEP = 1e-4, 1.0 / 1024.0
 # the nested start's coarse solves stop at this relative residual (the fine one adjusts the zones)
 COARSE_RTOL = 1e-3
+# Newton steps before the solve is declared not converging
+NEWTON_STEPS = 60
 
 
 @dataclass
@@ -62,9 +64,15 @@ class RollingOutcome:
     slip: np.ndarray
     stick: np.ndarray
     force: tuple
+    # |F(q)| / |q| at convergence (the steps' records hold it before each step)
+    residual: float = 0.0
     steps: list = field(default_factory=list)
     products: int = 0
     linear_iterations: int = 0
+    # the Newton steps of each coarse level of the nested start, coarsest first
+    coarse_steps: list = field(default_factory=list)
+    # the post-solve check of the displacement on another route (solver/tangential.py)
+    check: object = None
 
 
 class Upwind:
@@ -153,7 +161,7 @@ class SteadyRolling:
         creepage,
         spin=0.0,
         rtol=1e-8,
-        max_iterations=60,
+        max_iterations=NEWTON_STEPS,
         monitor=None,
         nested=True,
     ):
@@ -178,6 +186,11 @@ class SteadyRolling:
 
     def _dot(self, a, b):
         return self.comm.allreduce(float(np.vdot(a, b)), op=MPI.SUM)
+
+    def _sums(self, values):
+        total = np.empty_like(values)
+        self.comm.Allreduce(np.ascontiguousarray(values), total, op=MPI.SUM)
+        return total
 
     def _embed(self, values):
         whole = np.zeros((2, self.size))
@@ -209,7 +222,7 @@ class SteadyRolling:
         for iteration in range(1, self.max_iterations + 1):
             relative = self._relative(residual, q)
             if relative <= self.rtol:
-                return self._outcome(q, z, length, steps)
+                return self._outcome(q, z, length, steps, relative)
             forcing = min(FORCING_LARGEST, max(FORCING_SMALLEST, relative))
             direction, count = self._newton_direction(residual, z, length, forcing)
             q, residual, z, length = self._backtrack(q, direction, residual)
@@ -266,12 +279,18 @@ class SteadyRolling:
             across = moved - unit * np.sum(unit * moved, axis=0)
             return np.where(slipping, d - weight * across, rows)
 
-        def precondition(r):
-            sticking = np.where(slipping, 0.0, r) / rho
-            inverse = self.operator.precondition(self.upwind.inverse(self._embed(sticking)))
-            return np.where(slipping, r, inverse[:, self.index])
+        # the share of each row that acts like a stick row: all of a stick row, the traction's
+        # turning on a slip row (weight g/|z|, 1 at the stick zone's rim, 0 far into the slip)
+        def share(r):
+            across = r - unit * np.sum(unit * r, axis=0)
+            return np.where(slipping, weight * across, r)
 
-        direction, count = gmres(jacobian, -residual, precondition, forcing, self._dot)
+        def precondition(r):
+            part = share(r)
+            inverse = self.operator.precondition(self.upwind.inverse(self._embed(part / rho)))
+            return r - part + share(inverse[:, self.index])
+
+        direction, count = gmres(jacobian, -residual, precondition, forcing, self._sums)
         self.linear_iterations += count
         return direction, count
 
@@ -316,7 +335,7 @@ class SteadyRolling:
         local = np.sum(q, axis=1) * area
         return tuple(float(self.comm.allreduce(float(v), op=MPI.SUM)) for v in local)
 
-    def _outcome(self, q, z, length, steps):
+    def _outcome(self, q, z, length, steps, relative):
         stick = np.zeros(self.size, dtype=bool)
         stick[self.index] = length <= self.bound
         return RollingOutcome(
@@ -324,9 +343,11 @@ class SteadyRolling:
             slip=self._embed(np.where(length > self.bound, self.slip(q), 0.0)),
             stick=stick,
             force=self._force(q),
+            residual=relative,
             steps=steps,
             products=self.products,
             linear_iterations=self.linear_iterations,
+            coarse_steps=list(self.coarse_steps),
         )
 
 
@@ -343,37 +364,39 @@ def _rho(operator):
     return h / drop
 
 
-def gmres(apply, rhs, precondition, rtol, dot, restart=RESTART, max_iterations=LINEAR_ITERATIONS):
+def gmres(apply, rhs, precondition, rtol, sums, restart=RESTART, max_iterations=LINEAR_ITERATIONS):
     """``x`` with ``|apply(x) - rhs| <= rtol |rhs|`` by right-preconditioned restarted GMRES
-    (modified Gram-Schmidt, Givens rotations), from zero; ``(x, iterations)``. ``dot(a, b)`` is
-    the distributed inner product. Collective."""
+    (classical Gram-Schmidt twice, Givens rotations), from zero; ``(x, iterations)``.  Holds the
+    Krylov basis alone (``restart + 1`` vectors): the correction of a cycle is
+    ``precondition(V y)``.  ``sums(values)`` sums a vector of local numbers over the ranks: an
+    iteration's inner products travel in three reductions, whatever the basis's size.
+    Collective."""
     x = np.zeros_like(rhs)
-    target = rtol * np.sqrt(dot(rhs, rhs))
+    target = rtol * np.sqrt(sums(np.array([np.vdot(rhs, rhs)]))[0])
     residual = rhs.copy()
     done = 0
     while done < max_iterations:
-        beta = np.sqrt(dot(residual, residual))
+        beta = np.sqrt(sums(np.array([np.vdot(residual, residual)]))[0])
         if beta <= target:
             break
         basis, hessenberg, rotations, g = [residual / beta], [], [], [beta]
-        preconditioned = []
         for _ in range(min(restart, max_iterations - done)):
-            z = precondition(basis[-1])
-            w = apply(z)
-            column = []
-            for v in basis:
-                column.append(dot(w, v))
-                w = w - column[-1] * v
-            norm = np.sqrt(dot(w, w))
-            column.append(norm)
+            w = apply(precondition(basis[-1]))
+            coefficients = np.zeros(len(basis))
+            for _ in range(2):
+                projections = sums(np.array([np.vdot(v, w) for v in basis]))
+                for coefficient, v in zip(projections, basis, strict=True):
+                    w -= coefficient * v
+                coefficients += projections
+            norm = np.sqrt(sums(np.array([np.vdot(w, w)]))[0])
+            column = [*coefficients, norm]
             _rotate(column, rotations, g)
             hessenberg.append(column)
-            preconditioned.append(z)
             done += 1
             if abs(g[-1]) <= target or norm == 0.0:
                 break
             basis.append(w / norm)
-        x = x + _combination(hessenberg, g, preconditioned)
+        x += precondition(_combination(hessenberg, g, basis))
         residual = rhs - apply(x)
     return x, done
 
@@ -395,12 +418,12 @@ def _rotate(column, rotations, g):
     g[k] = c * g[k]
 
 
-def _combination(hessenberg, g, preconditioned):
-    """``sum_k y_k z_k`` with ``y`` the least-squares coefficients of the rotated Hessenberg
+def _combination(hessenberg, g, basis):
+    """``sum_k y_k v_k`` with ``y`` the least-squares coefficients of the rotated Hessenberg
     matrix (upper triangular)."""
     m = len(hessenberg)
     upper = np.zeros((m, m))
     for k, column in enumerate(hessenberg):
         upper[: k + 1, k] = column[: k + 1]
     y = np.linalg.solve(upper, np.asarray(g[:m]))
-    return sum(coefficient * z for coefficient, z in zip(y, preconditioned, strict=True))
+    return sum(coefficient * v for coefficient, v in zip(y, basis[:m], strict=True))

@@ -24,6 +24,7 @@ from ..materials import combined_poisson_ratio, combined_shear_modulus, coupling
 from ..plan import TRIM_MARGIN, tangential_operator, trim_box
 from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
+from .rolling import SteadyRolling
 from .stick_slip import StickSlipCG
 from .verify import AGREEMENT, contact_lattice, sampled_direct, values_at
 
@@ -185,6 +186,22 @@ class TangentialProblem:
         )
         return method.solve()
 
+    def roll(self, pressure, rolling, monitor=None):
+        """Steady rolling (``rolling``: the scene's :class:`~contactpetsc.scene.Rolling`) at
+        ``pressure`` (the blanket's local rows): the
+        :class:`~contactpetsc.solver.rolling.RollingOutcome` on the part, to ``solver.rtol``; the
+        spin about the blanket's origin (the part's coordinates are the blanket's). Collective."""
+        bound = self.scene.friction.coefficient * np.asarray(pressure).ravel()
+        method = SteadyRolling(
+            self.operator,
+            self.to_part(bound),
+            rolling.creepage,
+            rolling.spin,
+            rtol=self.scene.solver.rtol,
+            monitor=monitor,
+        )
+        return method.solve()
+
     def dissipated(self, outcome):
         """``sum q . s dA`` over the part: the energy the step's slip dissipated, N mm.
         Collective."""
@@ -248,6 +265,22 @@ def solve_tangential(result, plan, comm, monitor=None):
     outcome = problem.solve(result.pressure, load.force, load.shift, monitor=monitor)
     # one state: no next state starts from its offset
     outcome.offset = None
+    outcome.check = problem.check(outcome)
+    outcome = problem.embedded(outcome)
+    return outcome, problem.kind, time.perf_counter() - started, problem.box
+
+
+def solve_rolling(result, plan, comm, monitor=None):
+    """Solve steady rolling at ``result``'s pressure (``friction.regime = "rolling"``).
+    Collective.
+
+    Returns ``(outcome, operator name, seconds, box)`` as :func:`solve_tangential`, with the
+    :class:`~contactpetsc.solver.rolling.RollingOutcome` on the whole blanket's local rows.
+    """
+    started = time.perf_counter()
+    scene = result.scene
+    problem = TangentialProblem(scene, plan, result.layout, comm, result.pressure > 0.0)
+    outcome = problem.roll(result.pressure, scene.rolling, monitor)
     outcome.check = problem.check(outcome)
     outcome = problem.embedded(outcome)
     return outcome, problem.kind, time.perf_counter() - started, problem.box

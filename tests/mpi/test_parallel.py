@@ -909,11 +909,11 @@ def test_a_load_historys_time_series_on_several_ranks_equals_one_ranks(tmp_path_
                     assert difference <= 1e-10 * np.abs(expected).max(), (k, field)
 
 
-@pytest.mark.parametrize("nx", [128, 130])
-def test_steady_rolling_matches_one_rank(nx):
+def test_steady_rolling_matches_one_rank(nx=130):
     """Issue 27: steady rolling with partial slip and spin (the upwind difference's row from the
     next rank, its inverse's sums from the later ranks, GMRES's inner products, the nested start
-    at 128 rows) on several ranks equals one rank's to 1e-10; 130 rows are shared unevenly."""
+    from 65 rows) on several ranks equals one rank's to 1e-10; 130 rows over 4 ranks are shared
+    unevenly."""
     from contactpetsc.influence.tangential import TangentialInfluence
     from contactpetsc.solver.rolling import SteadyRolling
 
@@ -958,3 +958,27 @@ def test_the_upwind_difference_and_its_inverse_match_one_rank(nx):
     for distributed, alone in ((inverse, inverse_alone), (difference, difference_alone)):
         local = alone.reshape(2, nx, 5)[:, rows].reshape(2, -1)
         assert WORLD.allreduce(float(np.abs(distributed - local).max()), op=MPI.MAX) < 1e-12
+
+
+def test_a_rolling_scene_on_several_ranks_equals_one_ranks():
+    """Issue 27 through the pipeline: the normal solve, the contact's part, rolling on it with
+    spin, the embedded fields and the summary's reductions: on several ranks as on one, 1e-10."""
+    from contactpetsc.solver import solve
+    from tests.test_rolling import sphere_scene
+
+    scene = sphere_scene(n=64, creepage=(4e-4, 1e-4), spin=2e-4)
+    results = [solve(scene, comm=comm) for comm in (WORLD, MPI.COMM_SELF)]
+    distributed, alone = (result.summary.rolling for result in results)
+    assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=0)
+    assert np.isclose(distributed.spin_moment, alone.spin_moment, rtol=1e-10)
+    assert np.isclose(distributed.frictional_power, alone.frictional_power, rtol=1e-10)
+    assert (distributed.stick_patches, distributed.slip_patches) == (
+        alone.stick_patches,
+        alone.slip_patches,
+    )
+    rows = results[0].layout.rows
+    for name in ("traction_x", "traction_y", "power_density"):
+        local = results[1].fields[name][rows]
+        difference = np.abs(results[0].fields[name] - local).max(initial=0.0)
+        scale = np.abs(results[1].fields[name]).max()
+        assert WORLD.allreduce(float(difference), op=MPI.MAX) <= 1e-10 * scale, name

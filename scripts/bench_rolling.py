@@ -1,0 +1,145 @@
+#!/usr/bin/env python
+"""Benchmark: one steady rolling solve against the frictionless solve of the same scene (issue 27,
+acceptance 4).
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/bench_rolling.py \
+        [--sizes 256 512 1024 2048] [--repeats 3] [--markdown docs/bench_rolling.md] [--json F]
+
+The paper's Hertz case (two steel bodies: K2 = 0; FFT operator, summary only) on n x n patches,
+frictionless, and with friction.regime = "rolling", mu = 0.3 and a longitudinal creepage at half
+of saturation's by Kalker's linear theory (xi = mu Fn / (2 G c^2 C11), C11 of a/b = 0.63 at
+nu = 0.3: about 4.0): stick at the leading edge, slip behind.  Each run is a process of its own
+(its peak resident memory by GNU time); the times are the solve's own (``solve()``), medians of
+the repeats; the ratios are taken between the medians of the same run.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+import harness
+
+HERTZ_FORCE = 88960.0
+MU = 0.3
+
+
+def creepage():
+    """Half of saturation's creepage by linear theory for the paper's Hertz case."""
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.materials import combined_shear_modulus, contact_modulus
+    from contactpetsc.reference import hertz_elliptic
+
+    scene = build(hertz(64))
+    geometry = scene.geometry
+    exact = hertz_elliptic(
+        geometry.curvature_x,
+        geometry.curvature_y,
+        HERTZ_FORCE,
+        contact_modulus(scene.body1, scene.body2),
+    )
+    c2 = exact.semi_axis_x * exact.semi_axis_y
+    return 0.5 * MU * HERTZ_FORCE / (combined_shear_modulus(scene.body1, scene.body2) * c2 * 4.0)
+
+
+def case(n, kind):
+    """One solve in this process; prints one JSON line."""
+    from mpi4py import MPI
+
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.solver import solve
+
+    data = hertz(
+        n,
+        solver={"operator": "fft", "method": "cg"},
+        output={"formats": ["summary"]},
+        friction={"coefficient": MU, "regime": "rolling"} if kind == "rolling" else None,
+    )
+    if kind == "rolling":
+        data["rolling"] = {"creepage": [creepage(), 0.0]}
+    scene = build(data)
+    started = time.perf_counter()
+    result = solve(scene, comm=MPI.COMM_SELF)
+    elapsed = time.perf_counter() - started
+    summary = result.summary
+    rolling = summary.rolling
+    row = {
+        "n": n,
+        "kind": kind,
+        "time": elapsed,
+        "normal_iterations": summary.solve.iterations,
+        "newton_steps": rolling.iterations if rolling else None,
+        "coarse_steps": rolling.coarse_iterations if rolling else None,
+        "gmres_iterations": rolling.linear_iterations if rolling else None,
+        "products": rolling.products if rolling else None,
+        "rolling_time": rolling.time if rolling else None,
+        "force_ratio": math.hypot(*rolling.force) / (MU * HERTZ_FORCE) if rolling else None,
+        "stick_patches": rolling.stick_patches if rolling else None,
+    }
+    print(json.dumps(row), flush=True)
+
+
+def measure(n, kind, repeats):
+    return harness.json_case(os.path.abspath(__file__), (n, kind), repeats)
+
+
+def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--case":
+        case(int(sys.argv[2]), sys.argv[3])
+        return
+    parser = harness.parser(__doc__)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512, 1024])
+    args = parser.parse_args()
+    harness.require_pinned()
+    records, rows = [], []
+    for n in args.sizes:
+        plain = measure(n, "frictionless", args.repeats)
+        rolling = measure(n, "rolling", args.repeats)
+        records += [plain, rolling]
+        rows.append(
+            (
+                f"{n}^2",
+                f"{plain['time']:.2f}",
+                plain["normal_iterations"],
+                f"{rolling['time']:.2f}",
+                f"{rolling['rolling_time']:.2f}",
+                f"{rolling['newton_steps']} ({rolling['coarse_steps']})",
+                rolling["gmres_iterations"],
+                rolling["products"],
+                f"{rolling['force_ratio']:.3f}",
+                f"{rolling['time'] / plain['time']:.1f}",
+                f"{plain['peak_mb']:.0f}",
+                f"{rolling['peak_mb']:.0f}",
+                f"{rolling['peak_mb'] / plain['peak_mb']:.2f}",
+            )
+        )
+        print(
+            f"{n}: frictionless {plain['time']:.2f} s, rolling {rolling['time']:.2f} s", flush=True
+        )
+    harness.write(
+        args,
+        "Steady rolling: one rolling solve against the frictionless solve",
+        __doc__.split("\n\n", 2)[2].strip(),
+        [
+            "grid",
+            "frictionless s",
+            "CG iterations",
+            "rolling s",
+            "of it rolling s",
+            "Newton steps (coarse)",
+            "GMRES iterations",
+            "products",
+            "|F| / mu Fn",
+            "time ratio",
+            "frictionless MB",
+            "rolling MB",
+            "memory ratio",
+        ],
+        rows,
+        records,
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -91,3 +91,32 @@ def test_compare_takes_a_profile_entry_on_the_profile_scale():
     assert not matches(0.3799244885326063, 0.38, 1e-10, 1e-12, key, scale)  # 7.6e-5: beyond 3.3e-7
     # on its own size it fails
     assert not matches(0.3799244885326063, 0.3799244885820383, 1e-10, 1e-12, key)
+
+
+def test_compare_takes_a_force_component_on_the_forces_scale():
+    """A symmetric rolling contact's lateral creep force and spin moment are round-off: they
+    match within rtol of the force (times the contact's semi-axis for the moment) and only that;
+    rolling_roller.toml's differed by 3.6e-12 vs 3.1e-12 N (creep force 4.2e3 N) and 1.4e-11 vs
+    1.5e-11 N mm between the stacks."""
+    from contactpetsc.studies.compare import matches, scales
+
+    leaves = {
+        "rolling.force[0]": 4185.0,
+        "rolling.force[1]": -3.59e-12,
+        "rolling.spin_moment": 1.417e-11,
+        "semi_axis_x": 0.3,
+        "semi_axis_y": 6.35,
+        "patch_size[0]": 0.05,
+    }
+    found = scales(leaves)
+    assert found["rolling.force[1]"] == 4185.0 and found["rolling.force[0]"] == 4185.0
+    assert found["rolling.spin_moment"] == 4185.0 * 6.35
+    key = "rolling.force[1]"
+    assert matches(-3.59e-12, -3.10e-12, 1e-10, 1e-12, key, found[key])
+    assert not matches(-3.59e-12, 1e-6, 1e-10, 1e-12, key, found[key])  # beyond 4.2e-7
+    assert not matches(-3.59e-12, -3.10e-12, 1e-10, 1e-12, key)  # on its own size
+    key = "rolling.spin_moment"
+    assert matches(1.417e-11, 1.550e-11, 1e-10, 1e-12, key, found[key])
+    # a history's states: each state's force on its own scale
+    states = {"history[0].tangential.force[0]": 1.0, "history[1].tangential.force[0]": 50.0}
+    assert scales(states)["history[0].tangential.force[0]"] == 1.0

@@ -38,7 +38,13 @@ are compared for what they are:
   to its own size;
 * a position (:data:`POSITIONS`, mm: a centre, a location, a shift)
   matches within ``--rtol`` times the patch size, the length on which the
-  grid locates anything (a symmetric scene's centre is 0 but for round-off).
+  grid locates anything (a symmetric scene's centre is 0 but for round-off);
+* a component of a force (:data:`FORCES`: a tangential or creep force) matches
+  within ``--rtol`` of the force's largest component, and a moment
+  (:data:`MOMENTS`: rolling's spin moment) within ``--rtol`` of that times the
+  contact's larger semi-axis: a symmetric rolling contact's lateral force and
+  spin moment are sums of tractions that cancel (3e-12 N against a creep force
+  of 4e3 N between the stacks).
 """
 
 import glob
@@ -69,6 +75,8 @@ PROFILES = re.compile(
     r"^stress_intensity\.(extrapolated\.)?(lower|upper)\[\d+\]$|^critical_slope\.trials\[\d+\]\.end_measure$"
 )
 POSITIONS = re.compile(r"(centre|location|shift)\[\d+\]$|range_location\.[yz]$")
+FORCES = re.compile(r"(^|\.)(tangential\.|rolling\.)force\[\d+\]$")
+MOMENTS = re.compile(r"(^|\.)rolling\.spin_moment$")
 
 
 def flatten(value, prefix=""):
@@ -119,6 +127,15 @@ def scales(leaves):
     for key in leaves:
         if POSITIONS.search(key) and patch > 0:
             found[key] = patch
+        elif FORCES.search(key) or MOMENTS.search(key):
+            # the components of this force alone (a history's states each their own)
+            force = _components(re.sub(r"spin_moment$", "force[0]", key))
+            largest = max(
+                (abs(item) for name, item in leaves.items() if _components(name) == force),
+                default=0.0,
+            )
+            length = max(abs(leaves.get(name, 0.0)) for name in ("semi_axis_x", "semi_axis_y"))
+            found[key] = largest * (length if MOMENTS.search(key) else 1.0)
         elif PROFILES.search(key):
             family = _family(key)
             found[key] = max(
@@ -127,6 +144,11 @@ def scales(leaves):
                 if _family(name) == family and isinstance(item, (int, float))
             )
     return found
+
+
+def _components(key):
+    """A leaf's name with its last list index blanked: the components of one vector."""
+    return re.sub(r"\[\d+\]$", "[]", key)
 
 
 def _family(key):

@@ -117,6 +117,14 @@ def test_compare_takes_a_force_component_on_the_forces_scale():
     assert not matches(-3.59e-12, -3.10e-12, 1e-10, 1e-12, key)  # on its own size
     key = "rolling.spin_moment"
     assert matches(1.417e-11, 1.550e-11, 1e-10, 1e-12, key, found[key])
+    # a force that is round-off as a whole (Spence's tangential force, 1e-18 N) matches under the
+    # floor, as before the force's scale
+    spence = {
+        "history[10].tangential.force[0]": -3.85e-19,
+        "history[10].tangential.force[1]": 2.4e-18,
+    }
+    key = "history[10].tangential.force[1]"
+    assert matches(2.4e-18, -1.7e-18, 1e-10, 1e-12, key, scales(spence)[key])
     # a history's states: each state's force on its own scale
     states = {"history[0].tangential.force[0]": 1.0, "history[1].tangential.force[0]": 50.0}
     assert scales(states)["history[0].tangential.force[0]"] == 1.0

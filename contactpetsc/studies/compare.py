@@ -167,10 +167,12 @@ def matches(old, new, rtol, floor, key="", scale=None):
         return old == new
     if math.isnan(old) or math.isnan(new):
         return math.isnan(old) and math.isnan(new)
-    if scale is not None:
-        return abs(old - new) <= rtol * scale
+    # round-off on both sides matches whatever the scale (a force that is zero by design: a
+    # history's unloaded state, Spence's tangential force)
     if abs(old) < floor and abs(new) < floor:
         return True
+    if scale is not None:
+        return abs(old - new) <= rtol * scale
     if RELATIVE_ERRORS.search(key):
         return abs(old - new) <= rtol
     return abs(old - new) <= rtol * max(abs(old), abs(new))

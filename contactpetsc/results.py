@@ -559,52 +559,62 @@ def tangential_fields(result, outcome):
 def tangential_summary(result, outcome, operator_name, elapsed, box=None, control=None):
     """The :class:`~contactpetsc.summary.TangentialSummary` of ``outcome`` at ``result``'s
     pressure (``control``: ``"force"`` or ``"shift"``, default the scene's). Collective."""
-    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    scene = result.scene
+    common, _ = _traction_block(result, outcome, operator_name, elapsed, box)
+    return TangentialSummary(
+        **common,
+        shift=[float(value) for value in outcome.shift],
+        control=control or ("force" if scene.tangential.force is not None else "shift"),
+        coupling=scene.friction.coupling,
+        method=outcome.steps[-1].method if outcome.steps else "stick-slip cg",
+        preconditioner_applications=outcome.preconditioner_applications,
+        residual=outcome.steps[-1].residual if outcome.steps else 0.0,
+        coarse_iterations=list(outcome.coarse_iterations),
+        coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
+        coupling_change=None if outcome.coupling is None else outcome.coupling.change,
+    )
+
+
+def _traction_block(result, outcome, operator_name, elapsed, box, extra=()):
+    """The fields that a shift's block and rolling's share (the force, the stick and slip
+    areas, the largest traction, the combined constants, the solve's cost and part), and the
+    sums over the ranks of the local numbers ``extra``. Collective."""
+    comm, shape = result.comm, result.layout.local_shape
     traction = outcome.traction.reshape((2,) + shape)
     contact = (result.pressure > 0.0).reshape(shape)
     stick = outcome.stick.reshape(shape)
     area = result.grid.patch_area
-    magnitude = np.hypot(traction[0], traction[1])
-    sums = comm.allreduce(
-        np.array(
-            [
-                traction[0].sum(),
-                traction[1].sum(),
-                np.count_nonzero(stick),
-                np.count_nonzero(contact & ~stick),
-            ],
-            dtype=float,
-        ),
-        op=MPI.SUM,
-    )
+    local = [
+        traction[0].sum(),
+        traction[1].sum(),
+        np.count_nonzero(stick),
+        np.count_nonzero(contact & ~stick),
+        *extra,
+    ]
+    sums = comm.allreduce(np.array(local, dtype=float), op=MPI.SUM)
+    scene = result.scene
     body1, body2 = scene.body1, scene.body2
-    return TangentialSummary(
+    common = dict(
         force=[float(sums[0] * area), float(sums[1] * area)],
-        shift=[float(value) for value in outcome.shift],
-        control=control or ("force" if scene.tangential.force is not None else "shift"),
         coefficient=scene.friction.coefficient,
-        coupling=scene.friction.coupling,
         stick_area=float(sums[2] * area),
         slip_area=float(sums[3] * area),
         stick_patches=int(sums[2]),
         slip_patches=int(sums[3]),
-        max_traction=comm.allreduce(float(np.max(magnitude, initial=0.0)), op=MPI.MAX),
+        max_traction=comm.allreduce(
+            float(np.max(np.hypot(traction[0], traction[1]), initial=0.0)), op=MPI.MAX
+        ),
         shear_modulus=combined_shear_modulus(body1, body2),
         poisson_ratio=combined_poisson_ratio(body1, body2),
-        method=outcome.steps[-1].method if outcome.steps else "stick-slip cg",
         operator=operator_name,
         iterations=len(outcome.steps),
         products=outcome.products,
-        preconditioner_applications=outcome.preconditioner_applications,
-        residual=outcome.steps[-1].residual if outcome.steps else 0.0,
         time=comm.allreduce(elapsed, op=MPI.MAX),
-        coarse_iterations=list(outcome.coarse_iterations),
         part=None if box is None else [int(value) for value in box],
         part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
         displacement_check=outcome.check,
-        coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
-        coupling_change=None if outcome.coupling is None else outcome.coupling.change,
     )
+    return common, sums[4:]
 
 
 def add_rolling(result, outcome, operator_name, elapsed, box=None):
@@ -628,71 +638,45 @@ def add_rolling(result, outcome, operator_name, elapsed, box=None):
 def rolling_summary(result, outcome, operator_name, elapsed, box=None):
     """The :class:`~contactpetsc.summary.RollingSummary` of ``outcome`` at ``result``'s pressure.
     Collective."""
-    scene, comm, shape = result.scene, result.comm, result.layout.local_shape
+    shape = result.layout.local_shape
     traction = outcome.traction.reshape((2,) + shape)
-    contact = (result.pressure > 0.0).reshape(shape)
-    stick = outcome.stick.reshape(shape)
     x, y = result.layout.local_x()[:, None], result.grid.y[None, :]
-    area = result.grid.patch_area
-    sums = comm.allreduce(
-        np.array(
-            [
-                traction[0].sum(),
-                traction[1].sum(),
-                (x * traction[1] - y * traction[0]).sum(),
-                np.sum(outcome.traction * outcome.slip),
-                np.count_nonzero(stick),
-                np.count_nonzero(contact & ~stick),
-            ],
-            dtype=float,
-        ),
-        op=MPI.SUM,
-    )
-    force = [float(sums[0] * area), float(sums[1] * area)]
-    rolling, body1, body2 = scene.rolling, scene.body1, scene.body2
-    shear = combined_shear_modulus(body1, body2)
+    local = ((x * traction[1] - y * traction[0]).sum(), np.sum(outcome.traction * outcome.slip))
+    common, (moment, power) = _traction_block(result, outcome, operator_name, elapsed, box, local)
+    area, rolling = result.grid.patch_area, result.scene.rolling
+    patches = common["stick_patches"] + common["slip_patches"]
     return RollingSummary(
-        creepage=list(rolling.creepage),
+        **common,
+        creepage=list(outcome.creepage),
+        control="creepage" if rolling.force is None else "force",
+        creepage_steps=outcome.creepage_steps,
         spin=rolling.spin,
         direction=rolling.direction,
-        force=force,
-        spin_moment=float(sums[2] * area),
-        coefficient=scene.friction.coefficient,
-        stick_area=float(sums[4] * area),
-        slip_area=float(sums[5] * area),
-        stick_patches=int(sums[4]),
-        slip_patches=int(sums[5]),
-        max_traction=comm.allreduce(
-            float(np.max(np.hypot(traction[0], traction[1]), initial=0.0)), op=MPI.MAX
-        ),
-        frictional_power=float(sums[3] * area),
-        shear_modulus=shear,
-        poisson_ratio=combined_poisson_ratio(body1, body2),
+        spin_moment=float(moment * area),
+        frictional_power=float(power * area),
         method=outcome.steps[-1].method if outcome.steps else "semi-smooth newton",
-        operator=operator_name,
-        iterations=len(outcome.steps),
-        products=outcome.products,
         linear_iterations=outcome.linear_iterations,
         residual=outcome.residual,
-        time=comm.allreduce(elapsed, op=MPI.MAX),
         coarse_iterations=list(outcome.coarse_steps),
-        part=None if box is None else [int(value) for value in box],
-        part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
         creep_coefficients=_creep_coefficients(
-            result, rolling, force, shear, sums[5] / max(sums[4] + sums[5], 1.0)
+            result,
+            outcome.creepage,
+            rolling.spin,
+            common["force"],
+            common["shear_modulus"],
+            common["slip_patches"] / max(patches, 1),
         ),
-        displacement_check=outcome.check,
     )
 
 
-def _creep_coefficients(result, rolling, force, shear, slipping):
+def _creep_coefficients(result, creepage, phi, force, shear, slipping):
     """Kalker's ``C11``, ``C22``, ``C23`` of a contact in full adhesion (``slipping``, the
     fraction of its patches that slip, at most ``FULL_ADHESION``; None otherwise, or with no
     creepage): ``c = sqrt(a b)`` with Hertz's semi-axes where the scene has them (the exact
     solution's: the measured extent is a patch coarse), else the contact's extent."""
     summary = result.summary
     axes = summary.reference if summary.reference is not None else summary.normal
-    (xi, eta), phi = rolling.creepage, rolling.spin
+    xi, eta = creepage
     if slipping > FULL_ADHESION or not (xi or eta or phi):
         return None
     if not axes.semi_axis_x or not axes.semi_axis_y:

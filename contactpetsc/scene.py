@@ -155,11 +155,13 @@ class Rolling:
     """Steady rolling (``[rolling]``, with ``friction.regime = "rolling"``): along +x
     (``direction`` 0 degrees), with the creepages ``(xi, eta)`` of body 1 against body 2
     (dimensionless: their relative velocity over the rolling speed) and the spin ``phi`` (1/mm)
-    about the blanket's origin."""
+    about the blanket's origin; or, under force control, the creep force ``(F_x, F_y)`` (N) on
+    body 2 instead of the creepages (then found)."""
 
-    creepage: tuple
+    creepage: tuple = None
     spin: float = 0.0
     direction: float = 0.0
+    force: tuple = None
 
 
 @dataclass(frozen=True)
@@ -705,14 +707,14 @@ def _read_friction(table):
     return friction
 
 
-def _read_rolling(table, friction):
+def _read_rolling(table, friction, normal_force):
     """The ``[rolling]`` table (required with ``regime = "rolling"``, refused otherwise)."""
     if table is None:
         if friction.rolling:
             raise SceneError(
                 "rolling",
-                "is required with friction.regime = 'rolling': give creepage = [xi, eta] "
-                "(and spin, 1/mm)",
+                "is required with friction.regime = 'rolling': give creepage = [xi, eta] or "
+                "force = [Fx, Fy] (N), and spin (1/mm)",
             )
         return None
     if not friction.rolling:
@@ -721,20 +723,22 @@ def _read_rolling(table, friction):
             f"applies to friction.regime = 'rolling' (steady rolling), not "
             f"'{friction.regime}'; set it in [friction]",
         )
-    if table.has("force"):
-        raise SceneError(
-            table.key("force"),
-            "force control of rolling is not available yet: give creepage = [xi, eta] (the "
-            "creep force is the result)",
-        )
     rolling = Rolling(
         creepage=_read_pair(table, "creepage"),
         spin=table.number("spin", default=0.0),
         direction=table.number("direction", default=0.0),
+        force=_read_pair(table, "force"),
     )
     table.finish()
-    if rolling.creepage is None:
-        raise SceneError(table.key("creepage"), "is required but missing: give [xi, eta]")
+    if (rolling.creepage is None) == (rolling.force is None):
+        raise SceneError(
+            "rolling",
+            "give one of creepage = [xi, eta] (creepage control) and force = [Fx, Fy] (N, force "
+            "control: the creepages found), not "
+            + ("both" if rolling.force is not None else "neither"),
+        )
+    if rolling.force is not None:
+        _check_unsaturated(table.key("force"), rolling.force, friction.coefficient * normal_force)
     if rolling.direction != 0.0:
         raise SceneError(
             table.key("direction"),
@@ -861,6 +865,19 @@ def _check_below_sliding(key, force, limit):
         )
 
 
+def _check_unsaturated(key, force, limit):
+    """A rolling contact's creep force under force control must stay below ``mu Fn``
+    (``limit``): there it saturates, and the creepage is not determined."""
+    magnitude = math.hypot(*force)
+    if magnitude >= limit:
+        raise SceneError(
+            key,
+            f"|F| = {magnitude:.6g} N is not below mu Fn = {limit:.6g} N: the creep force "
+            "saturates there (the whole contact slides at any creepage past saturation's), so no "
+            "creepage is determined; give a smaller force, or rolling.creepage",
+        )
+
+
 def _read_output(table, override_directory):
     defaults = OutputSettings()
     if table is None:
@@ -916,7 +933,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     body1, body2 = _read_materials(top.table("materials"))
     friction = _read_friction(top.table("friction", required=False))
     normal_force, tangential, history = _read_loads(top, grid, friction)
-    rolling = _read_rolling(top.table("rolling", required=False), friction)
+    rolling = _read_rolling(top.table("rolling", required=False), friction, normal_force)
     geometry = _read_geometry(top.table("geometry"), grid, base_dir, comm)
     analysis = _read_analysis(top.table("analysis", required=False), geometry)
     solver = _read_solver(top.table("solver", required=False))

@@ -331,17 +331,20 @@ class TangentialSummary(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class RollingSummary(Block):
-    """Steady rolling (``friction.regime = "rolling"``): the creepages and spin given, the creep
-    force and spin moment that body 1 exerts on body 2 through the traction, the stick and slip
-    areas, the frictional power per rolling speed (``sum q . s dA``, N: W per m/s) and how the
-    problem was solved.  ``creep_coefficients`` in full adhesion (at most 1 % of the contact's
-    patches slip: those at the leading edge, where the pressure vanishes; Kalker's linear
-    theory): ``C11 = Fx / (G c^2 xi)``, ``C22 = Fy / (G c^2 eta)`` (no spin),
-    ``C23 = Fy / (G c^3 phi)`` (no lateral creepage), ``c = sqrt(a b)`` with the contact's
-    semi-axes; the force on body 2 is minus Kalker's on body 1, so these are his table's
-    values."""
+    """Steady rolling (``friction.regime = "rolling"``): the creepages (given under
+    ``control = "creepage"``, found for the force given under ``"force"``, in
+    ``creepage_steps`` Newton steps) and spin, the creep force and spin moment that body 1
+    exerts on body 2 through the traction, the stick and slip areas, the frictional power per
+    rolling speed (``sum q . s dA``, N: W per m/s) and how the problem was solved.
+    ``creep_coefficients`` in full adhesion (at most 1 % of the contact's patches slip: those
+    at the leading edge, where the pressure vanishes; Kalker's linear theory):
+    ``C11 = Fx / (G c^2 xi)``, ``C22 = Fy / (G c^2 eta)`` (no spin), ``C23 = Fy / (G c^3 phi)``
+    (no lateral creepage), ``c = sqrt(a b)`` with the contact's semi-axes; the force on body 2
+    is minus Kalker's on body 1, so these are his table's values."""
 
     creepage: list
+    control: str
+    creepage_steps: int
     spin: float
     direction: float
     force: list

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from contactpetsc.errors import ConvergenceError
 from contactpetsc.grid import Grid, RowLayout
 from contactpetsc.influence.tangential import TangentialInfluence
-from contactpetsc.solver.rolling import SteadyRolling, Upwind, gmres
+from contactpetsc.solver.rolling import SteadyRolling, Upwind, gmres, roll_to_force
 
 SELF = MPI.COMM_SELF
 # the blanket's side over the contact's
@@ -103,38 +104,125 @@ def test_the_creep_force_rises_monotonically_to_full_sliding():
     assert not outcome.stick.any()
 
 
-def test_carter_in_the_middle_of_a_long_cylinder():
-    """Carter's plane case: a strip of Hertz line pressure 40 contact half-widths long, a/h = 40
-    across it (G 1, nu 0.28, mu 0.3), the creepage of a stick zone c = 0.6 a (CONTACT's guide
-    case): xi = 2 (1 - nu) mu p0 (1 - c/a) / G (mu (a - c) / R).  In the middle of the length the
-    traction is Carter's within 3 % (L2), the stick zone the 2c at the leading edge within two
-    patches, the force mu Fn (1 - (c/a)^2) within 1 %."""
-    shear, nu, mu, p0, a, ratio, per_a, hy, length = 1.0, 0.28, 0.3, 0.01, 1.0, 0.6, 40, 0.5, 40.0
-    nx, ny = 92, 88
+def carter_strip(per_a=40, nu=0.28, mu=0.3, p0=0.01, length=40.0):
+    """Carter's plane case on a grid: a strip of Hertz line pressure (a = 1) ``length`` contact
+    half-widths long, a/h = ``per_a`` across it, G = 1; the operator, ``mu p`` and the grid."""
+    nx, hy = int(2.3 * per_a), 0.5
+    ny = int(1.1 * length / hy)
     grid = Grid(nx, ny, nx / per_a, ny * hy, 0.0, 0.0)
-    operator = TangentialInfluence("fft", grid, SELF, shear, nu)
+    operator = TangentialInfluence("fft", grid, SELF, 1.0, nu)
     x, y = grid.x[:, None], grid.y[None, :]
-    line = p0 * np.sqrt(np.clip(1.0 - (x / a) ** 2, 0.0, None))
-    pressure = np.where(np.abs(y) < length / 2, line, 0.0)
-    xi = 2 * (1 - nu) * mu * p0 * (1 - ratio) / shear
-    outcome = SteadyRolling(operator, (mu * pressure).ravel(), (xi, 0.0), rtol=1e-9).solve()
-    middle = ny // 2
-    traction = outcome.traction.reshape(2, nx, ny)[0, :, middle]
-    stick = outcome.stick.reshape(nx, ny)[:, middle]
-    c, centre, xs = ratio * a, a - ratio * a, grid.x
+    line = p0 * np.sqrt(np.clip(1.0 - x**2, 0.0, None))
+    return operator, (mu * np.where(np.abs(y) < length / 2, line, 0.0)).ravel(), grid
+
+
+def carters_traction(xs, mu, p0, ratio):
+    """Carter's traction on body 2 (a = 1): mu p less the stick zone's term, the stick zone of
+    half-width c = ratio at the leading edge (+x)."""
+    c, centre = ratio, 1.0 - ratio
     inner = np.where(
-        np.abs(xs - centre) < c,
-        (c / a) * np.sqrt(np.clip(1 - ((xs - centre) / c) ** 2, 0, None)),
-        0,
+        np.abs(xs - centre) < c, c * np.sqrt(np.clip(1 - ((xs - centre) / c) ** 2, 0, None)), 0
     )
-    carter = mu * p0 * (np.sqrt(np.clip(1 - (xs / a) ** 2, 0, None)) - inner)
+    return mu * p0 * (np.sqrt(np.clip(1 - xs**2, 0, None)) - inner)
+
+
+def check_carter_in_the_middle(outcome, grid, ratio, mu=0.3, p0=0.01):
+    """In the middle of the length: the traction Carter's within 3 % (L2), the stick zone the 2c
+    at the leading edge within two patches."""
+    nx, ny = grid.nx, grid.ny
+    traction = outcome.traction.reshape(2, nx, ny)[0, :, ny // 2]
+    carter = carters_traction(grid.x, mu, p0, ratio)
     assert np.linalg.norm(traction - carter) / np.linalg.norm(carter) < 0.03
     h = grid.patch_size_x
-    sticking = xs[stick]
-    assert abs((sticking.max() - sticking.min() + h) - 2 * c) <= 2 * h
-    assert abs(sticking.max() + h / 2 - a) <= 2 * h  # at the leading edge (+x)
-    force = traction.sum() / (mu * pressure[:, middle].sum())
+    sticking = grid.x[outcome.stick.reshape(nx, ny)[:, ny // 2]]
+    assert abs((sticking.max() - sticking.min() + h) - 2 * ratio) <= 2 * h
+    assert abs(sticking.max() + h / 2 - 1.0) <= 2 * h  # at the leading edge (+x)
+    return traction
+
+
+def test_carter_in_the_middle_of_a_long_cylinder():
+    """Carter's plane case, creepage control: 40 contact half-widths long, a/h = 40 (G 1,
+    nu 0.28, mu 0.3), the creepage of a stick zone c = 0.6 a (CONTACT's guide case):
+    xi = 2 (1 - nu) mu p0 (1 - c/a) / G (mu (a - c) / R).  In the middle the traction and the
+    stick zone are Carter's (:func:`check_carter_in_the_middle`), the force mu Fn (1 - (c/a)^2)
+    within 1 %."""
+    nu, mu, p0, ratio = 0.28, 0.3, 0.01, 0.6
+    operator, bound, grid = carter_strip()
+    xi = 2 * (1 - nu) * mu * p0 * (1 - ratio)
+    outcome = SteadyRolling(operator, bound, (xi, 0.0), rtol=1e-9).solve()
+    traction = check_carter_in_the_middle(outcome, grid, ratio)
+    force = traction.sum() / bound.reshape(grid.nx, grid.ny)[:, grid.ny // 2].sum()
     assert abs(force - (1 - ratio**2)) < 0.01 * (1 - ratio**2), force
+
+
+@pytest.mark.parametrize("fraction", [0.2, 0.5, 0.64, 0.8])
+def test_carter_under_force_control(fraction):
+    """Force control on Carter's strip (40 half-widths, a/h = 40): the creep force F_x =
+    fraction mu Fn given, the creepages found.  The force is met to 10 rtol mu Fn with no
+    lateral creepage; the creepage is Carter's 2 (1 - nu) mu p0 (1 - c/a) / G (mu (a - c) / R)
+    with c = a sqrt(1 - F_x / mu Fn) within 2 % (the strip's finite length and the grid take
+    1.3-2.1 % of it at a/h 20-80, falling with both); in the middle the traction and the stick
+    zone are Carter's."""
+    nu, mu, p0 = 0.28, 0.3, 0.01
+    operator, bound, grid = carter_strip()
+    rolling = SteadyRolling(operator, bound, (0.0, 0.0), rtol=1e-9)
+    full = rolling.saturation()
+    outcome = roll_to_force(rolling, (fraction * full, 0.0), 1e-9)
+    assert (
+        abs(outcome.force[0] - fraction * full) <= 1e-8 * full
+        and abs(outcome.force[1]) < 1e-8 * full
+    )
+    ratio = np.sqrt(1.0 - fraction)
+    carter = 2 * (1 - nu) * mu * p0 * (1 - ratio)
+    assert abs(outcome.creepage[0] / carter - 1.0) < 0.02, outcome.creepage
+    assert abs(outcome.creepage[1]) < 1e-12 and 1 <= outcome.creepage_steps <= 8
+    check_carter_in_the_middle(outcome, grid, ratio)
+
+
+def test_the_force_derivative_is_the_creep_curves_slope():
+    """``sensitivity`` (a GMRES solve with the Newton Jacobian at the converged traction) against
+    central differences of the creep force between two converged solves, on an ellipse in
+    partial slip with spin: within 1 % (its GMRES tolerance is 1e-3; the differences' step
+    1e-3 of the creepage)."""
+    operator, pressure = ellipse(32, 1.0, 0.7, nu=0.3)
+    creepage, step = np.array([0.04, 0.02]), 4e-5
+    rolling = SteadyRolling(operator, 0.4 * pressure, creepage, 0.01, rtol=1e-12)
+    state = rolling.solve()
+    assert state.stick.any() and not state.stick[pressure > 0].all()
+    matrix, _ = rolling.sensitivity(state.traction[:, rolling.index])
+    differences = np.zeros((2, 2))
+    for j in (0, 1):
+        forces = []
+        for sign in (1, -1):
+            rolling.set_creepage(creepage + sign * step * np.eye(2)[j])
+            forces.append(np.array(rolling.solve().force))
+        differences[:, j] = (forces[0] - forces[1]) / (2 * step)
+    assert np.allclose(matrix, differences, rtol=0, atol=0.01 * np.abs(differences).max()), (
+        matrix,
+        differences,
+    )
+
+
+def test_force_control_with_spin_finds_the_creepages_creepage_control_confirms():
+    """A sphere with spin, F = (0.3, -0.2) mu Fn given: both creepages found; a fresh solve at
+    those creepages under creepage control (nested start, no warm start) gives the force within
+    1e-7 mu Fn."""
+    operator, pressure = ellipse(40, 1.0, 1.0)
+    bound = 0.3 * pressure
+    rolling = SteadyRolling(operator, bound, (0.0, 0.0), 0.05, rtol=1e-10)
+    full = rolling.saturation()
+    target = np.array([0.3, -0.2]) * full
+    outcome = roll_to_force(rolling, target, 1e-10)
+    fresh = SteadyRolling(operator, bound, outcome.creepage, 0.05, rtol=1e-10).solve()
+    assert np.abs(np.array(fresh.force) - target).max() < 1e-7 * full
+    assert outcome.creepage[0] > 0 and outcome.creepage[1] < 0
+
+
+def test_force_control_at_or_beyond_saturation_is_refused():
+    operator, pressure = ellipse(16, 1.0, 1.0)
+    rolling = SteadyRolling(operator, 0.3 * pressure, (0.0, 0.0))
+    with pytest.raises(ConvergenceError, match="saturated"):
+        roll_to_force(rolling, (0.0, rolling.saturation()), 1e-8)
 
 
 def test_dense_and_fft_operators_roll_alike():
@@ -152,10 +240,16 @@ def test_dense_and_fft_operators_roll_alike():
 
 
 def sphere_scene(
-    n=96, creepage=(1e-6, 0.0), spin=0.0, mu=0.3, formats=("summary",), directory=None
+    n=96,
+    creepage=(1e-6, 0.0),
+    spin=0.0,
+    mu=0.3,
+    formats=("summary",),
+    directory=None,
+    force=None,
 ):
     """A steel sphere (R 100 mm, nu 0.25, both bodies alike: K2 = 0) rolling on a steel plane under
-    1000 N: Hertz's a = 0.875 mm, a/h = 42 on n = 96."""
+    1000 N: Hertz's a = 0.875 mm, a/h = 42 on n = 96; ``force`` (N) for force control."""
     from contactpetsc.scene import scene_from_dict
 
     steel = {"young_modulus": 210000.0, "poisson_ratio": 0.25}
@@ -170,7 +264,8 @@ def sphere_scene(
             "load": {"normal_force": 1000.0},
             "blanket": {"patches_x": n, "patches_y": n, "size_x": 2.0, "size_y": 2.0},
             "friction": {"coefficient": mu, "regime": "rolling"},
-            "rolling": {"creepage": list(creepage), "spin": spin},
+            "rolling": {"spin": spin}
+            | ({"creepage": list(creepage)} if force is None else {"force": list(force)}),
             "output": output,
         }
     )
@@ -219,6 +314,23 @@ def test_a_rolling_scene_dissipates_where_it_slips_and_says_so_in_its_files(tmp_
     with h5py.File(tmp_path / "contact.h5") as stream:
         assert stream["fields/slip_x"].attrs["units"] == "1"
         assert stream["fields/power_density"].attrs["units"] == "MPa"
+
+
+def test_a_rolling_scene_under_force_control_finds_its_creepage():
+    """Through the pipeline, F = (150, 30) N (half saturation's 150 N along x) with spin: the
+    summary says force control, its creepages and their Newton steps, and the force within
+    1e-7 mu Fn; the scene rolled at those creepages (creepage control) transmits that force."""
+    from contactpetsc.solver import solve
+
+    target = np.array([150.0, 30.0])
+    forced = solve(sphere_scene(n=48, force=target, spin=1e-4), comm=SELF).summary.rolling
+    assert forced.control == "force" and forced.creepage_steps >= 2
+    assert np.abs(np.array(forced.force) - target).max() < 1e-7 * 300.0
+    assert forced.creepage[0] > 0 and forced.creepage_steps <= 8
+    given = solve(sphere_scene(n=48, creepage=forced.creepage, spin=1e-4), comm=SELF)
+    block = given.summary.rolling
+    assert block.control == "creepage" and block.creepage_steps == 0
+    assert np.abs(np.array(block.force) - target).max() < 1e-6 * 300.0
 
 
 def test_the_plan_names_the_rolling_method_and_memory_counts_it():

@@ -229,7 +229,14 @@ BAD_FIELDS = [
         lambda s: s.update(friction={"coefficient": 0.3}, rolling={"creepage": [1e-4, 0.0]}),
         "rolling",
     ),
-    ("rolling without a creepage", _rolling({"spin": 0.1}), "rolling.creepage"),
+    ("rolling without a creepage or a force", _rolling({"spin": 0.1}), "rolling"),
+    (
+        "rolling with a creepage and a force",
+        _rolling({"creepage": [1e-4, 0.0], "force": [1.0, 0.0]}),
+        "rolling",
+    ),
+    ("rolling force not finite", _rolling({"force": [1.0, float("nan")]}), "rolling.force"),
+    ("rolling force saturated", _rolling({"force": [0.0, -1e12]}), "rolling.force"),
     (
         "rolling creepage not finite",
         _rolling({"creepage": [float("nan"), 0.0]}),
@@ -250,7 +257,6 @@ BAD_FIELDS = [
         _rolling({"creepage": [0.0, 0.0], "direction": 90.0}),
         "rolling.direction",
     ),
-    ("rolling under force control", _rolling({"force": [1.0, 0.0]}), "rolling.force"),
     (
         "rolling with an unknown key",
         _rolling({"creepage": [0.0, 0.0], "speed": 1.0}),

@@ -129,7 +129,13 @@ def _rolling_rows(rolling):
             "rolling",
             f"creep force ({force[0]:.6g}, {force[1]:.6g}) N, spin moment "
             f"{rolling['spin_moment']:.6g} N mm at creepage ({creepage[0]:.6g}, "
-            f"{creepage[1]:.6g}), spin {rolling['spin']:.6g} 1/mm (mu {rolling['coefficient']:g})",
+            f"{creepage[1]:.6g}"
+            + (
+                f", found in {rolling['creepage_steps']} steps"
+                if rolling.get("control") == "force"
+                else ""
+            )
+            + f"), spin {rolling['spin']:.6g} 1/mm (mu {rolling['coefficient']:g})",
         ),
         (
             "stick / slip",

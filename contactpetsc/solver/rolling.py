@@ -54,6 +54,12 @@ ARMIJO, SHORTEST_STEP = 1e-4, 1.0 / 1024.0
 COARSE_RTOL = 1e-3
 # Newton steps before the solve is declared not converging
 NEWTON_STEPS = 60
+# force control: the creepages' Newton steps before it is declared not converging, the force's
+# tolerance in units of solver.rtol mu Fn (the traction's own solve reaches solver.rtol), and
+# the GMRES tolerance of the force's derivative (a Newton step's direction, not its size)
+CREEPAGE_STEPS = 30
+FORCE_TOLERANCE = 10.0
+SENSITIVITY_RTOL = 1e-3
 
 
 @dataclass
@@ -73,6 +79,10 @@ class RollingOutcome:
     coarse_steps: list = field(default_factory=list)
     # the post-solve check of the displacement on another route (solver/tangential.py)
     check: object = None
+    # the creepages (xi, eta) solved at: given, or found under force control
+    creepage: tuple = (0.0, 0.0)
+    # force control: the creepages' Newton steps (0 under creepage control)
+    creepage_steps: int = 0
 
 
 class Upwind:
@@ -172,17 +182,26 @@ class SteadyRolling:
         self.index = np.flatnonzero(bound > 0.0)
         self.bound = bound[self.index]
         self.size = layout.local_size
-        x = np.repeat(grid.x[layout.rows], grid.ny)[self.index]
-        y = np.tile(grid.y, layout.row_count)[self.index]
-        xi, eta = (float(c) for c in creepage)
-        self.creepages = (xi, eta)
-        self.creepage = np.array([xi - spin * y, eta + spin * x])
+        self.x = np.repeat(grid.x[layout.rows], grid.ny)[self.index]
+        self.y = np.tile(grid.y, layout.row_count)[self.index]
+        self.spin, self.nested = float(spin), nested
+        self.set_creepage(creepage)
         self.rho = _rho(operator)
         self.rtol, self.max_iterations, self.monitor = rtol, max_iterations, monitor
-        self.spin, self.nested = float(spin), nested
         self.products = 0
         self.linear_iterations = 0
         self.coarse_steps = []
+
+    def set_creepage(self, creepage):
+        """Roll at the creepages ``(xi, eta)`` from now on."""
+        xi, eta = (float(c) for c in creepage)
+        self.creepages = (xi, eta)
+        self.creepage = np.array([xi - self.spin * self.y, eta + self.spin * self.x])
+
+    def saturation(self):
+        """``mu Fn``, the sum of ``g dA``: the creep force's size in full sliding (N).
+        Collective."""
+        return float(self._sums(np.array([self.bound.sum()]))[0]) * self.operator.grid.patch_area
 
     def _dot(self, a, b):
         return self.comm.allreduce(float(np.vdot(a, b)), op=MPI.SUM)
@@ -214,9 +233,11 @@ class SteadyRolling:
         scale = np.where(length > self.bound, self.bound / np.where(length > 0, length, 1), 1.0)
         return q - scale * z, z, length
 
-    def solve(self):
+    def solve(self, start=None):
+        """The converged :class:`RollingOutcome`, from ``start`` (the traction on the contact,
+        ``(2, m)``: projected onto the discs) or the nested start. Collective."""
         started = time.perf_counter()
-        q = self._start()
+        q = self._start() if start is None else self._projected(start)
         residual, z, length = self._residual(q)
         steps = []
         for iteration in range(1, self.max_iterations + 1):
@@ -256,9 +277,12 @@ class SteadyRolling:
         self.coarse_steps = coarse.coarse_steps + [len(outcome.steps)]
         for k in (0, 1):
             q[k] = prolong(layout, coarse_layout, comm, outcome.traction[k]).ravel()[self.index]
+        return self._projected(q)
+
+    def _projected(self, q):
+        """``q`` on the contact projected onto the discs ``|q| <= g``."""
         length = np.hypot(q[0], q[1])
-        q *= np.where(length > self.bound, self.bound / np.where(length > 0, length, 1), 1.0)
-        return q
+        return q * np.where(length > self.bound, self.bound / np.where(length > 0, length, 1), 1.0)
 
     def _relative(self, residual, q):
         """``|F(q)| / |q|`` (2-norms over the contact): the traction's relative error, to first
@@ -268,6 +292,15 @@ class SteadyRolling:
 
     def _newton_direction(self, residual, z, length, forcing):
         """The step ``J d = -F`` to ``forcing`` by GMRES. Collective."""
+        jacobian, precondition, _ = self._linearisation(z, length)
+        direction, count = gmres(jacobian, -residual, precondition, forcing, self._sums)
+        self.linear_iterations += count
+        return direction, count
+
+    def _linearisation(self, z, length):
+        """The generalised Jacobian ``J`` at ``z`` (module doc), its preconditioner, and ``P'``,
+        the projection's derivative (``J = I - P' (I - rho D A)``), as functions of a field on the
+        contact."""
         slipping = length > self.bound
         unit = z / np.where(length > 0, length, 1)
         weight = np.where(slipping, self.bound / np.where(length > 0, length, 1), 0.0)
@@ -280,7 +313,8 @@ class SteadyRolling:
             return np.where(slipping, d - weight * across, rows)
 
         # the share of each row that acts like a stick row: all of a stick row, the traction's
-        # turning on a slip row (weight g/|z|, 1 at the stick zone's rim, 0 far into the slip)
+        # turning on a slip row (weight g/|z|, 1 at the stick zone's rim, 0 far into the slip);
+        # the projection's derivative P' itself
         def share(r):
             across = r - unit * np.sum(unit * r, axis=0)
             return np.where(slipping, weight * across, r)
@@ -290,9 +324,27 @@ class SteadyRolling:
             inverse = self.operator.precondition(self.upwind.inverse(self._embed(part / rho)))
             return r - part + share(inverse[:, self.index])
 
-        direction, count = gmres(jacobian, -residual, precondition, forcing, self._sums)
-        self.linear_iterations += count
-        return direction, count
+        return jacobian, precondition, share
+
+    def sensitivity(self, q):
+        """The creep force's derivative by the creepages at the converged traction ``q`` (on the
+        contact): ``(dF/dc, dq/dc)``, the 2 x 2 matrix ``dF_i / dc_j`` (N) and the traction's
+        derivative by each creepage, ``(2, 2, m)``.  ``z`` depends on ``c_j`` through
+        ``rho e_j``, so ``J dq/dc_j = P' rho e_j``. Collective."""
+        _, z, length = self._residual(q)
+        jacobian, precondition, share = self._linearisation(z, length)
+        area = self.operator.grid.patch_area
+        derivative = np.zeros((2, 2) + q.shape[1:])
+        for j in (0, 1):
+            unit = np.zeros_like(q)
+            unit[j] = self.rho
+            derivative[j], count = gmres(
+                jacobian, share(unit), precondition, SENSITIVITY_RTOL, self._sums
+            )
+            self.linear_iterations += count
+        local = np.sum(derivative, axis=2) * area
+        matrix = self._sums(np.ascontiguousarray(local)).T
+        return matrix, derivative
 
     def _backtrack(self, q, direction, residual):
         """The step along ``direction`` that lowers ``|F|`` by Armijo's rule (halved from 1).
@@ -348,7 +400,57 @@ class SteadyRolling:
             products=self.products,
             linear_iterations=self.linear_iterations,
             coarse_steps=list(self.coarse_steps),
+            creepage=self.creepages,
         )
+
+
+def roll_to_force(rolling, force, rtol):
+    """Force control: the creepages at which ``rolling`` (a :class:`SteadyRolling`, its spin
+    given) transmits the creep force ``force`` ``(F_x, F_y)`` (N), and its outcome. Collective.
+
+    Newton's method on the creepages with the force's exact derivative
+    (:meth:`SteadyRolling.sensitivity`), from zero creepage: the first step is linear theory's,
+    and the force rising ever more slowly towards ``mu Fn`` keeps the steps short of the root
+    (backtracking on ``|F - F*|`` guards the rest).  Each state starts from the previous
+    traction plus its predicted change.  The force is met to ``FORCE_TOLERANCE rtol mu Fn``.
+    """
+    target = np.asarray(force, dtype=float)
+    full = rolling.saturation()
+    if np.hypot(*target) >= full:
+        raise ConvergenceError(
+            f"steady rolling under force control: |F| = {np.hypot(*target):.6g} N is at or beyond "
+            f"mu Fn = {full:.6g} N, where the whole contact slides (saturated) at any creepage "
+            "past saturation's, so no creepage is determined: give a smaller force, or the "
+            "creepage"
+        )
+    tolerance = FORCE_TOLERANCE * rtol * full
+    rolling.set_creepage((0.0, 0.0))
+    outcome = rolling.solve()
+    q, steps = outcome.traction[:, rolling.index], list(outcome.steps)
+    for step in range(1, CREEPAGE_STEPS + 1):
+        error = np.asarray(outcome.force) - target
+        if np.hypot(*error) <= tolerance:
+            outcome.steps, outcome.creepage_steps = steps, step - 1
+            return outcome
+        matrix, derivative = rolling.sensitivity(q)
+        change = np.linalg.solve(matrix, -error)
+        creepage = np.asarray(outcome.creepage)
+        length = 1.0
+        while True:
+            rolling.set_creepage(creepage + length * change)
+            start = q + length * np.tensordot(change, derivative, axes=(0, 0))
+            trial = rolling.solve(start)
+            steps += trial.steps
+            better = np.hypot(*(np.asarray(trial.force) - target))
+            if better <= (1.0 - ARMIJO * length) * np.hypot(*error) or length <= SHORTEST_STEP:
+                break
+            length *= 0.5
+        outcome, q = trial, trial.traction[:, rolling.index]
+    raise ConvergenceError(
+        f"steady rolling under force control: the creepages did not converge in "
+        f"{CREEPAGE_STEPS} steps (|F - F*| = {np.hypot(*error):.3e} N, tolerance "
+        f"{tolerance:.3e} N)"
+    )
 
 
 def _rho(operator):

@@ -24,7 +24,7 @@ from ..materials import combined_poisson_ratio, combined_shear_modulus, coupling
 from ..plan import TRIM_MARGIN, tangential_operator, trim_box
 from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
-from .rolling import SteadyRolling
+from .rolling import SteadyRolling, roll_to_force
 from .stick_slip import StickSlipCG
 from .verify import AGREEMENT, contact_lattice, sampled_direct, values_at
 
@@ -189,17 +189,21 @@ class TangentialProblem:
     def roll(self, pressure, rolling, monitor=None):
         """Steady rolling (``rolling``: the scene's :class:`~contactpetsc.scene.Rolling`) at
         ``pressure`` (the blanket's local rows): the
-        :class:`~contactpetsc.solver.rolling.RollingOutcome` on the part, to ``solver.rtol``; the
-        spin about the blanket's origin (the part's coordinates are the blanket's). Collective."""
+        :class:`~contactpetsc.solver.rolling.RollingOutcome` on the part, to ``solver.rtol``,
+        at the creepages given or (force control) at those found for the force; the spin about
+        the blanket's origin (the part's coordinates are the blanket's). Collective."""
         bound = self.scene.friction.coefficient * np.asarray(pressure).ravel()
+        rtol = self.scene.solver.rtol
         method = SteadyRolling(
             self.operator,
             self.to_part(bound),
-            rolling.creepage,
+            rolling.creepage or (0.0, 0.0),
             rolling.spin,
-            rtol=self.scene.solver.rtol,
+            rtol=rtol,
             monitor=monitor,
         )
+        if rolling.force is not None:
+            return roll_to_force(method, rolling.force, rtol)
         return method.solve()
 
     def dissipated(self, outcome):

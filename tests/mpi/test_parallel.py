@@ -982,3 +982,18 @@ def test_a_rolling_scene_on_several_ranks_equals_one_ranks():
         difference = np.abs(results[0].fields[name] - local).max(initial=0.0)
         scale = np.abs(results[1].fields[name]).max()
         assert WORLD.allreduce(float(difference), op=MPI.MAX) <= 1e-10 * scale, name
+
+
+def test_rolling_under_force_control_on_several_ranks_equals_one_ranks():
+    """Issue 27: force control (the creepages' Newton steps, the force's derivative by GMRES,
+    the warm starts) on several ranks finds one rank's creepages to 1e-10."""
+    from contactpetsc.solver import solve
+    from tests.test_rolling import sphere_scene
+
+    scene = sphere_scene(n=48, force=(120.0, -40.0), spin=2e-4)
+    distributed, alone = (
+        solve(scene, comm=comm).summary.rolling for comm in (WORLD, MPI.COMM_SELF)
+    )
+    assert np.allclose(distributed.creepage, alone.creepage, rtol=1e-10, atol=0)
+    assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=0)
+    assert distributed.creepage_steps == alone.creepage_steps

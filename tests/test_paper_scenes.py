@@ -108,6 +108,15 @@ PAPER = {
         "normal_force": 26700.0,
         "grid.nx": 64,
     },
+    # issue 27's Carter case (CONTACT's guide case) in the middle of a long roller, force control
+    "rolling_carter.toml": {
+        "friction.regime": "rolling",
+        "friction.coupling": "decoupled",
+        "rolling.force": (0.64 * 0.3 * 7156.0, 0.0),
+        "rolling.creepage": None,
+        "normal_force": 7156.0,
+        "grid.nx": 120,
+    },
     # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
     "fretting_history.toml": {
         "friction.regime": "shift",

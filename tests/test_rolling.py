@@ -333,6 +333,42 @@ def test_a_rolling_scene_under_force_control_finds_its_creepage():
     assert np.abs(np.array(block.force) - target).max() < 1e-6 * 300.0
 
 
+def test_carters_case_through_a_scene_under_force_control():
+    """configs/rolling_carter.toml (a rigid roller 40 half-widths long with sharp ends, nu =
+    0.4999, Fx = 0.64 mu Fn given; a/h = 40 at the middle): the creepage within 2 % of CONTACT's
+    guide value mu (a - a')/R = 2.4e-4.  In the middle of the length (the ends carry more than
+    their share: the middle's line load is 0.88 of the mean) Carter's solution for that slice's
+    own load (a = sqrt(4 R P' / (pi E*)), the stick zone c = a - xi R / mu at the creepage found)
+    gives the traction within 3 % (L2) and the stick zone's width within two patches, at the
+    leading edge."""
+    import os
+
+    from contactpetsc.scene import load_scene
+    from contactpetsc.solver import solve
+
+    path = os.path.join(os.path.dirname(__file__), "..", "configs", "rolling_carter.toml")
+    result = solve(load_scene(path, comm=SELF), comm=SELF)
+    block, grid = result.summary.rolling, result.grid
+    mu, radius, fn = 0.3, 500.0, 7156.0
+    assert block.control == "force" and abs(block.force[0] - 0.64 * mu * fn) < 1e-6 * mu * fn
+    xi = block.creepage[0]
+    assert abs(xi / 2.4e-4 - 1.0) < 0.02, xi
+    nx, ny = grid.nx, grid.ny
+    j, h = ny // 2, grid.patch_size_x
+    pressure = result.fields["pressure"].reshape(nx, ny)[:, j]
+    line = pressure.sum() * h
+    e_star = 85429.6 / (1.0 - 0.4999**2)
+    a = np.sqrt(4 * radius * line / (np.pi * e_star))
+    ratio = (a - xi * radius / mu) / a
+    xs = grid.x / a
+    carter = carters_traction(xs, mu, 2 * line / (np.pi * a), ratio)
+    traction = result.fields["traction_x"].reshape(nx, ny)[:, j]
+    assert np.linalg.norm(traction - carter) / np.linalg.norm(carter) < 0.03
+    sticking = grid.x[result.fields["stick"].reshape(nx, ny)[:, j] == 1.0]
+    assert abs((sticking.max() - sticking.min() + h) - 2 * ratio * a) <= 2 * h
+    assert abs(sticking.max() + h / 2 - a) <= 2 * h
+
+
 def test_the_plan_names_the_rolling_method_and_memory_counts_it():
     from contactpetsc import memory, plan
 

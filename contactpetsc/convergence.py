@@ -273,4 +273,44 @@ def quantities(summary):
     if summary.subsurface is not None:
         for name, entry in summary.subsurface.maxima.items():
             found[f"subsurface_{name}"] = float(entry.value)
+    found.update(_tangential_quantities(summary))
+    return found
+
+
+# a vector's component below this fraction of its largest is a zero of symmetry (round-off):
+# not a quantity to follow
+SYMMETRIC_ZERO = 1e-9
+
+
+def _tangential_quantities(summary):
+    """A shift's or steady rolling's results: the force, and the shift or creepages where they
+    are found (not given), the stick area; rolling's spin moment and frictional power.
+    Components that vanish by symmetry are left out."""
+    found = {}
+    shift, rolling = summary.tangential, summary.rolling
+    if shift is not None:
+        vectors = {"force": shift.force} if shift.control == "shift" else {"shift": shift.shift}
+        found.update(_components("tangential", vectors))
+        found["tangential_stick_area"] = float(shift.stick_area)
+    if rolling is not None:
+        vectors = {"force": rolling.force}
+        if rolling.control == "force":
+            vectors = {"creepage": rolling.creepage}
+        found.update(_components("rolling", vectors))
+        for name in ("stick_area", "frictional_power"):
+            found[f"rolling_{name}"] = float(getattr(rolling, name))
+        normal = summary.normal
+        arm = max(normal.semi_axis_x or 0.0, normal.semi_axis_y or 0.0)
+        if abs(rolling.spin_moment) > SYMMETRIC_ZERO * math.hypot(*rolling.force) * arm:
+            found["rolling_spin_moment"] = float(rolling.spin_moment)
+    return found
+
+
+def _components(block, vectors):
+    found = {}
+    for name, vector in vectors.items():
+        largest = max(abs(value) for value in vector)
+        for axis, value in zip("xy", vector, strict=True):
+            if abs(value) > SYMMETRIC_ZERO * largest:
+                found[f"{block}_{name}_{axis}"] = float(value)
     return found

@@ -369,6 +369,59 @@ def test_carters_case_through_a_scene_under_force_control():
     assert abs(sticking.max() + h / 2 - a) <= 2 * h
 
 
+def roller_scene(nx=32, ny=64, slope=2e-3, operator="auto", force=None):
+    """configs/rolling_roller.toml (the paper's rigid roller, crowned, sharp ends, rolling with
+    creepage 1.5e-3) on ``nx x ny`` patches, tilted by ``slope``; ``force`` for force control."""
+    import os
+    import tomllib
+
+    from contactpetsc.scene import scene_from_dict
+
+    path = os.path.join(os.path.dirname(__file__), "..", "configs", "rolling_roller.toml")
+    with open(path, "rb") as stream:
+        data = tomllib.load(stream)
+    data["blanket"].update(patches_x=nx, patches_y=ny)
+    data["geometry"]["slope"] = slope
+    data["solver"] = {"operator": operator}
+    data["output"] = {"formats": ["summary"]}
+    if force is not None:
+        data["rolling"] = {"force": list(force)}
+    return scene_from_dict(data)
+
+
+def test_a_tilted_crowned_roller_rolls_alike_with_dense_and_fft_operators():
+    """Issue 27, acceptance 3: the crowned roller tilted by 2e-3 (its contact shifted towards one
+    sharp end: a lateral force and a spin moment) on 32 x 64 patches, both the normal and the
+    rolling solve by the dense matrices and by the FFT operators: the tractions equal to 1e-10 of
+    the largest, the stick zones alike."""
+    from contactpetsc.solver import solve
+
+    dense, fft = (solve(roller_scene(operator=kind), comm=SELF) for kind in ("dense", "fft"))
+    assert (dense.summary.rolling.operator, fft.summary.rolling.operator) == ("dense", "fft")
+    scale = np.hypot(fft.fields["traction_x"], fft.fields["traction_y"]).max()
+    for name in ("traction_x", "traction_y"):
+        assert np.abs(dense.fields[name] - fft.fields[name]).max() <= 1e-10 * scale, name
+    assert np.array_equal(dense.fields["stick"] == 1.0, fft.fields["stick"] == 1.0)
+    block = fft.summary.rolling
+    assert block.spin_moment > 1e-3 * block.force[0] and 0 < block.stick_patches
+
+
+def test_a_studys_rolling_quantities_leave_out_the_zeros_of_symmetry():
+    """``convergence.quantities``: the creep force's components, the stick area and the
+    frictional power of rolling; a lateral force and a spin moment that vanish by symmetry (the
+    untilted roller) are round-off, left out; under force control the creepages found."""
+    from contactpetsc.convergence import quantities
+    from contactpetsc.solver import solve
+
+    straight = quantities(solve(roller_scene(slope=0.0), comm=SELF).summary)
+    assert {"rolling_force_x", "rolling_stick_area", "rolling_frictional_power"} <= set(straight)
+    assert "rolling_force_y" not in straight and "rolling_spin_moment" not in straight
+    tilted = quantities(solve(roller_scene(), comm=SELF).summary)
+    assert "rolling_force_y" in tilted and "rolling_spin_moment" in tilted
+    forced = quantities(solve(roller_scene(force=(2000.0, 0.0)), comm=SELF).summary)
+    assert "rolling_creepage_x" in forced and "rolling_force_x" not in forced
+
+
 def test_the_plan_names_the_rolling_method_and_memory_counts_it():
     from contactpetsc import memory, plan
 

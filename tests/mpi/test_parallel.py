@@ -997,3 +997,24 @@ def test_rolling_under_force_control_on_several_ranks_equals_one_ranks():
     assert np.allclose(distributed.creepage, alone.creepage, rtol=1e-10, atol=0)
     assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=0)
     assert distributed.creepage_steps == alone.creepage_steps
+
+
+def test_a_tilted_rolling_roller_on_several_ranks_equals_one_ranks():
+    """Issue 27, acceptance 3: the crowned roller tilted by 2e-3 with sharp ends, rolling (64 x 128
+    patches, uneven rows on 4 ranks' share of the contact's box): its tractions, creep force and
+    spin moment on several ranks as on one, 1e-10."""
+    from contactpetsc.solver import solve
+    from tests.test_rolling import roller_scene
+
+    scene = roller_scene(64, 128)
+    results = [solve(scene, comm=comm) for comm in (WORLD, MPI.COMM_SELF)]
+    distributed, alone = (result.summary.rolling for result in results)
+    assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=1e-10 * alone.force[0])
+    assert np.isclose(distributed.spin_moment, alone.spin_moment, rtol=1e-10)
+    assert distributed.stick_patches == alone.stick_patches
+    rows = results[0].layout.rows
+    scale = np.abs(results[1].fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        local = results[1].fields[name][rows]
+        difference = np.abs(results[0].fields[name] - local).max(initial=0.0)
+        assert WORLD.allreduce(float(difference), op=MPI.MAX) <= 1e-10 * scale, name

@@ -100,6 +100,10 @@ class Result:
         A load history's fields at each state (``pressure`` and the
         tangential ones, local rows), when the scene asks for XDMF output:
         the time series ``<basename>_history.xdmf``.
+    normal_summary : Summary or None
+        The normal solve's summary before the analyses added their blocks
+        and the warnings theirs: a warm start's base
+        (``solve(scene, start=result)``).
     """
 
     scene: object
@@ -117,6 +121,7 @@ class Result:
     boundary_points: object = None
     subsurface_volume: object = None
     states: list = None
+    normal_summary: Summary = None
 
     @property
     def unknown(self):

@@ -217,6 +217,57 @@ def test_sweep_over_two_parameters(tmp_path):
     assert os.path.getsize(tmp_path / "sweep" / "sweep.png") > 1000
 
 
+def test_a_creep_curve_by_sweep_solves_the_normal_problem_once(tmp_path):
+    """`contactpetsc sweep --set rolling.creepage=[..],[..]` (arrays: their commas are theirs):
+    the normal problem solved once, each run's creep force that of a solve of its own (solve()
+    from scratch, normal problem included) to 1e-10, rising with the creepage; the plot drawn."""
+    from contactpetsc.scene import load_scene
+    from contactpetsc.solver import solve
+    from tests.helpers import to_toml
+
+    data = {
+        "title": "creep curve",
+        "geometry": {"type": "quadratic", "radius_x": 100.0, "radius_y": 100.0},
+        "materials": {
+            "body1": {"young_modulus": 210000.0, "poisson_ratio": 0.25},
+            "body2": {"young_modulus": 210000.0, "poisson_ratio": 0.25},
+        },
+        "load": {"normal_force": 1000.0},
+        "blanket": {"patches_x": 32, "patches_y": 32, "size_x": 2.0, "size_y": 2.0},
+        "friction": {"coefficient": 0.3, "regime": "rolling"},
+        "rolling": {"creepage": [1e-4, 0.0]},
+        "output": {"directory": str(tmp_path / "out")},
+    }
+    scene = tmp_path / "scene.toml"
+    scene.write_text(to_toml(data))
+    creepages = "[1e-6, 0],[4e-4,0], [8e-4, 0.0]"
+    completed = _run(
+        ["sweep", str(scene), "--set", f"rolling.creepage={creepages}", "--output", str(tmp_path)]
+    )
+    assert completed.returncode == 0, completed.stderr
+    document = json.loads((tmp_path / "sweep.json").read_text())
+    assert document["normal_solved_once"] and len(document["runs"]) == 3
+    forces = [run["quantities"]["rolling_force_x"] for run in document["runs"]]
+    assert 0 < forces[0] < forces[1] < forces[2] < 300.0
+    assert document["runs"][0]["full_adhesion"] and not document["runs"][2]["full_adhesion"]
+    data["rolling"]["creepage"] = [8e-4, 0.0]
+    scene.write_text(to_toml(data))
+    alone = solve(load_scene(str(scene), comm=MPI.COMM_SELF), comm=MPI.COMM_SELF)
+    assert abs(alone.summary.rolling.force[0] - forces[2]) <= 1e-10 * forces[2]
+    assert os.path.getsize(tmp_path / "sweep.png") > 1000
+
+
+def test_sweep_values_may_be_arrays_and_quoted_text():
+    from contactpetsc.studies import parse_setting, shown
+
+    assert parse_setting("rolling.creepage=[1e-4,0], [2e-4, 0]") == (
+        "rolling.creepage",
+        [[1e-4, 0], [2e-4, 0]],
+    )
+    assert parse_setting('title="a, b",c') == ("title", ["a, b", "c"])
+    assert shown([1e-4, 0]) == "[0.0001, 0]"
+
+
 @pytest.mark.parametrize(
     "setting, key",
     [

@@ -43,7 +43,7 @@ from .tangential import solve_rolling, solve_tangential
 from .verify import verify
 
 
-def solve(scene, comm=None, monitor=None, progress=None, plan=None):
+def solve(scene, comm=None, monitor=None, progress=None, plan=None, start=None):
     """Solve the contact problem of ``scene``. Collective.
 
     Without friction: the frictionless normal problem (eqs. (15)-(16)).
@@ -68,6 +68,9 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
         (``analysis.critical_slope``).
     plan : SolvePlan, optional
         Made by :func:`~contactpetsc.plan.make_plan` when not given.
+    start : Result, optional
+        Rolling only: the result of a scene that differs from ``scene`` in ``[rolling]`` alone
+        (the caller's promise); its pressure is this scene's (:func:`_roll_again`).
 
     Returns
     -------
@@ -79,29 +82,48 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None):
     # before anything of the blanket's size is allocated
     check_fits(scene, plan, comm, need=memory.bytes)
     if progress is not None and plan.singular_edges:
-        grid = scene.grid
-        progress(
-            f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
-            f"{grid.nx * grid.ny**2:,} coefficients"
-        )
+        _announce_the_table(scene.grid, progress)
     if scene.history or plan.coupling == "full":
-        result = solve_history(
-            scene,
-            comm,
-            lambda state, plan, **options: solve_normal(state, plan, comm, **options),
-            monitor,
-            progress,
-        )
+        result = solve_history(scene, comm, _normal_solver(comm), monitor, progress)
         # the last state's stresses (nothing without a [subsurface] table)
         add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
         return _finish(result, scene, memory)
+    if start is not None:
+        return _roll_again(scene, plan, comm, progress, start, memory)
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
     cache = OperatorCache() if plan.critical_slope else None
     result = solve_normal(scene, plan, comm, monitor, cache)
+    result.normal_summary = result.summary
     _add_analyses(result, scene, plan, comm, progress, cache)
     # the stresses under the surface, nothing without a [subsurface] table; the volume kept for an
     # XDMF writer
     add_subsurface(result, progress=progress, keep="xdmf" in scene.output.formats)
+    return _finish(result, scene, memory)
+
+
+def _normal_solver(comm):
+    """``solve_normal`` on ``comm``, for the history's states."""
+    return lambda state, plan, **options: solve_normal(state, plan, comm, **options)
+
+
+def _announce_the_table(grid, progress):
+    progress(
+        f"  singular edge elements: integrating F'' for {grid.nx} x {grid.ny}^2 = "
+        f"{grid.nx * grid.ny**2:,} coefficients"
+    )
+
+
+def _roll_again(scene, plan, comm, progress, start, memory):
+    """Steady rolling of ``scene`` at ``start``'s pressure, the normal solve not repeated (a
+    sweep over ``rolling.*`` keys).  The rolling solve takes its nested start all the same: from
+    the previous traction the semi-smooth Newton took 9-21 steps where the nested start takes
+    5-6 (the sphere at 256^2). Collective."""
+    if plan.tangential != ROLLING_METHOD or start.summary.rolling is None:
+        raise ValueError("a warm start (start=) applies to steady rolling from a rolling result")
+    result = dataclasses.replace(
+        start, scene=scene, fields=dict(start.fields), summary=start.normal_summary
+    )
+    _add_analyses(result, scene, plan, comm, progress, None)
     return _finish(result, scene, memory)
 
 

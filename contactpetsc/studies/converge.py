@@ -101,15 +101,15 @@ def underresolved(result):
     return resolution is not None and not resolution.passed
 
 
-def solved(scene, comm):
-    """One run of a study (the solve, with its subsurface block when the scene asks);
-    ``(result, seconds)``."""
+def solved(scene, comm, start=None):
+    """One run of a study (the solve, with its subsurface block when the scene asks; from
+    ``start``'s state, a warm start, when given); ``(result, seconds)``."""
     from mpi4py import MPI
 
     from ..solver import solve
 
     started = time.perf_counter()
-    result = solve(scene, comm=comm)
+    result = solve(scene, comm=comm, start=start)
     return result, comm.allreduce(time.perf_counter() - started, op=MPI.MAX)
 
 

@@ -2,7 +2,9 @@
 (``--set KEY=V1,V2,...``).
 
 Every combination is validated as a scene before any solve; each is then a
-normal solve (a failed one is recorded and the others go on).  Collective;
+normal solve (a failed one is recorded and the others go on).  A sweep over
+steady rolling's ``rolling.*`` keys alone (a creep curve) solves the normal
+problem once: each later run rolls at the first run's pressure.  Collective;
 rank 0 writes ``sweep.json``, ``sweep.md`` and ``sweep.png``.
 """
 
@@ -16,7 +18,8 @@ from .files import write_files
 
 def parse_setting(text):
     """``KEY=V1,V2,...`` -> ``(key, [values])``: each value a TOML literal (number, inf, true,
-    "text") or a bare word."""
+    "text", an array ``[1e-4, 0]``: the commas inside brackets or quotes are its own) or a bare
+    word."""
     import tomllib
 
     from ..errors import UsageError
@@ -34,7 +37,7 @@ def parse_setting(text):
             f"got {text!r}"
         )
     parsed = []
-    for item in values.split(","):
+    for item in _top_level_items(values):
         item = item.strip()
         if not item:
             raise UsageError(f"--set {key}: an empty value in {values!r}")
@@ -45,10 +48,31 @@ def parse_setting(text):
     return key, parsed
 
 
+def _top_level_items(values):
+    """``values`` split at the commas outside brackets and quotes."""
+    items, depth, quote, start = [], 0, None, 0
+    for k, character in enumerate(values):
+        if quote:
+            quote = None if character == quote else quote
+        elif character in "\"'":
+            quote = character
+        elif character == "[":
+            depth += 1
+        elif character == "]":
+            depth -= 1
+        elif character == "," and depth == 0:
+            items.append(values[start:k])
+            start = k + 1
+    return items + [values[start:]]
+
+
 def shown(value):
-    """A parameter value as the scene file spells it (``true``, ``inf``, ``0.003``)."""
+    """A parameter value as the scene file spells it (``true``, ``inf``, ``0.003``,
+    ``[0.0001, 0]``)."""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(shown(item) for item in value) + "]"
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -112,15 +136,18 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
             f"contactpetsc sweep: {scene.title}: {len(scenes)} runs over "
             + ", ".join(f"{key} ({len(values)})" for key, values in settings)
         )
-    runs = [
-        _run(k, values, candidate, len(scenes), comm, progress)
-        for k, (values, candidate) in enumerate(scenes)
-    ]
+    warm = scene.friction.rolling and all(key.startswith("rolling.") for key, _ in settings)
+    runs, start = [], None
+    for k, (values, candidate) in enumerate(scenes):
+        run, result = _run(k, values, candidate, len(scenes), comm, progress, start)
+        runs.append(run)
+        start = start or (result if warm else None)
     failed = sum("error" in run for run in runs)
     return (
         {
             "scene": scene.title,
             "parameters": [key for key, _ in settings],
+            "normal_solved_once": bool(warm),
             "runs": runs,
             "failed": failed,
         },
@@ -128,12 +155,13 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
     )
 
 
-def _run(k, values, candidate, count, comm, progress):
-    """Solve run ``k`` of ``count``: its entry of the document, with the error of a failed solve.
+def _run(k, values, candidate, count, comm, progress, start=None):
+    """Solve run ``k`` of ``count`` (from ``start``, a warm start, when given): its entry of the
+    document, with the error of a failed solve, and its result (None when it failed).
     Collective."""
     text = ", ".join(f"{key} = {shown(value)}" for key, value in values.items())
     try:
-        result, elapsed = solved(candidate, comm)
+        result, elapsed = solved(candidate, comm, start)
     # on every rank alike
     except (ConvergenceError, BlanketTooSmallError, UnderResolvedError) as error:
         if progress:
@@ -142,18 +170,25 @@ def _run(k, values, candidate, count, comm, progress):
             "values": values,
             "error": f"{type(error).__name__}: {error}",
             "exit_code": error.exit_code,
-        }
+        }, None
     if progress:
         progress(
             f"  run {k + 1}/{count}: {text}: {elapsed:.2f} s, max pressure "
             f"{result.summary.normal.max_pressure:.6g} MPa"
         )
-    return {
+    entry = {
         "values": values,
         "time": elapsed,
         "quantities": quantities(result.summary),
         "underresolved": underresolved(result),
     }
+    rolling = result.summary.rolling
+    if rolling is not None:
+        # the creep curve's references: saturation, and whether the run is in full adhesion
+        # (Kalker's linear theory: the force proportional to the creepage)
+        entry["saturation_force"] = rolling.coefficient * result.summary.normal.total_load
+        entry["full_adhesion"] = rolling.creep_coefficients is not None
+    return entry, result
 
 
 def write_sweep(document, directory, comm):
@@ -208,6 +243,8 @@ def _axis_values(values):
     else the value."""
     import math
 
+    if values and all(isinstance(value, list) and value for value in values):
+        return _vector_axis(values)
     numeric = all(
         isinstance(value, (int, float)) and not isinstance(value, bool) for value in values
     )
@@ -216,6 +253,40 @@ def _axis_values(values):
     if any(math.isinf(value) for value in values):
         return [0.0 if math.isinf(value) else 1.0 / value for value in values], "1 / value"
     return [float(value) for value in values], ""
+
+
+def _vector_axis(values):
+    """Plot positions of vector values (``rolling.creepage = [xi, eta]``): the first component
+    that varies, or the index."""
+    if len({len(value) for value in values}) == 1:
+        for k in range(len(values[0])):
+            column = [value[k] for value in values]
+            if len(set(column)) > 1 and all(
+                isinstance(item, (int, float)) and not isinstance(item, bool) for item in column
+            ):
+                return [float(item) for item in column], f"component {k}"
+    return list(range(len(values))), "index"
+
+
+def _creep_curve_references(ax, document, first, name):
+    """On a creep force against a creepage: saturation at +-mu Fn (dashed) and linear theory,
+    the line through the origin and the smallest run in full adhesion (dotted)."""
+    runs = _solved_runs(document)
+    if first != "rolling.creepage" or not name.startswith("rolling_force_") or not runs:
+        return
+    x, how = _axis_values([run["values"][first] for run in runs])
+    if how not in ("component 0", "component 1") or name[-1] != "xy"[int(how[-1])]:
+        return
+    saturation = runs[0]["saturation_force"]
+    for level in (saturation, -saturation):
+        ax.axhline(level, color="grey", linestyle="--", linewidth=0.8)
+    adhering = [(abs(p), p, run) for p, run in zip(x, runs, strict=True) if run["full_adhesion"]]
+    if adhering and min(adhering)[1] != 0.0:
+        _, position, run = min(adhering, key=lambda item: item[0])
+        slope = run["quantities"][name] / position
+        reach = saturation / abs(slope)
+        ends = [max(min(min(x), 0.0), -reach), min(max(max(x), 0.0), reach)]
+        ax.plot(ends, [slope * end for end in ends], ":", color="grey", linewidth=0.8)
 
 
 def _plot_sweep(document, path):
@@ -247,6 +318,7 @@ def _plot_sweep(document, path):
                 )
                 or None,
             )
+        _creep_curve_references(ax, document, first, name)
         ax.set_title(name, fontsize=8)
         ax.set_xlabel(f"{first}" + (f" ({how})" if how else ""), fontsize=8)
         ax.tick_params(labelsize=7)

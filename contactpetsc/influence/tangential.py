@@ -169,14 +169,16 @@ class TangentialInfluence:
         self.xx.transform_rows_back(first, out[0].reshape(local))
         self.xx.transform_rows_back(second, out[1].reshape(local))
 
-    def precondition(self, residual, out=None):
+    def precondition(self, residual, out=None, diagonal=False):
         """The approximate inverse: the inverse of the padded circulant of the 2 x 2 symbol (with
         ``nu = 0`` of each component's), the normal problem's Fourier preconditioner carried to
-        two components; the dense blocks' diagonal otherwise. Collective."""
+        two components; the dense blocks' diagonal otherwise.  ``diagonal``: the inverse of the
+        symbol's diagonal blocks alone (the ``xy`` coupling left out: at ``nu = 0.3`` its
+        spectrum is 5 % of theirs), which saves the 2 x 2 inversion. Collective."""
         out = np.empty_like(residual) if out is None else out
         local = self.layout.local_shape
         if self._spectral:
-            self._in_fourier_space(residual, out, inverse=True)
+            self._in_fourier_space(residual, out, inverse="diagonal" if diagonal else True)
             return out
         for k, block in enumerate((self.xx, self.yy)):
             if isinstance(block, FFTInfluence):
@@ -210,8 +212,13 @@ class TangentialInfluence:
 
 
 def _combine(a, b, xx, yy, xy, inverse):
-    """``(a, b)`` <- the 2 x 2 symbol ``[[xx, xy], [xy, yy]]`` (or its inverse) times ``(a, b)``,
-    in place, element by element."""
+    """``(a, b)`` <- the 2 x 2 symbol ``[[xx, xy], [xy, yy]]`` (or its inverse, or with
+    ``inverse = "diagonal"`` that of its diagonal) times ``(a, b)``, in place, element by
+    element."""
+    if inverse == "diagonal":
+        a /= xx
+        b /= yy
+        return
     if inverse:
         scale = 1.0 / (xx * yy - xy * xy)
         xx, yy, xy = yy * scale, xx * scale, -xy * scale

@@ -22,9 +22,11 @@ Jacobian is ``rho D A`` on the stick rows (``|z| <= g``, ``z = q + rho s``) and
 is a GMRES solve (restarted, right-preconditioned) to a forcing tolerance that falls with the
 residual (inexact Newton), with backtracking on ``|F|``.  The preconditioner is ``M_0 D^-1 / rho``
 on the stick rows, ``D^-1`` exact (``h`` times the sum over the rows upstream), ``M_0`` the
-inverse of the 2 x 2 symbol (the shift's Fourier preconditioner), and the identity on the slip
-rows (whose diagonal is the identity at this ``rho``).  In full stick (small creepages) the
-problem is linear, Kalker's linear theory: one Newton step per forcing tolerance.
+inverse of the symbol's diagonal blocks (the shift's Fourier preconditioner without the ``xy``
+coupling: no 2 x 2 inversion), and the identity on the slip rows (whose diagonal is the
+identity at this ``rho``); on the slip rows' turning share ``g/|z|`` as on the stick rows.
+In full stick (small creepages) the problem is linear, Kalker's linear theory: one Newton step
+per forcing tolerance.
 
 Pure numpy and mpi4py: no PETSc.  Fields are the operator's local rows, ``(2, local_size)``;
 the unknowns are the contact's patches (``g > 0``) only.
@@ -321,7 +323,9 @@ class SteadyRolling:
 
         def precondition(r):
             part = share(r)
-            inverse = self.operator.precondition(self.upwind.inverse(self._embed(part / rho)))
+            inverse = self.operator.precondition(
+                self.upwind.inverse(self._embed(part / rho)), diagonal=True
+            )
             return r - part + share(inverse[:, self.index])
 
         return jacobian, precondition, share
@@ -469,27 +473,30 @@ def _rho(operator):
 def gmres(apply, rhs, precondition, rtol, sums, restart=RESTART, max_iterations=LINEAR_ITERATIONS):
     """``x`` with ``|apply(x) - rhs| <= rtol |rhs|`` by right-preconditioned restarted GMRES
     (classical Gram-Schmidt twice, Givens rotations), from zero; ``(x, iterations)``.  Holds the
-    Krylov basis alone (``restart + 1`` vectors): the correction of a cycle is
-    ``precondition(V y)``.  ``sums(values)`` sums a vector of local numbers over the ranks: an
-    iteration's inner products travel in three reductions, whatever the basis's size.
-    Collective."""
-    x = np.zeros_like(rhs)
+    Krylov basis alone (``restart + 1`` vectors, the rows of one array: its projections are
+    matrix products): the correction of a cycle is ``precondition(V y)``.  ``sums(values)`` sums
+    a vector of local numbers over the ranks: an iteration's inner products travel in three
+    reductions, whatever the basis's size. Collective."""
+    shape = rhs.shape
+    x = np.zeros(rhs.size)
     target = rtol * np.sqrt(sums(np.array([np.vdot(rhs, rhs)]))[0])
-    residual = rhs.copy()
+    residual = rhs.ravel().copy()
+    basis = np.empty((min(restart, max_iterations) + 1, rhs.size))
     done = 0
     while done < max_iterations:
         beta = np.sqrt(sums(np.array([np.vdot(residual, residual)]))[0])
         if beta <= target:
             break
-        basis, hessenberg, rotations, g = [residual / beta], [], [], [beta]
-        for _ in range(min(restart, max_iterations - done)):
-            w = apply(precondition(basis[-1]))
-            coefficients = np.zeros(len(basis))
-            for _ in range(2):
-                projections = sums(np.array([np.vdot(v, w) for v in basis]))
-                for coefficient, v in zip(projections, basis, strict=True):
-                    w -= coefficient * v
-                coefficients += projections
+        np.divide(residual, beta, out=basis[0])
+        hessenberg, rotations, g, k = [], [], [beta], 0
+        for k in range(1, min(restart, max_iterations - done) + 1):
+            w = apply(precondition(basis[k - 1].reshape(shape))).ravel()
+            known = basis[:k]
+            coefficients = sums(known @ w)
+            w -= coefficients @ known
+            again = sums(known @ w)
+            w -= again @ known
+            coefficients += again
             norm = np.sqrt(sums(np.array([np.vdot(w, w)]))[0])
             column = [*coefficients, norm]
             _rotate(column, rotations, g)
@@ -497,10 +504,10 @@ def gmres(apply, rhs, precondition, rtol, sums, restart=RESTART, max_iterations=
             done += 1
             if abs(g[-1]) <= target or norm == 0.0:
                 break
-            basis.append(w / norm)
-        x += precondition(_combination(hessenberg, g, basis))
-        residual = rhs - apply(x)
-    return x, done
+            np.divide(w, norm, out=basis[k])
+        x += precondition(_combination(hessenberg, g, basis).reshape(shape)).ravel()
+        residual = rhs.ravel() - apply(x.reshape(shape)).ravel()
+    return x.reshape(shape), done
 
 
 def _rotate(column, rotations, g):
@@ -522,10 +529,10 @@ def _rotate(column, rotations, g):
 
 def _combination(hessenberg, g, basis):
     """``sum_k y_k v_k`` with ``y`` the least-squares coefficients of the rotated Hessenberg
-    matrix (upper triangular)."""
+    matrix (upper triangular) and ``v_k`` the rows of ``basis``."""
     m = len(hessenberg)
     upper = np.zeros((m, m))
     for k, column in enumerate(hessenberg):
         upper[: k + 1, k] = column[: k + 1]
     y = np.linalg.solve(upper, np.asarray(g[:m]))
-    return sum(coefficient * v for coefficient, v in zip(y, basis[:m], strict=True))
+    return y @ basis[:m]

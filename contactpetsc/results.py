@@ -570,13 +570,10 @@ def tangential_summary(result, outcome, operator_name, elapsed, box=None, contro
         **common,
         shift=[float(value) for value in outcome.shift],
         control=control or ("force" if scene.tangential.force is not None else "shift"),
-        coupling=scene.friction.coupling,
         method=outcome.steps[-1].method if outcome.steps else "stick-slip cg",
         preconditioner_applications=outcome.preconditioner_applications,
         residual=outcome.steps[-1].residual if outcome.steps else 0.0,
         coarse_iterations=list(outcome.coarse_iterations),
-        coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
-        coupling_change=None if outcome.coupling is None else outcome.coupling.change,
     )
 
 
@@ -618,6 +615,9 @@ def _traction_block(result, outcome, operator_name, elapsed, box, extra=()):
         part=None if box is None else [int(value) for value in box],
         part_patches=result.grid.size if box is None else (box[1] - box[0]) * (box[3] - box[2]),
         displacement_check=outcome.check,
+        coupling=scene.friction.coupling,
+        coupling_passes=None if outcome.coupling is None else outcome.coupling.passes,
+        coupling_change=None if outcome.coupling is None else outcome.coupling.change,
     )
     return common, sums[4:]
 

@@ -20,7 +20,7 @@ import numpy as np
 from .errors import SceneError
 from .geometry import FiniteCylinderGap, FlatPunchGap, HeightMapGap, QuadraticGap
 from .grid import SPACINGS, Grid
-from .materials import Material, coupling_compliance, elastic_constant_k2
+from .materials import Material, elastic_constant_k2
 from .option_rules import scene_option_problem
 from .plan import METHOD_NAMES, cg_unavailable, resolve_operator
 
@@ -942,7 +942,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
     top.finish()
     _check_combinations(geometry, grid, edge_elements, body1, body2, friction, solver)
     _check_shift(friction, grid, edge_elements, analysis)
-    _check_rolling(friction, body1, body2, subsurface)
+    _check_rolling(friction, subsurface)
     _check_edge_extrapolation(analysis, grid, edge_elements)
     return Scene(
         title,
@@ -984,18 +984,10 @@ def _check_shift(friction, grid, edge_elements, analysis):
         raise SceneError("analysis", "its extra solves are for the normal problem alone")
 
 
-def _check_rolling(friction, body1, body2, subsurface):
-    """Rolling is solved at the frictionless pressure, its stresses not yet: say so."""
+def _check_rolling(friction, subsurface):
+    """Rolling's stresses under the surface are not there yet: say so."""
     if not friction.rolling:
         return
-    kappa = coupling_compliance(body1, body2)
-    if kappa != 0.0 and friction.coupling != "decoupled":
-        raise SceneError(
-            "friction.coupling",
-            f"rolling of dissimilar bodies (K2/mu = {kappa:.3g} 1/MPa) is solved decoupled only "
-            "so far (the pressure the frictionless one): set coupling = 'decoupled', or use "
-            "quasi-identical bodies (K2 = 0)",
-        )
     if subsurface is not None:
         raise SceneError(
             "subsurface", "under rolling is not available yet (the surface traction is)"

@@ -370,6 +370,9 @@ class RollingSummary(Block):
     creep_coefficients: dict = _optional()
     part: list = _optional()
     displacement_check: RouteCheck = _optional()
+    coupling: str = _optional()
+    coupling_passes: int = _optional()
+    coupling_change: float = _optional()
 
 
 @dataclass(frozen=True, kw_only=True)

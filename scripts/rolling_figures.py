@@ -15,6 +15,7 @@ import math
 import os
 import tomllib
 
+import harness
 import matplotlib
 
 matplotlib.use("Agg")
@@ -146,6 +147,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", default=os.path.join(ROOT, "docs", "figures"))
     args = parser.parse_args()
+    harness.require_pinned()
     os.makedirs(args.out, exist_ok=True)
     numbers = {
         "creep_curve": creep_curve(args.out),

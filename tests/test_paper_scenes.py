@@ -117,6 +117,16 @@ PAPER = {
         "normal_force": 7156.0,
         "grid.nx": 120,
     },
+    # issue 27's dissimilar bodies rolling freely, fully coupled (Bentall and Johnson)
+    "rolling_bentall_johnson.toml": {
+        "friction.regime": "rolling",
+        "friction.coupling": "full",
+        "friction.coefficient": 0.05,
+        "rolling.force": (0.0, 0.0),
+        "rolling.creepage": None,
+        "normal_force": 518.4608,
+        "grid.nx": 96,
+    },
     # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
     "fretting_history.toml": {
         "friction.regime": "shift",

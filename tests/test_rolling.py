@@ -442,3 +442,96 @@ def test_a_saturated_rolling_contact_says_so():
     assert block.stick_patches == 0
     assert abs(np.hypot(*block.force) / (0.3 * 1000.0) - 1.0) < 1e-3
     assert any("no patch sticks in rolling" in text for text in result.summary.warnings)
+
+
+def bentall_johnson(**changes):
+    """configs/rolling_bentall_johnson.toml (aluminium on steel, a = 0.1 mm, R 25 mm, free
+    rolling, fully coupled) with ``changes`` (``"table.key": value``), summary only."""
+    import os
+    import tomllib
+
+    from contactpetsc.scene import scene_from_dict
+
+    path = os.path.join(os.path.dirname(__file__), "..", "configs", "rolling_bentall_johnson.toml")
+    with open(path, "rb") as stream:
+        data = tomllib.load(stream)
+    for key, value in changes.items():
+        table, name = key.split(".")
+        data[table][name] = value
+    data["output"] = {"formats": ["summary"]}
+    return scene_from_dict(data)
+
+
+def test_bentall_johnsons_free_rolling_fully_coupled_is_contacts():
+    """Dissimilar bodies rolling freely (F = 0), fully coupled, mu 0.05: the creepage that free
+    rolling needs.  CONTACT (its 2-D mode, the same 2.5 um elements, Panagiotopoulos's process,
+    CHI = 0: run here) gives -4.294e-4 (its guide, rolling the other way: +0.000429); ours in
+    the middle third of a 320 half-widths long strip, on the same patches along x: within 2 %
+    (measured -1.4 %: the strip's ends, -2.2 % at 160 half-widths).  Negative: the softer body
+    1 turns faster.  The passes change the pressure (the traction's normal displacement): more
+    than one is needed, and the force is met."""
+    from contactpetsc.solver import solve
+
+    result = solve(bentall_johnson(), comm=SELF)
+    block = result.summary.rolling
+    assert block.coupling == "full" and block.coupling_passes >= 3
+    assert abs(block.creepage[0] / -4.294e-4 - 1.0) < 0.02, block.creepage
+    assert np.hypot(*block.force) < 1e-6 * 0.05 * 518.4608
+    assert 0 < block.stick_patches and 0 < block.slip_patches
+
+
+def test_bentall_johnsons_closed_form_at_vanishing_friction():
+    """mu = 1e-4, the pressure's tangential displacement in the slip but the traction's normal
+    one left out (``coupling = "goodman"``, CONTACT's Johnson process, which its guide uses
+    here): free rolling at Bentall and Johnson's xi = 0.457 kappa a / R, kappa = 2 beta =
+    0.2877, that is 5.259e-4 in size, within 2 % (measured -1.2 %; -0.8 % on a strip twice as
+    long).  Without the coupling the free-rolling creepage is zero: the pressure alone makes
+    it."""
+    from contactpetsc.solver import solve
+
+    changes = {"friction.coefficient": 1e-4, "friction.coupling": "goodman"}
+    block = solve(bentall_johnson(**changes), comm=SELF).summary.rolling
+    assert block.coupling == "goodman" and block.coupling_passes is None
+    assert abs(block.creepage[0] / -5.259e-4 - 1.0) < 0.02, block.creepage
+    changes["friction.coupling"] = "decoupled"
+    block = solve(bentall_johnson(**changes), comm=SELF).summary.rolling
+    assert block.creepage[0] == 0.0 and np.hypot(*block.force) == 0.0
+
+
+def dissimilar_sphere(kind, n=24):
+    """A steel sphere (R 100 mm, 1000 N) rolling on aluminium at creepage 2e-4 with spin,
+    fully coupled, operators ``kind``."""
+    from contactpetsc.scene import scene_from_dict
+
+    return scene_from_dict(
+        {
+            "title": "dissimilar rolling sphere",
+            "geometry": {"type": "quadratic", "radius_x": 100.0, "radius_y": 100.0},
+            "materials": {
+                "body1": {"young_modulus": 210000.0, "poisson_ratio": 0.3},
+                "body2": {"young_modulus": 70000.0, "poisson_ratio": 0.33},
+            },
+            "load": {"normal_force": 1000.0},
+            "blanket": {"patches_x": n, "patches_y": n, "size_x": 3.0, "size_y": 3.0},
+            "friction": {"coefficient": 0.3, "regime": "rolling", "coupling": "full"},
+            "rolling": {"creepage": [2e-4, 1e-4], "spin": 2e-4},
+            "solver": {"operator": kind},
+            "output": {"formats": ["summary"]},
+        }
+    )
+
+
+def test_coupled_rolling_alike_with_dense_and_fft_operators():
+    """Fully coupled rolling of dissimilar bodies, every operator of both routes dense (the
+    coefficients summed) or FFT (the padded circulants): the normal one, the tangential one, and
+    the two Cerruti couplings; the pressures and tractions equal to 1e-10 of the largest."""
+    from contactpetsc.solver import solve
+
+    dense, fft = (solve(dissimilar_sphere(kind), comm=SELF) for kind in ("dense", "fft"))
+    assert (dense.summary.rolling.operator, fft.summary.rolling.operator) == ("dense", "fft")
+    assert dense.summary.rolling.coupling_passes >= 3
+    for names in (("pressure",), ("traction_x", "traction_y")):
+        scale = max(np.abs(fft.fields[name]).max() for name in names)
+        for name in names:
+            assert np.abs(dense.fields[name] - fft.fields[name]).max() <= 1e-10 * scale, name
+    assert np.array_equal(dense.fields["stick"] == 1.0, fft.fields["stick"] == 1.0)

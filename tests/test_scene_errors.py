@@ -90,11 +90,6 @@ def _rolling(rolling, **friction):
     return change
 
 
-def _dissimilar_rolling(scene):
-    _rolling({"creepage": [1e-4, 0.0]})(scene)
-    scene["materials"]["body1"] = {"rigid": True}
-
-
 def _history(steps, keep_load=False):
     """A scene with a load history ``[[history]]`` of ``steps`` (and no [load] unless
     ``keep_load``)."""
@@ -267,7 +262,6 @@ BAD_FIELDS = [
         _rolling({"creepage": [0.0, 0.0]}, coefficient=0.0),
         "friction.coefficient",
     ),
-    ("rolling of dissimilar bodies coupled", _dissimilar_rolling, "friction.coupling"),
     (
         "rolling with [tangential]",
         lambda s: (

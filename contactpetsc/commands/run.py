@@ -117,6 +117,19 @@ def _tangential_rows(tangential):
             f"{tangential['iterations']} {tangential['method']} iterations, "
             f"{tangential['products']} products, {tangential['time']:.3f} s",
         ),
+    ] + _coupling_rows(tangential)
+
+
+def _coupling_rows(block):
+    """The Panagiotopoulos process's passes of a shift's or rolling's block, fully coupled."""
+    if block.get("coupling_passes") is None:
+        return []
+    return [
+        (
+            "coupling",
+            f"{block['coupling_passes']} passes of a normal and a tangential solve (full), the "
+            f"last one's change {block['coupling_change']:.1e}",
+        )
     ]
 
 
@@ -148,7 +161,7 @@ def _rolling_rows(rolling):
             f"{rolling['iterations']} {rolling['method']} steps, {rolling['linear_iterations']} "
             f"GMRES iterations, {rolling['products']} products, {rolling['time']:.3f} s",
         ),
-    ]
+    ] + _coupling_rows(rolling)
     coefficients = rolling.get("creep_coefficients")
     if coefficients:
         text = ", ".join(

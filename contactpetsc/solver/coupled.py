@@ -21,6 +21,7 @@ sides stops the passes (:class:`BoxTooSmall`), and the history is solved again o
 blanket.  No PETSc here.
 """
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,7 @@ from mpi4py import MPI
 from ..errors import ConvergenceError
 from ..grid import RowLayout
 from ..plan import BOX_GROWTH, COUPLING_PASSES, PASS_RTOL, coupling_rtol
+from ..results import add_rolling
 from .domains import OperatorCache
 from .tangential import TangentialProblem
 
@@ -71,11 +73,12 @@ class FullyCoupledStates:
 
     def solve(self, state, previous=None, previous_pressure=None, monitor=None):
         """``state`` from ``previous`` (the previous state's outcome, at ``previous_pressure``)
-        or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes. Collective."""
-        load = state.tangential
+        or from rest: ``(result, outcome)``, the outcome's ``coupling`` its passes; a rolling
+        state (``friction.regime = "rolling"``) rolls at each pass's pressure. Collective."""
         traction = None if previous is None else previous.traction
         rtol = self.problem.scene.solver.rtol
         pressure, change, settled = None, np.inf, coupling_rtol(self.problem.scene.solver)
+        outcome = None
         for passes in range(1, COUPLING_PASSES + 1):
             lift = None if traction is None else self.problem.gap_change(traction)
             result = self._normal(state, lift)
@@ -83,20 +86,21 @@ class FullyCoupledStates:
                 raise BoxTooSmall()
             # each pass from the nested start (a warm start from the last pass's traction took
             # half as many iterations again), as loose as the passes' change allows
-            outcome = self.problem.solve(
+            outcome = self._tangential(
+                state,
                 result.pressure,
-                load.force,
-                load.shift,
                 previous,
+                outcome,
                 monitor,
                 previous_pressure,
-                rtol=max(rtol, min(PASS_RTOL, PASS_RTOL * change)),
+                max(rtol, min(PASS_RTOL, PASS_RTOL * change)),
             )
             change = self._change(pressure, result.pressure, traction, outcome.traction)
             pressure, traction = result.pressure, outcome.traction
             if self.progress is not None:
                 self.progress(
-                    f"  coupling: pass {passes}: {len(outcome.steps)} stick-slip iterations, "
+                    f"  coupling: pass {passes}: {len(outcome.steps)} "
+                    f"{'Newton steps' if state.friction.rolling else 'stick-slip iterations'}, "
                     f"change {change:.2e}"
                 )
             if change <= settled:
@@ -111,6 +115,18 @@ class FullyCoupledStates:
         outcome.coupling = CouplingPasses(passes, change)
         _lift_to_displacement(result, lift)
         return result, outcome
+
+    def _tangential(self, state, pressure, previous, last, monitor, previous_pressure, rtol):
+        """A pass's tangential solve (``last``: the last pass's outcome, None at the first): the
+        shift's state from ``previous``, or steady rolling, under force control from the last
+        pass's creepages. Collective."""
+        if state.friction.rolling:
+            creepage = None if last is None else last.creepage
+            return self.problem.roll(pressure, state.rolling, monitor, rtol, creepage)
+        load = state.tangential
+        return self.problem.solve(
+            pressure, load.force, load.shift, previous, monitor, previous_pressure, rtol=rtol
+        )
 
     def _normal(self, state, lift):
         """The normal problem of ``state`` with the gap change ``lift`` (None: frictionless, and
@@ -138,6 +154,27 @@ class FullyCoupledStates:
         if largest[1] == 0.0:
             return 0.0
         return float(max(largest[0], largest[2] / bound) / largest[1])
+
+
+def solve_rolling_coupled(scene, plan, comm, solve_normal, progress=None):
+    """Steady rolling of dissimilar bodies fully coupled: the passes at the scene's creepages
+    (or its force: the creepages found again at each pass's pressure) on the box around the
+    frictionless contact, or on the whole blanket when a pass's contact outgrows it; the result
+    with its rolling block, whose time is the passes'. Collective."""
+    started = time.perf_counter()
+    try:
+        states = FullyCoupledStates([scene], plan, comm, solve_normal, progress)
+        result, outcome = states.solve(scene)
+    except BoxTooSmall:
+        if progress is not None:
+            progress("  coupling: the contact outgrew the tangential box: the whole blanket")
+        states = FullyCoupledStates([scene], plan, comm, solve_normal, progress, whole=True)
+        result, outcome = states.solve(scene)
+    problem = states.problem
+    outcome.check = problem.check(outcome)
+    elapsed = time.perf_counter() - started
+    add_rolling(result, problem.embedded(outcome), problem.kind, elapsed, problem.box)
+    return result
 
 
 def _lift_to_displacement(result, lift):

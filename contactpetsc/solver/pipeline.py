@@ -35,6 +35,7 @@ from ..scene import Analysis
 from ..subsurface import add_subsurface
 from ..summary import MemorySummary
 from .checks import check_final_state
+from .coupled import solve_rolling_coupled
 from .domains import OperatorCache, TrimmedPart, domain_for
 from .gap_scale import gap_scale
 from .history import solve_history
@@ -83,6 +84,9 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None, start=None):
     check_fits(scene, plan, comm, need=memory.bytes)
     if progress is not None and plan.singular_edges:
         _announce_the_table(scene.grid, progress)
+    if plan.coupling == "full" and plan.tangential == ROLLING_METHOD:
+        result = solve_rolling_coupled(scene, plan, comm, _normal_solver(comm), progress)
+        return _finish(result, scene, memory)
     if scene.history or plan.coupling == "full":
         result = solve_history(scene, comm, _normal_solver(comm), monitor, progress)
         # the last state's stresses (nothing without a [subsurface] table)

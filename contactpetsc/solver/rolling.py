@@ -20,11 +20,12 @@ The conditions are ``F(q) = q - P(q + rho s(q)) = 0`` with ``P`` the projection 
 Jacobian is ``rho D A`` on the stick rows (``|z| <= g``, ``z = q + rho s``) and
 ``I - Q (I - rho D A)`` on the slip rows, ``Q = g / |z| (I - n n^T)``, ``n = z / |z|``; each step
 is a GMRES solve (restarted, right-preconditioned) to a forcing tolerance that falls with the
-residual (inexact Newton), with backtracking on ``|F|``.  The preconditioner is ``M_0 D^-1 / rho``
-on the stick rows, ``D^-1`` exact (``h`` times the sum over the rows upstream), ``M_0`` the
-inverse of the symbol's diagonal blocks (the shift's Fourier preconditioner without the ``xy``
-coupling: no 2 x 2 inversion), and the identity on the slip rows (whose diagonal is the
-identity at this ``rho``); on the slip rows' turning share ``g/|z|`` as on the stick rows.
+residual (inexact Newton), with backtracking on ``|F|``.  The preconditioner is
+``M_0 D^-1 / rho`` on the stick rows, ``D^-1`` exact (``h`` times the sum over the rows
+upstream), ``M_0`` the inverse of the symbol's diagonal blocks (the shift's Fourier
+preconditioner without the ``xy`` coupling: no 2 x 2 inversion), and the identity on the slip
+rows (whose diagonal is the identity at this ``rho``); on the slip rows' turning share ``g/|z|``
+as on the stick rows.
 In full stick (small creepages) the problem is linear, Kalker's linear theory: one Newton step
 per forcing tolerance.
 
@@ -85,6 +86,8 @@ class RollingOutcome:
     creepage: tuple = (0.0, 0.0)
     # force control: the creepages' Newton steps (0 under creepage control)
     creepage_steps: int = 0
+    # the Panagiotopoulos process's passes of dissimilar bodies fully coupled (solver/coupled.py)
+    coupling: object = None
 
 
 class Upwind:
@@ -162,6 +165,11 @@ class SteadyRolling:
     nested : bool
         Start from the traction solved on the blanket with half the patches (itself nested, down
         to ``NESTED_COARSEST`` patches a side), projected onto the discs.
+    displacement : numpy.ndarray, optional
+        ``(2, local_size)``, mm: a relative tangential displacement that the traction does not
+        make and that rolls with the contact (the pressure's, ``N^T p``, of dissimilar bodies
+        coupled): its rolling derivative is in the slip as the traction's is,
+        ``s = W - D (A q + u_0)``.
     """
 
     name = "semi-smooth newton"
@@ -176,6 +184,7 @@ class SteadyRolling:
         max_iterations=NEWTON_STEPS,
         monitor=None,
         nested=True,
+        displacement=None,
     ):
         self.operator, self.comm = operator, operator.comm
         layout, grid = operator.layout, operator.grid
@@ -187,6 +196,12 @@ class SteadyRolling:
         self.x = np.repeat(grid.x[layout.rows], grid.ny)[self.index]
         self.y = np.tile(grid.y, layout.row_count)[self.index]
         self.spin, self.nested = float(spin), nested
+        self.displacement = None if displacement is None else np.asarray(displacement, float)
+        # the slip of that displacement, - D u_0 on the contact (zero without one)
+        self.rolled = 0.0
+        if self.displacement is not None:
+            shaped = self.displacement.reshape(2, self.size)
+            self.rolled = -self.upwind.difference(shaped)[:, self.index]
         self.set_creepage(creepage)
         self.rho = _rho(operator)
         self.rtol, self.max_iterations, self.monitor = rtol, max_iterations, monitor
@@ -198,7 +213,7 @@ class SteadyRolling:
         """Roll at the creepages ``(xi, eta)`` from now on."""
         xi, eta = (float(c) for c in creepage)
         self.creepages = (xi, eta)
-        self.creepage = np.array([xi - self.spin * self.y, eta + self.spin * self.x])
+        self.creepage = np.array([xi - self.spin * self.y, eta + self.spin * self.x]) + self.rolled
 
     def saturation(self):
         """``mu Fn``, the sum of ``g dA``: the creep force's size in full sliding (N).
@@ -265,6 +280,11 @@ class SteadyRolling:
         coarse_grid, coarse_layout = level
         bound = np.zeros(self.size)
         bound[self.index] = self.bound
+        displacement = None
+        if self.displacement is not None:
+            displacement = np.array(
+                [restrict(layout, coarse_layout, comm, part).ravel() for part in self.displacement]
+            )
         coarse = SteadyRolling(
             self.operator.coarse(coarse_grid),
             restrict(layout, coarse_layout, comm, bound).ravel(),
@@ -272,6 +292,7 @@ class SteadyRolling:
             self.spin,
             rtol=max(self.rtol, COARSE_RTOL),
             max_iterations=self.max_iterations,
+            displacement=displacement,
         )
         outcome = coarse.solve()
         self.products += coarse.products
@@ -408,13 +429,14 @@ class SteadyRolling:
         )
 
 
-def roll_to_force(rolling, force, rtol):
+def roll_to_force(rolling, force, rtol, creepage=None):
     """Force control: the creepages at which ``rolling`` (a :class:`SteadyRolling`, its spin
     given) transmits the creep force ``force`` ``(F_x, F_y)`` (N), and its outcome. Collective.
 
     Newton's method on the creepages with the force's exact derivative
-    (:meth:`SteadyRolling.sensitivity`), from zero creepage: the first step is linear theory's,
-    and the force rising ever more slowly towards ``mu Fn`` keeps the steps short of the root
+    (:meth:`SteadyRolling.sensitivity`), from ``creepage`` (a nearby problem's: a coupling
+    pass's predecessor) or zero creepage: from zero the first step is linear theory's, and the
+    force rising ever more slowly towards ``mu Fn`` keeps the steps short of the root
     (backtracking on ``|F - F*|`` guards the rest).  Each state starts from the previous
     traction plus its predicted change.  The force is met to ``FORCE_TOLERANCE rtol mu Fn``.
     """
@@ -428,7 +450,7 @@ def roll_to_force(rolling, force, rtol):
             "creepage"
         )
     tolerance = FORCE_TOLERANCE * rtol * full
-    rolling.set_creepage((0.0, 0.0))
+    rolling.set_creepage((0.0, 0.0) if creepage is None else creepage)
     outcome = rolling.solve()
     q, steps = outcome.traction[:, rolling.index], list(outcome.steps)
     for step in range(1, CREEPAGE_STEPS + 1):

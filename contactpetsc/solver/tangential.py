@@ -186,24 +186,33 @@ class TangentialProblem:
         )
         return method.solve()
 
-    def roll(self, pressure, rolling, monitor=None):
+    def roll(self, pressure, rolling, monitor=None, rtol=None, creepage=None):
         """Steady rolling (``rolling``: the scene's :class:`~contactpetsc.scene.Rolling`) at
         ``pressure`` (the blanket's local rows): the
-        :class:`~contactpetsc.solver.rolling.RollingOutcome` on the part, to ``solver.rtol``,
-        at the creepages given or (force control) at those found for the force; the spin about
-        the blanket's origin (the part's coordinates are the blanket's). Collective."""
-        bound = self.scene.friction.coefficient * np.asarray(pressure).ravel()
-        rtol = self.scene.solver.rtol
+        :class:`~contactpetsc.solver.rolling.RollingOutcome` on the part, to ``rtol`` (default
+        ``solver.rtol``), at the creepages given or (force control) at those found for the
+        force (from ``creepage``, a nearby problem's, or zero); the spin about the blanket's
+        origin (the part's coordinates are the blanket's).  Dissimilar bodies coupled: the
+        pressure's relative tangential displacement ``N^T p`` rolls with the contact, its
+        rolling derivative in the slip. Collective."""
+        pressure = np.asarray(pressure).ravel()
+        rtol = self.scene.solver.rtol if rtol is None else rtol
+        displacement = None
+        if self.coupling is not None:
+            displacement = np.array(
+                [self.to_part(part) for part in self.coupling.tangential(pressure)]
+            )
         method = SteadyRolling(
             self.operator,
-            self.to_part(bound),
+            self.to_part(self.scene.friction.coefficient * pressure),
             rolling.creepage or (0.0, 0.0),
             rolling.spin,
             rtol=rtol,
             monitor=monitor,
+            displacement=displacement,
         )
         if rolling.force is not None:
-            return roll_to_force(method, rolling.force, rtol)
+            return roll_to_force(method, rolling.force, rtol, creepage)
         return method.solve()
 
     def dissipated(self, outcome):

@@ -1018,3 +1018,23 @@ def test_a_tilted_rolling_roller_on_several_ranks_equals_one_ranks():
         local = results[1].fields[name][rows]
         difference = np.abs(results[0].fields[name] - local).max(initial=0.0)
         assert WORLD.allreduce(float(difference), op=MPI.MAX) <= 1e-10 * scale, name
+
+
+def test_coupled_rolling_of_dissimilar_bodies_on_several_ranks_equals_one_ranks():
+    """Issue 27: dissimilar bodies rolling fully coupled (the passes: the normal problem with the
+    traction's gap change, rolling with the pressure's tangential displacement upwind-differenced
+    across the ranks' rows) with creepages and spin: on several ranks as on one, the passes
+    alike, the creep force, the pressures and the tractions 1e-10."""
+    from contactpetsc.solver import solve
+    from tests.test_rolling import dissimilar_sphere
+
+    results = [solve(dissimilar_sphere("fft", n=32), comm=comm) for comm in (WORLD, MPI.COMM_SELF)]
+    distributed, alone = (result.summary.rolling for result in results)
+    assert distributed.coupling_passes == alone.coupling_passes
+    assert np.allclose(distributed.force, alone.force, rtol=1e-10, atol=0)
+    rows = results[0].layout.rows
+    for name in ("pressure", "traction_x", "traction_y"):
+        local = results[1].fields[name].reshape(results[1].grid.nx, -1)[rows].ravel()
+        difference = np.abs(results[0].fields[name].ravel() - local).max(initial=0.0)
+        scale = np.abs(results[1].fields[name]).max()
+        assert WORLD.allreduce(float(difference), op=MPI.MAX) <= 1e-10 * scale, name

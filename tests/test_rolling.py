@@ -40,6 +40,28 @@ def test_the_upwind_difference_and_its_inverse_are_exact():
     assert np.allclose(upwind.difference(u).reshape(2, 12, 7), expected, rtol=0, atol=1e-12)
 
 
+def test_the_nested_starts_interpolation_is_exact_for_linear_fields():
+    """The coarse traction's bilinear interpolation (the rolling's nested start): a field linear
+    in x and y on the coarse centres is the same linear field on the fine centres, but in the
+    outermost rows and columns (the parent's own value: the blanket's sides); it preserves a
+    constant, and each fine patch lies between its parent and that parent's neighbour."""
+    from contactpetsc.solver.nested import coarse_level, interpolate
+
+    grid = Grid(32, 24, 3.2, 2.4, 0.1, -0.2)
+    layout = RowLayout.for_comm(grid, SELF)
+    coarse_grid, coarse_layout = coarse_level(layout, SELF, coarsest=8)
+    linear = 0.7 + 2.0 * coarse_grid.x[:, None] - 3.0 * coarse_grid.y[None, :]
+    fine = interpolate(layout, coarse_layout, SELF, linear.ravel()).reshape(32, 24)
+    expected = 0.7 + 2.0 * grid.x[:, None] - 3.0 * grid.y[None, :]
+    assert np.allclose(fine[1:-1, 1:-1], expected[1:-1, 1:-1], rtol=0, atol=1e-12)
+    assert not np.allclose(fine[0], expected[0])
+    constant = interpolate(layout, coarse_layout, SELF, np.full(coarse_grid.size, 2.5))
+    assert np.allclose(constant, 2.5, rtol=0, atol=1e-15)
+    rough = np.random.default_rng(2).standard_normal(coarse_grid.size)
+    values = interpolate(layout, coarse_layout, SELF, rough)
+    assert values.min() >= rough.min() and values.max() <= rough.max()
+
+
 def test_gmres_solves_a_nonsymmetric_system_as_a_direct_solve():
     rng = np.random.default_rng(5)
     matrix = np.eye(60) * 4 + rng.standard_normal((60, 60)) * 0.3

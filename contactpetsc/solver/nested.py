@@ -44,3 +44,30 @@ def prolong(layout, coarse_layout, comm, coarse_field):
     )
     fine = np.repeat(np.repeat(parents, 2, axis=0), 2, axis=1)
     return np.ascontiguousarray(fine[start - 2 * (start // 2) :][: layout.row_count]).ravel()
+
+
+def interpolate(layout, coarse_layout, comm, coarse_field):
+    """A coarse field interpolated bilinearly onto ``layout``'s local flat rows: each patch three
+    quarters of its parent and one quarter of the parent's neighbour on its side, along each
+    axis (at the blanket's sides the parent's own value).  Smoother than :func:`prolong`, whose
+    steps of two patches a derivative of the field sees. Collective."""
+    coarse_nx = coarse_layout.grid.nx
+    start, stop = layout.row_start, layout.row_start + layout.row_count
+    low = max(0, start // 2 - 1)
+    high = min(coarse_nx, (stop - 1) // 2 + 2) if stop > start else low
+    rows = coarse_layout.fetch_rows(
+        comm, coarse_field.reshape(coarse_layout.local_shape), low, high
+    )
+    if stop <= start:
+        return np.zeros(0)
+    parent, neighbour = _sides(np.arange(start, stop), coarse_nx)
+    field = 0.75 * rows[parent - low] + 0.25 * rows[neighbour - low]
+    parent, neighbour = _sides(np.arange(layout.grid.ny), coarse_layout.grid.ny)
+    return (0.75 * field[:, parent] + 0.25 * field[:, neighbour]).ravel()
+
+
+def _sides(fine, coarse_count):
+    """Each fine index's parent and the parent's neighbour on its side (itself at the ends)."""
+    parent = fine // 2
+    neighbour = np.clip(np.where(fine % 2 == 0, parent - 1, parent + 1), 0, coarse_count - 1)
+    return parent, neighbour

@@ -19,8 +19,8 @@ The conditions are ``F(q) = q - P(q + rho s(q)) = 0`` with ``P`` the projection 
 ``|q| <= g`` and ``rho = 1 / (D A)_ii``; semi-smooth Newton solves them.  Its generalised
 Jacobian is ``rho D A`` on the stick rows (``|z| <= g``, ``z = q + rho s``) and
 ``I - Q (I - rho D A)`` on the slip rows, ``Q = g / |z| (I - n n^T)``, ``n = z / |z|``; each step
-is a GMRES solve (restarted, right-preconditioned) to a forcing tolerance that falls with the
-residual (inexact Newton), with backtracking on ``|F|``.  The preconditioner is
+is a GMRES solve (restarted, right-preconditioned) to Eisenstat and Walker's forcing tolerance
+(inexact Newton; :func:`_forcing`), with backtracking on ``|F|``.  The preconditioner is
 ``M_0 D^-1 / rho`` on the stick rows, ``D^-1`` exact (``h`` times the sum over the rows
 upstream), ``M_0`` the inverse of the symbol's diagonal blocks (the shift's Fourier
 preconditioner without the ``xy`` coupling: no 2 x 2 inversion), and the identity on the slip
@@ -42,15 +42,17 @@ from mpi4py import MPI
 from ..errors import ConvergenceError
 from ..grid import block_distribution
 from ..influence.kernels import TangentialKernel
-from .nested import coarse_level, prolong, restrict
+from .nested import coarse_level, interpolate, restrict
 from .records import IterationRecord
 
 # GMRES: the Krylov vectors kept before a restart, and the largest number of its iterations in a
 # Newton step
 RESTART = 40
 LINEAR_ITERATIONS = 200
-# inexact Newton: a step's linear tolerance is the residual's relative norm, within these bounds
-FORCING_LARGEST, FORCING_SMALLEST = 0.1, 1e-4
+# inexact Newton: a step's linear tolerance by Eisenstat and Walker's second choice (SIAM J. Sci.
+# Comput. 17 (1996) 16), gamma (|F_k| / |F_k-1|)^2 with their safeguard, at most the largest; no
+# tighter than the final tolerance needs
+FORCING_LARGEST, FORCING_GAMMA = 0.1, 0.9
 # backtracking: Armijo's fraction, and the shortest step tried
 ARMIJO, SHORTEST_STEP = 1e-4, 1.0 / 1024.0
 # the nested start's coarse solves stop at this relative residual (the fine one adjusts the zones)
@@ -164,7 +166,10 @@ class SteadyRolling:
         ``approach`` is ``F_x`` in N).
     nested : bool
         Start from the traction solved on the blanket with half the patches (itself nested, down
-        to ``NESTED_COARSEST`` patches a side), projected onto the discs.
+        to ``NESTED_COARSEST`` patches a side), interpolated bilinearly (the upwind difference of
+        the coarse traction's steps of two patches, injected, doubled the start's residual:
+        2.4e-2 against 1.1e-2 on the sphere at 256^2, 7 Newton steps against 5) and projected
+        onto the discs.
     displacement : numpy.ndarray, optional
         ``(2, local_size)``, mm: a relative tangential displacement that the traction does not
         make and that rolls with the contact (the pressure's, ``N^T p``, of dissimilar bodies
@@ -256,12 +261,13 @@ class SteadyRolling:
         started = time.perf_counter()
         q = self._start() if start is None else self._projected(start)
         residual, z, length = self._residual(q)
-        steps = []
+        steps, last, forcing = [], None, FORCING_LARGEST
         for iteration in range(1, self.max_iterations + 1):
             relative = self._relative(residual, q)
             if relative <= self.rtol:
                 return self._outcome(q, z, length, steps, relative)
-            forcing = min(FORCING_LARGEST, max(FORCING_SMALLEST, relative))
+            forcing = _forcing(relative, last, forcing, self.rtol)
+            last = relative
             direction, count = self._newton_direction(residual, z, length, forcing)
             q, residual, z, length = self._backtrack(q, direction, residual)
             steps.append(self._record(iteration, relative, count, length, q, started))
@@ -299,7 +305,7 @@ class SteadyRolling:
         self.linear_iterations += coarse.linear_iterations
         self.coarse_steps = coarse.coarse_steps + [len(outcome.steps)]
         for k in (0, 1):
-            q[k] = prolong(layout, coarse_layout, comm, outcome.traction[k]).ravel()[self.index]
+            q[k] = interpolate(layout, coarse_layout, comm, outcome.traction[k])[self.index]
         return self._projected(q)
 
     def _projected(self, q):
@@ -477,6 +483,24 @@ def roll_to_force(rolling, force, rtol, creepage=None):
         f"{CREEPAGE_STEPS} steps (|F - F*| = {np.hypot(*error):.3e} N, tolerance "
         f"{tolerance:.3e} N)"
     )
+
+
+def _forcing(relative, last, forcing, rtol):
+    """The next Newton step's GMRES tolerance: Eisenstat and Walker's second choice from the
+    residual's last reduction (``last``: the previous step's relative residual, None at the
+    first), kept from falling fast while the previous one was large, and no tighter than
+    reaching ``rtol`` needs.  The residual falls by a factor of about 0.3 a step while the zones
+    settle, whatever the linear tolerance (at the shift of a few patches between stick and
+    slip): a tolerance set by the residual itself (it was, 1e-4 to 0.1) oversolves those steps,
+    and this one spends 115 GMRES iterations where that spent 195 (the sphere at 512^2 at half
+    saturation, the same 7 Newton steps)."""
+    if last is None:
+        return FORCING_LARGEST
+    chosen = FORCING_GAMMA * (relative / last) ** 2
+    previous = FORCING_GAMMA * forcing**2
+    if previous > 0.1:
+        chosen = max(chosen, previous)
+    return max(min(FORCING_LARGEST, chosen), 0.5 * rtol / relative)
 
 
 def _rho(operator):

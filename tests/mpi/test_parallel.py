@@ -960,6 +960,25 @@ def test_the_upwind_difference_and_its_inverse_match_one_rank(nx):
         assert WORLD.allreduce(float(np.abs(distributed - local).max()), op=MPI.MAX) < 1e-12
 
 
+@pytest.mark.parametrize("nx", [36, 42])
+def test_the_nested_interpolation_matches_one_rank(nx):
+    """Issue 27: the rolling start's bilinear interpolation fetches its parents' neighbouring
+    rows across the ranks: on several ranks the fine field is one rank's, bit for bit."""
+    from contactpetsc.solver.nested import coarse_level, interpolate
+
+    grid = Grid(nx, 20, 3.6, 2.0, 0.0, 0.0)
+    fields = []
+    for comm in (WORLD, MPI.COMM_SELF):
+        layout = RowLayout.for_comm(grid, comm)
+        coarse_grid, coarse_layout = coarse_level(layout, comm, coarsest=8)
+        rows = np.arange(coarse_layout.row_start, coarse_layout.row_start + coarse_layout.row_count)
+        coarse = np.sin(rows[:, None] * 0.7) * np.cos(np.arange(coarse_grid.ny)[None, :] * 0.3)
+        fields.append((layout, interpolate(layout, coarse_layout, comm, coarse.ravel())))
+    (layout, distributed), (_, alone) = fields
+    local = alone.reshape(nx, 20)[layout.rows].ravel()
+    assert WORLD.allreduce(float(np.abs(distributed - local).max(initial=0.0)), op=MPI.MAX) == 0.0
+
+
 def test_a_rolling_scene_on_several_ranks_equals_one_ranks():
     """Issue 27 through the pipeline: the normal solve, the contact's part, rolling on it with
     spin, the embedded fields and the summary's reductions: on several ranks as on one, 1e-10."""

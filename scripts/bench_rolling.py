@@ -8,9 +8,11 @@ acceptance 4).
 The paper's Hertz case (two steel bodies: K2 = 0; FFT operator, summary only) on n x n patches,
 frictionless, and with friction.regime = "rolling", mu = 0.3 and a longitudinal creepage at half
 of saturation's by Kalker's linear theory (xi = mu Fn / (2 G c^2 C11), C11 of a/b = 0.63 at
-nu = 0.3: about 4.0): stick at the leading edge, slip behind.  Each run is a process of its own
-(its peak resident memory by GNU time); the times are the solve's own (``solve()``), medians of
-the repeats; the ratios are taken between the medians of the same run.
+nu = 0.3: about 4.0): stick at the leading edge, slip behind.  On the --sweep-sizes grids also
+the 20-point creep curve as a sweep over rolling.creepage solves it (the normal problem once,
+creepages from 0.2 to 4 times the half-saturation one), against the one rolling solve.  Each run
+is a process of its own (its peak resident memory by GNU time); the times are the solve's own
+(``solve()``), medians of the repeats; the ratios are taken between the medians of the same run.
 """
 
 import json
@@ -23,6 +25,8 @@ import harness
 
 HERTZ_FORCE = 88960.0
 MU = 0.3
+# the creep curve's points (issue 27: a 20-point curve by sweep, at most 20 times one solve)
+SWEEP_POINTS = 20
 
 
 def creepage():
@@ -80,16 +84,57 @@ def case(n, kind):
     print(json.dumps(row), flush=True)
 
 
+def sweep_case(n, points):
+    """The creep curve as ``contactpetsc sweep --set rolling.creepage=...`` solves it: ``points``
+    creepages from a fifth of half saturation's to twice saturation's by linear theory, the
+    normal problem solved once (each run from the first result: ``solve(start=)``, the sweep's
+    warm start); prints one JSON line with the whole curve's time."""
+    from mpi4py import MPI
+
+    from contactpetsc.builders import build, hertz
+    from contactpetsc.solver import solve
+
+    half = creepage()
+    first, forces, steps = None, [], []
+    started = time.perf_counter()
+    for k in range(1, points + 1):
+        data = hertz(
+            n,
+            solver={"operator": "fft", "method": "cg"},
+            output={"formats": ["summary"]},
+            friction={"coefficient": MU, "regime": "rolling"},
+        )
+        data["rolling"] = {"creepage": [4.0 * half * k / points, 0.0]}
+        result = solve(build(data), comm=MPI.COMM_SELF, start=first)
+        first = first or result
+        forces.append(result.summary.rolling.force[0] / (MU * HERTZ_FORCE))
+        steps.append(result.summary.rolling.iterations)
+    elapsed = time.perf_counter() - started
+    row = {"n": n, "kind": "sweep", "time": elapsed, "points": points}
+    row.update(force_ratios=forces, newton_steps=steps)
+    print(json.dumps(row), flush=True)
+
+
 def measure(n, kind, repeats):
     return harness.json_case(os.path.abspath(__file__), (n, kind), repeats)
 
 
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--case":
-        case(int(sys.argv[2]), sys.argv[3])
+        if sys.argv[3] == "sweep":
+            sweep_case(int(sys.argv[2]), SWEEP_POINTS)
+        else:
+            case(int(sys.argv[2]), sys.argv[3])
         return
     parser = harness.parser(__doc__)
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512, 1024])
+    parser.add_argument(
+        "--sweep-sizes",
+        type=int,
+        nargs="*",
+        default=[256],
+        help=f"grids of the {SWEEP_POINTS}-point creep curve against one rolling solve",
+    )
     args = parser.parse_args()
     harness.require_pinned()
     records, rows = [], []
@@ -97,6 +142,12 @@ def main():
         plain = measure(n, "frictionless", args.repeats)
         rolling = measure(n, "rolling", args.repeats)
         records += [plain, rolling]
+        curve = None
+        if n in args.sweep_sizes:
+            curve = measure(n, "sweep", args.repeats)
+            curve["ratio_to_one_solve"] = curve["time"] / rolling["time"]
+            records.append(curve)
+            print(f"{n}: creep curve {curve['time']:.2f} s", flush=True)
         rows.append(
             (
                 f"{n}^2",
@@ -112,6 +163,9 @@ def main():
                 f"{plain['peak_mb']:.0f}",
                 f"{rolling['peak_mb']:.0f}",
                 f"{rolling['peak_mb'] / plain['peak_mb']:.2f}",
+                "-"
+                if curve is None
+                else f"{curve['time']:.2f} ({curve['ratio_to_one_solve']:.1f}x)",
             )
         )
         print(
@@ -135,6 +189,7 @@ def main():
             "frictionless MB",
             "rolling MB",
             "memory ratio",
+            f"{SWEEP_POINTS}-point creep curve s (/ rolling s)",
         ],
         rows,
         records,

@@ -18,8 +18,10 @@ The cases:
 * ``roller``: configs/rolling_roller.toml, the paper's rigid roller crowned (R 50.8 mm, crown
   762 mm, 12.7 mm long, sharp ends) on a half-space with nu = 0.4999, 26.7 kN, xi = 1.5e-3
   (0.52 mu Fn); the blanket is the roller's footprint (3.2 x 12.7 mm): the same grid for both.
-  The rigid roller is CONTACT's body 1 with G1 = 1e12 MPa; both solve without the normal-
-  tangential coupling (CONTACT's Johnson process, MAXOUT 1; ``coupling = "decoupled"``).
+  The rigid roller is CONTACT's body 1 with G1 = 1e12 MPa; both keep the pressure's tangential
+  displacement and leave the traction's normal one out (CONTACT's Johnson process, MAXOUT 1;
+  ``coupling = "goodman"``: at nu = 0.4999 K is 5e-4 of a steel half-space's, and the config's
+  ``"decoupled"`` moves the creep force by 0.08 %).
 * ``carter``: Carter's plane case (CONTACT's guide case: G 82000 MPa, nu 0.28, R 500 mm,
   a = 1 mm, mu 0.3) under force control, Fx = 0.64 mu Fn: CONTACT in its 2-D mode (one row of
   elements 200 mm wide across the contact, a/h = 40), contactpetsc on
@@ -27,6 +29,12 @@ The cases:
   a/h = 40, in the middle: its line load there 0.88 of the mean, the sharp ends carry more).
   Not the same discrete problem: both against Carter's creepage mu (a - a')/R = 2.4e-4 and
   stick width 2 a' = 1.2 mm (the middle row's, for contactpetsc).
+
+* ``coupled``: dissimilar bodies fully coupled, a steel sphere (R 100 mm, E 210 GPa, nu 0.3)
+  rolling on aluminium (E 70 GPa, nu 0.33) at xi = 2e-4 under 1000 N, on n x n patches of the
+  3 mm square: CONTACT's Panagiotopoulos process (MAXOUT 30) and ``coupling = "full"``: the
+  pressure's tangential displacement in the slip, the traction's normal one in the gap.  The
+  max pressure shows the coupling's effect on the normal side.
 
 CONTACT prints the force on its body 1, ours is the one on body 2 (minus it); its creepage
 ``CKSI`` and ours agree in sign.  Compared: the creep force, the stick area (its adhesion
@@ -53,8 +61,26 @@ CONTACT_EPS = 1e-6
 GDSTEADY = "  1.0  0.05  1   1.000   0.000   1.000   1.000   0.900"
 CASES = {
     "sphere": {"config": "rolling_sphere.toml", "sizes": [(96, 96), (192, 192), (384, 384)]},
-    "roller": {"config": "rolling_roller.toml", "sizes": [(64, 128), (128, 256), (256, 512)]},
+    "roller": {
+        "config": "rolling_roller.toml",
+        "sizes": [(64, 128), (128, 256), (256, 512)],
+        # CONTACT's Johnson process keeps the pressure's tangential displacement (K small but
+        # not zero at nu 0.4999): the same problem
+        "changes": {"friction.coupling": "goodman"},
+    },
     "carter": {"config": "rolling_carter.toml", "sizes": [(120, 80)]},
+    "coupled": {
+        "config": "rolling_sphere.toml",
+        "sizes": [(64, 64), (128, 128), (192, 192)],
+        "changes": {
+            "materials.body1": {"young_modulus": 210000.0, "poisson_ratio": 0.3},
+            "materials.body2": {"young_modulus": 70000.0, "poisson_ratio": 0.33},
+            "friction.coupling": "full",
+            "rolling.creepage": [2e-4, 0.0],
+            "blanket.size_x": 3.0,
+            "blanket.size_y": 3.0,
+        },
+    },
 }
 # Carter's guide case in CONTACT's 2-D mode
 CARTER = {"G": 82000.0, "nu": 0.28, "R": 500.0, "line_load": 178.90, "mu": 0.3, "ratio": 0.64}
@@ -62,7 +88,14 @@ CARTER = {"G": 82000.0, "nu": 0.28, "R": 500.0, "line_load": 178.90, "mu": 0.3, 
 
 def config(name):
     with open(os.path.join(ROOT, "configs", CASES[name]["config"]), "rb") as stream:
-        return tomllib.load(stream)
+        data = tomllib.load(stream)
+    for key, value in CASES[name].get("changes", {}).items():
+        table, field = key.rsplit(".", 1)
+        place = data
+        for part in table.split("."):
+            place = place.setdefault(part, {})
+        place[field] = value
+    return data
 
 
 def scene_data(name, nx, ny):
@@ -94,6 +127,8 @@ def ours(name, nx, ny, traction_file):
         "force": block.force,
         "creepage": block.creepage,
         "stick_area": block.stick_area,
+        "max_pressure": result.summary.normal.max_pressure,
+        "coupling_passes": block.coupling_passes,
         "middle_stick_width": float(np.count_nonzero(stick) * result.grid.patch_size_x),
         "iterations": block.iterations,
         "linear_iterations": block.linear_iterations,
@@ -134,6 +169,9 @@ def contact_input(name, nx, ny):
         g1 = body1["young_modulus"] / (2 * (1 + nu1))
     xi, eta = data["rolling"]["creepage"]
     mu = data["friction"]["coefficient"]
+    # fully coupled: the Panagiotopoulos process (MAXOUT > 1); else Johnson's (one pass)
+    dissimilar = abs((1 - 2 * nu1) / g1 - (1 - 2 * body2["poisson_ratio"]) / g2) > 1e-12 / g2
+    coupled = data["friction"].get("coupling", "full") == "full" and dissimilar
     return _input(
         "203100",
         f"  {data['load']['normal_force']:.6f}  {xi:.8e}  {eta:.8e}  0.0   FN, CKSI, CETA, CPHI",
@@ -141,6 +179,7 @@ def contact_input(name, nx, ny):
         size_x / nx,
         f"  {nu1}  {body2['poisson_ratio']}  {g1:.6f}  {g2:.6f}   POISS 1,2, GG 1,2",
         _grid_lines(nx, ny, size_x, size_y, b1, b3),
+        maxout=30 if coupled else 1,
     )
 
 
@@ -161,14 +200,14 @@ def _carter_input(nx):
     )
 
 
-def _input(pbtnfs, load, mu, dq, materials, grid):
+def _input(pbtnfs, load, mu, dq, materials, grid, maxout=1):
     return "\n".join(
         [
             " 3  MODULE",
             f"  {pbtnfs}     P-B-T-N-F-S",
             "  022020     L-D-C-M-Z-E",
             " 0501241   H-G-I-A-O-W-R",
-            f"  9999  100  30  1  {CONTACT_EPS:.1e}   MAXGS, MAXIN, MAXNR, MAXOUT, EPS",
+            f"  9999  100  30  {maxout}  {CONTACT_EPS:.1e}   MAXGS, MAXIN, MAXNR, MAXOUT, EPS",
             GDSTEADY + "   FDECAY/BETATH/KDOWFB, D_IFC/LIN/CNS, D_SLP, POW_S",
             load,
             f"  {mu}  {mu}   FSTAT, FKIN",
@@ -255,6 +294,7 @@ def theirs(binary, name, nx, ny, repeats):
         "force": -float(np.sum(fields["px"]) * area),
         "creepage": creepage,
         "stick_area": float(np.count_nonzero(fields["igs"] == 1) * area),
+        "max_pressure": float(fields["pn"].max()),
         "traction_x": -fields["px"].ravel(),
     }
 
@@ -304,6 +344,9 @@ def compare(binary, name, nx, ny, repeats):
             contact_force=peer["force"],
             stick=mine["stick_area"],
             contact_stick=peer["stick_area"],
+            max_pressure=mine["max_pressure"],
+            contact_max_pressure=peer["max_pressure"],
+            coupling_passes=mine["coupling_passes"],
             traction_l2=float(difference),
         )
     return row
@@ -317,6 +360,7 @@ HEADERS = [
     "creep force Fx (N; Carter: / mu Fn): ours / CONTACT",
     "creepage: ours / CONTACT",
     "stick area (mm²; Carter: middle width, mm): ours / CONTACT",
+    "max pressure (MPa): ours / CONTACT",
     "traction L2 difference",
 ]
 
@@ -330,6 +374,9 @@ def table_row(row):
         f"{row['force']:.5g} / {row['contact_force']:.5g}",
         f"{row['creepage']:.5g} / {row['contact_creepage']:.5g}",
         f"{row['stick']:.5g} / {row['contact_stick']:.5g}",
+        "-"
+        if row.get("max_pressure") is None
+        else f"{row['max_pressure']:.5g} / {row['contact_max_pressure']:.5g}",
         "-" if row["traction_l2"] is None else f"{row['traction_l2']:.1e}",
     ]
 

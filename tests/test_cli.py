@@ -106,6 +106,10 @@ def test_edge_contact_is_reported(tmp_path):
     completed = run(["run", str(path)])
     assert completed.returncode == 0
     assert "warning: the contact region reaches the edge" in completed.stdout
+    # what was assumed, and no advice to set what is set
+    assert "solved as a physical edge of the body" in completed.stdout, completed.stdout
+    assert "or set solver.on_edge_contact" not in completed.stdout
+    assert "enlarge blanket.size_x and blanket.size_y (now 4 x 4 mm)" in completed.stdout
     # printed once, by the command line: not also as a Python warning with a source path
     assert (
         completed.stdout.count("reaches the edge") == 1

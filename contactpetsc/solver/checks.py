@@ -60,8 +60,9 @@ def touched_edges(layout, contact, geometry, comm):
     }
 
 
-def edge_message(grid, touched):
-    """What reaching the edges ``touched`` means and which blanket field to change."""
+def edge_message(grid, touched, policy="error"):
+    """What reaching the edges ``touched`` means and which blanket field to change; under
+    ``policy = "warn"`` (the user's word that the edge is the body's) what was assumed."""
     where = {
         "x low": f"x = {grid.x_edges[0]:.4g} mm",
         "x high": f"x = {grid.x_edges[-1]:.4g} mm",
@@ -74,11 +75,17 @@ def edge_message(grid, touched):
         for axis, field in (("x", "blanket.size_x"), ("y", "blanket.size_y"))
         if any(name.startswith(axis) for name in touched)
     ]
+    enlarge = f"enlarge {' and '.join(fields)} (now {grid.size_x:g} x {grid.size_y:g} mm)"
+    if policy == "warn":
+        return (
+            f"the contact region reaches the edge of the blanket at {edges}: solved as a physical "
+            "edge of the body (solver.on_edge_contact = 'warn'); if it is not one, the answer is "
+            f"truncated: {enlarge}"
+        )
     return (
         f"the contact region reaches the edge of the blanket at {edges}: the blanket is too small "
-        f"and the answer would be truncated; enlarge {' and '.join(fields)} (now {grid.size_x:g} x "
-        f"{grid.size_y:g} mm), or set solver.on_edge_contact = 'warn' if that edge is a physical "
-        "edge of the body"
+        f"and the answer would be truncated; {enlarge}, or set solver.on_edge_contact = 'warn' if "
+        "that edge is a physical edge of the body"
     )
 
 
@@ -88,7 +95,7 @@ def check_edge(result, policy):
     touched = touched_edges(result.layout, result.contact, result.scene.geometry, result.comm)
     if not touched:
         return
-    message = edge_message(result.grid, touched)
+    message = edge_message(result.grid, touched, policy)
     if policy == "error":
         result.summary = dataclasses.replace(result.summary, error=message)
         raise BlanketTooSmallError(message, result)

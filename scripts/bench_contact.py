@@ -183,11 +183,13 @@ def read_mat(path, nx, ny):
     return {key: value.reshape(ny, nx).T for key, value in fields.items()}
 
 
-def theirs(binary, name, nx, ny, repeats):
-    """CONTACT on a case, ``repeats`` times: its answers and the median process time."""
+def run_contact(binary, text, repeats, read):
+    """CONTACT on the input ``text`` (``case.inp``), ``repeats`` times in a folder of its own:
+    the median process time and ``read(folder)``, its outputs read before the folder goes (the
+    steady-rolling benchmark runs CONTACT this way too)."""
     with tempfile.TemporaryDirectory() as folder:
         with open(os.path.join(folder, "case.inp"), "w") as handle:
-            handle.write(contact_input(name, nx, ny))
+            handle.write(text)
         times = []
         for _ in range(repeats):
             started = time.perf_counter()
@@ -202,11 +204,21 @@ def theirs(binary, name, nx, ny, repeats):
             times.append(time.perf_counter() - started)
             if completed.returncode:
                 raise RuntimeError(completed.stdout[-2000:] + completed.stderr[-2000:])
-        fields = read_mat(os.path.join(folder, "case.0001.mat"), nx, ny)
+        return harness.median(times), read(folder)
+
+
+def theirs(binary, name, nx, ny, repeats):
+    """CONTACT on a case, ``repeats`` times: its answers and the median process time."""
+    seconds, fields = run_contact(
+        binary,
+        contact_input(name, nx, ny),
+        repeats,
+        lambda folder: read_mat(os.path.join(folder, "case.0001.mat"), nx, ny),
+    )
     area = CASES[name]["blanket"][0] / nx * CASES[name]["blanket"][1] / ny
     stick = fields["igs"] == 1
     return {
-        "time": harness.median(times),
+        "time": seconds,
         "shift": float(np.mean(-fields["ux"][stick])) if stick.any() else float("nan"),
         "stick_area": float(np.count_nonzero(stick) * area),
         "contact_area": float(np.count_nonzero(fields["igs"] >= 1) * area),
@@ -286,33 +298,42 @@ def table_row(row):
     ]
 
 
-def main():
+def run_cases(doc, cases, ours, compare, title, headers, table_row):
+    """A peer benchmark's command line: ``--case NAME NX NY FILE`` runs ``ours`` in this
+    process; otherwise each case of ``cases`` (``{name: {"sizes": [(nx, ny), ...]}}``) up to
+    ``--largest`` through ``compare(binary, name, nx, ny, repeats)``, a JSON line each, and the
+    table (``table_row`` of each row under ``headers``)."""
     if len(sys.argv) > 1 and sys.argv[1] == "--case":
         ours(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5])
         return
-    parser = harness.parser(__doc__)
+    parser = harness.parser(doc)
     parser.add_argument("--contact", required=True, help="CONTACT's binary (contact_linux64_gf)")
     parser.add_argument("--largest", type=int, default=512, help="largest patches a side")
     args = parser.parse_args()
     harness.require_pinned()
-    cases = [
+    selected = [
         (name, nx, ny)
-        for name, case in CASES.items()
+        for name, case in cases.items()
         for nx, ny in case["sizes"]
         if max(nx, ny) <= args.largest
     ]
     rows = []
-    for name, nx, ny in harness.selected(cases, args.only):
+    for name, nx, ny in harness.selected(selected, args.only):
         row = compare(os.path.abspath(args.contact), name, nx, ny, args.repeats)
         print(json.dumps(row), flush=True)
         rows.append(row)
-    harness.write(
-        args,
-        "contactpetsc and CONTACT on shift problems (issue 26)",
+    harness.write(args, title, doc, headers, [table_row(row) for row in rows], rows)
+
+
+def main():
+    run_cases(
         __doc__,
+        CASES,
+        ours,
+        compare,
+        "contactpetsc and CONTACT on shift problems (issue 26)",
         HEADERS,
-        [table_row(row) for row in rows],
-        rows,
+        table_row,
     )
 
 

@@ -46,12 +46,12 @@ has no start-up to speak of).
 
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
 import tomllib
 
+import bench_contact
 import harness
 import numpy as np
 
@@ -220,26 +220,6 @@ def _input(pbtnfs, load, mu, dq, materials, grid, maxout=1):
     )
 
 
-def read_mat(path, nx, ny):
-    """CONTACT's ``.mat`` element table: ``IGS`` (0 exterior, 1 adhesion, 2 slip), ``PN``,
-    ``PX`` (on its body 1), shape ``(nx, ny)`` (ours)."""
-    fields = {key: np.zeros(nx * ny) for key in ("igs", "pn", "px")}
-    table = False
-    with open(path) as handle:
-        for line in handle:
-            if line.startswith("%") and " IGS " in line:
-                table = True
-                continue
-            if table and line.strip():
-                values = line.split()
-                index = int(values[0]) - 1
-                fields["igs"][index] = float(values[1])
-                fields["pn"][index] = float(values[4])
-                fields["px"][index] = float(values[5])
-    # CONTACT numbers x fastest: I = ix + (iy - 1) mx
-    return {key: value.reshape(ny, nx).T for key, value in fields.items()}
-
-
 def read_creepage(path):
     """The creepage in CONTACT's ``.out``: ``CKSI`` of the kinematic constants (creepage
     control), or ``CREEP X`` of the total forces (found under force control)."""
@@ -258,30 +238,19 @@ def read_creepage(path):
 def theirs(binary, name, nx, ny, repeats):
     """CONTACT on a case, ``repeats`` times: its answers and the median process time."""
     rows = 1 if name == "carter" else ny
-    with tempfile.TemporaryDirectory() as folder:
-        with open(os.path.join(folder, "case.inp"), "w") as handle:
-            handle.write(contact_input(name, nx, ny))
-        times = []
-        for _ in range(repeats):
-            started = time.perf_counter()
-            completed = subprocess.run(
-                [binary, "2", "case"],
-                cwd=folder,
-                capture_output=True,
-                text=True,
-                env=harness.environment(),
-                timeout=3600,
-            )
-            times.append(time.perf_counter() - started)
-            if completed.returncode:
-                raise RuntimeError(completed.stdout[-2000:] + completed.stderr[-2000:])
-        fields = read_mat(os.path.join(folder, "case.0001.mat"), nx, rows)
-        creepage = read_creepage(os.path.join(folder, "case.out"))
+
+    def read(folder):
+        fields = bench_contact.read_mat(os.path.join(folder, "case.0001.mat"), nx, rows)
+        return fields, read_creepage(os.path.join(folder, "case.out"))
+
+    seconds, (fields, creepage) = bench_contact.run_contact(
+        binary, contact_input(name, nx, ny), repeats, read
+    )
     if name == "carter":
         h = 3.0 / nx
         stick = fields["igs"][:, 0] == 1
         return {
-            "time": harness.median(times),
+            "time": seconds,
             "force": -float(np.sum(fields["px"]) * h),
             "creepage": creepage,
             "middle_stick_width": float(np.count_nonzero(stick) * h),
@@ -290,7 +259,7 @@ def theirs(binary, name, nx, ny, repeats):
     data = config(name)
     area = data["blanket"]["size_x"] / nx * data["blanket"]["size_y"] / ny
     return {
-        "time": harness.median(times),
+        "time": seconds,
         "force": -float(np.sum(fields["px"]) * area),
         "creepage": creepage,
         "stick_area": float(np.count_nonzero(fields["igs"] == 1) * area),
@@ -382,32 +351,14 @@ def table_row(row):
 
 
 def main():
-    if len(sys.argv) > 1 and sys.argv[1] == "--case":
-        ours(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5])
-        return
-    parser = harness.parser(__doc__)
-    parser.add_argument("--contact", required=True, help="CONTACT's binary (contact_linux64_gf)")
-    parser.add_argument("--largest", type=int, default=512, help="largest patches a side")
-    args = parser.parse_args()
-    harness.require_pinned()
-    cases = [
-        (name, nx, ny)
-        for name, case in CASES.items()
-        for nx, ny in case["sizes"]
-        if max(nx, ny) <= args.largest
-    ]
-    rows = []
-    for name, nx, ny in harness.selected(cases, args.only):
-        row = compare(os.path.abspath(args.contact), name, nx, ny, args.repeats)
-        print(json.dumps(row), flush=True)
-        rows.append(row)
-    harness.write(
-        args,
-        "contactpetsc and CONTACT on steady rolling (issue 27)",
+    bench_contact.run_cases(
         __doc__,
+        CASES,
+        ours,
+        compare,
+        "contactpetsc and CONTACT on steady rolling (issue 27)",
         HEADERS,
-        [table_row(row) for row in rows],
-        rows,
+        table_row,
     )
 
 

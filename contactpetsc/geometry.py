@@ -192,7 +192,8 @@ class HeightMapGap:
 class SelfAffineGap:
     """A generated self-affine surface (:mod:`contactpetsc.surfaces`) pressed on a flat: the gap
     is ``max(h) - h``, first contact at the highest peak.  Its heights are made on the blanket's
-    rows of each rank when the gap is asked for (collective), the last ones kept."""
+    rows of each rank when the gap is asked for (collective), the last ones kept and handed out
+    read-only (one array of the local rows, not a copy per caller: 8 bytes a patch)."""
 
     surface: object
 
@@ -205,8 +206,10 @@ class SelfAffineGap:
             heights = generate(self.surface, layout.grid, comm)
             top = comm.allreduce(float(np.max(heights, initial=-np.inf)), op=_max_op())
             _GENERATED.clear()
-            _GENERATED.update(key=key, gap=top - heights)
-        return _GENERATED["gap"].copy()
+            gap = np.subtract(top, heights, out=heights)
+            gap.flags.writeable = False
+            _GENERATED.update(key=key, gap=gap)
+        return _GENERATED["gap"]
 
 
 # the last generated surface's gap (SelfAffineGap.gap_rows)

@@ -6,6 +6,9 @@ and a first look at 4): the same generated surface, load and kernel (``influence
         --peer-python /path/to/peers-venv/bin/python --sizes 128 256 512 --repeats 3 \\
         --markdown docs/rough_peers.md --json docs/rough_peers.json
 
+``--hardness-up-to N`` (default 512) runs the hardness-capped case at the sizes up to N only
+(ContactMechanics's capped solver takes minutes beyond); ``--peers`` picks the peers.
+
 Each solve is a process of its own (the harness: pinned threads, GNU time's peak memory): ours
 (``--case ours``: the scene built here, solved, its pressure saved) and each peer's, run by the
 peers' interpreter on this script (``--peer NAME``: they pin other numpy versions).  The surface
@@ -180,12 +183,22 @@ def run_case(args, folder, n, force, hardness):
     ours = harness.json_case(__file__, [n, force, hardness, ours_path], args.repeats)
     pressure = np.load(ours_path)
     row = {"n": n, "force": force, "hardness": hardness or None, "ours": ours}
-    peers = ("contactmechanics",) if hardness else ("tamaas", "contactmechanics")
+    peers = [name for name in args.peers if name == "contactmechanics" or not hardness]
     for name in peers:
         out = os.path.join(folder, f"{name}.npy")
         row[name] = _peer(args.peer_python, name, gap, force, hardness, out, args.repeats)
         row[name]["max_difference"] = _difference(pressure, np.load(out))
     return row
+
+
+def _ratios(row):
+    """Our time and peak memory over the faster peer's (its time; the memory of that peer)."""
+    peers = [row[name] for name in ("tamaas", "contactmechanics") if name in row]
+    if not peers:
+        return None, None
+    fastest = min(peers, key=lambda peer: peer["time"])
+    ours = row["ours"]
+    return ours["time"] / fastest["time"], ours["peak_mb"] / fastest["peak_mb"]
 
 
 def _cells(row):
@@ -195,15 +208,49 @@ def _cells(row):
         "-" if not row["hardness"] else f"{row['hardness']:g}",
     ]
     ours = row["ours"]
-    cells += [f"{ours['contact_fraction']:.4f}", f"{ours['iterations']}", f"{ours['time']:.3g}"]
+    cells += [
+        f"{ours['contact_fraction']:.4f}",
+        f"{ours['iterations']}",
+        f"{ours['time']:.3g}",
+        f"{ours['peak_mb']:.0f}",
+    ]
     for name in ("tamaas", "contactmechanics"):
         peer = row.get(name)
         if peer is None:
-            cells += ["-", "-", "-"]
+            cells += ["-", "-", "-", "-"]
             continue
         iterations = "-" if peer["iterations"] is None else str(peer["iterations"])
-        cells += [f"{peer['max_difference']:.1e}", iterations, f"{peer['time']:.3g}"]
+        cells += [
+            f"{peer['max_difference']:.1e}",
+            iterations,
+            f"{peer['time']:.3g}",
+            f"{peer['peak_mb']:.0f}",
+        ]
+    time_ratio, memory_ratio = _ratios(row)
+    cells += ["-" if time_ratio is None else f"{time_ratio:.3f}"]
+    cells += ["-" if memory_ratio is None else f"{memory_ratio:.2f}"]
     return cells
+
+
+HEADERS = [
+    "grid",
+    "load N",
+    "hardness MPa",
+    "contact fraction",
+    "our CG iterations",
+    "our time s",
+    "our peak MB",
+    "Tamaas: max difference",
+    "iterations",
+    "time s",
+    "peak MB",
+    "ContactMechanics: max difference",
+    "iterations",
+    "time s",
+    "peak MB",
+    "our time / faster peer's",
+    "our memory / its",
+]
 
 
 def main():
@@ -216,28 +263,19 @@ def main():
     parser = harness.parser(__doc__.split("\n\n")[0])
     parser.add_argument("--peer-python", required=True, help="the peers' environment's python")
     parser.add_argument("--sizes", type=int, nargs="+", default=[128, 256])
+    parser.add_argument("--hardness-up-to", type=int, default=512)
+    parser.add_argument(
+        "--peers", nargs="+", default=["tamaas", "contactmechanics"], help="which peers run"
+    )
     args = parser.parse_args()
     harness.require_pinned()
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         for n in args.sizes:
-            for force, hardness in [(load, 0.0) for load in LOADS] + [(LOADS[1], HARDNESS)]:
+            capped = [(LOADS[1], HARDNESS)] if n <= args.hardness_up_to else []
+            for force, hardness in [(load, 0.0) for load in LOADS] + capped:
                 rows.append(run_case(args, folder, n, force, hardness))
                 print(" | ".join(_cells(rows[-1])), flush=True)
-    headers = [
-        "grid",
-        "load N",
-        "hardness MPa",
-        "contact fraction",
-        "our CG iterations",
-        "our time s",
-        "Tamaas: max difference",
-        "iterations",
-        "time s",
-        "ContactMechanics: max difference",
-        "iterations",
-        "time s",
-    ]
     text = (
         "`scripts/rough_peers.py` (medians of the repeats, each solve a process of its own, one "
         "thread): a generated self-affine surface (H 0.8, rms slope 0.1, roll-off 0.25 mm, short "
@@ -245,13 +283,14 @@ def main():
         "by `contactpetsc surface`; every solver on the same gap and load with the spectral kernel "
         "and a tolerance of 1e-12 (Tamaas 1e-10, its measure stalls below); the differences are "
         "the largest |p - p_ours| over the largest "
-        "p. Times are each solver's own solve, set-up included, process start excluded."
+        "p. Times are each solver's own solve, set-up included, process start excluded; peak "
+        "memory is the process's (GNU time), the interpreter and its libraries included."
     )
     harness.write(
         args,
         "Periodic rough contact beside Tamaas and ContactMechanics",
         text,
-        headers,
+        HEADERS,
         [_cells(r) for r in rows],
         rows,
     )

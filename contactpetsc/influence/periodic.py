@@ -123,6 +123,14 @@ def spectral_spectrum(qx, qy, k1):
     return values
 
 
+def _in_place(transform, columns):
+    """``columns`` (complex, C-contiguous) overwritten by its transform along axis 0."""
+    done = transform(columns, axis=0, overwrite_x=True)
+    if done.ctypes.data != columns.ctypes.data:  # a scipy that copies anyway: one temporary
+        columns[...] = done
+    return columns
+
+
 class PeriodicFFTInfluence(InfluenceOperator):
     """The periodic operator of a frictionless kernel on a uniform periodic blanket (module doc).
 
@@ -170,28 +178,34 @@ class PeriodicFFTInfluence(InfluenceOperator):
         return self._work
 
     def _transform(self, field):
-        """The 2-D transform of a field of local rows into the work buffer (x-aligned columns)."""
+        """The 2-D transform of a field of local rows into the work buffer (x-aligned columns).
+
+        The rows' transforms a block at a time (on one rank straight into the buffer), the
+        columns' in place: no temporary of the buffer's size."""
         columns = self._buffer()
 
         def rows_hat(lo, hi):
             return scipy.fft.rfft(field[lo:hi], axis=1)
 
         if self._serial:
-            columns[...] = rows_hat(0, field.shape[0])
+            for lo in range(0, field.shape[0], BLOCK_ROWS):
+                hi = min(lo + BLOCK_ROWS, field.shape[0])
+                columns[lo:hi] = rows_hat(lo, hi)
         else:
             self._data.forward(rows_hat, columns)
-        columns[...] = scipy.fft.fft(columns, axis=0)
-        return columns
+        return _in_place(scipy.fft.fft, columns)
 
     def _transform_back(self, columns, out):
         ny = self.grid.ny
-        columns[...] = scipy.fft.ifft(columns, axis=0)
+        _in_place(scipy.fft.ifft, columns)
 
         def rows(lo, hi, block):
             out[lo:hi] = scipy.fft.irfft(block, n=ny, axis=1)
 
         if self._serial:
-            rows(0, out.shape[0], columns)
+            for lo in range(0, out.shape[0], BLOCK_ROWS):
+                hi = min(lo + BLOCK_ROWS, out.shape[0])
+                rows(lo, hi, columns[lo:hi])
         else:
             self._data.backward(columns, rows)
 
@@ -211,8 +225,8 @@ class PeriodicFFTInfluence(InfluenceOperator):
             np.asarray(displacement, dtype=float).reshape(self.layout.local_shape)
         )
         if self._inverse is None:  # made at the first application, kept: one array per operator
-            with np.errstate(divide="ignore", invalid="ignore"):
-                self._inverse = np.where(self.spectrum != 0.0, 1.0 / self.spectrum, 0.0)
+            self._inverse = np.zeros_like(self.spectrum)
+            np.divide(1.0, self.spectrum, out=self._inverse, where=self.spectrum != 0.0)
         columns *= self._inverse
         self._transform_back(columns, out)
         return out
@@ -222,7 +236,7 @@ class PeriodicFFTInfluence(InfluenceOperator):
         ``(m, n)`` to a unit pressure on patch ``(0, 0)``: the inverse transform of the
         spectrum), shape ``(row_count, ny)``. Collective."""
         out = np.empty(self.layout.local_shape)
-        self._transform_back(self.spectrum.astype(complex), out)
+        self._transform_back(np.ascontiguousarray(self.spectrum, dtype=complex), out)
         return out
 
     def table_square_sum(self):

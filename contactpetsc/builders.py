@@ -261,6 +261,39 @@ def rough_surface(
     return scene
 
 
+def periodic_rough(n, force, seed=1, hardness=None, size=1.0, **surface):
+    """A rigid self-affine surface (issue 29) on a periodic ``size`` x ``size`` mm steel blanket of
+    ``n`` x ``n`` patches: ``surface`` overrides the geometry's defaults (H 0.8, rms slope 0.1,
+    roll-off 0.25 mm, short cutoff 0.05 mm); ``hardness`` (MPa) caps the pressure."""
+    geometry = {
+        "type": "self_affine",
+        "hurst": 0.8,
+        "rms_slope": 0.1,
+        "rolloff_wavelength": 0.25,
+        "short_cutoff": 0.05,
+        "seed": seed,
+        **surface,
+    }
+    if "rms_height" in surface:
+        del geometry["rms_slope"]
+    materials = {"body1": dict(RIGID), "body2": {"young_modulus": 2.1e5, "poisson_ratio": 0.3}}
+    if hardness is not None:
+        materials["hardness"] = hardness
+    return {
+        "title": f"periodic rough {n}",
+        "geometry": geometry,
+        "materials": materials,
+        "load": {"normal_force": force},
+        "blanket": {
+            "size_x": size,
+            "size_y": size,
+            "patches_x": n,
+            "patches_y": n,
+            "periodic": True,
+        },
+    }
+
+
 def to_toml(data, prefix=""):
     """A scene table as TOML text (tables, arrays of tables, strings, numbers, booleans, lists,
     infinities): what a scene file of the builders' tables says."""

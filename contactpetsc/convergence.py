@@ -275,6 +275,23 @@ def quantities(summary):
             found[f"subsurface_{name}"] = float(entry.value)
     found.update(_tangential_quantities(summary))
     found.update(_slice_quantities(summary.slices))
+    found.update(_rough_quantities(summary))
+    return found
+
+
+def _rough_quantities(summary):
+    """A periodic contact's (issue 29): the relative area, the mean pressure over E* h'_rms, the
+    mean gap, the clusters; with a hardness cap, the plastic area."""
+    found = {}
+    rough, plastic = summary.rough, summary.plastic
+    if rough is not None:
+        for name in ("relative_area", "mean_pressure_over_slope", "mean_gap"):
+            if getattr(rough, name) is not None:
+                found[f"rough_{name}"] = float(getattr(rough, name))
+        found["rough_clusters"] = float(rough.clusters)
+        found["rough_largest_cluster"] = float(rough.largest_cluster)
+    if plastic is not None:
+        found["plastic_area"] = float(plastic.plastic_area)
     return found
 
 

@@ -46,6 +46,7 @@ from .summary import (
     Summary,
     TangentialSummary,
 )
+from .surfaces import rms_slope
 
 FIELD_UNITS = {
     "pressure": "MPa",
@@ -410,12 +411,13 @@ def _rough_summary(result):
     total = np.empty_like(counts)
     comm.Allreduce(counts, total, op=MPI.SUM)
     count, spots = clusters(result.contact, result.layout, comm, periodic=True)
-    surface = getattr(scene.geometry, "surface", None)
-    slope = getattr(surface, "rms_slope", None)
+    # the surface's spectral rms slope, from the initial gap (-h up to a constant)
+    slope = rms_slope(result.fields["initial_gap"], grid, comm)
     return RoughSummary(
         relative_area=comm.allreduce(int(np.count_nonzero(result.contact))) / grid.size,
         mean_pressure_over_modulus=mean_pressure / modulus,
-        mean_pressure_over_slope=mean_pressure / (modulus * slope) if slope else None,
+        rms_slope=slope,
+        mean_pressure_over_slope=mean_pressure / (modulus * slope) if slope > 0.0 else None,
         mean_gap=comm.allreduce(float(gap.sum())) / grid.size,
         gap_bins=edges.tolist(),
         gap_counts=total.tolist(),

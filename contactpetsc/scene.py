@@ -962,6 +962,7 @@ def scene_from_dict(data, base_dir=".", source="<dict>", comm=None, output_direc
             analysis=analysis,
             subsurface=subsurface,
             output=output,
+            normal_force=normal_force,
         )
     )
     return Scene(
@@ -1015,7 +1016,7 @@ def _check_together(parts):
     _check_rolling(friction, parts["subsurface"])
     _check_edge_extrapolation(parts["analysis"], grid, edge_elements)
     _check_slices(parts["output"], geometry, grid)
-    _check_hardness(solver, grid, edge_elements, body1, body2, friction)
+    _check_hardness(solver, grid, edge_elements, body1, body2, friction, parts["normal_force"])
     check_periodic(parts)
 
 
@@ -1097,11 +1098,20 @@ def _read_materials(materials):
     return body1, body2, hardness
 
 
-def _check_hardness(solver, grid, edge_elements, body1, body2, friction):
-    """A hardness cap is the constrained CG's box constraint: the scene must be one it solves."""
+def _check_hardness(solver, grid, edge_elements, body1, body2, friction, normal_force):
+    """A hardness cap is the constrained CG's box constraint: the scene must be one it solves,
+    and the cap on the whole blanket must carry more than the load."""
     if solver.hardness is None:
         return
     key = "materials.hardness"
+    most = solver.hardness * grid.size_x * grid.size_y
+    if normal_force >= most:
+        raise SceneError(
+            key,
+            f"{solver.hardness:g} MPa over the {grid.size_x:g} x {grid.size_y:g} mm blanket "
+            f"carries at most {most:g} N, not the load of {normal_force:g} N (every patch would "
+            "flow): raise the hardness or the blanket, or lower the load",
+        )
     if solver.method not in ("auto", "cg"):
         raise SceneError(
             key,

@@ -561,14 +561,16 @@ class PlasticSummary(Block):
 
 @dataclass(frozen=True, kw_only=True)
 class RoughSummary(Block):
-    """A periodic contact's quantities (issue 29): the relative contact area, the mean pressure
-    over E* (and over E* h'_rms for a generated surface given by its rms slope), the mean gap
+    """A periodic contact's quantities (issue 29): the relative contact area, the surface's
+    spectral rms slope ``h'_rms`` (``surfaces.rms_slope``, of the initial gap), the mean pressure
+    over E* and over E* h'_rms (None for a flat surface), the mean gap
     (mm, over the blanket, 0 in contact), the histogram of the gap out of contact (``gap_bins``
     edges, mm, and ``gap_counts``), the contact clusters (patches joined through their sides and
     across the period) and the largest's patches."""
 
     relative_area: float
     mean_pressure_over_modulus: float
+    rms_slope: float
     mean_pressure_over_slope: float = _optional()
     mean_gap: float
     gap_bins: list

@@ -139,6 +139,35 @@ def generate(surface, grid, comm):
     return out
 
 
+def rms_slope(rows, grid, comm):
+    """The spectral rms slope ``sqrt(sum q^2 |h_q|^2) / N`` of a periodic surface given by this
+    rank's rows (``RowLayout``'s) of its heights: the generator's measure (for a surface made
+    with ``rms_slope``, that value to rounding). Collective; a column slab of the spectrum a
+    rank, no global field."""
+    nx, ny = grid.shape
+    frequencies = ny // 2 + 1
+    transpose = StreamedTranspose(comm, (nx, frequencies), 64)
+    columns = np.empty((nx, transpose.col_count), dtype=complex)
+
+    def rows_hat(lo, hi):
+        return scipy.fft.rfft(rows[lo:hi], axis=1)
+
+    if comm.Get_size() == 1:
+        columns[...] = rows_hat(0, nx)
+    else:
+        transpose.forward(rows_hat, columns)
+    columns = scipy.fft.fft(columns, axis=0, overwrite_x=True)
+    first = transpose.col_start
+    qx = grid_wavenumbers(nx, grid.patch_size_x)
+    qy = np.abs(grid_wavenumbers(ny, grid.patch_size_y)[:frequencies])
+    local = 0.0
+    for k in range(transpose.col_count):
+        column = first + k
+        power = np.abs(columns[:, k]) ** 2 * _column_weight(column, ny)
+        local += float(np.sum(power * (qx**2 + qy[column] ** 2)))
+    return math.sqrt(comm.allreduce(local)) / (nx * ny)
+
+
 def radial_spectrum(heights, size_x, size_y, bins):
     """The radially averaged ``|H(q)|^2 / N^2`` of a whole surface (a test's and a plot's, one
     process): ``(bin centres, means, counts)`` over ``bins`` (edges in 1/mm)."""

@@ -11,7 +11,7 @@ from itertools import pairwise
 import pytest
 from mpi4py import MPI
 
-from contactpetsc.convergence import study, triplet
+from contactpetsc.convergence import quantities, study, triplet
 from tests.helpers import LAUNCH, ROOT, mpiexec
 
 
@@ -255,6 +255,57 @@ def test_a_creep_curve_by_sweep_solves_the_normal_problem_once(tmp_path):
     alone = solve(load_scene(str(scene), comm=MPI.COMM_SELF), comm=MPI.COMM_SELF)
     assert abs(alone.summary.rolling.force[0] - forces[2]) <= 1e-10 * forces[2]
     assert os.path.getsize(tmp_path / "sweep.png") > 1000
+
+
+def test_an_area_load_curve_by_sweep_warm_starts_each_load(tmp_path):
+    """Issue 29: `contactpetsc sweep --set load.normal_force=...` on a periodic rough surface: each
+    load after the first starts from the previous pressure scaled (``start`` "warm"), and each
+    run's pressure and rough quantities are those of a solve of its own (its own start) to the
+    solver's tolerance; the area grows with the load, sub-linearly per spot."""
+    from contactpetsc.builders import periodic_rough
+    from contactpetsc.scene import load_scene
+    from contactpetsc.solver import solve
+    from tests.helpers import to_toml
+
+    data = periodic_rough(64, 100.0, seed=3)
+    data.update(output={"directory": str(tmp_path / "out")}, solver={"rtol": 1e-12})
+    scene = tmp_path / "scene.toml"
+    scene.write_text(to_toml(data))
+    loads = [50.0, 150.0, 450.0, 1350.0]
+    completed = _run(
+        [
+            "sweep",
+            str(scene),
+            "--set",
+            "load.normal_force=" + ",".join(map(str, loads)),
+            "--output",
+            str(tmp_path),
+        ]
+    )
+    assert completed.returncode == 0, completed.stderr
+    document = json.loads((tmp_path / "sweep.json").read_text())
+    runs = document["runs"]
+    # the first from the method's own start (at 64^2 uniform: no nested level below)
+    first = runs[0]["start"]
+    assert document["warm_started"] and [run["start"] for run in runs] == [first] + 3 * ["warm"]
+    areas = [run["quantities"]["rough_relative_area"] for run in runs]
+    assert 0 < areas[0] < areas[1] < areas[2] < areas[3] < 1
+    for run, load in zip(runs, loads, strict=True):
+        data["load"]["normal_force"] = load
+        scene.write_text(to_toml(data))
+        alone = solve(load_scene(str(scene), comm=MPI.COMM_SELF), comm=MPI.COMM_SELF)
+        assert alone.summary.solve.start == first
+        for name in (
+            "max_pressure",
+            "approach",
+            "rough_mean_gap",
+            "rough_mean_pressure_over_slope",
+        ):
+            mine, theirs = run["quantities"][name], quantities(alone.summary)[name]
+            assert abs(mine - theirs) <= 1e-9 * abs(theirs), (load, name, mine, theirs)
+        assert abs(
+            run["quantities"]["rough_relative_area"] - alone.summary.rough.relative_area
+        ) <= (2 / 64**2)
 
 
 def test_sweep_values_may_be_arrays_and_quoted_text():

@@ -38,6 +38,8 @@ def test_a_cap_above_the_peak_changes_nothing():
     assert capped.summary.plastic.plastic_patches == 0
 
 
+# a cap of 0.3 p0 at 14^2 (most of a contact that reaches the blanket's edge plastic, from the
+# uniform start) makes the capped CG cycle: it stops with its ConvergenceError (docs/rough.md)
 @pytest.mark.parametrize("fraction", [0.8, 0.55])
 def test_the_capped_contact_is_the_box_constrained_quadratic_programme(fraction):
     n, size = 14, 14.0  # room for the spread contact
@@ -81,7 +83,7 @@ def test_the_capped_contact_is_the_box_constrained_quadratic_programme(fraction)
             high = delta
     reference = capped_at(0.5 * (low + high)).reshape(grid.shape)
     error = np.abs(capped.pressure - reference).max() / hardness
-    assert error < 1e-7, error  # measured 1.1e-8 (0.8) and 5.9e-12 (0.55)
+    assert error < 1e-7, error  # measured 1.1e-8 (0.8), 5.9e-12 (0.55)
     plastic = capped.summary.plastic
     assert plastic.plastic_patches > 0 and capped.pressure.max() == hardness
     assert plastic.plastic_load == pytest.approx(hardness * plastic.plastic_area, rel=1e-13)
@@ -91,6 +93,31 @@ def test_the_capped_contact_is_the_box_constrained_quadratic_programme(fraction)
     assert (
         np.max(capped.fields["gap"][at_cap]) <= 1e-10 * np.abs(capped.fields["displacement"]).max()
     )
+
+
+def test_a_small_load_on_a_rough_surface_mostly_at_the_cap_converges_to_a_solution():
+    """A few N on a generated periodic surface with a cap far below the elastic peaks: nearly every
+    loaded patch is at the cap (the constrained CG's free set a handful of patches; before the
+    load's water filling it broke down here).  The answer meets the conditions that define the
+    capped contact, read from its fields (no solver route): 0 <= p <= H, the load carried, the gap
+    >= 0 where p = 0, closed where 0 < p < H, <= 0 at the cap."""
+    from contactpetsc.builders import periodic_rough
+    from contactpetsc.scene import scene_from_dict
+
+    hardness = 5000.0
+    data = periodic_rough(256, 10.0, hardness=hardness, short_cutoff=1.0 / 64)
+    data["solver"] = {"rtol": 1e-10}
+    result = solve(scene_from_dict(data), comm=SELF)
+    pressure, gap = result.pressure, result.fields["gap"]
+    plastic = result.summary.plastic
+    at_cap, free = pressure >= hardness, (pressure > 0) & (pressure < hardness)
+    assert plastic.plastic_patches == np.count_nonzero(at_cap) > 5 * np.count_nonzero(free) > 0
+    assert 0.0 <= pressure.min() and pressure.max() == hardness
+    assert result.summary.normal.total_load == pytest.approx(10.0, rel=1e-10)
+    scale = np.abs(result.fields["displacement"]).max()
+    assert np.abs(gap[free]).max() <= 1e-8 * scale
+    assert gap[pressure == 0].min() >= -1e-8 * scale
+    assert gap[at_cap].max() <= 1e-8 * scale
 
 
 def test_a_lower_cap_spreads_the_contact():
@@ -131,8 +158,13 @@ def test_a_lower_cap_spreads_the_contact():
             ),
             "materials.hardness",
         ),
+        (
+            # 100 MPa on the 10.16 x 10.16 mm blanket carries at most 10.3 kN, not 88.96 kN
+            lambda d: d["materials"].update(hardness=100.0),
+            "materials.hardness",
+        ),
     ],
-    ids=["zero", "negative", "active set", "shift", "graded"],
+    ids=["zero", "negative", "active set", "shift", "graded", "below the mean pressure"],
 )
 def test_bad_hardness_is_named(change, key):
     data = hertz(16, solver={"operator": "dense"})

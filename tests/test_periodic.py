@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from contactpetsc.builders import periodic_rough
 from contactpetsc.errors import SceneError
 from contactpetsc.grid import Grid
 from contactpetsc.influence import ContactKernel, make_operator
@@ -122,6 +123,11 @@ def test_westergaards_partial_contact(ratio):
     assert np.linalg.norm(pressure - exact) / np.linalg.norm(exact) < 0.01
     assert np.all(result.pressure == result.pressure[:, :1])  # uniform across the strip
     assert result.summary.checks.displacement.route == "periodic-sampled"
+    # the rough block's spectral rms slope of a grid mode: Delta (2 pi / lambda) / sqrt(2), exact
+    rough = result.summary.rough
+    slope = 0.01 * 2 * math.pi / math.sqrt(2)
+    assert rough.rms_slope == pytest.approx(slope, rel=1e-12)
+    assert rough.mean_pressure_over_slope == pytest.approx(mean / slope, rel=1e-12)
 
 
 def test_westergaards_full_contact():
@@ -182,28 +188,7 @@ def test_the_rough_block_of_a_generated_surface():
     fill with the period's edges wrapped (tests/test_clusters.py)."""
     from tests.test_clusters import flood_fill
 
-    data = {
-        "geometry": {
-            "type": "self_affine",
-            "hurst": 0.8,
-            "rms_slope": 0.1,
-            "rolloff_wavelength": 0.25,
-            "short_cutoff": 0.05,
-            "seed": 5,
-        },
-        "materials": {
-            "body1": {"rigid": True},
-            "body2": {"young_modulus": 2.1e5, "poisson_ratio": 0.3},
-        },
-        "load": {"normal_force": 300.0},
-        "blanket": {
-            "size_x": 1.0,
-            "size_y": 1.0,
-            "patches_x": 64,
-            "patches_y": 64,
-            "periodic": True,
-        },
-    }
+    data = periodic_rough(64, 300.0, seed=5)
     result = solve(scene_from_dict(data), comm=SELF)
     rough, contact = result.summary.rough, result.contact
     assert rough.relative_area == np.count_nonzero(contact) / contact.size
@@ -215,4 +200,25 @@ def test_the_rough_block_of_a_generated_surface():
         flood_fill(contact, True)[1][0],
     )
     assert rough.clusters > 3
+    # made with rms slope 0.1: the rough block's slope (from the initial gap) is it
+    assert rough.rms_slope == pytest.approx(0.1, rel=1e-12)
     assert rough.mean_pressure_over_slope == pytest.approx(10 * rough.mean_pressure_over_modulus)
+
+
+def test_the_rms_slope_of_a_surface_given_by_its_rms_height():
+    """A surface made with ``rms_height`` (and so one read as a height map): the rough block's
+    slope (rfft rows, column transforms, the rank's column slab) against numpy's ``fft2`` of the
+    whole gap, ``sqrt(sum q^2 |H|^2) / N``; the block's p / (E* h'_rms) with it."""
+    from contactpetsc.influence.periodic import grid_wavenumbers
+
+    data = periodic_rough(48, 100.0, seed=11, hurst=0.6, rms_height=2e-3, rolloff_wavelength=0.3)
+    data["blanket"].update(size_y=0.5, patches_y=30)
+    result = solve(scene_from_dict(data), comm=SELF)
+    gap = result.fields["initial_gap"]
+    nx, ny = gap.shape
+    q2 = grid_wavenumbers(nx, 1.0 / nx)[:, None] ** 2 + grid_wavenumbers(ny, 0.5 / ny)[None, :] ** 2
+    slope = math.sqrt(np.sum(q2 * np.abs(np.fft.fft2(gap)) ** 2)) / (nx * ny)
+    rough = result.summary.rough
+    assert rough.rms_slope == pytest.approx(slope, rel=1e-12)
+    modulus = 2.1e5 / (1 - 0.3**2)
+    assert rough.mean_pressure_over_slope == pytest.approx(100.0 / 0.5 / (modulus * slope))

@@ -80,6 +80,11 @@ def nested_start(layout, comm, gap, solve_coarse):
     return prolong(layout, coarse_layout, comm, coarse_pressure)
 
 
+# the water filling of the load under a hardness cap (ConstrainedCG._scale_to_the_load): passes
+# at most, each capping at least one patch more
+MAX_CAP_PASSES = 64
+
+
 class _Work:
     """The solve's work arrays, allocated once: six fields of the local rows (with the gap, seven).
 
@@ -360,7 +365,8 @@ class ConstrainedCG(Method):
             trial[overlap] = -entry * residual[overlap]
         search["conjugate"] = n_overlap == 0 and released == 0
         if state.plastic is not None:
-            self._scale_to_the_load(trial, state)
+            if not self._scale_to_the_load(trial, residual):
+                search["conjugate"] = False
             self.operator.apply(trial, out=displacement.reshape(self.operator.layout.local_shape))
             work.pressure, work.trial = trial, work.pressure
             return
@@ -391,21 +397,41 @@ class ConstrainedCG(Method):
         trial[opening] = np.maximum(hardness - entry * residual[opening], 0.0)
         return int(np.count_nonzero(over)), int(np.count_nonzero(opening))
 
-    def _scale_to_the_load(self, trial, state):
-        """Rescale the pressures below the cap so that the load is carried (those at it stay);
-        when the cap alone carries more than the load, every pressure."""
-        hardness = self.hardness
-        capped = trial >= hardness
-        capped_load, free_load = self._sums(
-            np.count_nonzero(capped) * hardness * self.area,
-            np.sum(trial, where=~capped) * self.area,
-        )
-        if free_load > 0.0 and capped_load < self.normal_force:
-            np.multiply(
-                trial, (self.normal_force - capped_load) / free_load, out=trial, where=~capped
+    def _scale_to_the_load(self, trial, residual):
+        """Rescale the pressures below the cap so that the load is carried (those at it stay),
+        capping any that the scaling lifts beyond it and rescaling the rest again (a water
+        filling: each pass caps at least one more patch); when the cap alone carries more than
+        the load, every pressure.  When every loaded patch ends at the cap short of the load, the
+        rest of the load goes uniformly on the patches below the cap (the contact grows; the
+        scene checks that the cap on the blanket carries more than the load) and False is
+        returned: the set changed beyond the step's."""
+        hardness, grown = self.hardness, False
+        for _ in range(MAX_CAP_PASSES):
+            capped = trial >= hardness
+            count, capped_load, free_load = self._sums(
+                np.count_nonzero(capped),
+                np.count_nonzero(capped) * hardness * self.area,
+                np.sum(trial, where=~capped) * self.area,
             )
-        else:
-            trial *= self.normal_force / (capped_load + free_load)
+            missing = self.normal_force - capped_load
+            if missing <= 0.0:
+                trial *= self.normal_force / (capped_load + free_load)
+                return not grown
+            if free_load <= 0.0:
+                # on the patches below the cap that penetrate, as deep as they do (else all)
+                weights = np.where(capped, 0.0, np.maximum(-residual, 0.0))
+                total = self._sums(weights.sum())[0]
+                if not total > 0.0:
+                    weights, total = (~capped).astype(float), self.operator.grid.size - count
+                np.multiply(weights, missing / (self.area * total), out=trial, where=~capped)
+                grown = True
+                continue
+            factor = missing / free_load
+            np.multiply(trial, factor, out=trial, where=~capped)
+            if factor <= 1.0 or not self._sums(np.count_nonzero(trial > hardness))[0]:
+                return not grown
+            np.minimum(trial, hardness, out=trial)
+        return not grown  # the load's last rounding of a pass left to the next iteration
 
     def _record(self, step, state, changes, started):
         residual = state.worst_contact / state.scale if state.scale > 0 else 0.0
@@ -451,10 +477,16 @@ class ConstrainedCG(Method):
             self._advance(state, work, tau, search, entry)
             self._report(record, started, outcome)
         if not outcome.converged:
+            hint = "raise solver.max_cg_iterations or loosen solver.rtol"
+            if self.hardness is not None:
+                hint = (
+                    "with materials.hardness the set at the cap can cycle when most of the "
+                    "contact is plastic on a coarse grid: refine the blanket (its nested start "
+                    f"helps) or {hint}"
+                )
             raise ConvergenceError(
                 f"constrained CG did not converge in {self.settings.max_cg_iterations} iterations "
-                f"(gap residual on the contact {outcome.steps[-1].residual:.2e} relative; raise "
-                "solver.max_cg_iterations or loosen solver.rtol)",
+                f"(gap residual on the contact {outcome.steps[-1].residual:.2e} relative; {hint})",
                 outcome.steps,
             )
         pressure, displacement = work.pressure, work.displacement

@@ -138,8 +138,10 @@ def _solve_or_fall_back(domain, first, arguments, details):
         return make_method(plan.fallback, *arguments).solve(), plan.fallback
 
 
-def solve_on(domain, monitor):
-    """Build the domain's operator, run the plan's method, embed the answer. Collective."""
+def solve_on(domain, monitor, start=None):
+    """Build the domain's operator, run the plan's method, embed the answer; from ``start`` (a
+    pressure on the domain's local rows: a warm start, the constrained CG's only) when given.
+    Collective."""
     started = time.perf_counter()
     plan, scene = domain.plan, domain.scene
     operator = domain.operator()
@@ -148,7 +150,13 @@ def solve_on(domain, monitor):
     gap, lowest, shown = _without_constant(domain.gap, domain.comm, monitor)
     arguments = (operator, gap, scene.normal_force, scene.solver, plan.preconditioner, shown)
     del gap
-    first = make_method(plan.method, *arguments)
+    options = {}
+    if start is not None:
+        if plan.method != "cg":
+            raise ValueError(f"a warm start applies to the constrained CG, not {plan.method!r}")
+        # the displacement of the start made here: the CG updates it, it must be K p
+        options["start"] = (start, operator.apply(start).ravel())
+    first = make_method(plan.method, *arguments, **options)
     set_up = time.perf_counter()
     details = domain.details()
     outcome, name = _solve_or_fall_back(domain, first, arguments, details)
@@ -205,9 +213,10 @@ class Domain(abc.ABC):
     def details(self):
         """What the summary's ``solve`` block says of the domain (``{"symmetry": ...}``)."""
 
-    def solve(self, monitor=None):
-        """The plan's method run on this domain, its answer embedded (a ``Surface``). Collective."""
-        return solve_on(self, monitor)
+    def solve(self, monitor=None, start=None):
+        """The plan's method run on this domain (from ``start``, :func:`solve_on`), its answer
+        embedded (a ``Surface``). Collective."""
+        return solve_on(self, monitor, start)
 
 
 class WholeBlanket(Domain):

@@ -31,10 +31,13 @@ def _fixed_point():
 METHODS = {"cg": _constrained_cg, "active-set": _active_set, "fixed-point": _fixed_point}
 
 
-def make_method(name, operator, gap, normal_force, settings, preconditioner, monitor=None):
-    """The method ``name`` set up on ``operator`` (collective where the method's set-up is)."""
+def make_method(
+    name, operator, gap, normal_force, settings, preconditioner, monitor=None, **options
+):
+    """The method ``name`` set up on ``operator`` (collective where the method's set-up is);
+    ``options`` go to its constructor (the constrained CG's ``start``)."""
     try:
         method = METHODS[name]()
     except KeyError:
         raise ValueError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}") from None
-    return method(operator, gap, normal_force, settings, preconditioner, monitor)
+    return method(operator, gap, normal_force, settings, preconditioner, monitor, **options)

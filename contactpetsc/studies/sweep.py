@@ -4,7 +4,10 @@
 Every combination is validated as a scene before any solve; each is then a
 normal solve (a failed one is recorded and the others go on).  A sweep over
 steady rolling's ``rolling.*`` keys alone (a creep curve) solves the normal
-problem once: each later run rolls at the first run's pressure.  Collective;
+problem once: each later run rolls at the first run's pressure.  A sweep over
+``load.normal_force`` alone (a load curve) starts each run's constrained CG from
+the previous run's pressure scaled to its load where the plan allows
+(:func:`contactpetsc.solver.pipeline.warm_pressure`).  Collective;
 rank 0 writes ``sweep.json``, ``sweep.md`` and ``sweep.png``.
 """
 
@@ -137,17 +140,23 @@ def sweep(path, settings, comm, output_directory=None, progress=None):
             + ", ".join(f"{key} ({len(values)})" for key, values in settings)
         )
     warm = scene.friction.rolling and all(key.startswith("rolling.") for key, _ in settings)
+    # a load curve: each load from the previous one's pressure, scaled (solver.warm_pressure)
+    loads = [key for key, _ in settings] == ["load.normal_force"] and not scene.friction.rolling
     runs, start = [], None
     for k, (values, candidate) in enumerate(scenes):
         run, result = _run(k, values, candidate, len(scenes), comm, progress, start)
         runs.append(run)
-        start = start or (result if warm else None)
+        if loads:
+            start = result  # None after a failed run: the next one starts afresh
+        else:
+            start = start or (result if warm else None)
     failed = sum("error" in run for run in runs)
     return (
         {
             "scene": scene.title,
             "parameters": [key for key, _ in settings],
             "normal_solved_once": bool(warm),
+            "warm_started": bool(warm or loads),
             "runs": runs,
             "failed": failed,
         },
@@ -181,6 +190,8 @@ def _run(k, values, candidate, count, comm, progress, start=None):
         "time": elapsed,
         "quantities": quantities(result.summary),
         "underresolved": underresolved(result),
+        # how the normal solve started: nested, uniform, or warm (from the previous load)
+        "start": result.summary.solve.start,
     }
     rolling = result.summary.rolling
     if rolling is not None:

@@ -1129,6 +1129,10 @@ def test_a_periodic_rough_contact_on_several_ranks_equals_one_ranks(kernel):
     assert difference < 1e-10 * alone.pressure.max(), f"{WORLD.Get_size()} ranks: {difference:.2e}"
     assert 0.05 < alone.summary.normal.contact_area < 0.9  # partial contact of several spots
     assert distributed.summary.checks.displacement.route == "periodic-sampled"
+    # the rough block: the height map's spectral slope from each rank's column slab, the clusters
+    many, one = distributed.summary.rough, alone.summary.rough
+    assert many.rms_slope == pytest.approx(one.rms_slope, rel=1e-12)
+    assert (many.clusters, many.largest_cluster) == (one.clusters, one.largest_cluster)
 
 
 @pytest.mark.parametrize("shape", [(64, 48), (37, 30)])
@@ -1151,32 +1155,11 @@ def test_a_generated_surface_is_the_same_bit_for_bit_on_any_number_of_ranks(shap
 def test_a_hardness_cap_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks():
     """Issue 29: the constrained CG's box constraint (p <= H) on a generated periodic surface: the
     pressure, the plastic patches and their load as on one rank."""
+    from contactpetsc.builders import periodic_rough
     from contactpetsc.scene import scene_from_dict
 
-    data = {
-        "geometry": {
-            "type": "self_affine",
-            "hurst": 0.8,
-            "rms_slope": 0.1,
-            "rolloff_wavelength": 0.25,
-            "short_cutoff": 0.05,
-            "seed": 3,
-        },
-        "materials": {
-            "body1": {"rigid": True},
-            "body2": {"young_modulus": 2.1e5, "poisson_ratio": 0.3},
-            "hardness": 6000.0,
-        },
-        "load": {"normal_force": 200.0},
-        "blanket": {
-            "size_x": 1.0,
-            "size_y": 1.0,
-            "patches_x": 64,
-            "patches_y": 64,
-            "periodic": True,
-        },
-        "solver": {"rtol": 1e-12},
-    }
+    data = periodic_rough(64, 200.0, seed=3, hardness=6000.0)
+    data["solver"] = {"rtol": 1e-12}
     scene = scene_from_dict(data, comm=WORLD)
     distributed = solve(scene, comm=WORLD)
     alone = solve(scene_from_dict(data), comm=MPI.COMM_SELF)

@@ -29,6 +29,7 @@ from contactpetsc.influence import ContactKernel, make_operator
 from contactpetsc.influence.dense import DenseInfluence
 from contactpetsc.influence.fft import FFTInfluence
 from contactpetsc.influence.kernels import TangentialKernel
+from contactpetsc.influence.periodic import exact_spectrum, grid_wavenumbers, spectral_spectrum
 from contactpetsc.influence.singular import (
     EdgeWeight,
     SingularDenseInfluence,
@@ -85,6 +86,34 @@ def singular_matrix(kernel, grid):
     return matrix
 
 
+def periodic_matrix(grid, spectrum):
+    """The circulant of a periodic blanket's operator from its eigenvalues ``spectrum(qx, qy)`` on
+    the grid's wavevectors: ``K_ij = (1/N) sum_q lambda(q) cos(q . (r_i - r_j))``, every term a
+    cosine (no FFT).  The exact kernel's eigenvalues are :func:`exact_spectrum`'s (checked against
+    the alias sum in tests/test_periodic.py), so the matrix here tests the operator's transforms,
+    its halved spectrum and its symmetry claim, not the eigenvalues."""
+    nx, ny = grid.shape
+    qx = grid_wavenumbers(nx, grid.patch_size_x)
+    qy = np.abs(grid_wavenumbers(ny, grid.patch_size_y))
+    values = spectrum(qx, qy)
+    ix, iy = np.divmod(np.arange(grid.size), ny)
+    dx = (ix[:, None] - ix[None, :]) * grid.patch_size_x
+    dy = (iy[:, None] - iy[None, :]) * grid.patch_size_y
+    matrix = np.zeros((grid.size, grid.size))
+    for a, along_x in enumerate(qx):
+        for b, along_y in enumerate(grid_wavenumbers(ny, grid.patch_size_y)):
+            matrix += values[a, b] * np.cos(along_x * dx + along_y * dy)
+    return matrix / grid.size
+
+
+EXACT = Grid(7, 6, 3.5, 2.4, periodic="exact")
+SPECTRAL = Grid(7, 6, 3.5, 2.4, periodic="spectral")
+
+
+def _exact_values(qx, qy):
+    return exact_spectrum(qx, qy, EXACT.patch_size_x, EXACT.patch_size_y, FRICTIONLESS.k1)
+
+
 # name -> (build the operator, its reference matrix[, the tolerance of its matrix])
 OPERATORS = {
     "dense": (
@@ -126,6 +155,14 @@ OPERATORS = {
     "singular table": (
         lambda: SingularFFTInfluence(ROLLER, SELF, FRICTIONLESS, weight(ROLLER)),
         lambda: singular_matrix(FRICTIONLESS, ROLLER),
+    ),
+    "periodic exact": (
+        lambda: make_operator("fft", EXACT, SELF, FRICTIONLESS),
+        lambda: periodic_matrix(EXACT, _exact_values),
+    ),
+    "periodic spectral": (
+        lambda: make_operator("fft", SPECTRAL, SELF, FRICTIONLESS),
+        lambda: periodic_matrix(SPECTRAL, lambda qx, qy: spectral_spectrum(qx, qy, 2.76e-6)),
     ),
     "singular fast": (
         lambda: make_operator("fft", ROLLER, SELF, FRICTIONLESS, edge_weight=weight(ROLLER)),
@@ -195,7 +232,8 @@ def test_every_operator_passes_the_contract(name):
 
 def test_the_symmetric_operators_are_the_ones_the_cg_may_use():
     claims = {name: entry[0]().symmetric for name, entry in OPERATORS.items()}
-    assert {name for name, symmetric in claims.items() if symmetric} == {"dense", "fft"}, claims
+    symmetric = {name for name, symmetric in claims.items() if symmetric}
+    assert symmetric == {"dense", "fft", "periodic exact", "periodic spectral"}, claims
 
 
 class _Transposed:

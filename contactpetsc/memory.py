@@ -42,6 +42,10 @@ PICTURE_BYTES = 34 * MIB  # matplotlib, imported for contact.png
 # a method's working set a patch, its operator and the result's fields included (one rank, FFT
 # operator)
 BYTES_A_PATCH = {"cg": 115.0, "fixed-point": 160.0}
+# on a periodic blanket (influence/periodic.py: no padding, the real spectrum a half-patch, one
+# complex buffer a half-patch and operator; the Cerruti spectrum complex); measured 1024^2 rough
+# surface, one rank: CG 76 B a patch beyond the process (docs/rough_peers.md)
+PERIODIC_BYTES_A_PATCH = {"cg": 80.0, "fixed-point": 115.0}
 KRYLOV_EXTRA_VECTORS = (
     30  # the active set's vectors beyond the GMRES restart (system, work, operator)
 )
@@ -120,7 +124,8 @@ def method_bytes(grid, plan, ranks, method=None, settings=None):
             else BYTES_A_PATCH.get(method, 0.0) * patches
         )
         return held + vectors + FIELD_BYTES_A_PATCH * patches
-    working = krylov if method == "active-set" else BYTES_A_PATCH.get(method, krylov)
+    by_method = PERIODIC_BYTES_A_PATCH if grid.periodic is not None else BYTES_A_PATCH
+    working = krylov if method == "active-set" else by_method.get(method, krylov)
     if plan.singular_edges:
         working += SINGULAR_BYTES_A_PATCH
     return working * patches

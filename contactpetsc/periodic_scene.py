@@ -92,7 +92,7 @@ def read_influence(table, grid):
 
 def check_periodic(scene_parts):
     """What a periodic blanket does not take: a geometry that is not periodic on it, graded
-    patches, singular edges, the dense operator, friction that couples or sticks, stresses under
+    patches, singular edges, the dense operator, friction that sticks or rolls, stresses under
     the surface (not yet). ``scene_parts``: a dict of the scene's pieces."""
     grid = scene_parts["grid"]
     if grid.periodic is None:
@@ -129,9 +129,10 @@ def check_periodic(scene_parts):
             "is solved by its circular FFT convolution: use 'auto' or 'fft'",
         ),
         (
-            scene_parts["friction"].coefficient > 0.0,
-            "friction.coefficient",
-            "takes no friction yet (the periodic Cerruti kernel is not there): leave it 0",
+            scene_parts["friction"].shift or scene_parts["friction"].rolling,
+            "friction.regime",
+            f"takes full sliding (regime = 'sliding') only, not '{scene_parts['friction'].regime}' "
+            "(the periodic tangential kernels of stick and slip are not there yet)",
         ),
         (
             scene_parts["subsurface"] is not None,

@@ -3,11 +3,13 @@
 
     python scripts/bench_scaling.py [--strong 2048 4096] [--weak 1024] [--ranks 1 2 4] [--repeat 3]
                                     [--launcher mpiexec] [--markdown FILE] [--json FILE] [--plot
-                                    FILE]
+                                    FILE] [--scene hertz|rough]
 
 The paper's Hertz scene (frictionless, FFT operator, constrained CG from its
-nested start, summary only), each case in its own ``mpiexec -n P`` with one
-BLAS thread per rank.  Strong scaling: the same ``n x n`` blanket on 1, 2,
+nested start, summary only), or with ``--scene rough`` issue 29's periodic
+self-affine surface (scripts/rough_peers.py's, 200 N: about 2 % in contact,
+spectral kernel), each case in its own ``mpiexec -n P`` with one BLAS thread
+per rank.  Strong scaling: the same ``n x n`` blanket on 1, 2,
 4 ranks; weak scaling: ``n^2 / P`` patches per rank fixed (``n sqrt(P)``
 rounded to a multiple of 16).  Reported: wall time of the solve (median of
 ``--repeat``; every run listed), parallel efficiency against one rank
@@ -30,20 +32,27 @@ import harness
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def case(n, output):
+def _scene(n, output, kind):
+    from contactpetsc.builders import build, hertz, periodic_rough
+
+    outputs = {"directory": output} if output else None
+    if kind == "rough":
+        # issue 29: the generated surface of scripts/rough_peers.py at 2 % contact, spectral kernel
+        data = periodic_rough(n, 200.0, short_cutoff=4.0 / min(n, 256))
+        data.update(influence={"kernel": "spectral"}, solver={"rtol": 1e-12})
+        if outputs:
+            data["output"] = outputs
+        return build(data)
+    return build(hertz(n, solver={"operator": "fft", "method": "cg"}, output=outputs))
+
+
+def case(n, output, kind="hertz"):
     from mpi4py import MPI
 
-    from contactpetsc.builders import build, hertz
     from contactpetsc.solver import solve
 
     comm = MPI.COMM_WORLD
-    scene = build(
-        hertz(
-            n,
-            solver={"operator": "fft", "method": "cg"},
-            output={"directory": output} if output else None,
-        )
-    )
+    scene = _scene(n, output, kind)
     comm.Barrier()
     started = time.perf_counter()
     result = solve(scene, comm=comm)
@@ -80,17 +89,19 @@ def case(n, output):
         )
 
 
-def run(n, ranks, launcher, output=None):
+def run(n, ranks, launcher, output=None, kind="hertz"):
     return harness.case_process(
         __file__,
         n,
+        "--scene",
+        kind,
         *(["--output", output] if output else []),
         launcher=[launcher, "-n", str(ranks)],
     )
 
 
 def measure(n, ranks, args):
-    rows = [run(n, ranks, args.launcher) for _ in range(args.repeat)]
+    rows = [run(n, ranks, args.launcher, kind=args.scene) for _ in range(args.repeat)]
     times = [r["time"] for r in rows]
     return {
         "n": n,
@@ -147,9 +158,15 @@ def main():
     parser.add_argument("--markdown")
     parser.add_argument("--json")
     parser.add_argument("--plot", help="PNG: time and peak memory a rank against the ranks")
+    parser.add_argument(
+        "--scene",
+        choices=["hertz", "rough"],
+        default="hertz",
+        help="the paper's Hertz case, or issue 29's periodic rough surface (2 %% contact)",
+    )
     args = parser.parse_args()
     if args.case:
-        return case(args.case, args.output)
+        return case(args.case, args.output, args.scene)
     cores = os.cpu_count()
     lines = [
         f"Machine: {cores} cores; one BLAS thread per rank (`OMP_NUM_THREADS=1 "

@@ -29,7 +29,12 @@ from contactpetsc.influence import ContactKernel, make_operator
 from contactpetsc.influence.dense import DenseInfluence
 from contactpetsc.influence.fft import FFTInfluence
 from contactpetsc.influence.kernels import TangentialKernel
-from contactpetsc.influence.periodic import exact_spectrum, grid_wavenumbers, spectral_spectrum
+from contactpetsc.influence.periodic import (
+    exact_cerruti_spectrum,
+    exact_spectrum,
+    grid_wavenumbers,
+    spectral_spectrum,
+)
 from contactpetsc.influence.singular import (
     EdgeWeight,
     SingularDenseInfluence,
@@ -88,30 +93,36 @@ def singular_matrix(kernel, grid):
 
 def periodic_matrix(grid, spectrum):
     """The circulant of a periodic blanket's operator from its eigenvalues ``spectrum(qx, qy)`` on
-    the grid's wavevectors: ``K_ij = (1/N) sum_q lambda(q) cos(q . (r_i - r_j))``, every term a
-    cosine (no FFT).  The exact kernel's eigenvalues are :func:`exact_spectrum`'s (checked against
-    the alias sum in tests/test_periodic.py), so the matrix here tests the operator's transforms,
-    its halved spectrum and its symmetry claim, not the eigenvalues."""
+    the grid's (signed) wavevectors: ``K_ij = (1/N) sum_q lambda(q) exp(i q . (r_i - r_j))``, every
+    term summed (no FFT).  The exact kernel's eigenvalues are :func:`exact_spectrum`'s and
+    :func:`exact_cerruti_spectrum`'s (checked against the alias sums in tests/test_periodic.py),
+    so the matrix here tests the operator's transforms, its halved spectrum and its symmetry
+    claim, not the eigenvalues."""
     nx, ny = grid.shape
     qx = grid_wavenumbers(nx, grid.patch_size_x)
-    qy = np.abs(grid_wavenumbers(ny, grid.patch_size_y))
+    qy = grid_wavenumbers(ny, grid.patch_size_y)
     values = spectrum(qx, qy)
     ix, iy = np.divmod(np.arange(grid.size), ny)
     dx = (ix[:, None] - ix[None, :]) * grid.patch_size_x
     dy = (iy[:, None] - iy[None, :]) * grid.patch_size_y
-    matrix = np.zeros((grid.size, grid.size))
+    matrix = np.zeros((grid.size, grid.size), dtype=complex)
     for a, along_x in enumerate(qx):
-        for b, along_y in enumerate(grid_wavenumbers(ny, grid.patch_size_y)):
-            matrix += values[a, b] * np.cos(along_x * dx + along_y * dy)
-    return matrix / grid.size
+        for b, along_y in enumerate(qy):
+            matrix += values[a, b] * np.exp(1j * (along_x * dx + along_y * dy))
+    assert np.abs(matrix.imag).max() <= 1e-12 * np.abs(matrix.real).max()  # a real circulant
+    return matrix.real / grid.size
 
 
 EXACT = Grid(7, 6, 3.5, 2.4, periodic="exact")
 SPECTRAL = Grid(7, 6, 3.5, 2.4, periodic="spectral")
 
 
-def _exact_values(qx, qy):
-    return exact_spectrum(qx, qy, EXACT.patch_size_x, EXACT.patch_size_y, FRICTIONLESS.k1)
+def _exact_values(qx, qy, kernel=FRICTIONLESS):
+    hx, hy = EXACT.patch_size_x, EXACT.patch_size_y
+    values = exact_spectrum(qx, qy, hx, hy, kernel.k1)
+    if kernel.k2:
+        values = values + exact_cerruti_spectrum(qx, qy, hx, hy, kernel.k2, kernel.direction)
+    return values
 
 
 # name -> (build the operator, its reference matrix[, the tolerance of its matrix])
@@ -159,6 +170,14 @@ OPERATORS = {
     "periodic exact": (
         lambda: make_operator("fft", EXACT, SELF, FRICTIONLESS),
         lambda: periodic_matrix(EXACT, _exact_values),
+    ),
+    "periodic coupled": (
+        lambda: make_operator("fft", EXACT, SELF, COUPLED),
+        lambda: periodic_matrix(EXACT, lambda qx, qy: _exact_values(qx, qy, COUPLED)),
+    ),
+    "periodic split": (
+        lambda: make_operator("fft", EXACT, SELF, COUPLED, split=True),
+        lambda: periodic_matrix(EXACT, lambda qx, qy: _exact_values(qx, qy, COUPLED)),
     ),
     "periodic spectral": (
         lambda: make_operator("fft", SPECTRAL, SELF, FRICTIONLESS),

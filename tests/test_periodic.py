@@ -18,7 +18,12 @@ from contactpetsc.builders import periodic_rough
 from contactpetsc.errors import SceneError
 from contactpetsc.grid import Grid
 from contactpetsc.influence import ContactKernel, make_operator
-from contactpetsc.influence.periodic import exact_spectrum, grid_wavenumbers, spectral_spectrum
+from contactpetsc.influence.periodic import (
+    exact_cerruti_spectrum,
+    exact_spectrum,
+    grid_wavenumbers,
+    spectral_spectrum,
+)
 from contactpetsc.scene import scene_from_dict
 from contactpetsc.solver import solve
 
@@ -152,11 +157,16 @@ def test_westergaards_full_contact():
         (lambda d: d["geometry"].update(wavelength_x=0.3), "geometry.wavelength_x"),
         (lambda d: d["blanket"].update(periodic=False), "influence.kernel"),
         (lambda d: d["solver"].update(operator="dense"), "solver.operator"),
-        (lambda d: d.update(friction={"coefficient": 0.2}), "friction.coefficient"),
+        (
+            lambda d: d.update(
+                friction={"coefficient": 0.2, "regime": "shift"}, tangential={"force": [1e-5, 0.0]}
+            ),
+            "friction.regime",
+        ),
         (lambda d: d["influence"].update(kernel="gaussian"), "influence.kernel"),
         (lambda d: d["blanket"].update(edge_elements="singular"), "blanket.edge_elements"),
     ],
-    ids=["sphere", "wavelength", "kernel alone", "dense", "friction", "kernel name", "singular"],
+    ids=["sphere", "wavelength", "kernel alone", "dense", "stick", "kernel name", "singular"],
 )
 def test_what_a_periodic_blanket_does_not_take_is_named(change, key):
     data = {
@@ -222,3 +232,119 @@ def test_the_rms_slope_of_a_surface_given_by_its_rms_height():
     assert rough.rms_slope == pytest.approx(slope, rel=1e-12)
     modulus = 2.1e5 / (1 - 0.3**2)
     assert rough.mean_pressure_over_slope == pytest.approx(100.0 / 0.5 / (modulus * slope))
+
+
+# --- sliding friction on a periodic blanket: the Cerruti term's circulant -----------------------
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0), (0.0, 1.0), (0.6, 0.8)])
+def test_the_exact_cerruti_spectrum_is_the_sum_over_the_aliases(direction):
+    """``sum_G 2 pi i (q + G) . d / |q + G|^2 S(q + G)`` summed directly over 200 and 400 aliases a
+    side, Richardson-extrapolated (the truncation falls as the square of the terms: measured 16x
+    from 200 to 800), against the Gaussian-factorised quadrature on a 6 x 5 grid (odd and even
+    counts: the Nyquist wavenumbers' odd part vanishes)."""
+    nx, ny, hx, hy = 6, 5, 0.5, 0.4
+    qx, qy = grid_wavenumbers(nx, hx), grid_wavenumbers(ny, hy)
+    exact = exact_cerruti_spectrum(qx, qy, hx, hy, 1.0, direction)
+
+    def brute(terms):
+        k = np.arange(-terms, terms + 1)
+        out = np.zeros((nx, ny), complex)
+        for i, a in enumerate(qx):
+            for j, b in enumerate(qy):
+                along_x, along_y = a + 2 * np.pi * k[:, None] / hx, b + 2 * np.pi * k[None, :] / hy
+                square = along_x**2 + along_y**2
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    term = (
+                        2j
+                        * np.pi
+                        * (direction[0] * along_x + direction[1] * along_y)
+                        / square
+                        * np.sinc(along_x * hx / (2 * np.pi))
+                        * np.sinc(along_y * hy / (2 * np.pi))
+                    )
+                term[square == 0] = 0.0
+                out[i, j] = term.sum()
+        return out
+
+    coarse, fine = brute(200), brute(400)
+    extrapolated = fine + (fine - coarse) / 3.0
+    error = np.abs(exact - extrapolated).max() / np.abs(exact).max()
+    assert error < 1e-8, error
+    assert np.all(exact[nx // 2] == 0.0) if direction[1] == 0.0 else True  # the x Nyquist row
+
+
+def test_the_periodic_coupled_operator_is_the_finite_one_and_its_images():
+    """The exact periodic kernel (Boussinesq + Cerruti, K2 along (0.6, 0.8)) applied to a patch of
+    pressure, against the finite blanket's FFT operator (the patch kernel in real space, no
+    images): near the load they differ by the images' smooth field; after a quadratic fit the rest
+    falls as L^-4 with the period (measured 1.2e-3, 7.7e-5, 4.8e-6 for the Cerruti part alone)."""
+    rests = []
+    kernel = ContactKernel(1.0, 0.8, (0.6, 0.8))
+    for n in (64, 128, 256):
+        size = n / 128
+        periodic = make_operator("fft", Grid(n, n, size, size, periodic="exact"), SELF, kernel)
+        finite = make_operator("fft", Grid(n, n, size, size), SELF, kernel)
+        pressure = np.zeros((n, n))
+        c = n // 2
+        pressure[c - 2 : c + 2, c - 1 : c + 3] = 1.0
+        near = (slice(c - 12, c + 12), slice(c - 12, c + 12))
+        reference = finite.apply(pressure)[near]
+        difference = (periodic.apply(pressure)[near] - reference).ravel()
+        x, y = (
+            values.ravel() for values in np.meshgrid(np.arange(24), np.arange(24), indexing="ij")
+        )
+        fit = np.c_[np.ones(x.size), x, y, x * x, y * y, x * y]
+        rest = difference - fit @ np.linalg.lstsq(fit, difference, rcond=None)[0]
+        rests.append(np.abs(rest).max() / np.abs(reference).max())
+    assert rests[0] > 10 * rests[1] > 100 * rests[2], rests
+    assert rests[2] < 1e-5, rests
+
+
+def _bump(n, size, coefficient, periodic):
+    """A paraboloid (R 10 mm) pressed by 50 N on steel, centred in a blanket of ``size``."""
+    x = (np.arange(n) + 0.5) * size / n - size / 2
+    data = {
+        "geometry": {
+            "type": "height_map",
+            "heights": ((x[:, None] ** 2 + x[None, :] ** 2) / 20.0).tolist(),
+        },
+        "materials": {
+            "body1": {"rigid": True},
+            "body2": {"young_modulus": 2.1e5, "poisson_ratio": 0.3},
+        },
+        "load": {"normal_force": 50.0},
+        "blanket": {"size_x": size, "size_y": size, "patches_x": n, "patches_y": n},
+        "solver": {"rtol": 1e-12},
+    }
+    if periodic:
+        data["blanket"]["periodic"] = True
+    if coefficient:
+        data["friction"] = {"coefficient": coefficient}
+    return solve(scene_from_dict(data), comm=SELF), x
+
+
+def _centre(result, x):
+    return float((result.pressure * x[:, None]).sum() / result.pressure.sum())
+
+
+def test_sliding_on_a_periodic_blanket_tends_to_the_isolated_contact():
+    """Full sliding (mu 0.4, rigid on steel: K2/K1 = -0.114) of a bump in a periodic cell of side
+    L, the cell refined with L at a fixed patch size: the pressure tends to the finite blanket's
+    (its Cerruti fixed point on the padded FFT) as L^-2 (the images' Cerruti field; measured
+    1.96e-3, 4.5e-4 at L = 2, 4 mm), and so does the shift of the pressure centre by friction
+    (0.95 %, 0.24 % of it).  The coupled displacement is checked by the periodic route's direct
+    circular sums of the coupled table."""
+    errors, shifts = [], []
+    for n, size in ((64, 2.0), (128, 4.0)):
+        sliding, x = _bump(n, size, 0.4, True)
+        assert sliding.summary.solve.method == "fixed-point"
+        assert sliding.summary.checks.displacement.route == "periodic-sampled"
+        assert sliding.summary.checks.displacement.passed
+        isolated = _bump(n, size, 0.4, False)[0]
+        errors.append(np.abs(sliding.pressure - isolated.pressure).max() / isolated.pressure.max())
+        periodic_shift = _centre(sliding, x) - _centre(_bump(n, size, 0.0, True)[0], x)
+        isolated_shift = _centre(isolated, x) - _centre(_bump(n, size, 0.0, False)[0], x)
+        shifts.append(abs(periodic_shift / isolated_shift - 1))
+    assert errors[0] > 3.5 * errors[1] and errors[1] < 1e-3, errors
+    assert shifts[0] < 0.015 and shifts[1] < 0.004, shifts

@@ -26,8 +26,14 @@ def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
         # one period of a periodic surface: the circular convolution, whatever the kind asked
         from .periodic import PeriodicFFTInfluence
 
-        if edge_weight is not None or not kernel.is_even:
-            raise ValueError("a periodic blanket takes the frictionless kernel, no edge elements")
+        if edge_weight is not None:
+            raise ValueError("a periodic blanket has no edge elements")
+        if split and not kernel.is_even:
+            from .split import SplitInfluence
+
+            normal = PeriodicFFTInfluence(grid, comm, kernel.normal_part())
+            cerruti = PeriodicFFTInfluence(grid, comm, kernel.cerruti_part())
+            return SplitInfluence(normal, cerruti, kernel)
         return PeriodicFFTInfluence(grid, comm, kernel)
     if split and not kernel.is_even and edge_weight is None:
         from .split import SplitInfluence

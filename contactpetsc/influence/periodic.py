@@ -52,14 +52,16 @@ def grid_wavenumbers(count, spacing):
     return 2.0 * math.pi * k / (count * spacing)
 
 
-def axis_image_sums(t, q0, spacing):
-    """``X(t, q0) = sum_k sinc(q h/2) exp(-t q^2)``, ``q = q0 + 2 pi k / h``, for each ``t`` (rows)
-    and ``q0`` (columns).
+def axis_image_sums(t, q0, spacing, order=0):
+    """``X(t, q0) = sum_k q^order sinc(q h/2) exp(-t q^2)``, ``q = q0 + 2 pi k / h``, for each ``t``
+    (rows) and ``q0`` (columns); ``order`` 0 or 1.
 
     Summed over the aliases where ``sqrt(t) >= h/2`` (the Gaussian in ``q`` narrow against
-    ``2 pi / h``), else by Poisson's formula over the patch's images:
-    ``X = 1/2 sum_m [erf((m + 1/2) h / (2 sqrt t)) - erf((m - 1/2) h / (2 sqrt t))] cos(q0 m h)``.
-    Each truncated where its terms fall below 1e-17 of the first.
+    ``2 pi / h``), else by Poisson's formula over the patch's images: the box blurred by the
+    Gaussian, ``X0 = 1/2 sum_m [erf((m + 1/2) h / (2 sqrt t)) - erf((m - 1/2) h / (2 sqrt t))]
+    cos(q0 m h)``, and its derivative, ``X1 = sum_m [G((m - 1/2) h) - G((m + 1/2) h)] sin(q0 m
+    h)`` with ``G(x) = exp(-x^2 / 4t) / sqrt(4 pi t)``.  Each truncated where its terms fall
+    below 1e-17 of the first.
     """
     t = np.asarray(t, dtype=float)[:, None]
     q0 = np.asarray(q0, dtype=float)[None, :]
@@ -73,20 +75,40 @@ def axis_image_sums(t, q0, spacing):
         total = np.zeros((tl.shape[0], q0.shape[1]))
         for k in range(-terms, terms + 1):
             q = q0 + 2.0 * math.pi * k / h
-            total += np.sinc(q * h / (2.0 * math.pi)) * np.exp(-tl * q * q)
+            term = np.sinc(q * h / (2.0 * math.pi)) * np.exp(-tl * q * q)
+            total += term * q if order else term
         out[large] = total
     small = ~large
     if small.any():
         ts = t[small]
         width = 2.0 * np.sqrt(ts)
-        # erf differences vanish beyond (m - 1/2) h > 9 width (erfc(9) ~ 4e-37)
+        # erf differences (and the Gaussians) vanish beyond (m - 1/2) h > 9 width
         images = int(math.ceil(9.0 * float(width.max()) / h + 0.5)) + 1
         total = np.zeros((ts.shape[0], q0.shape[1]))
         for m in range(-images, images + 1):
-            weight = 0.5 * (erf((m + 0.5) * h / width) - erf((m - 0.5) * h / width))
-            total += weight * np.cos(q0 * m * h)
+            if order:
+                below, above = ((m - 0.5) * h / width) ** 2, ((m + 0.5) * h / width) ** 2
+                weight = (np.exp(-below) - np.exp(-above)) / (math.sqrt(math.pi) * width)
+                total += weight * np.sin(q0 * m * h)
+            else:
+                weight = 0.5 * (erf((m + 0.5) * h / width) - erf((m - 0.5) * h / width))
+                total += weight * np.cos(q0 * m * h)
         out[small] = total
     return out
+
+
+def _quadrature(qx, qy, hx, hy):
+    """The trapezoidal rule's nodes ``u`` and weights in ``s = ln u`` (:func:`exact_spectrum`)."""
+    nonzero = np.abs(np.concatenate([qx, qy]))
+    slowest = float(nonzero[nonzero > 0].min()) if np.any(nonzero > 0) else math.pi / min(hx, hy)
+    s_low = math.log(min(hx, hy)) + math.log(LOWER_FRACTION)
+    s_high = 0.5 * math.log(UPPER_EXPONENT) - math.log(slowest)
+    s = s_low + QUADRATURE_STEP * np.arange(int(math.ceil((s_high - s_low) / QUADRATURE_STEP)) + 1)
+    u = np.exp(s)
+    weights = np.full(u.shape, QUADRATURE_STEP)
+    weights[0] *= 0.5
+    weights[-1] *= 0.5
+    return u, weights
 
 
 def exact_spectrum(qx, qy, hx, hy, k1):
@@ -97,21 +119,43 @@ def exact_spectrum(qx, qy, hx, hy, k1):
     in ``s`` from where ``u`` is ``1e-17`` of the patch (the integrand ``u X Y`` falls as ``e^s``
     there) to where the slowest Gaussian is ``e^-45``."""
     qx, qy = np.asarray(qx, dtype=float), np.asarray(qy, dtype=float)
-    nonzero = np.abs(np.concatenate([qx, qy]))
-    slowest = float(nonzero[nonzero > 0].min()) if np.any(nonzero > 0) else math.pi / min(hx, hy)
-    s_low = math.log(min(hx, hy)) + math.log(LOWER_FRACTION)
-    s_high = 0.5 * math.log(UPPER_EXPONENT) - math.log(slowest)
-    s = s_low + QUADRATURE_STEP * np.arange(int(math.ceil((s_high - s_low) / QUADRATURE_STEP)) + 1)
-    u = np.exp(s)
-    weights = QUADRATURE_STEP * u
-    weights[0] *= 0.5
-    weights[-1] *= 0.5
+    u, weights = _quadrature(qx, qy, hx, hy)
     x_sums = axis_image_sums(u * u, qx, hx)
     y_sums = axis_image_sums(u * u, qy, hy)
-    integral = (x_sums * weights[:, None]).T @ y_sums
+    integral = (x_sums * (weights * u)[:, None]).T @ y_sums
     # the q = 0 term of the (0, 0) mode is not a term: every other alias of it vanishes
     integral[np.ix_(qx == 0.0, qy == 0.0)] = 0.0
     return (4.0 * math.pi * k1 / math.sqrt(math.pi)) * integral
+
+
+def exact_cerruti_spectrum(qx, qy, hx, hy, k2, direction):
+    """The eigenvalues of the Cerruti term ``K2 (cos t F'_x + sin t F'_y)`` summed over the
+    periodic images, complex ``(len(qx), len(qy))``: ``F'_x`` the patch integral of ``x / r^2``
+    (offset source - field) has ``sum_G 2 pi i (qx + Gx) / |q + G|^2 S(q + G)``.  With
+    ``q / |q|^2 = q int_0^inf exp(-t |q|^2) dt``, ``t = u^2``, the image sum is again a product of
+    one sum per axis (:func:`axis_image_sums` of order 1 along the component), integrated as in
+    :func:`exact_spectrum`.  Zero at ``q = 0`` and, by the symmetry of the aliases, on the
+    Nyquist wavenumber of the component's axis."""
+    qx, qy = np.asarray(qx, dtype=float), np.asarray(qy, dtype=float)
+    u, weights = _quadrature(qx, qy, hx, hy)
+    t = u * u
+    nodes = (2.0 * t * weights)[:, None]  # dt = 2 u^2 ds
+    integral = np.zeros((qx.size, qy.size))
+    cos_t, sin_t = direction
+    if cos_t != 0.0:
+        along = (axis_image_sums(t, qx, hx, 1) * nodes).T @ axis_image_sums(t, qy, hy)
+        along[_nyquist(qx, hx)] = 0.0  # rounding there (the aliases cancel in pairs)
+        integral += cos_t * along
+    if sin_t != 0.0:
+        along = (axis_image_sums(t, qx, hx) * nodes).T @ axis_image_sums(t, qy, hy, 1)
+        along[:, _nyquist(qy, hy)] = 0.0
+        integral += sin_t * along
+    return (2j * math.pi * k2) * integral
+
+
+def _nyquist(q, spacing):
+    """Where the wavenumbers ``q`` are the grid's Nyquist one, ``+-pi / h``."""
+    return np.abs(np.abs(q) * spacing / math.pi - 1.0) < 1e-9
 
 
 def spectral_spectrum(qx, qy, k1):
@@ -121,6 +165,38 @@ def spectral_spectrum(qx, qy, k1):
         values = 2.0 * math.pi * k1 / magnitude
     values[magnitude == 0.0] = 0.0
     return values
+
+
+def spectral_cerruti_spectrum(qx, qy, hx, hy, k2, direction):
+    """``2 pi i K2 (cos t qx + sin t qy) / |q|^2`` on the grid's wavevectors (the Fourier transform
+    of the point kernel ``K2 (cos t x + sin t y) / r^2``), 0 at ``q = 0`` and on the Nyquist
+    wavenumber of an axis (``pi / h``), where a real circulant's odd part vanishes."""
+    qx = np.asarray(qx, dtype=float)[:, None]
+    qy = np.asarray(qy, dtype=float)[None, :]
+    square = qx * qx + qy * qy
+    cos_t, sin_t = direction
+    along_x = np.where(_nyquist(qx, hx), 0.0, qx)
+    along_y = np.where(_nyquist(qy, hy), 0.0, qy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        values = (2j * math.pi * k2) * (cos_t * along_x + sin_t * along_y) / square
+    values[np.broadcast_to(square == 0.0, values.shape)] = 0.0
+    return values
+
+
+def _spectrum(grid, kernel, qx, qy):
+    """The eigenvalues of ``kernel`` on ``grid`` at ``qx`` (every row) and this rank's ``qy``
+    columns: real for the frictionless kernel, complex with the Cerruti term."""
+    hx, hy = grid.patch_size_x, grid.patch_size_y
+    values = 0.0
+    if kernel.k1 != 0.0:
+        if grid.periodic == "exact":
+            values = exact_spectrum(qx, qy, hx, hy, kernel.k1)
+        else:
+            values = spectral_spectrum(qx, qy, kernel.k1)
+    if kernel.k2 != 0.0:
+        cerruti = exact_cerruti_spectrum if grid.periodic == "exact" else spectral_cerruti_spectrum
+        values = values + cerruti(qx, qy, hx, hy, kernel.k2, kernel.direction)
+    return np.broadcast_to(values, (len(qx), len(qy))).copy()
 
 
 def _in_place(transform, columns):
@@ -142,8 +218,6 @@ class PeriodicFFTInfluence(InfluenceOperator):
 
     def __init__(self, grid, comm, kernel):
         super().__init__(grid, comm, kernel)
-        if not kernel.is_even or kernel.k2:
-            raise ValueError("the periodic operator takes the frictionless kernel (K2 = 0) only")
         if grid.periodic not in KERNELS:
             raise ValueError(f"grid.periodic must be one of {KERNELS}, got {grid.periodic!r}")
         nx, ny = grid.shape
@@ -158,16 +232,14 @@ class PeriodicFFTInfluence(InfluenceOperator):
         columns = slice(self._data.col_start, self._data.col_start + self._data.col_count)
         qx = grid_wavenumbers(nx, grid.patch_size_x)
         qy = np.abs(grid_wavenumbers(ny, grid.patch_size_y)[: self._frequencies_y])[columns]
-        if grid.periodic == "exact":
-            self.spectrum = exact_spectrum(qx, qy, grid.patch_size_x, grid.patch_size_y, kernel.k1)
-        else:
-            self.spectrum = spectral_spectrum(qx, qy, kernel.k1)
+        self.spectrum = _spectrum(grid, kernel, qx, qy)
         self._work = None
         self._inverse = None
 
     @property
     def symmetric(self):
-        return True
+        """The frictionless kernel's circulant is symmetric; the Cerruti term's is skew."""
+        return self.kernel.is_even
 
     def release_work(self):
         self._work = None
@@ -246,5 +318,5 @@ class PeriodicFFTInfluence(InfluenceOperator):
         # rfft keeps ny//2 + 1 of ny frequencies: the others mirror all but 0 and the Nyquist one
         mirrored = (columns == 0) | ((ny % 2 == 0) & (columns == ny // 2))
         weights = np.where(mirrored, 1.0, 2.0)
-        local = float(np.sum(self.spectrum**2 * weights)) / (nx * ny)
+        local = float(np.sum(np.abs(self.spectrum) ** 2 * weights)) / (nx * ny)
         return self.comm.allreduce(local)

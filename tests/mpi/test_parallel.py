@@ -1152,6 +1152,29 @@ def test_a_generated_surface_is_the_same_bit_for_bit_on_any_number_of_ranks(shap
     assert np.array_equal(gathered, alone), np.abs(gathered - alone).max()
 
 
+@pytest.mark.parametrize("kernel", ["exact", "spectral"])
+def test_sliding_friction_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks(kernel):
+    """Issue 29: full sliding (mu 0.3, rigid on steel) on a generated periodic surface: the
+    Cerruti fixed point on the periodic split operator (each rank its rows and its columns of both
+    spectra, the Cerruti one complex) as on one rank, pressure and tangential force."""
+    from contactpetsc.builders import periodic_rough
+    from contactpetsc.scene import scene_from_dict
+
+    data = periodic_rough(48, 300.0, seed=5)
+    data.update(friction={"coefficient": 0.3}, influence={"kernel": kernel})
+    data["solver"] = {"rtol": 1e-12}
+    scene = scene_from_dict(data, comm=WORLD)
+    distributed = solve(scene, comm=WORLD)
+    alone = solve(scene, comm=MPI.COMM_SELF)
+    assert distributed.summary.solve.method == alone.summary.solve.method == "fixed-point"
+    difference = np.abs(distributed.allgather("pressure") - alone.pressure).max()
+    assert difference < 1e-10 * alone.pressure.max(), f"{WORLD.Get_size()} ranks: {difference:.2e}"
+    assert distributed.summary.friction.tangential_force == pytest.approx(
+        alone.summary.friction.tangential_force, rel=1e-12
+    )
+    assert distributed.summary.checks.displacement.passed
+
+
 def test_a_hardness_cap_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks():
     """Issue 29: the constrained CG's box constraint (p <= H) on a generated periodic surface: the
     pressure, the plastic patches and their load as on one rank."""

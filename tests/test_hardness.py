@@ -38,9 +38,9 @@ def test_a_cap_above_the_peak_changes_nothing():
     assert capped.summary.plastic.plastic_patches == 0
 
 
-# a cap of 0.3 p0 at 14^2 (most of a contact that reaches the blanket's edge plastic, from the
-# uniform start) makes the capped CG cycle: it stops with its ConvergenceError (docs/rough.md)
-@pytest.mark.parametrize("fraction", [0.8, 0.55])
+# 0.3: most of the contact at the cap (the cap alone would carry the load after the first steps:
+# before the shallowest were released, the set at the cap cycled here)
+@pytest.mark.parametrize("fraction", [0.8, 0.55, 0.3])
 def test_the_capped_contact_is_the_box_constrained_quadratic_programme(fraction):
     n, size = 14, 14.0  # room for the spread contact
     free = solve(_hertz(n, size=size, solver={"operator": "dense"}), comm=SELF)
@@ -83,7 +83,7 @@ def test_the_capped_contact_is_the_box_constrained_quadratic_programme(fraction)
             high = delta
     reference = capped_at(0.5 * (low + high)).reshape(grid.shape)
     error = np.abs(capped.pressure - reference).max() / hardness
-    assert error < 1e-7, error  # measured 1.1e-8 (0.8), 5.9e-12 (0.55)
+    assert error < 1e-7, error  # measured 1.1e-8 (0.8), 5.9e-12 (0.55), 4.7e-15 (0.3)
     plastic = capped.summary.plastic
     assert plastic.plastic_patches > 0 and capped.pressure.max() == hardness
     assert plastic.plastic_load == pytest.approx(hardness * plastic.plastic_area, rel=1e-13)
@@ -108,16 +108,42 @@ def test_a_small_load_on_a_rough_surface_mostly_at_the_cap_converges_to_a_soluti
     data = periodic_rough(256, 10.0, hardness=hardness, short_cutoff=1.0 / 64)
     data["solver"] = {"rtol": 1e-10}
     result = solve(scene_from_dict(data), comm=SELF)
+    at_cap, free = _the_capped_contact_conditions(result, hardness)
+    assert np.count_nonzero(at_cap) > 5 * np.count_nonzero(free) > 0
+
+
+def _the_capped_contact_conditions(result, hardness):
+    """Assert what defines the capped contact, from the result's fields alone: ``0 <= p <= H``,
+    the load carried, the gap closed where ``0 < p < H``, open (>= 0) where ``p = 0``, closed or
+    overlapping (<= 0) at the cap; the ``plastic`` block counts the patches at the cap.  Returns
+    the masks of the patches at the cap and of the free ones."""
     pressure, gap = result.pressure, result.fields["gap"]
-    plastic = result.summary.plastic
     at_cap, free = pressure >= hardness, (pressure > 0) & (pressure < hardness)
-    assert plastic.plastic_patches == np.count_nonzero(at_cap) > 5 * np.count_nonzero(free) > 0
+    assert result.summary.plastic.plastic_patches == np.count_nonzero(at_cap)
     assert 0.0 <= pressure.min() and pressure.max() == hardness
-    assert result.summary.normal.total_load == pytest.approx(10.0, rel=1e-10)
+    assert result.summary.normal.total_load == pytest.approx(result.scene.normal_force, rel=1e-10)
     scale = np.abs(result.fields["displacement"]).max()
     assert np.abs(gap[free]).max() <= 1e-8 * scale
     assert gap[pressure == 0].min() >= -1e-8 * scale
     assert gap[at_cap].max() <= 1e-8 * scale
+    return at_cap, free
+
+
+@pytest.mark.parametrize("fraction, n", [(0.2, 48), (0.15, 96)])
+def test_a_cap_far_below_the_elastic_peak_converges_to_a_solution(fraction, n):
+    """Hertz's contact under a cap of 0.2 and 0.15 p0: the plastic core carries most of the load.
+    The CG's first steps cap more patches than the load needs; keeping at the cap those that
+    overlap deepest (not scaling every pressure below it, which emptied the set at the cap and
+    made it cycle: 2000 iterations without converging) converges in 17-18 iterations.  Checked by
+    the conditions that define the answer."""
+    free = solve(_hertz(n, size=24.0, solver={"operator": "fft"}), comm=SELF)
+    hardness = fraction * free.summary.normal.max_pressure
+    capped = solve(
+        _hertz(n, hardness, size=24.0, solver={"operator": "fft", "rtol": 1e-12}), comm=SELF
+    )
+    at_cap, free_patches = _the_capped_contact_conditions(capped, hardness)
+    assert np.count_nonzero(at_cap) > 2 * np.count_nonzero(free_patches)
+    assert capped.summary.solve.iterations < 60
 
 
 def test_a_lower_cap_spreads_the_contact():

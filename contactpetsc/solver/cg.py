@@ -83,6 +83,10 @@ def nested_start(layout, comm, gap, solve_coarse):
 # the water filling of the load under a hardness cap (ConstrainedCG._scale_to_the_load): passes
 # at most, each capping at least one patch more
 MAX_CAP_PASSES = 64
+# the gap's bisections that split the patches at the cap when they carry more than the load, and
+# how far below the cap the released ones go (relative) before the water filling rescales them
+RELEASE_BISECTIONS = 50
+RELEASED_BELOW = 1e-3
 
 
 class _Work:
@@ -400,11 +404,13 @@ class ConstrainedCG(Method):
     def _scale_to_the_load(self, trial, residual):
         """Rescale the pressures below the cap so that the load is carried (those at it stay),
         capping any that the scaling lifts beyond it and rescaling the rest again (a water
-        filling: each pass caps at least one more patch); when the cap alone carries more than
-        the load, every pressure.  When every loaded patch ends at the cap short of the load, the
-        rest of the load goes uniformly on the patches below the cap (the contact grows; the
-        scene checks that the cap on the blanket carries more than the load) and False is
-        returned: the set changed beyond the step's."""
+        filling: each pass caps at least one more patch).  When the cap alone carries the load
+        or more, only the patches that overlap deepest stay at it (:meth:`_release_the_shallowest`;
+        scaling every pressure below the cap instead emptied the set at the cap and made it
+        cycle).  When every loaded patch ends at the cap short of the load, the rest of the load
+        goes on the patches below the cap that penetrate (the contact grows; the scene checks
+        that the cap on the blanket carries more than the load).  False when the set changed
+        beyond the step's (the conjugacy restarts). Collective."""
         hardness, grown = self.hardness, False
         for _ in range(MAX_CAP_PASSES):
             capped = trial >= hardness
@@ -415,8 +421,11 @@ class ConstrainedCG(Method):
             )
             missing = self.normal_force - capped_load
             if missing <= 0.0:
-                trial *= self.normal_force / (capped_load + free_load)
-                return not grown
+                if not self._release_the_shallowest(trial, capped, residual):
+                    trial *= self.normal_force / (capped_load + free_load)
+                    return not grown
+                grown = True
+                continue
             if free_load <= 0.0:
                 # on the patches below the cap that penetrate, as deep as they do (else all)
                 weights = np.where(capped, 0.0, np.maximum(-residual, 0.0))
@@ -432,6 +441,35 @@ class ConstrainedCG(Method):
                 return not grown
             np.minimum(trial, hardness, out=trial)
         return not grown  # the load's last rounding of a pass left to the next iteration
+
+    def _release_the_shallowest(self, trial, capped, residual):
+        """The patches at the cap carry the whole load or more: keep at it those whose gap
+        ``residual`` is the smallest (the deepest overlaps) carrying less than the load, found by
+        bisection on the gap; put the others just below it, to be rescaled with the free ones.
+        False when no such split exists. Collective."""
+        hardness = self.hardness
+        most = self.normal_force / (hardness * self.area)  # patches at the cap carrying the load
+        values = residual[capped]
+        smallest, largest = self._maxima(
+            np.array(
+                [-float(np.min(values, initial=np.inf)), float(np.max(values, initial=-np.inf))]
+            )
+        )
+        low, high = -smallest, largest
+        if not low < high:
+            return False
+        for _ in range(RELEASE_BISECTIONS):
+            middle = 0.5 * (low + high)
+            if self._sums(np.count_nonzero(values < middle))[0] < most:
+                low = middle
+            else:
+                high = middle
+        keep = capped & (residual < low)
+        kept, count = self._sums(np.count_nonzero(keep), np.count_nonzero(capped))
+        if not kept < count:
+            return False
+        trial[capped & ~keep] = hardness * (1.0 - RELEASED_BELOW)
+        return True
 
     def _record(self, step, state, changes, started):
         residual = state.worst_contact / state.scale if state.scale > 0 else 0.0

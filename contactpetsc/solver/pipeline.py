@@ -95,7 +95,7 @@ def solve(scene, comm=None, monitor=None, progress=None, plan=None, start=None):
     # the critical-slope trials solve the same blanket and kernel: their operators are built once
     cache = OperatorCache() if plan.critical_slope else None
     result = solve_normal(
-        scene, plan, comm, monitor, cache, start=warm_pressure(scene, plan, start)
+        scene, plan, comm, monitor, cache, start=warm_pressure(scene, plan, start, comm)
     )
     result.normal_summary = result.summary
     _add_analyses(result, scene, plan, comm, progress, cache)
@@ -117,7 +117,7 @@ def _announce_the_table(grid, progress):
     )
 
 
-def warm_pressure(scene, plan, start):
+def warm_pressure(scene, plan, start, comm):
     """``start``'s pressure scaled to ``scene``'s load (local rows, flat): the start of a load
     sweep's next solve; None where the plan is not the constrained CG on the whole blanket (a
     symmetry reduction, trimming, friction, a hardness cap: their own starts), or the grids or
@@ -134,7 +134,8 @@ def warm_pressure(scene, plan, start):
         and not plan.symmetry
         and scene.solver.hardness is None
         and start.grid == scene.grid
-        and start.layout.local_shape == RowLayout.for_comm(scene.grid, start.comm).local_shape
+        and start.comm.Get_size() == comm.Get_size()
+        and start.layout.local_shape == RowLayout.for_comm(scene.grid, comm).local_shape
         and start.scene.normal_force > 0.0
     )
     if not usable:

@@ -1175,6 +1175,29 @@ def test_sliding_friction_on_a_periodic_rough_surface_on_several_ranks_equals_on
     assert distributed.summary.checks.displacement.passed
 
 
+def test_an_area_load_sweep_on_several_ranks_equals_one_ranks(tmp_path_factory):
+    """Issue 29: a load sweep on a generated periodic surface, each load warm-started from the
+    previous one's pressure (each rank its rows), equals the same sweep on one rank."""
+    from contactpetsc.builders import periodic_rough, to_toml
+    from contactpetsc.studies.sweep import sweep
+
+    folder = WORLD.bcast(str(tmp_path_factory.mktemp("sweep")) if WORLD.Get_rank() == 0 else None)
+    path = os.path.join(folder, "scene.toml")
+    data = periodic_rough(48, 100.0, seed=7)
+    data.update(solver={"rtol": 1e-12}, output={"formats": ["summary"]})
+    if WORLD.Get_rank() == 0:
+        with open(path, "w") as stream:
+            stream.write(to_toml(data))
+    WORLD.Barrier()
+    settings = [("load.normal_force", [100.0, 300.0, 900.0])]
+    many = sweep(path, settings, WORLD, output_directory=os.path.join(folder, "many"))[0]
+    alone = sweep(path, settings, MPI.COMM_SELF, output_directory=os.path.join(folder, "one"))[0]
+    assert [run["start"] for run in many["runs"]][1:] == ["warm", "warm"]
+    for mine, theirs in zip(many["runs"], alone["runs"], strict=True):
+        for name, value in theirs["quantities"].items():
+            assert mine["quantities"][name] == pytest.approx(value, rel=1e-9, abs=1e-15), name
+
+
 def test_a_hardness_cap_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks():
     """Issue 29: the constrained CG's box constraint (p <= H) on a generated periodic surface: the
     pressure, the plastic patches and their load as on one rank."""

@@ -431,6 +431,36 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
 
 
+@pytest.mark.parametrize("case", ["capped", "sliding"])
+def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, case):
+    """Issue 29: a generated periodic surface (made a rank's rows at a time), solved with a
+    hardness cap (the CG's box constraint) or in full sliding (the Cerruti fixed point on the
+    periodic split operator), its rough block (the rms slope from each rank's column slab, the
+    clusters' union-find, the gap's histogram) and checks (the table's rows round a ring of the
+    ranks): no rank holds an array of the whole blanket or of a coarse grid."""
+    from contactpetsc.builders import periodic_rough
+    from contactpetsc.scene import scene_from_dict
+
+    if WORLD.Get_size() == 1:
+        pytest.skip("on one rank every field is global")
+    data = periodic_rough(128, 400.0, seed=2, hardness=6000.0 if case == "capped" else None)
+    if case == "sliding":
+        data["friction"] = {"coefficient": 0.3}
+    scene = scene_from_dict(data, comm=WORLD)
+    watch = _GlobalArrayWatch()
+    watch.watch_layouts(monkeypatch)
+    with watch:
+        distributed = solve(scene, comm=WORLD)
+    monkeypatch.undo()
+    found = WORLD.allgather(watch.found[:5])
+    assert not any(found), f"whole fields per rank: {found}"
+    assert scene.grid.shape in watch.grids and len(watch.grids) >= 2, watch.grids  # and coarse
+    assert distributed.summary.rough.clusters > 1
+    with watch:  # the watch sees a whole field when there is one
+        distributed.allgather("pressure")
+    assert watch.found and watch.found[0][1] == scene.grid.shape, watch.found
+
+
 def _vtk_cells(path):
     """Points, cells and cell arrays of a .vtu/.pvtu/.xdmf file read by VTK's own readers."""
     vtk = pytest.importorskip("vtk")

@@ -20,8 +20,12 @@ basis, with one of two spectra (``grid.periodic``):
   ``(-pi/h, pi/h]``): the kernel Tamaas and ContactMechanics use, for answers equal to theirs.
 
 The zero mode is 0 in both: a periodic load's mean displacement is not determined (the approach
-takes it; the load fixes the mean pressure).  Plain numpy and scipy apart from the transposes;
-each rank holds its rows and its columns of the spectrum, never the whole blanket.
+takes it; the load fixes the mean pressure).  With sliding friction the kernel's Cerruti term
+``K2 (cos t F'_x + sin t F'_y)`` adds an imaginary, odd part: ``sum_G 2 pi i K2 (q.d) / |q|^2
+S(q)`` (exact, the same factorisation with ``q / |q|^2 = q int exp(-t |q|^2) dt``) or
+``2 pi i K2 (q0.d) / |q0|^2`` (spectral), zero on a Nyquist wavenumber of its axis; the spectrum
+is then complex and the circulant skew in that part.  Plain numpy and scipy apart from the
+transposes; each rank holds its rows and its columns of the spectrum, never the whole blanket.
 """
 
 import math

@@ -153,7 +153,8 @@ def rms_slope(rows, grid, comm):
         return scipy.fft.rfft(rows[lo:hi], axis=1)
 
     if comm.Get_size() == 1:
-        columns[...] = rows_hat(0, nx)
+        for lo in range(0, nx, 64):  # a block of rows at a time: no temporary of the slab's size
+            columns[lo : lo + 64] = rows_hat(lo, min(lo + 64, nx))
     else:
         transpose.forward(rows_hat, columns)
     columns = scipy.fft.fft(columns, axis=0, overwrite_x=True)

@@ -62,7 +62,19 @@ def benchmark_scenes():
         ),
         ("graded roller dense 48x96", builders.roller(48, 96, spacing_y="cosine")),
         *((f"hertz shift {n}²", _shift(builders, n)) for n in (512, 1024, 2048)),
+        *((f"periodic rough cg {n}²", _periodic(builders, n, 0.0)) for n in (1024, 2048)),
+        ("periodic rough sliding 1024²", _periodic(builders, 1024, 0.3)),
     ]
+
+
+def _periodic(builders, n, coefficient):
+    """Issue 29's generated surface (scripts/rough_peers.py's) at 2 % contact on a periodic
+    blanket, frictionless or sliding; summary only."""
+    data = builders.periodic_rough(n, 200.0, short_cutoff=4.0 / 256)
+    data["output"] = {"formats": ["summary"]}
+    if coefficient:
+        data["friction"] = {"coefficient": coefficient}
+    return data
 
 
 def _shift(builders, n):

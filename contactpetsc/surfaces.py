@@ -25,7 +25,7 @@ import numpy as np
 import scipy.fft
 
 from .errors import SceneError
-from .influence.periodic import grid_wavenumbers
+from .influence.periodic import forward_transform, grid_wavenumbers, half_spectrum_weights
 from .influence.transpose import StreamedTranspose
 
 
@@ -88,12 +88,6 @@ def _column_coefficients(surface, grid, column, qx, qy):
     return values * np.exp(1j * (qx * grid.x[0] + qy[column] * grid.y[0]))
 
 
-def _column_weight(column, ny):
-    """How many times column ``ky`` stands in the full spectrum (the real transform keeps one of
-    each pair ``ky, -ky``)."""
-    return 1.0 if column == 0 or (ny % 2 == 0 and column == ny // 2) else 2.0
-
-
 def generate(surface, grid, comm):
     """This rank's rows (``RowLayout``) of the surface heights ``h`` (mm), zero mean. Collective."""
     nx, ny = grid.shape
@@ -104,10 +98,11 @@ def generate(surface, grid, comm):
     first, count = transpose.col_start, transpose.col_count
     columns = np.empty((nx, count), dtype=complex)
     sums = np.zeros((frequencies, 2))  # each column's sum of |c|^2 and of q^2 |c|^2
+    weights = half_spectrum_weights(first + np.arange(count), ny)
     for k in range(count):
         column = first + k
         values = _column_coefficients(surface, grid, column, qx, qy)
-        power = np.abs(values) ** 2 * _column_weight(column, ny)
+        power = np.abs(values) ** 2 * weights[k]
         sums[column] = [math.fsum(power), math.fsum(power * (qx**2 + qy[column] ** 2))]
         columns[:, k] = values
     sums = comm.allreduce(sums)  # each row is one rank's, the others zero: exact
@@ -148,24 +143,13 @@ def rms_slope(rows, grid, comm):
     frequencies = ny // 2 + 1
     transpose = StreamedTranspose(comm, (nx, frequencies), 64)
     columns = np.empty((nx, transpose.col_count), dtype=complex)
-
-    def rows_hat(lo, hi):
-        return scipy.fft.rfft(rows[lo:hi], axis=1)
-
-    if comm.Get_size() == 1:
-        for lo in range(0, nx, 64):  # a block of rows at a time: no temporary of the slab's size
-            columns[lo : lo + 64] = rows_hat(lo, min(lo + 64, nx))
-    else:
-        transpose.forward(rows_hat, columns)
-    columns = scipy.fft.fft(columns, axis=0, overwrite_x=True)
-    first = transpose.col_start
+    columns = forward_transform(transpose, np.asarray(rows, dtype=float), columns)
     qx = grid_wavenumbers(nx, grid.patch_size_x)
     qy = np.abs(grid_wavenumbers(ny, grid.patch_size_y)[:frequencies])
-    local = 0.0
-    for k in range(transpose.col_count):
-        column = first + k
-        power = np.abs(columns[:, k]) ** 2 * _column_weight(column, ny)
-        local += float(np.sum(power * (qx**2 + qy[column] ** 2)))
+    qy = qy[transpose.col_start : transpose.col_start + transpose.col_count]
+    weights = half_spectrum_weights(transpose.col_start + np.arange(transpose.col_count), ny)
+    power = np.abs(columns) ** 2 * weights
+    local = float(np.sum(power * (qx[:, None] ** 2 + qy[None, :] ** 2)))
     return math.sqrt(comm.allreduce(local)) / (nx * ny)
 
 

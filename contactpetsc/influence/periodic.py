@@ -203,6 +203,33 @@ def _spectrum(grid, kernel, qx, qy):
     return np.broadcast_to(values, (len(qx), len(qy))).copy()
 
 
+def half_spectrum_weights(columns, ny):
+    """How many times each of the real transform's ``columns`` (``ky`` indices) stands in the
+    full spectrum of ``ny`` frequencies: 2, except 1 for ``ky = 0`` and the Nyquist one."""
+    columns = np.asarray(columns)
+    mirrored = (columns == 0) | ((ny % 2 == 0) & (columns == ny // 2))
+    return np.where(mirrored, 1.0, 2.0)
+
+
+def forward_transform(transpose, field, columns):
+    """The 2-D transform of ``field`` (this rank's rows) into ``columns`` (its C-contiguous column
+    slab of the real transform's half spectrum): the rows' transforms a block of
+    ``transpose.block`` rows at a time (on one rank straight into ``columns``, else sent on by the
+    streamed ``transpose``), then the columns' in place; no temporary of the slab's size.
+    Collective."""
+
+    def rows_hat(lo, hi):
+        return scipy.fft.rfft(field[lo:hi], axis=1)
+
+    if transpose.comm.Get_size() == 1:
+        for lo in range(0, field.shape[0], transpose.block):
+            hi = min(lo + transpose.block, field.shape[0])
+            columns[lo:hi] = rows_hat(lo, hi)
+    else:
+        transpose.forward(rows_hat, columns)
+    return _in_place(scipy.fft.fft, columns)
+
+
 def _in_place(transform, columns):
     """``columns`` (complex, C-contiguous) overwritten by its transform along axis 0."""
     done = transform(columns, axis=0, overwrite_x=True)
@@ -254,22 +281,9 @@ class PeriodicFFTInfluence(InfluenceOperator):
         return self._work
 
     def _transform(self, field):
-        """The 2-D transform of a field of local rows into the work buffer (x-aligned columns).
-
-        The rows' transforms a block at a time (on one rank straight into the buffer), the
-        columns' in place: no temporary of the buffer's size."""
-        columns = self._buffer()
-
-        def rows_hat(lo, hi):
-            return scipy.fft.rfft(field[lo:hi], axis=1)
-
-        if self._serial:
-            for lo in range(0, field.shape[0], BLOCK_ROWS):
-                hi = min(lo + BLOCK_ROWS, field.shape[0])
-                columns[lo:hi] = rows_hat(lo, hi)
-        else:
-            self._data.forward(rows_hat, columns)
-        return _in_place(scipy.fft.fft, columns)
+        """The 2-D transform of a field of local rows into the work buffer (x-aligned columns:
+        :func:`forward_transform`)."""
+        return forward_transform(self._data, field, self._buffer())
 
     def _transform_back(self, columns, out):
         ny = self.grid.ny
@@ -318,9 +332,7 @@ class PeriodicFFTInfluence(InfluenceOperator):
     def table_square_sum(self):
         """The sum of the squares of one row of the circulant matrix (Parseval). Collective."""
         nx, ny = self.grid.shape
-        columns = self._data.col_start + np.arange(self._data.col_count)
         # rfft keeps ny//2 + 1 of ny frequencies: the others mirror all but 0 and the Nyquist one
-        mirrored = (columns == 0) | ((ny % 2 == 0) & (columns == ny // 2))
-        weights = np.where(mirrored, 1.0, 2.0)
+        weights = half_spectrum_weights(self._data.col_start + np.arange(self._data.col_count), ny)
         local = float(np.sum(np.abs(self.spectrum) ** 2 * weights)) / (nx * ny)
         return self.comm.allreduce(local)

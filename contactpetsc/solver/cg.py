@@ -414,14 +414,13 @@ class ConstrainedCG(Method):
         hardness, grown = self.hardness, False
         for _ in range(MAX_CAP_PASSES):
             capped = trial >= hardness
-            count, capped_load, free_load = self._sums(
-                np.count_nonzero(capped),
-                np.count_nonzero(capped) * hardness * self.area,
-                np.sum(trial, where=~capped) * self.area,
+            count, free_load = self._sums(
+                np.count_nonzero(capped), np.sum(trial, where=~capped) * self.area
             )
+            capped_load = count * hardness * self.area
             missing = self.normal_force - capped_load
             if missing <= 0.0:
-                if not self._release_the_shallowest(trial, capped, residual):
+                if not self._release_the_shallowest(trial, capped, count, residual):
                     trial *= self.normal_force / (capped_load + free_load)
                     return not grown
                 grown = True
@@ -442,8 +441,8 @@ class ConstrainedCG(Method):
             np.minimum(trial, hardness, out=trial)
         return not grown  # the load's last rounding of a pass left to the next iteration
 
-    def _release_the_shallowest(self, trial, capped, residual):
-        """The patches at the cap carry the whole load or more: keep at it those whose gap
+    def _release_the_shallowest(self, trial, capped, count, residual):
+        """The ``count`` patches at the cap carry the whole load or more: keep at it those whose gap
         ``residual`` is the smallest (the deepest overlaps) carrying less than the load, found by
         bisection on the gap; put the others just below it, to be rescaled with the free ones.
         False when no such split exists. Collective."""
@@ -465,8 +464,7 @@ class ConstrainedCG(Method):
             else:
                 high = middle
         keep = capped & (residual < low)
-        kept, count = self._sums(np.count_nonzero(keep), np.count_nonzero(capped))
-        if not kept < count:
+        if not self._sums(np.count_nonzero(keep))[0] < count:
             return False
         trial[capped & ~keep] = hardness * (1.0 - RELEASED_BELOW)
         return True
@@ -518,9 +516,8 @@ class ConstrainedCG(Method):
             hint = "raise solver.max_cg_iterations or loosen solver.rtol"
             if self.hardness is not None:
                 hint = (
-                    "with materials.hardness the set at the cap can cycle when most of the "
-                    "contact is plastic on a coarse grid: refine the blanket (its nested start "
-                    f"helps) or {hint}"
+                    "with materials.hardness a contact mostly at the cap takes more iterations: "
+                    f"refine the blanket (its nested start helps) or {hint}"
                 )
             raise ConvergenceError(
                 f"constrained CG did not converge in {self.settings.max_cg_iterations} iterations "

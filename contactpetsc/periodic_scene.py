@@ -92,8 +92,8 @@ def read_influence(table, grid):
 
 def check_periodic(scene_parts):
     """What a periodic blanket does not take: a geometry that is not periodic on it, graded
-    patches, singular edges, the dense operator, friction that sticks or rolls, stresses under
-    the surface (not yet). ``scene_parts``: a dict of the scene's pieces."""
+    patches, singular edges, the dense operator, rolling, stresses under the surface (not yet).
+    ``scene_parts``: a dict of the scene's pieces."""
     grid = scene_parts["grid"]
     if grid.periodic is None:
         return
@@ -129,10 +129,11 @@ def check_periodic(scene_parts):
             "is solved by its circular FFT convolution: use 'auto' or 'fft'",
         ),
         (
-            scene_parts["friction"].shift or scene_parts["friction"].rolling,
+            scene_parts["friction"].rolling,
             "friction.regime",
-            f"takes full sliding (regime = 'sliding') only, not '{scene_parts['friction'].regime}' "
-            "(the periodic tangential kernels of stick and slip are not there yet)",
+            "takes full sliding and stick and slip (regime = 'sliding' or 'shift'), not "
+            "'rolling' (steady rolling's upwind difference runs off the contact's end, which a "
+            "period does not have)",
         ),
         (
             scene_parts["subsurface"] is not None,

@@ -367,6 +367,8 @@ def tangential_operator(scene):
     """The tangential operator's kind and why: ``"dense"`` when the scene names the dense
     operator, else ``"fft"`` (the dense blocks are three matrices of the blanket's size
     squared)."""
+    if scene.grid.periodic is not None:
+        return "fft", "a periodic blanket: three circulant blocks on the whole period"
     if scene.solver.operator == "dense":
         return "dense", "solver.operator = 'dense'"
     return "fft", "three FFT blocks (x, y and their coupling), whatever the normal operator"

@@ -159,14 +159,15 @@ def test_westergaards_full_contact():
         (lambda d: d["solver"].update(operator="dense"), "solver.operator"),
         (
             lambda d: d.update(
-                friction={"coefficient": 0.2, "regime": "shift"}, tangential={"force": [1e-5, 0.0]}
+                friction={"coefficient": 0.2, "regime": "rolling"},
+                rolling={"creepage": [1e-4, 0.0]},
             ),
             "friction.regime",
         ),
         (lambda d: d["influence"].update(kernel="gaussian"), "influence.kernel"),
         (lambda d: d["blanket"].update(edge_elements="singular"), "blanket.edge_elements"),
     ],
-    ids=["sphere", "wavelength", "kernel alone", "dense", "stick", "kernel name", "singular"],
+    ids=["sphere", "wavelength", "kernel alone", "dense", "rolling", "kernel name", "singular"],
 )
 def test_what_a_periodic_blanket_does_not_take_is_named(change, key):
     data = {

@@ -4,6 +4,8 @@ Both have the interface of :class:`~contactpetsc.influence.operator.InfluenceOpe
 and apply a :class:`~contactpetsc.influence.kernels.ContactKernel`.
 """
 
+import numbers
+
 from .kernels import ContactKernel, boussinesq_patch, cerruti_patch
 from .operator import InfluenceOperator
 
@@ -13,14 +15,15 @@ OPERATOR_KINDS = ("dense", "fft")
 def make_operator(kind, grid, comm, kernel, edge_weight=None, split=False):
     """Build the influence operator ``kind`` ('dense' or 'fft'). Collective.
 
-    ``kernel`` is a :class:`ContactKernel`, or a number ``K1`` (1/MPa) for
-    the frictionless kernel.  With an ``edge_weight``
+    ``kernel`` is a :class:`ContactKernel` (or a block of the tangential one,
+    :class:`~contactpetsc.influence.kernels.TangentialKernel`), or a number
+    ``K1`` (1/MPa) for the frictionless kernel.  With an ``edge_weight``
     (:class:`~contactpetsc.influence.singular.EdgeWeight`) the unknowns are
     the ``p'`` of the singular edge elements (eq. (25)).  With ``split`` a
     coupled kernel is kept as its symmetric and skew parts
     (:class:`~contactpetsc.influence.split.SplitInfluence`).
     """
-    if not isinstance(kernel, ContactKernel):
+    if isinstance(kernel, numbers.Real):
         kernel = ContactKernel(kernel)
     if grid.periodic is not None:
         # one period of a periodic surface: the circular convolution, whatever the kind asked

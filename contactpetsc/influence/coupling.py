@@ -54,7 +54,7 @@ class CouplingInfluence:
         # the two FFT operators share their padded buffers (one product at a time)
         self.y = (
             FFTInfluence(grid, comm, along_y, share_buffers_with=self.x)
-            if kind == "fft"
+            if kind == "fft" and grid.periodic is None
             else make_operator(kind, grid, comm, along_y)
         )
         self.layout = self.x.layout

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.fft
 from scipy.special import erf
 
+from .kernels import TangentialKernel
 from .operator import InfluenceOperator
 from .transpose import StreamedTranspose
 
@@ -58,14 +59,15 @@ def grid_wavenumbers(count, spacing):
 
 def axis_image_sums(t, q0, spacing, order=0):
     """``X(t, q0) = sum_k q^order sinc(q h/2) exp(-t q^2)``, ``q = q0 + 2 pi k / h``, for each ``t``
-    (rows) and ``q0`` (columns); ``order`` 0 or 1.
+    (rows) and ``q0`` (columns); ``order`` 0, 1 or 2.
 
     Summed over the aliases where ``sqrt(t) >= h/2`` (the Gaussian in ``q`` narrow against
     ``2 pi / h``), else by Poisson's formula over the patch's images: the box blurred by the
     Gaussian, ``X0 = 1/2 sum_m [erf((m + 1/2) h / (2 sqrt t)) - erf((m - 1/2) h / (2 sqrt t))]
-    cos(q0 m h)``, and its derivative, ``X1 = sum_m [G((m - 1/2) h) - G((m + 1/2) h)] sin(q0 m
-    h)`` with ``G(x) = exp(-x^2 / 4t) / sqrt(4 pi t)``.  Each truncated where its terms fall
-    below 1e-17 of the first.
+    cos(q0 m h)``, and its derivatives, ``X1 = sum_m [G((m - 1/2) h) - G((m + 1/2) h)] sin(q0 m
+    h)`` and ``X2 = sum_m [G'((m - 1/2) h) - G'((m + 1/2) h)] cos(q0 m h)`` with ``G(x) =
+    exp(-x^2 / 4t) / sqrt(4 pi t)`` (``q^n`` times the transform is the transform of ``(-i
+    d/dx)^n`` of the blurred box).  Each truncated where its terms fall below 1e-17 of the first.
     """
     t = np.asarray(t, dtype=float)[:, None]
     q0 = np.asarray(q0, dtype=float)[None, :]
@@ -80,7 +82,7 @@ def axis_image_sums(t, q0, spacing, order=0):
         for k in range(-terms, terms + 1):
             q = q0 + 2.0 * math.pi * k / h
             term = np.sinc(q * h / (2.0 * math.pi)) * np.exp(-tl * q * q)
-            total += term * q if order else term
+            total += term * q**order if order else term
         out[large] = total
     small = ~large
     if small.any():
@@ -91,9 +93,12 @@ def axis_image_sums(t, q0, spacing, order=0):
         total = np.zeros((ts.shape[0], q0.shape[1]))
         for m in range(-images, images + 1):
             if order:
-                below, above = ((m - 0.5) * h / width) ** 2, ((m + 0.5) * h / width) ** 2
-                weight = (np.exp(-below) - np.exp(-above)) / (math.sqrt(math.pi) * width)
-                total += weight * np.sin(q0 * m * h)
+                below, above = (m - 0.5) * h / width, (m + 0.5) * h / width
+                low, high = np.exp(-below * below), np.exp(-above * above)
+                if order == 2:  # G'(x) = -2 x / width^2 G(x)
+                    low, high = -2.0 * below / width * low, -2.0 * above / width * high
+                weight = (low - high) / (math.sqrt(math.pi) * width)
+                total += weight * (np.sin(q0 * m * h) if order == 1 else np.cos(q0 * m * h))
             else:
                 weight = 0.5 * (erf((m + 0.5) * h / width) - erf((m - 0.5) * h / width))
                 total += weight * np.cos(q0 * m * h)
@@ -157,6 +162,64 @@ def exact_cerruti_spectrum(qx, qy, hx, hy, k2, direction):
     return (2j * math.pi * k2) * integral
 
 
+def exact_tangential_spectrum(qx, qy, hx, hy, kernel):
+    """The eigenvalues of a block of the tangential kernel (a
+    :class:`~contactpetsc.influence.kernels.TangentialKernel`) summed over the periodic images,
+    ``(len(qx), len(qy))``.  Cerruti's point kernels transform as ``x_i x_j / R^3 -> 2 pi (delta_ij
+    - q_i q_j / |q|^2) / |q|``, so that with ``k = 1 / (pi G)``:
+
+    - ``"xx"``: ``2 pi k sum_G S (1/|q| - nu qx^2 / |q|^3)``, ``"yy"`` the same with ``qy^2``,
+    - ``"xy"``: ``-2 pi k nu sum_G S qx qy / |q|^3``;
+
+    ``1/|q|^3 = (2 / sqrt(pi)) int_0^inf t^(1/2) exp(-t |q|^2) dt`` factorises the image sums of
+    the ``q_i q_j / |q|^3`` parts into :func:`axis_image_sums` of orders 2 and 0 (or 1 and 1), on
+    the nodes of :func:`exact_spectrum` (``t = u^2``, ``dt = 2 u^2 ds``).  Zero at ``q = 0``; the
+    ``xy`` block zero where either wavenumber is 0 or the Nyquist one (the aliases cancel in
+    pairs)."""
+    qx, qy = np.asarray(qx, dtype=float), np.asarray(qy, dtype=float)
+    nu, compliance = kernel.poisson_ratio, kernel.compliance
+    u, weights = _quadrature(qx, qy, hx, hy)
+    t = u * u
+    # (4 / sqrt(pi)) int u^3 X Y ds: the image sum of q_i q_j / |q|^3
+    cubic = (4.0 / math.sqrt(math.pi)) * (u**3 * weights)[:, None]
+    if kernel.component == "xy":
+        values = (axis_image_sums(t, qx, hx, 1) * cubic).T @ axis_image_sums(t, qy, hy, 1)
+        # odd in each wavenumber: zero (not rounding) where one is 0 or the Nyquist one
+        values[(qx == 0.0) | _nyquist(qx, hx)] = 0.0
+        values[:, (qy == 0.0) | _nyquist(qy, hy)] = 0.0
+        return (-2.0 * math.pi * compliance * nu) * values
+    values = exact_spectrum(qx, qy, hx, hy, 1.0)
+    if nu != 0.0:
+        orders = (2, 0) if kernel.component == "xx" else (0, 2)
+        across = (axis_image_sums(t, qx, hx, orders[0]) * cubic).T @ axis_image_sums(
+            t, qy, hy, orders[1]
+        )
+        across[np.ix_(qx == 0.0, qy == 0.0)] = 0.0
+        values -= (2.0 * math.pi * nu) * across
+    return compliance * values
+
+
+def spectral_tangential_spectrum(qx, qy, hx, hy, kernel):
+    """A block of the tangential kernel on the grid's wavevectors alone (the transforms of
+    :func:`exact_tangential_spectrum` at ``q0``): ``2 pi k (1/|q| - nu q_i^2 / |q|^3)`` or ``-2 pi k
+    nu qx qy / |q|^3``, 0 at ``q = 0`` and (``xy``) on a Nyquist wavenumber."""
+    qx = np.asarray(qx, dtype=float)[:, None]
+    qy = np.asarray(qy, dtype=float)[None, :]
+    magnitude = np.hypot(qx, qy)
+    nu, scale = kernel.poisson_ratio, 2.0 * math.pi * kernel.compliance
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if kernel.component == "xy":
+            along_x = np.where(_nyquist(qx, hx), 0.0, qx)
+            along_y = np.where(_nyquist(qy, hy), 0.0, qy)
+            values = -scale * nu * along_x * along_y / magnitude**3
+        else:
+            along = qx if kernel.component == "xx" else qy
+            values = scale * (1.0 / magnitude - nu * along**2 / magnitude**3)
+    values = np.broadcast_to(values, magnitude.shape).copy()
+    values[magnitude == 0.0] = 0.0
+    return values
+
+
 def _nyquist(q, spacing):
     """Where the wavenumbers ``q`` are the grid's Nyquist one, ``+-pi / h``."""
     return np.abs(np.abs(q) * spacing / math.pi - 1.0) < 1e-9
@@ -189,8 +252,13 @@ def spectral_cerruti_spectrum(qx, qy, hx, hy, k2, direction):
 
 def _spectrum(grid, kernel, qx, qy):
     """The eigenvalues of ``kernel`` on ``grid`` at ``qx`` (every row) and this rank's ``qy``
-    columns: real for the frictionless kernel, complex with the Cerruti term."""
+    columns: real for the frictionless kernel and the tangential blocks, complex with the
+    Cerruti term."""
     hx, hy = grid.patch_size_x, grid.patch_size_y
+    if isinstance(kernel, TangentialKernel):
+        if grid.periodic == "exact":
+            return exact_tangential_spectrum(qx, qy, hx, hy, kernel)
+        return spectral_tangential_spectrum(qx, qy, hx, hy, kernel)
     values = 0.0
     if kernel.k1 != 0.0:
         if grid.periodic == "exact":
@@ -266,6 +334,16 @@ class PeriodicFFTInfluence(InfluenceOperator):
         self.spectrum = _spectrum(grid, kernel, qx, qy)
         self._work = None
         self._inverse = None
+        # T(0, 0), the mean of the spectrum over the period (the odd part's imaginary parts cancel)
+        weights = half_spectrum_weights(columns.start + np.arange(self._data.col_count), ny)
+        local = float(np.sum(np.real(self.spectrum) * weights))
+        self._self_influence = comm.allreduce(local) / (nx * ny)
+
+    @property
+    def self_influence(self):
+        """The displacement of a patch per unit pressure on it and its periodic images, less the
+        period's mean (the table's ``T(0, 0)``), mm/MPa."""
+        return self._self_influence
 
     @property
     def symmetric(self):
@@ -280,12 +358,14 @@ class PeriodicFFTInfluence(InfluenceOperator):
             self._work = np.empty((self.grid.nx, self._data.col_count), dtype=complex)
         return self._work
 
-    def _transform(self, field):
+    def transform(self, field):
         """The 2-D transform of a field of local rows into the work buffer (x-aligned columns:
-        :func:`forward_transform`)."""
+        :func:`forward_transform`), the spectrum's shape. Collective."""
         return forward_transform(self._data, field, self._buffer())
 
-    def _transform_back(self, columns, out):
+    def transform_back(self, columns, out):
+        """``out`` (local rows) <- the inverse transform of ``columns`` (the spectrum's shape,
+        overwritten). Collective."""
         ny = self.grid.ny
         _in_place(scipy.fft.ifft, columns)
 
@@ -300,25 +380,23 @@ class PeriodicFFTInfluence(InfluenceOperator):
             self._data.backward(columns, rows)
 
     def _apply(self, pressure, out):
-        columns = self._transform(
-            np.asarray(pressure, dtype=float).reshape(self.layout.local_shape)
-        )
+        columns = self.transform(np.asarray(pressure, dtype=float).reshape(self.layout.local_shape))
         columns *= self.spectrum
-        self._transform_back(columns, out)
+        self.transform_back(columns, out)
 
     def solve_circulant(self, displacement, out=None):
         """``K^+ u``: the operator's pseudo-inverse (the zero mode dropped), exact for a periodic
         operator: the Fourier preconditioner of the constrained CG. Collective."""
         if out is None:
             out = np.empty(self.layout.local_shape)
-        columns = self._transform(
+        columns = self.transform(
             np.asarray(displacement, dtype=float).reshape(self.layout.local_shape)
         )
         if self._inverse is None:  # made at the first application, kept: one array per operator
             self._inverse = np.zeros_like(self.spectrum)
             np.divide(1.0, self.spectrum, out=self._inverse, where=self.spectrum != 0.0)
         columns *= self._inverse
-        self._transform_back(columns, out)
+        self.transform_back(columns, out)
         return out
 
     def table_rows(self):
@@ -326,7 +404,7 @@ class PeriodicFFTInfluence(InfluenceOperator):
         ``(m, n)`` to a unit pressure on patch ``(0, 0)``: the inverse transform of the
         spectrum), shape ``(row_count, ny)``. Collective."""
         out = np.empty(self.layout.local_shape)
-        self._transform_back(np.ascontiguousarray(self.spectrum, dtype=complex), out)
+        self.transform_back(np.ascontiguousarray(self.spectrum, dtype=complex), out)
         return out
 
     def table_square_sum(self):

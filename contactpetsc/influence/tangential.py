@@ -7,7 +7,11 @@ operator of its own.  The FFT product transforms each component once and combine
 spectra in Fourier space (four transforms, as two scalar products, in the one padded buffer: the
 two components' y-transforms in its halves, the x-transforms a block of columns at a time), and
 the preconditioner inverts the 2 x 2 symbol there.  At ``nu = 0`` the coupling block vanishes and
-``A_xx = A_yy``: one block serves both components.  The matrix is symmetric
+``A_xx = A_yy``: one block serves both components.  On a periodic blanket the blocks are
+circulants (:class:`~contactpetsc.influence.periodic.PeriodicFFTInfluence` of each block's
+periodic spectrum), combined in their unpadded Fourier space the same way, and the
+preconditioner is the symbol's pseudo-inverse: exact but for the zero mode, which no displacement
+has (a rigid shift's mean).  The matrix is symmetric
 and positive definite on a uniform blanket (Cerruti's displacements derive from the elastic
 energy).
 
@@ -22,6 +26,7 @@ from mpi4py import MPI
 from .dense import DenseInfluence
 from .fft import FFTInfluence
 from .kernels import TangentialKernel
+from .periodic import PeriodicFFTInfluence
 
 KINDS = ("dense", "fft")
 # rows of the padded spectra combined at a time (bounds the temporaries)
@@ -58,6 +63,9 @@ class TangentialInfluence:
 
         def block(component, share=None):
             kernel = TangentialKernel(shear_modulus, poisson_ratio, component)
+            if grid.periodic is not None:
+                # one period: the circular convolution, each block its own transform buffer
+                return PeriodicFFTInfluence(grid, comm, kernel)
             if kind == "dense":
                 return DenseInfluence(grid, comm, kernel)
             return FFTInfluence(grid, comm, kernel, share_buffers_with=share)
@@ -70,7 +78,8 @@ class TangentialInfluence:
         self.matvec_count = 0
         self._coarse = {}
         self._row_norm = None
-        self._spectral = coupled and kind == "fft"
+        self._periodic = grid.periodic is not None
+        self._spectral = coupled and (kind == "fft" or self._periodic)
         self._work = np.empty(self.layout.local_shape) if coupled and not self._spectral else None
 
     def coarse(self, grid):
@@ -84,9 +93,12 @@ class TangentialInfluence:
 
     def release_work(self):
         """Let the padded work buffers go until the next product (a coarse level's between
-        the states of a history): the blocks share one."""
+        the states of a history): the blocks share one (periodic: ``xx``'s and ``yy``'s)."""
         if isinstance(self.xx, FFTInfluence):
             self.xx.release_work()
+        elif self._periodic:
+            self.xx.release_work()
+            self.yy.release_work()
 
     @property
     def row_norm_bound(self):
@@ -95,7 +107,7 @@ class TangentialInfluence:
         the ``xx`` (or ``yy``) and the ``xy`` offset tables (a row's coefficients are some of
         them) from their spectra, or the dense rows' own. Made once. Collective."""
         if self._row_norm is None:
-            if isinstance(self.xx, FFTInfluence):
+            if isinstance(self.xx, (FFTInfluence, PeriodicFFTInfluence)):
                 squares = max(self.xx.table_square_sum(), self.yy.table_square_sum())
                 if self.xy is not None:
                     squares += self.xy.table_square_sum()
@@ -127,7 +139,7 @@ class TangentialInfluence:
         local = self.layout.local_shape
         self.matvec_count += 1
         if self._spectral:
-            self._in_fourier_space(traction, out, inverse=False)
+            self._both_components(traction, out, inverse=False)
             return out
         self.xx.apply(traction[0], out=out[0].reshape(local))
         self.yy.apply(traction[1], out=out[1].reshape(local))
@@ -138,6 +150,35 @@ class TangentialInfluence:
             self.xy.apply(traction[0], out=work)
             out[1] += work.ravel()
         return out
+
+    def _both_components(self, field, out, inverse):
+        """The 2 x 2 symbol (or its inverse) applied to both components: padded
+        (:meth:`_in_fourier_space`) or periodic (:meth:`_in_periodic_space`). Collective."""
+        if self._periodic:
+            self._in_periodic_space(field, out, inverse)
+        else:
+            self._in_fourier_space(field, out, inverse)
+
+    def _in_periodic_space(self, field, out, inverse):
+        """As :meth:`_in_fourier_space` on a periodic blanket: each component's transform (in
+        ``xx``'s and ``yy``'s buffers), the symbol combined a block of rows at a time (its
+        inverse the pseudo-inverse: the zero mode, where the symbol vanishes, stays zero), each
+        transformed back. Collective."""
+        local = self.layout.local_shape
+        first = self.xx.transform(field[0].reshape(local))
+        second = self.yy.transform(field[1].reshape(local))
+        for lo in range(0, first.shape[0], SPECTRUM_ROWS):
+            rows = slice(lo, lo + SPECTRUM_ROWS)
+            _combine(
+                first[rows],
+                second[rows],
+                self.xx.spectrum[rows],
+                self.yy.spectrum[rows],
+                self.xy.spectrum[rows],
+                inverse,
+            )
+        self.xx.transform_back(first, out[0].reshape(local))
+        self.yy.transform_back(second, out[1].reshape(local))
 
     def _in_fourier_space(self, field, out, inverse):
         """``out`` = the padded circulant of the 2 x 2 symbol (or its inverse) applied to both
@@ -178,10 +219,10 @@ class TangentialInfluence:
         out = np.empty_like(residual) if out is None else out
         local = self.layout.local_shape
         if self._spectral:
-            self._in_fourier_space(residual, out, inverse="diagonal" if diagonal else True)
+            self._both_components(residual, out, inverse="diagonal" if diagonal else True)
             return out
         for k, block in enumerate((self.xx, self.yy)):
-            if isinstance(block, FFTInfluence):
+            if isinstance(block, (FFTInfluence, PeriodicFFTInfluence)):
                 block.solve_circulant(residual[k], out=out[k].reshape(local))
             else:
                 out[k] = residual[k] / block.self_influence
@@ -196,7 +237,7 @@ class TangentialInfluence:
         residual = np.asarray(residual, dtype=float).ravel()
         out = np.empty_like(residual) if out is None else out
         xx, yy = self.xx, self.yy
-        if not isinstance(xx, FFTInfluence):
+        if not isinstance(xx, (FFTInfluence, PeriodicFFTInfluence)):
             out[...] = residual / (0.5 * (xx.self_influence + yy.self_influence) + shift)
             return out
         local = self.layout.local_shape
@@ -216,14 +257,22 @@ def _combine(a, b, xx, yy, xy, inverse):
     ``inverse = "diagonal"`` that of its diagonal) times ``(a, b)``, in place, element by
     element."""
     if inverse == "diagonal":
-        a /= xx
-        b /= yy
+        for values, symbol in ((a, xx), (b, yy)):
+            zero = symbol == 0.0  # a periodic symbol's zero mode: the pseudo-inverse's 0
+            np.divide(values, symbol, out=values, where=~zero)
+            values[zero] = 0.0
         return
     if inverse:
-        scale = 1.0 / (xx * yy - xy * xy)
+        scale = _reciprocal(xx * yy - xy * xy)
         xx, yy, xy = yy * scale, xx * scale, -xy * scale
     across = xy * a
     a *= xx
     a += xy * b
     b *= yy
     b += across
+
+
+def _reciprocal(values):
+    """``1 / values``, 0 where ``values`` is 0 (a periodic symbol's zero mode: the
+    pseudo-inverse)."""
+    return np.divide(1.0, values, out=np.zeros_like(values), where=values != 0.0)

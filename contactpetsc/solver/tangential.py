@@ -26,7 +26,7 @@ from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
 from .rolling import SteadyRolling, roll_to_force
 from .stick_slip import StickSlipCG
-from .verify import AGREEMENT, contact_lattice, sampled_direct, values_at
+from .verify import AGREEMENT, contact_lattice, periodic_sampled, sampled_direct, values_at
 
 
 @dataclass
@@ -41,8 +41,10 @@ class _Part:
 def contact_part(layout, comm, contact, growth=0.0):
     """The part of the blanket around ``contact`` (local rows, bool), ``growth`` times its larger
     extent wider on each side (and ``TRIM_MARGIN`` patches), or None when it is the whole
-    blanket. Collective."""
+    blanket, as it always is on a periodic one (the part's images would load it). Collective."""
     grid = layout.grid
+    if grid.periodic is not None:
+        return None
     rows = layout.allgather(comm, contact.any(axis=1).astype(np.uint8)).astype(bool)
     columns = np.empty(grid.ny, dtype=np.uint8)
     comm.Allreduce(contact.any(axis=0).astype(np.uint8), columns, op=MPI.MAX)
@@ -223,10 +225,10 @@ class TangentialProblem:
 
     def check(self, outcome):
         """The displacement of ``outcome``'s traction recomputed by direct sums of the
-        coefficients at a lattice of patches over the contact, against the operator's product
-        (the method's route): a :class:`~contactpetsc.summary.RouteCheck` (their largest
-        difference relative to the largest displacement, within ``AGREEMENT["sampled"]``).
-        Collective."""
+        coefficients at a lattice of patches over the contact (on a periodic blanket circular
+        sums of each block's offset table), against the operator's product (the method's route):
+        a :class:`~contactpetsc.summary.RouteCheck` (their largest difference relative to the
+        largest displacement, within ``AGREEMENT`` of the route). Collective."""
         operator = self.operator
         grid, layout, comm = operator.grid, operator.layout, self.comm
         traction = outcome.traction
@@ -237,8 +239,12 @@ class TangentialProblem:
         applied = operator.apply(traction)
         shear, nu = operator.shear_modulus, operator.poisson_ratio
 
+        periodic = grid.periodic is not None
+
         def direct(component, values):
             kernel = TangentialKernel(shear, nu, component)
+            if periodic:
+                return periodic_sampled(grid, comm, layout, kernel, values, points)
             return sampled_direct(grid, comm, layout, kernel, values, points)
 
         recomputed = [direct("xx", traction[0]), direct("yy", traction[1])]
@@ -251,8 +257,9 @@ class TangentialProblem:
             for k in (0, 1)
         )
         value = difference / scale if scale > 0 else 0.0
-        limit = AGREEMENT["sampled"]
-        return RouteCheck(route="sampled", value=value, limit=limit, passed=bool(value <= limit))
+        kind = "periodic-sampled" if periodic else "sampled"
+        limit = AGREEMENT[kind]
+        return RouteCheck(route=kind, value=value, limit=limit, passed=bool(value <= limit))
 
     def embedded(self, outcome):
         """``outcome`` with its traction, slip and stick set on the blanket's local rows."""

@@ -431,11 +431,12 @@ def test_no_rank_holds_a_global_field_in_a_solve_with_nested_cg_trimming_and_fri
     assert abs(distributed.approach - alone.approach) < 1e-10 * abs(alone.approach)
 
 
-@pytest.mark.parametrize("case", ["capped", "sliding"])
+@pytest.mark.parametrize("case", ["capped", "sliding", "shift"])
 def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, case):
     """Issue 29: a generated periodic surface (made a rank's rows at a time), solved with a
-    hardness cap (the CG's box constraint) or in full sliding (the Cerruti fixed point on the
-    periodic split operator), its rough block (the rms slope from each rank's column slab, the
+    hardness cap (the CG's box constraint), in full sliding (the Cerruti fixed point on the
+    periodic split operator) or under a tangential force with stick and slip (the periodic
+    tangential blocks, fully coupled), its rough block (the rms slope from each rank's column slab, the
     clusters' union-find, the gap's histogram) and checks (the table's rows round a ring of the
     ranks): no rank holds an array of the whole blanket or of a coarse grid."""
     from contactpetsc.builders import periodic_rough
@@ -446,6 +447,9 @@ def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, cas
     data = periodic_rough(128, 400.0, seed=2, hardness=6000.0 if case == "capped" else None)
     if case == "sliding":
         data["friction"] = {"coefficient": 0.3}
+    if case == "shift":
+        data["friction"] = {"coefficient": 0.3, "regime": "shift"}
+        data["tangential"] = {"force": [0.5 * 0.3 * 400.0, 0.0]}
     scene = scene_from_dict(data, comm=WORLD)
     watch = _GlobalArrayWatch()
     watch.watch_layouts(monkeypatch)
@@ -1203,6 +1207,35 @@ def test_sliding_friction_on_a_periodic_rough_surface_on_several_ranks_equals_on
         alone.summary.friction.tangential_force, rel=1e-12
     )
     assert distributed.summary.checks.displacement.passed
+
+
+@pytest.mark.parametrize("coupling", ["full", "decoupled"])
+def test_stick_and_slip_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks(coupling):
+    """Issue 29: a tangential force (0.5 mu P, mu 0.4) on a generated periodic surface, rigid on
+    steel: the stick-slip CG on the periodic tangential blocks (each rank its rows and its
+    columns of the three spectra, the 2 x 2 symbol combined there), fully coupled the
+    Panagiotopoulos passes with the periodic Cerruti operators too: the traction, the stick zone
+    and the shift as on one rank."""
+    from contactpetsc.builders import periodic_rough
+    from contactpetsc.scene import scene_from_dict
+
+    data = periodic_rough(48, 300.0, seed=5)
+    data.update(
+        friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
+        tangential={"force": [0.5 * 0.4 * 300.0, 0.0]},
+        solver={"rtol": 1e-12},
+    )
+    distributed = solve(scene_from_dict(data, comm=WORLD), comm=WORLD)
+    alone = solve(scene_from_dict(data), comm=MPI.COMM_SELF)
+    traction = alone.fields["traction_x"]
+    for name in ("traction_x", "traction_y", "pressure"):
+        difference = np.abs(distributed.allgather(name) - alone.fields[name]).max()
+        assert difference < 1e-10 * np.abs(traction).max(), f"{name}: {difference:.2e}"
+    assert np.array_equal(distributed.allgather("stick"), alone.fields["stick"], equal_nan=True)
+    ours, theirs = distributed.summary.tangential, alone.summary.tangential
+    assert ours.shift == pytest.approx(theirs.shift, rel=1e-10, abs=1e-10 * abs(theirs.shift[0]))
+    assert ours.stick_patches == theirs.stick_patches > 0 and theirs.slip_patches > 0
+    assert ours.displacement_check.route == "periodic-sampled" and ours.displacement_check.passed
 
 
 def test_an_area_load_sweep_on_several_ranks_equals_one_ranks(tmp_path_factory):

@@ -11,6 +11,15 @@ along x; and a load history of ten states to that force (F_k = k/10 of it, the n
 unchanged) against the one shift solve.  Each run is a process of its own (its peak resident
 memory by GNU time); the times are the solve's own (``solve()``), medians of the repeats; the
 ratios are taken between the medians of the same run.
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/bench_stick_slip.py --scene rough \
+        [--sizes 256 512 1024] [--coupled-up-to 512] [--markdown docs/bench_stick_slip_rough.md]
+
+``--scene rough`` (issue 29): a generated periodic surface (H 0.8, rms slope 0.1, roll-off
+0.25 mm, short cutoff 4 patches of 256^2; rigid on steel, 1 mm square, the exact periodic kernel)
+at 1000 N (about 9 % in contact), frictionless, under 0.5 mu P with mu = 0.5 decoupled (Goodman:
+one stick-slip solve at the frictionless pressure) and fully coupled (rigid on steel: the
+Panagiotopoulos passes, up to ``--coupled-up-to``).
 """
 
 import json
@@ -23,12 +32,50 @@ import harness
 HERTZ_FORCE = 88960.0
 
 
+ROUGH_FORCE = 1000.0
+
+
+def rough_scene(n, kind):
+    """``--scene rough``'s scene: ``kind`` "frictionless", "decoupled" or "full"."""
+    from contactpetsc.builders import periodic_rough
+
+    data = periodic_rough(n, ROUGH_FORCE, seed=1, short_cutoff=4.0 / min(n, 256))
+    data["output"] = {"formats": ["summary"]}
+    if kind != "frictionless":
+        data["friction"] = {"coefficient": 0.5, "regime": "shift", "coupling": kind}
+        data["tangential"] = {"force": [0.25 * ROUGH_FORCE, 0.0]}
+    return data
+
+
 def case(n, kind):
     """One solve in this process; prints one JSON line."""
     from mpi4py import MPI
 
     from contactpetsc.builders import build, hertz
+    from contactpetsc.scene import scene_from_dict
     from contactpetsc.solver import solve
+
+    if kind in ("frictionless-rough", "decoupled", "full"):
+        scene = scene_from_dict(rough_scene(n, kind.replace("-rough", "")))
+        started = time.perf_counter()
+        summary = solve(scene, comm=MPI.COMM_SELF).summary
+        elapsed = time.perf_counter() - started
+        tangential = summary.tangential
+        row = {
+            "n": n,
+            "kind": kind,
+            "time": elapsed,
+            "normal_iterations": summary.solve.iterations,
+            "relative_area": summary.rough.relative_area,
+            "tangential_iterations": tangential.iterations if tangential else None,
+            "tangential_products": tangential.products if tangential else None,
+            "tangential_time": tangential.time if tangential else None,
+            "coupling_passes": tangential.coupling_passes if tangential else None,
+            "stick_area": tangential.stick_area if tangential else None,
+            "shift": tangential.shift[0] if tangential else None,
+        }
+        print(json.dumps(row), flush=True)
+        return
 
     mu = 0.5
     data = hertz(
@@ -81,8 +128,15 @@ def main():
     parser.add_argument(
         "--history-up-to", type=int, default=1024, help="the largest grid of the history case"
     )
+    parser.add_argument("--scene", choices=("hertz", "rough"), default="hertz")
+    parser.add_argument(
+        "--coupled-up-to", type=int, default=512, help="the largest grid of the coupled rough case"
+    )
     args = parser.parse_args()
     harness.require_pinned()
+    if args.scene == "rough":
+        rough(args)
+        return
     records, rows = [], []
     for n in args.sizes:
         plain = measure(n, "frictionless", args.repeats)
@@ -110,7 +164,7 @@ def main():
     harness.write(
         args,
         "Stick and slip: one shift solve against the frictionless solve",
-        __doc__.split("\n\n", 2)[2].strip(),
+        __doc__.split("\n\n")[2].strip(),
         [
             "grid",
             "frictionless s",
@@ -125,6 +179,56 @@ def main():
             "memory ratio",
             "10-state history s",
             "history / shift",
+        ],
+        rows,
+        records,
+    )
+
+
+def rough(args):
+    """``--scene rough``: the table of the periodic surface's three solves a grid."""
+    records, rows = [], []
+    for n in args.sizes:
+        plain = measure(n, "frictionless-rough", args.repeats)
+        goodman = measure(n, "decoupled", args.repeats)
+        full = measure(n, "full", args.repeats) if n <= args.coupled_up_to else None
+        records += [plain, goodman] + ([full] if full else [])
+        rows.append(
+            (
+                f"{n}^2",
+                f"{100 * plain['relative_area']:.1f}",
+                f"{plain['time']:.2f}",
+                plain["normal_iterations"],
+                f"{goodman['time']:.2f}",
+                goodman["tangential_iterations"],
+                goodman["tangential_products"],
+                f"{goodman['time'] / plain['time']:.1f}",
+                f"{goodman['peak_mb'] / plain['peak_mb']:.2f}",
+                f"{full['time']:.2f}" if full else "-",
+                full["coupling_passes"] if full else "-",
+                f"{full['time'] / plain['time']:.1f}" if full else "-",
+                f"{full['peak_mb'] / plain['peak_mb']:.2f}" if full else "-",
+            )
+        )
+        print(f"{n}: frictionless {plain['time']:.2f} s, shift {goodman['time']:.2f} s", flush=True)
+    harness.write(
+        args,
+        "Stick and slip on a periodic rough surface: one shift solve against the frictionless one",
+        __doc__.split("\n\n")[4].strip(),
+        [
+            "grid",
+            "contact %",
+            "frictionless s",
+            "CG iterations",
+            "decoupled shift s",
+            "stick-slip iterations",
+            "products",
+            "time ratio",
+            "memory ratio",
+            "coupled shift s",
+            "passes",
+            "time ratio",
+            "memory ratio",
         ],
         rows,
         records,

@@ -161,6 +161,15 @@ PAPER = {
         "geometry.surface.rms_slope": 0.1,
         "grid.nx": 256,
     },
+    # and its fretting: nine states between +-0.6 mu P with stick and slip on the period
+    "rough_fretting.toml": {
+        "grid.periodic": "exact",
+        "friction.regime": "shift",
+        "friction.coupling": "decoupled",
+        "normal_force": 500.0,
+        "tangential": None,
+        "grid.nx": 256,
+    },
     # issue 26's Mindlin-Deresiewicz loop: 18 states between +-0.7 mu P
     "fretting_history.toml": {
         "friction.regime": "shift",

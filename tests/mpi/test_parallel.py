@@ -436,9 +436,9 @@ def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, cas
     """Issue 29: a generated periodic surface (made a rank's rows at a time), solved with a
     hardness cap (the CG's box constraint), in full sliding (the Cerruti fixed point on the
     periodic split operator) or under a tangential force with stick and slip (the periodic
-    tangential blocks, fully coupled), its rough block (the rms slope from each rank's column slab, the
-    clusters' union-find, the gap's histogram) and checks (the table's rows round a ring of the
-    ranks): no rank holds an array of the whole blanket or of a coarse grid."""
+    tangential blocks, fully coupled), its rough block (the rms slope from each rank's column
+    slab, the clusters' union-find, the gap's histogram) and checks (the table's rows round a ring
+    of the ranks): no rank holds an array of the whole blanket or of a coarse grid."""
     from contactpetsc.builders import periodic_rough
     from contactpetsc.scene import scene_from_dict
 

@@ -128,3 +128,40 @@ def test_compare_takes_a_force_component_on_the_forces_scale():
     # a history's states: each state's force on its own scale
     states = {"history[0].tangential.force[0]": 1.0, "history[1].tangential.force[0]": 50.0}
     assert scales(states)["history[0].tangential.force[0]"] == 1.0
+
+
+def test_compare_takes_a_force_held_at_zero_on_the_contacts_capacity():
+    """Force control at zero (Bentall and Johnson's free rolling, rolling_bentall_johnson.toml):
+    the creep force is known to the solve's tolerance of mu Fn, not to its own size; between the
+    stacks it was -6.910650952818287e-07 and -6.910652857072818e-07 N (mu Fn = 0.05 x 518.46 N),
+    and the spin moment 2.9e-11 and -9.8e-11 N mm.  A difference beyond rtol mu Fn still fails;
+    a history's state takes its own normal force."""
+    from contactpetsc.studies.compare import matches, scales
+
+    leaves = {
+        "normal_force": 518.4608,
+        "rolling.coefficient": 0.05,
+        "rolling.force[0]": -6.910650952818287e-07,
+        "rolling.force[1]": -7.29e-16,
+        "rolling.spin_moment": 2.9165531101327247e-11,
+        "semi_axis_x": 0.3,
+        "semi_axis_y": 16.0,
+    }
+    found = scales(leaves)
+    capacity = 0.05 * 518.4608
+    assert found["rolling.force[0]"] == pytest.approx(capacity, rel=1e-15)
+    assert found["rolling.spin_moment"] == pytest.approx(capacity * 16.0, rel=1e-15)
+    key = "rolling.force[0]"
+    assert matches(-6.910650952818287e-07, -6.910652857072818e-07, 1e-10, 1e-12, key, found[key])
+    assert not matches(-6.910650952818287e-07, 1e-7, 1e-10, 1e-12, key, found[key])  # 7.9e-7
+    assert not matches(-6.910650952818287e-07, -6.910652857072818e-07, 1e-10, 1e-12, key)
+    key = "rolling.spin_moment"
+    assert matches(2.9165531101327247e-11, -9.818436341735291e-11, 1e-10, 1e-12, key, found[key])
+    assert not matches(2.9e-11, 1e-6, 1e-10, 1e-12, key, found[key])
+    states = {
+        "normal_force": 10.0,
+        "history[2].normal_force": 100.0,
+        "history[2].tangential.coefficient": 0.5,
+        "history[2].tangential.force[0]": 0.0,
+    }
+    assert scales(states)["history[2].tangential.force[0]"] == 50.0

@@ -40,11 +40,16 @@ are compared for what they are:
   matches within ``--rtol`` times the patch size, the length on which the
   grid locates anything (a symmetric scene's centre is 0 but for round-off);
 * a component of a force (:data:`FORCES`: a tangential or creep force) matches
-  within ``--rtol`` of the force's largest component, and a moment
-  (:data:`MOMENTS`: rolling's spin moment) within ``--rtol`` of that times the
-  contact's larger semi-axis: a symmetric rolling contact's lateral force and
-  spin moment are sums of tractions that cancel (3e-12 N against a creep force
-  of 4e3 N between the stacks).
+  within ``--rtol`` of the force's largest component or of the contact's
+  capacity ``mu Fn`` (its block's ``coefficient`` times its state's normal
+  force), whichever is larger, and a moment (:data:`MOMENTS`: rolling's spin
+  moment) within ``--rtol`` of that times the contact's larger semi-axis: a
+  symmetric rolling contact's lateral force and spin moment are sums of
+  tractions that cancel (3e-12 N against a creep force of 4e3 N between the
+  stacks), and a force that force control holds at zero is known to the
+  solve's tolerance of ``mu Fn``, not to its own size (Bentall and Johnson's
+  free rolling: 6.9e-7 N of ``mu Fn`` = 26 N, 1.9e-13 N apart between the
+  stacks).
 """
 
 import glob
@@ -128,12 +133,14 @@ def scales(leaves):
         if POSITIONS.search(key) and patch > 0:
             found[key] = patch
         elif FORCES.search(key) or MOMENTS.search(key):
-            # the components of this force alone (a history's states each their own)
+            # the components of this force alone (a history's states each their own), or the
+            # capacity of its state's contact
             force = _components(re.sub(r"spin_moment$", "force[0]", key))
             largest = max(
                 (abs(item) for name, item in leaves.items() if _components(name) == force),
                 default=0.0,
             )
+            largest = max(largest, _capacity(leaves, key))
             length = max(abs(leaves.get(name, 0.0)) for name in ("semi_axis_x", "semi_axis_y"))
             found[key] = largest * (length if MOMENTS.search(key) else 1.0)
         elif PROFILES.search(key):
@@ -144,6 +151,18 @@ def scales(leaves):
                 if _family(name) == family and isinstance(item, (int, float))
             )
     return found
+
+
+def _capacity(leaves, key):
+    """``|mu Fn|`` of the force or moment leaf ``key``'s contact: its block's ``coefficient`` and
+    its state's ``normal_force`` (``history[k].normal_force``, else the summary's), 0 when either
+    is not there."""
+    block, state = re.match(r"^((.*?)(?:tangential|rolling)\.)", key).group(1, 2)
+    coefficient = leaves.get(block + "coefficient")
+    normal = leaves.get(state + "normal_force", leaves.get("normal_force"))
+    if not all(isinstance(value, (int, float)) for value in (coefficient, normal)):
+        return 0.0
+    return abs(coefficient * normal)
 
 
 def _components(key):

@@ -409,11 +409,11 @@ class StickSlipCG:
         curvature = along[slip_index]
         curvature *= self.inverse_bound[slip_index]
         del along
-        across = _along(residual, traction, self.inverse_bound)
+        across = _along(residual, traction, self.inverse_bound, slip_index)
         scale, stick_error, slip_error = self._max(
             max(deformed, *np.abs(shift)),
             float(np.max(np.hypot(residual[0], residual[1]), where=stick, initial=0.0)),
-            float(np.max(np.abs(across), where=slip, initial=0.0)),
+            float(np.max(np.abs(across), initial=0.0)),
         )
         released, stick_count, slip_count = self._sums(
             np.count_nonzero(release), np.count_nonzero(stick), np.count_nonzero(slip)
@@ -477,16 +477,20 @@ class StickSlipCG:
     def _add_level(self, out, state, level):
         """``out += W_j^1/2 P M_j P W_j^1/2 r`` of a level with curvature, on the rim's
         direction (none where no slip patch has weight in it). Collective."""
-        root = self._level_root(state, level)
-        weighted = state.along(state.residual)
-        weighted *= root
-        if self._max(float(np.max(np.abs(weighted), initial=0.0)))[0] == 0.0:
+        # the level's weight lives on the slip patches alone: the field is zero elsewhere
+        root = self._level_root(state, level)[state.slip_index]
+        along = state.along(state.residual)
+        along *= root
+        if self._max(float(np.max(np.abs(along), initial=0.0)))[0] == 0.0:
             return
         self.preconditioner_applications += 1
+        weighted = np.zeros(self.bound.size)
+        weighted[state.slip_index] = along
         self._level_inverse(weighted, level)
-        weighted *= root
-        del root
-        state.add_along(out, weighted)
+        along = weighted[state.slip_index]
+        del weighted
+        along *= root
+        state.add_along(out, along)
 
     def _level_root(self, state, level, dtype=float):
         """The square root of ``level``'s weight on each patch (:func:`level_root`; off the slip
@@ -539,7 +543,6 @@ class StickSlipCG:
         """Both components on the stick patches, the component along the rim on the slip ones,
         zero elsewhere (into ``out``, which may be ``values``)."""
         along = state.along(values)
-        along *= state.slip
         out = np.multiply(values, state.stick, out=out)
         state.add_along(out, along)
         return out
@@ -763,27 +766,29 @@ class _State:
     slip_count: int
 
     def along(self, values):
-        return _along(values, self.traction, self.inverse_bound)
+        """``values . t`` on the slip patches (``slip_index``)."""
+        return _along(values, self.traction, self.inverse_bound, self.slip_index)
 
     def add_along(self, out, weights):
-        _add_along(out, self.traction, self.inverse_bound, weights)
+        """``out += t * weights`` on the slip patches (``weights`` on them, overwritten)."""
+        _add_along(out, self.traction, self.inverse_bound, weights, self.slip_index)
 
 
-def _along(values, traction, inverse_bound):
-    """``values . t`` on every patch, ``t = (-q_y, q_x) / mu p`` the rim's tangent of the
-    ``traction`` (``values`` and ``traction`` of shape ``(2, local_size)``)."""
-    out = traction[0] * values[1]
-    out -= traction[1] * values[0]
-    out *= inverse_bound
+def _along(values, traction, inverse_bound, index):
+    """``values . t`` on the patches ``index``, ``t = (-q_y, q_x) / mu p`` the rim's tangent of
+    the ``traction`` (``values`` and ``traction`` of shape ``(2, local_size)``)."""
+    out = traction[0, index] * values[1, index]
+    out -= traction[1, index] * values[0, index]
+    out *= inverse_bound[index]
     return out
 
 
-def _add_along(out, traction, inverse_bound, weights):
-    """``out += t * weights`` on every patch with the rim's tangent ``t`` of the ``traction``, in
-    place (``weights`` overwritten)."""
-    weights *= inverse_bound
-    out[0] -= traction[1] * weights
-    out[1] += traction[0] * weights
+def _add_along(out, traction, inverse_bound, weights, index):
+    """``out += t * weights`` on the patches ``index`` with the rim's tangent ``t`` of the
+    ``traction``, in place (``weights``, on those patches, overwritten)."""
+    weights *= inverse_bound[index]
+    out[0, index] -= traction[1, index] * weights
+    out[1, index] += traction[0, index] * weights
 
 
 def _level_nodes():

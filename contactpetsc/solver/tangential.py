@@ -26,7 +26,14 @@ from ..summary import RouteCheck
 from .gap_scale import largest_magnitude
 from .rolling import SteadyRolling, roll_to_force
 from .stick_slip import StickSlipCG
-from .verify import AGREEMENT, contact_lattice, periodic_sampled, sampled_direct, values_at
+from .verify import (
+    AGREEMENT,
+    contact_lattice,
+    periodic_sampled,
+    periodic_table,
+    sampled_direct,
+    values_at,
+)
 
 
 @dataclass
@@ -240,11 +247,15 @@ class TangentialProblem:
         shear, nu = operator.shear_modulus, operator.poisson_ratio
 
         periodic = grid.periodic is not None
+        tables = {}  # a periodic block's table, made once for both of its products
 
         def direct(component, values):
             kernel = TangentialKernel(shear, nu, component)
             if periodic:
-                return periodic_sampled(grid, comm, layout, kernel, values, points)
+                if component not in tables:
+                    tables[component] = periodic_table(grid, comm, kernel)
+                table = tables[component]
+                return periodic_sampled(grid, comm, layout, kernel, values, points, table)
             return sampled_direct(grid, comm, layout, kernel, values, points)
 
         recomputed = [direct("xx", traction[0]), direct("yy", traction[1])]

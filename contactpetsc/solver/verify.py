@@ -156,16 +156,18 @@ def sampled_direct(grid, comm, layout, kernel, unknown, points):
     return comm.allreduce(sums, op=MPI.SUM)
 
 
-def periodic_sampled(grid, comm, layout, kernel, unknown, points):
+def periodic_sampled(grid, comm, layout, kernel, unknown, points, table=None):
     """The periodic operator's product at the global patches ``points`` by direct circular sums
     ``u_ij = sum_kl T((i - k) mod nx, (j - l) mod ny) p_kl``, on every rank.
 
     The offset table ``T`` comes from a periodic operator built afresh (its spectrum's inverse
-    transform, a rank's rows); its rows pass round a ring of the ranks (``P - 1`` exchanges), and
-    each rank adds the terms of its own rows of ``p`` that each block of table rows reaches.  No
-    FFT product and no rank holds more than two ranks' rows of the table.  Collective."""
+    transform, a rank's rows: ``table``, when one was made for another product of the same
+    kernel); its rows pass round a ring of the ranks (``P - 1`` exchanges), and each rank adds the
+    terms of its own rows of ``p`` that each block of table rows reaches.  No FFT product and no
+    rank holds more than two ranks' rows of the table.  Collective."""
     unknown = np.asarray(unknown, dtype=float).reshape(layout.local_shape)
-    table = make_operator("fft", grid, comm, kernel).table_rows()
+    if table is None:
+        table = periodic_table(grid, comm, kernel)
     size, rank = comm.Get_size(), comm.Get_rank()
     starts = comm.allgather(layout.row_start)
     own = np.arange(layout.row_start, layout.row_start + layout.row_count)
@@ -180,9 +182,15 @@ def periodic_sampled(grid, comm, layout, kernel, unknown, points):
             rows = (i - offsets) % grid.nx  # the source row each table row reaches from row i
             mine = (rows >= own[0]) & (rows <= own[-1]) if own.size else np.zeros(0, bool)
             if np.any(mine):
-                block = table[mine][:, (j - columns) % grid.ny]
+                block = table[np.ix_(np.flatnonzero(mine), (j - columns) % grid.ny)]
                 sums[index] += np.vdot(block, unknown[rows[mine] - layout.row_start])
     return comm.allreduce(sums, op=MPI.SUM)
+
+
+def periodic_table(grid, comm, kernel):
+    """This rank's rows of the offset table of ``kernel``'s periodic operator, built afresh
+    (:func:`periodic_sampled`). Collective."""
+    return make_operator("fft", grid, comm, kernel).table_rows()
 
 
 def contact_lattice(grid, comm, layout, contact):

@@ -38,11 +38,8 @@ second-order amounts, whose displacement is carried as an error bound (``LAG``) 
 afresh by a second product when the bound grows past a fraction of the residual, and before
 convergence is declared.
 
-Pure numpy and mpi4py: no PETSc.  The iteration's arrays hold this rank's patches in contact
-(``mu p > 0``), shape ``(2, m)`` for the two components: the products and the preconditioner's
-Fourier inverses embed them in the local rows (two work arrays of those), and the outcome is on the
-local rows.  A rough contact's spots fill a few per cent of a periodic blanket, which is not
-trimmed to a box: its vector work is that few per cent.
+Pure numpy and mpi4py: no PETSc.  All arrays are the local rows, shape ``(2, local_size)`` for
+the two components.
 """
 
 import time
@@ -120,7 +117,7 @@ class StickSlipCG:
         One of the two: ``(F_x, F_y)`` (N) or ``(W_x, W_y)`` (mm).
     rtol : float
         The largest slip on the stick patches and the largest slip across the traction on the slip
-        patches, relative to the largest displacement on the contact (or the shift).
+        patches, relative to the largest displacement.
     max_iterations : int
     offset : numpy.ndarray, optional
         ``c`` of the module doc, ``(2, local_size)``: the previous state's ``W - A q`` (zero for a
@@ -156,32 +153,22 @@ class StickSlipCG:
             raise ValueError("give the tangential force or the shift, one of the two")
         self.operator = operator
         self.comm = operator.comm
-        bound = np.asarray(bound, dtype=float).ravel()
-        # the unknowns: the local patches in contact (the iteration's arrays are theirs; the
-        # operator's products embed them in the local rows)
-        self.size = bound.size
-        self.index = np.flatnonzero(bound > 0.0)
-        self.bound = bound[self.index]
-        self.contact = np.ones(self.index.size, dtype=bool)
-        # 1 / (mu p): the rim's tangent is the traction turned a quarter times it, made when used
-        # (:class:`_State`)
-        self.inverse_bound = 1.0 / self.bound
+        self.bound = np.asarray(bound, dtype=float).ravel()
+        self.contact = self.bound > 0.0
+        # 1 / (mu p) on the contact, 0 off it: the rim's tangent is the traction turned a quarter
+        # times it, made when used (:class:`_State`)
+        self.inverse_bound = np.divide(
+            1.0, self.bound, out=np.zeros_like(self.bound), where=self.contact
+        )
         self.area = operator.grid.patch_area
         self.force = None if force is None else np.asarray(force, dtype=float)
         self.shift = None if shift is None else np.asarray(shift, dtype=float)
         self.rtol = float(rtol)
         self.max_iterations = int(max_iterations)
-        shape = (2, self.size)
-        # None for a first loading from rest (no array of zeros); on the local rows (the nested
-        # start restricts it) and on the contact
-        self.whole_offset = None if offset is None else np.asarray(offset, float).reshape(shape)
-        self.offset = None if offset is None else self.whole_offset[:, self.index]
-        self.start = None if start is None else np.array(start, float).reshape(shape)[:, self.index]
-        # the products' fields on the local rows: the unknowns embedded (zero elsewhere), and the
-        # operator's output
-        self._embedded = np.zeros(shape)
-        self._field = np.empty(shape)
-        self._holds_product = False
+        shape = (2, self.bound.size)
+        # None for a first loading from rest (no array of zeros)
+        self.offset = None if offset is None else np.asarray(offset, float).reshape(shape)
+        self.start = None if start is None else np.array(start, float).reshape(shape)
         self.preconditioned = preconditioned
         self.monitor = monitor
         self.nested = nested
@@ -191,25 +178,6 @@ class StickSlipCG:
         # the coarse operators of each level of the preconditioner (made when first used)
         self._chains = {}
         self.capacity = self._sums(np.sum(self.bound) * self.area)[0]
-
-    # -- the operator on the contact's unknowns ---------------------------
-    def _whole_product(self, values):
-        """``A q`` on the local rows for ``values`` on the contact (the output buffer, valid until
-        the next product or preconditioning). Collective."""
-        self._embedded[:, self.index] = values
-        self._holds_product = True
-        return self.operator.apply(self._embedded, out=self._field)
-
-    def _product(self, values):
-        """``A q`` on the contact for ``values`` on it. Collective."""
-        return self._whole_product(values)[:, self.index]
-
-    def _on_rows(self, values):
-        """``values`` on the contact (``(2, m)`` or ``(m,)``) embedded in the local rows, zero
-        elsewhere (a new array)."""
-        whole = np.zeros(values.shape[:-1] + (self.size,), dtype=values.dtype)
-        whole[..., self.index] = values
-        return whole
 
     # -- reductions -------------------------------------------------------
     def _sums(self, *values):
@@ -240,8 +208,6 @@ class StickSlipCG:
     def _initial(self):
         if self.start is None and self.nested:
             self.start = self._nested_start()
-        # the offset on the local rows served the nested start alone
-        self.whole_offset = None
         if self.start is not None:
             # the start becomes the iterate (its array no longer held twice)
             traction, self.start = self.start, None
@@ -271,13 +237,11 @@ class StickSlipCG:
         coarse_grid, coarse_layout = level
         operator = self.operator.coarse(coarse_grid)
         offset = None
-        if self.whole_offset is not None:
-            offset = np.array(
-                [restrict(layout, coarse_layout, comm, part) for part in self.whole_offset]
-            )
+        if self.offset is not None:
+            offset = np.array([restrict(layout, coarse_layout, comm, part) for part in self.offset])
         coarse = StickSlipCG(
             operator,
-            restrict(layout, coarse_layout, comm, self._on_rows(self.bound)).ravel(),
+            restrict(layout, coarse_layout, comm, self.bound).ravel(),
             force=self.force,
             shift=self.shift,
             rtol=max(self.rtol, STICK_SLIP_COARSE_RTOL),
@@ -291,11 +255,11 @@ class StickSlipCG:
         self.coarse_iterations = coarse.coarse_iterations + [len(outcome.steps)]
         self.preconditioner_applications += coarse.preconditioner_applications
         traction = np.array(
-            [prolong(layout, coarse_layout, comm, part)[self.index] for part in outcome.traction]
+            [prolong(layout, coarse_layout, comm, part) for part in outcome.traction]
         )
         # the children of a slipping patch slip: on their own rim, in their parent's direction
-        slipping = prolong(layout, coarse_layout, comm, (~outcome.stick).astype(float))
-        rim = slipping[self.index] > 0.5
+        slipping = prolong(layout, coarse_layout, comm, (~outcome.stick).astype(float)) > 0.5
+        rim = slipping & self.contact
         magnitude = np.hypot(traction[0, rim], traction[1, rim])
         traction[:, rim] *= self.bound[rim] / np.where(magnitude > 0, magnitude, 1.0)
         return traction
@@ -502,12 +466,7 @@ class StickSlipCG:
         # one array through the level without curvature (each step reads before it writes)
         out = residual * root
         self._feasible(out, state, out=out)
-        whole = self._field
-        self._holds_product = False
-        whole.fill(0.0)
-        whole[:, self.index] = out
-        self.operator.precondition(whole, out=whole)
-        out = whole[:, self.index]
+        self.operator.precondition(out, out=out)
         self._feasible(out, state, out=out)
         out *= root
         del root
@@ -525,11 +484,10 @@ class StickSlipCG:
         if self._max(float(np.max(np.abs(along), initial=0.0)))[0] == 0.0:
             return
         self.preconditioner_applications += 1
-        patches = self.index[state.slip_index]
-        weighted = np.zeros(self.size)
-        weighted[patches] = along
+        weighted = np.zeros(self.bound.size)
+        weighted[state.slip_index] = along
         self._level_inverse(weighted, level)
-        along = weighted[patches]
+        along = weighted[state.slip_index]
         del weighted
         along *= root
         state.add_along(out, along)
@@ -601,7 +559,7 @@ class StickSlipCG:
         direction += z
         del z
         self._on_sets(direction, state, out=direction)
-        product = self._product(direction)
+        product = self.operator.apply(direction)
         numerator, raw, curved = self._sums(
             np.vdot(residual, direction),
             np.vdot(product, direction),
@@ -748,7 +706,7 @@ class StickSlipCG:
 
     def _displacement(self, traction):
         """``A q + c``, less the shift under shift control. Collective."""
-        displacement = self._product(traction)
+        displacement = self.operator.apply(traction)
         if self.offset is not None:
             displacement += self.offset
         if self.force is None:
@@ -762,19 +720,18 @@ class StickSlipCG:
             self.monitor(record)
 
     def _outcome(self, traction, state, steps):
-        """The converged state on the local rows (zero, or no stick, off the contact)."""
-        slip = np.negative(state.residual, out=state.residual)
+        slip = -state.residual * self.contact
         slip[:, state.stick] = 0.0
-        # the next state's offset W - A q on the local rows (the next contact may be larger),
-        # from the product of the displacement measured afresh at convergence (still in its
-        # buffer: no product or preconditioning since)
-        whole = self._field if self._holds_product else self._whole_product(traction)
-        offset = np.subtract(np.asarray(state.shift, dtype=float)[:, None], whole)
+        # the next state's offset W - A q = c - (A q + c - W), from the residual measured afresh
+        # at convergence (no product; its array becomes the offset)
+        offset = np.negative(state.residual, out=state.residual)
+        if self.offset is not None:
+            offset += self.offset
         return StickSlipOutcome(
-            traction=self._on_rows(traction),
+            traction=traction,
             shift=np.array(state.shift, dtype=float),
-            stick=self._on_rows(state.stick),
-            slip=self._on_rows(slip),
+            stick=state.stick,
+            slip=slip,
             steps=steps,
             products=self.operator.matvec_count,
             preconditioner_applications=self.preconditioner_applications,

@@ -22,8 +22,11 @@ def test_mpi_suite(ranks):
         "no:cacheprovider",
         os.path.join(ROOT, "tests", "mpi"),
     ]
+    # a guard against a hang, not a speed bound: the four-rank suite on two cores under MPICH (the
+    # source stack, ranks spinning in their collectives) passed 600 s once with another process
+    # sharing the machine
     completed = subprocess.run(
-        command, capture_output=True, text=True, timeout=600, cwd=ROOT, **LAUNCH
+        command, capture_output=True, text=True, timeout=1200, cwd=ROOT, **LAUNCH
     )
     output = completed.stdout + completed.stderr
     assert completed.returncode == 0, output[-5000:]

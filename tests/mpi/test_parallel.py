@@ -436,7 +436,7 @@ def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, cas
     """Issue 29: a generated periodic surface (made a rank's rows at a time), solved with a
     hardness cap (the CG's box constraint), in full sliding (the Cerruti fixed point on the
     periodic split operator) or under a tangential force with stick and slip (the periodic
-    tangential blocks, fully coupled), its rough block (the rms slope from each rank's column
+    tangential blocks), its rough block (the rms slope from each rank's column
     slab, the clusters' union-find, the gap's histogram) and checks (the table's rows round a ring
     of the ranks): no rank holds an array of the whole blanket or of a coarse grid."""
     from contactpetsc.builders import periodic_rough
@@ -447,8 +447,8 @@ def test_no_rank_holds_a_global_field_in_a_periodic_rough_solve(monkeypatch, cas
     data = periodic_rough(128, 400.0, seed=2, hardness=6000.0 if case == "capped" else None)
     if case == "sliding":
         data["friction"] = {"coefficient": 0.3}
-    if case == "shift":
-        data["friction"] = {"coefficient": 0.3, "regime": "shift"}
+    if case == "shift":  # decoupled: the coupled passes' operators are the sliding case's
+        data["friction"] = {"coefficient": 0.3, "regime": "shift", "coupling": "decoupled"}
         data["tangential"] = {"force": [0.5 * 0.3 * 400.0, 0.0]}
     scene = scene_from_dict(data, comm=WORLD)
     watch = _GlobalArrayWatch()
@@ -1211,18 +1211,20 @@ def test_sliding_friction_on_a_periodic_rough_surface_on_several_ranks_equals_on
 
 @pytest.mark.parametrize("coupling", ["full", "decoupled"])
 def test_stick_and_slip_on_a_periodic_rough_surface_on_several_ranks_equals_one_ranks(coupling):
-    """Issue 29: a tangential force (0.5 mu P, mu 0.4) on a generated periodic surface, rigid on
-    steel: the stick-slip CG on the periodic tangential blocks (each rank its rows and its
-    columns of the three spectra, the 2 x 2 symbol combined there), fully coupled the
-    Panagiotopoulos passes with the periodic Cerruti operators too: the traction, the stick zone
-    and the shift as on one rank."""
+    """Issue 29: a tangential force (0.5 mu P) on a generated periodic surface, rigid on steel:
+    the stick-slip CG on the periodic tangential blocks (each rank its rows and its columns of
+    the three spectra, the 2 x 2 symbol combined there), fully coupled the Panagiotopoulos passes
+    with the periodic Cerruti operators too (mu 0.2: the passes contract at mu |beta| = 0.06,
+    fewer of them), decoupled mu 0.4: the traction, the stick zone and the shift as on one
+    rank."""
     from contactpetsc.builders import periodic_rough
     from contactpetsc.scene import scene_from_dict
 
+    mu = 0.2 if coupling == "full" else 0.4
     data = periodic_rough(48, 300.0, seed=5)
     data.update(
-        friction={"coefficient": 0.4, "regime": "shift", "coupling": coupling},
-        tangential={"force": [0.5 * 0.4 * 300.0, 0.0]},
+        friction={"coefficient": mu, "regime": "shift", "coupling": coupling},
+        tangential={"force": [0.5 * mu * 300.0, 0.0]},
         solver={"rtol": 1e-12},
     )
     distributed = solve(scene_from_dict(data, comm=WORLD), comm=WORLD)

@@ -47,35 +47,9 @@ def rough_scene(n, kind):
     return data
 
 
-def case(n, kind):
-    """One solve in this process; prints one JSON line."""
-    from mpi4py import MPI
-
-    from contactpetsc.builders import build, hertz
-    from contactpetsc.scene import scene_from_dict
-    from contactpetsc.solver import solve
-
-    if kind in ("frictionless-rough", "decoupled", "full"):
-        scene = scene_from_dict(rough_scene(n, kind.replace("-rough", "")))
-        started = time.perf_counter()
-        summary = solve(scene, comm=MPI.COMM_SELF).summary
-        elapsed = time.perf_counter() - started
-        tangential = summary.tangential
-        row = {
-            "n": n,
-            "kind": kind,
-            "time": elapsed,
-            "normal_iterations": summary.solve.iterations,
-            "relative_area": summary.rough.relative_area,
-            "tangential_iterations": tangential.iterations if tangential else None,
-            "tangential_products": tangential.products if tangential else None,
-            "tangential_time": tangential.time if tangential else None,
-            "coupling_passes": tangential.coupling_passes if tangential else None,
-            "stick_area": tangential.stick_area if tangential else None,
-            "shift": tangential.shift[0] if tangential else None,
-        }
-        print(json.dumps(row), flush=True)
-        return
+def hertz_scene(n, kind):
+    """The Hertz case's scene: ``kind`` "frictionless", "shift" or "history"."""
+    from contactpetsc.builders import hertz
 
     mu = 0.5
     data = hertz(
@@ -93,24 +67,36 @@ def case(n, kind):
             {"normal_force": HERTZ_FORCE, "tangential_force": [0.05 * k * mu * HERTZ_FORCE, 0.0]}
             for k in range(1, 11)
         ]
-    scene = build(data)
+    return data
+
+
+def case(n, kind):
+    """One solve in this process; prints one JSON line."""
+    from mpi4py import MPI
+
+    from contactpetsc.scene import scene_from_dict
+    from contactpetsc.solver import solve
+
+    rough = kind in ("frictionless-rough", "decoupled", "full")
+    data = rough_scene(n, kind.replace("-rough", "")) if rough else hertz_scene(n, kind)
+    scene = scene_from_dict(data)
     started = time.perf_counter()
-    result = solve(scene, comm=MPI.COMM_SELF)
+    summary = solve(scene, comm=MPI.COMM_SELF).summary
     elapsed = time.perf_counter() - started
-    summary = result.summary
     tangential = summary.tangential
-    states = summary.history or []
     row = {
         "n": n,
         "kind": kind,
         "time": elapsed,
         "normal_iterations": summary.solve.iterations,
+        "relative_area": summary.rough.relative_area if summary.rough else None,
         "tangential_iterations": tangential.iterations if tangential else None,
         "tangential_products": tangential.products if tangential else None,
         "tangential_time": tangential.time if tangential else None,
+        "coupling_passes": tangential.coupling_passes if tangential else None,
         "stick_area": tangential.stick_area if tangential else None,
         "shift": tangential.shift[0] if tangential else None,
-        "state_iterations": [state.tangential.iterations for state in states],
+        "state_iterations": [state.tangential.iterations for state in summary.history or []],
     }
     print(json.dumps(row), flush=True)
 

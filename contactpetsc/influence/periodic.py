@@ -334,9 +334,10 @@ class PeriodicFFTInfluence(InfluenceOperator):
         self.spectrum = _spectrum(grid, kernel, qx, qy)
         self._work = None
         self._inverse = None
-        # T(0, 0), the mean of the spectrum over the period (the odd part's imaginary parts cancel)
-        weights = half_spectrum_weights(columns.start + np.arange(self._data.col_count), ny)
-        local = float(np.sum(np.real(self.spectrum) * weights))
+        # each column's count in the full spectrum; T(0, 0), the mean of the spectrum over the
+        # period (the odd part's imaginary parts cancel)
+        self._weights = half_spectrum_weights(columns.start + np.arange(self._data.col_count), ny)
+        local = float(np.sum(np.real(self.spectrum) * self._weights))
         self._self_influence = comm.allreduce(local) / (nx * ny)
 
     @property
@@ -411,6 +412,5 @@ class PeriodicFFTInfluence(InfluenceOperator):
         """The sum of the squares of one row of the circulant matrix (Parseval). Collective."""
         nx, ny = self.grid.shape
         # rfft keeps ny//2 + 1 of ny frequencies: the others mirror all but 0 and the Nyquist one
-        weights = half_spectrum_weights(self._data.col_start + np.arange(self._data.col_count), ny)
-        local = float(np.sum(np.abs(self.spectrum) ** 2 * weights)) / (nx * ny)
+        local = float(np.sum(np.abs(self.spectrum) ** 2 * self._weights)) / (nx * ny)
         return self.comm.allreduce(local)

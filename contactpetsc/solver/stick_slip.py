@@ -478,7 +478,7 @@ class StickSlipCG:
         """``out += W_j^1/2 P M_j P W_j^1/2 r`` of a level with curvature, on the rim's
         direction (none where no slip patch has weight in it). Collective."""
         # the level's weight lives on the slip patches alone: the field is zero elsewhere
-        root = self._level_root(state, level)[state.slip_index]
+        root = level_root(level_coordinate(state.curvature / self.stiffness.mean()), level)
         along = state.along(state.residual)
         along *= root
         if self._max(float(np.max(np.abs(along), initial=0.0)))[0] == 0.0:

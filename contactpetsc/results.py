@@ -7,6 +7,7 @@ rank holds the same numbers.
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,7 @@ from mpi4py import MPI
 
 from .boundary import boundary_from_points, points_along_x, points_along_y
 from .clusters import clusters
+from .errors import ContactWarning
 from .geometry import FiniteCylinderGap, QuadraticGap
 from .hardness import plastic_patches
 from .influence.transpose import Transpose
@@ -647,6 +649,24 @@ def add_tangential(result, outcome, operator_name, elapsed, box=None):
     block = tangential_summary(result, outcome, operator_name, elapsed, box)
     result.summary = dataclasses.replace(result.summary, tangential=block)
     _warn_of_the_check(result, block.displacement_check)
+    warn_of_the_floor(result, outcome)
+
+
+def warn_of_the_floor(result, outcome, state=None):
+    """A warning (in the summary and a :class:`~contactpetsc.errors.ContactWarning`) when the
+    stick-slip CG stopped at its rounding floor above its tolerance (``outcome.floor``; ``state``:
+    the history's state, counted from 1)."""
+    if outcome.floor is None:
+        return
+    where = "" if state is None else f" (history state {state})"
+    message = (
+        f"the stick-slip CG stopped at a residual of {outcome.floor:.2e}{where}, above "
+        f"solver.rtol = {result.scene.solver.rtol:.1e}: its rounding floor allows no better "
+        "here (a displacement measured afresh did not confirm the lagged one's convergence, "
+        "twice); loosen solver.rtol to silence this"
+    )
+    result.summary = result.summary.with_warning(message)
+    warnings.warn(message, ContactWarning, stacklevel=3)
 
 
 def _warn_of_the_check(result, check):

@@ -208,6 +208,31 @@ def test_the_lagged_displacement_changes_no_answer(monkeypatch):
     assert lagged.summary.tangential.products < fresh.summary.tangential.products
 
 
+def test_a_tolerance_below_the_rounding_floor_stops_there_and_says_so():
+    """At ``solver.rtol = 1e-16`` the lagged displacement says "converged" and the one measured
+    afresh does not, again and again (5.58e-16 each time on this sphere: it went on for 2000
+    iterations and raised): the CG stops at its floor within a few rechecks, with the traction
+    of the solve to 1e-12 (its own route: the same CG, stopped by the tolerance) and a warning
+    naming the residual reached.  At 1e-12 no such warning."""
+    import dataclasses
+
+    answers = []
+    for rtol in (1e-12, 1e-16):
+        scene, _ = sphere(48, 0.3, (30.0, 10.0))
+        settings = dataclasses.replace(scene.solver, rtol=rtol)
+        answers.append(solve(dataclasses.replace(scene, solver=settings), comm=SELF))
+    tight, floored = answers
+    said = [text for text in floored.summary.warnings if "stick-slip CG stopped" in text]
+    assert len(said) == 1 and "above solver.rtol = 1.0e-16" in said[0]
+    assert not [text for text in tight.summary.warnings if "stick-slip CG stopped" in text]
+    block = floored.summary.tangential
+    assert 1e-16 < block.residual < 1e-13
+    assert block.iterations < tight.summary.tangential.iterations + 30
+    scale = np.abs(tight.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        assert np.abs(floored.fields[name] - tight.fields[name]).max() < 1e-10 * scale
+
+
 # -- scenes -----------------------------------------------------------------------------------
 
 

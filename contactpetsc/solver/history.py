@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from ..plan import make_plan
-from ..results import add_tangential, tangential_fields, tangential_summary
+from ..results import add_tangential, tangential_fields, tangential_summary, warn_of_the_floor
 from ..scene import Tangential
 from ..summary import HistoryStepSummary
 from .coupled import BoxTooSmall, FullyCoupledStates
@@ -114,6 +114,8 @@ def _solve_states(scene, scenes, states, monitor, progress):
                 tangential=block,
             )
         )
+        if k + 1 < len(scenes):  # the last state's result warns (add_tangential)
+            warn_of_the_floor(result, outcome, k + 1)
         if progress is not None and scene.history:
             progress(_state_line(k, len(scenes), block, dissipated))
         previous, pressure = outcome, result.pressure

@@ -67,6 +67,13 @@ EXACT = 1e-13
 # the lagged displacement's error bound, at most this fraction of the slip residual (solve()); on
 # the Hertz shift at 2048^2, 0.25 took 23 iterations and 29 products, 0.5 24 and 30
 LAG = 0.25
+# the rounding floor: a lagged displacement can say "converged" where the same traction's
+# displacement measured afresh does not (the lagged one's rounding differs); solve() then goes on
+# from the fresh one.  When a fresh residual so refuted is not this fraction below the last one so
+# refuted, the CG stands at its rounding floor and stops there (the result warns that solver.rtol
+# was not reached).  On the Hertz shift at 48^2 with solver.rtol 1e-16 the refuted residuals were
+# 5.58e-16, 5.58e-16, 5.58e-16, 5.80e-16, ... for 2000 iterations without this
+FLOOR_PROGRESS = 0.99
 # Powell's restart of the conjugacy: |g_k . z_{k+1}| >= POWELL g_{k+1} . z_{k+1}
 POWELL = 0.2
 # the preconditioner's levels of the rim's curvature, in multiples of a patch's own stiffness: the
@@ -103,6 +110,9 @@ class StickSlipOutcome:
     coupling: object = None
     # c = W - A q, the relative displacement that the next state's slip starts from (its offset)
     offset: np.ndarray = None
+    # the relative residual the CG stopped at, above its tolerance, at its rounding floor
+    # (FLOOR_PROGRESS); None when it reached the tolerance
+    floor: float = None
 
 
 class StickSlipCG:
@@ -639,6 +649,9 @@ class StickSlipCG:
         # A q + c - reference, the residual at the last shift (one array: measured afresh or
         # moved with the steps)
         displacement, updated, lagged = None, False, 0.0
+        # rechecking: this iteration measures afresh what a lagged displacement called converged;
+        # refuted: the last fresh residual that did not confirm it (FLOOR_PROGRESS)
+        rechecking, refuted = False, None
         row_norm = self.operator.row_norm_bound
         for iteration in range(1, self.max_iterations + 1):
             started = time.perf_counter()
@@ -649,9 +662,13 @@ class StickSlipCG:
             reference = state.shift
             record = self._record(iteration, state)
             done = record.residual <= tolerance
+            if rechecking and not done:
+                done = refuted is not None and record.residual >= FLOOR_PROGRESS * refuted
+                refuted = record.residual
+            rechecking = False
             if done and state.released == 0 and updated:
                 # an updated displacement carries the updates' rounding: measure it afresh
-                displacement = None
+                displacement, rechecking = None, True
                 self._report(record, started, steps)
                 continue
             if done and state.released == 0:
@@ -659,7 +676,9 @@ class StickSlipCG:
                 self._correct_force(traction, FINAL_FORCE_SLACK)
                 record.converged = True
                 self._report(record, started, steps)
-                return self._outcome(traction, state, steps)
+                outcome = self._outcome(traction, state, steps)
+                outcome.floor = record.residual if record.residual > tolerance else None
+                return outcome
             record.entered, product, tau, change = self._step(state, traction, direction, search)
             # the traction moved by -tau t and, off that line, by `change` in 2-norm at most (the
             # rim's and the force's corrections): its displacement by -tau A t and by at most

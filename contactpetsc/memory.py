@@ -60,13 +60,14 @@ FIELD_BYTES_A_PATCH = (
 # nu = 0: one, 16 B), the nested start's coarse operators (about a third of that) and the slip
 # patches' curvature; measured 2048^2 Hertz shift 676 MB peak (docs/bench_stick_slip.md)
 TANGENTIAL_BYTES_A_PATCH = {True: 200.0, False: 160.0}
-# steady rolling a patch of the contact's box (solver/rolling.py), counted from its arrays (not yet
-# measured): the operator's padded buffer, spectra and coarse levels as the stick-slip CG's (about
-# 110 B, 64 at nu = 0), GMRES's 41 Krylov vectors of two components (656 B a contact patch) and
-# Newton's ten two-component arrays (160 B) on the contact, taken as 0.6 of the box (Hertz's
-# ellipse in its box with the margins), the displacement, its difference and the embedded
-# traction on the box (48 B)
-ROLLING_BYTES_A_PATCH = {True: 650.0, False: 600.0}
+# steady rolling a patch of the contact's box (solver/rolling.py), counted from its arrays: the
+# operator's padded buffer, spectra and coarse levels as the stick-slip CG's (about 110 B, 64 at
+# nu = 0), GMRES's 41 Krylov vectors of two components in single precision (328 B a contact
+# patch) and Newton's ten two-component arrays (160 B) on the contact, taken as 0.6 of the box
+# (Hertz's ellipse in its box with the margins), the displacement, its difference and the
+# embedded traction on the box (48 B); the Hertz case rolling at 2048^2 peaked at 1361 MB
+# (docs/bench_rolling.md)
+ROLLING_BYTES_A_PATCH = {True: 450.0, False: 400.0}
 # by the plan's tangential method (plan.TANGENTIAL_METHOD, plan.ROLLING_METHOD: a test holds the
 # names alike)
 TANGENTIAL_METHOD_BYTES = {

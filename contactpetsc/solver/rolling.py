@@ -49,6 +49,14 @@ from .records import IterationRecord
 # Newton step
 RESTART = 40
 LINEAR_ITERATIONS = 200
+# the Krylov basis is held in single precision (half the memory of the largest item: the basis of
+# a Newton step's GMRES, 2 x 4 B a contact patch a vector): Gram-Schmidt's first projection in
+# single precision, its second in double a block of this many columns at a time; the rounding
+# (6e-8 of a vector) bounds what one cycle can reach, and the residual is measured afresh in
+# double at each restart, so a tolerance beyond it is reached over cycles (the forcing
+# tolerances here are 1e-4 and looser)
+BASIS = np.float32
+BASIS_COLUMNS = 16384
 # inexact Newton: a step's linear tolerance by Eisenstat and Walker's second choice (SIAM J. Sci.
 # Comput. 17 (1996) 16), gamma (|F_k| / |F_k-1|)^2 with their safeguard, at most the largest; no
 # tighter than the final tolerance needs
@@ -519,29 +527,31 @@ def _rho(operator):
 def gmres(apply, rhs, precondition, rtol, sums, restart=RESTART, max_iterations=LINEAR_ITERATIONS):
     """``x`` with ``|apply(x) - rhs| <= rtol |rhs|`` by right-preconditioned restarted GMRES
     (classical Gram-Schmidt twice, Givens rotations), from zero; ``(x, iterations)``.  Holds the
-    Krylov basis alone (``restart + 1`` vectors, the rows of one array: its projections are
-    matrix products): the correction of a cycle is ``precondition(V y)``.  ``sums(values)`` sums
+    Krylov basis alone (``restart + 1`` vectors, the rows of one array, in single precision:
+    :data:`BASIS`), the correction of a cycle is ``precondition(V y)``.  ``sums(values)`` sums
     a vector of local numbers over the ranks: an iteration's inner products travel in three
     reductions, whatever the basis's size. Collective."""
     shape = rhs.shape
     x = np.zeros(rhs.size)
     target = rtol * np.sqrt(sums(np.array([np.vdot(rhs, rhs)]))[0])
     residual = rhs.ravel().copy()
-    basis = np.empty((min(restart, max_iterations) + 1, rhs.size))
+    basis = np.empty((min(restart, max_iterations) + 1, rhs.size), dtype=BASIS)
     done = 0
     while done < max_iterations:
         beta = np.sqrt(sums(np.array([np.vdot(residual, residual)]))[0])
         if beta <= target:
             break
-        np.divide(residual, beta, out=basis[0])
+        basis[0] = residual / beta
         hessenberg, rotations, g, k = [], [], [beta], 0
         for k in range(1, min(restart, max_iterations - done) + 1):
-            w = apply(precondition(basis[k - 1].reshape(shape))).ravel()
+            w = apply(precondition(basis[k - 1].reshape(shape).astype(float))).ravel()
             known = basis[:k]
-            coefficients = sums(known @ w)
-            w -= coefficients @ known
-            again = sums(known @ w)
-            w -= again @ known
+            # the first projection in single precision (its rounding is the basis's own), the
+            # second in double: what the first left along the basis
+            coefficients = sums((known @ w.astype(BASIS)).astype(float))
+            w -= coefficients.astype(BASIS) @ known
+            again = sums(_products(known, w))
+            _subtract(w, again, known)
             coefficients += again
             norm = np.sqrt(sums(np.array([np.vdot(w, w)]))[0])
             column = [*coefficients, norm]
@@ -550,7 +560,7 @@ def gmres(apply, rhs, precondition, rtol, sums, restart=RESTART, max_iterations=
             done += 1
             if abs(g[-1]) <= target or norm == 0.0:
                 break
-            np.divide(w, norm, out=basis[k])
+            basis[k] = w / norm
         x += precondition(_combination(hessenberg, g, basis).reshape(shape)).ravel()
         residual = rhs.ravel() - apply(x.reshape(shape)).ravel()
     return x.reshape(shape), done
@@ -581,4 +591,24 @@ def _combination(hessenberg, g, basis):
     for k, column in enumerate(hessenberg):
         upper[: k + 1, k] = column[: k + 1]
     y = np.linalg.solve(upper, np.asarray(g[:m]))
-    return y @ basis[:m]
+    out = np.zeros(basis.shape[1])
+    _subtract(out, -y, basis[:m])
+    return out
+
+
+def _products(rows, w):
+    """``rows @ w`` in double precision (the rows single), a block of columns at a time: no
+    double copy of the rows."""
+    out = np.zeros(rows.shape[0])
+    for lo in range(0, w.size, BASIS_COLUMNS):
+        hi = lo + BASIS_COLUMNS
+        out += rows[:, lo:hi].astype(float) @ w[lo:hi]
+    return out
+
+
+def _subtract(w, coefficients, rows):
+    """``w -= coefficients @ rows`` in double precision, in place, a block of columns at a
+    time."""
+    for lo in range(0, w.size, BASIS_COLUMNS):
+        hi = lo + BASIS_COLUMNS
+        w[lo:hi] -= coefficients @ rows[:, lo:hi].astype(float)

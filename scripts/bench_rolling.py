@@ -12,7 +12,9 @@ nu = 0.3: about 4.0): stick at the leading edge, slip behind.  On the --sweep-si
 the 20-point creep curve as a sweep over rolling.creepage solves it (the normal problem once,
 creepages from 0.2 to 4 times the half-saturation one), against the one rolling solve.  Each run
 is a process of its own (its peak resident memory by GNU time); the times are the solve's own
-(``solve()``), medians of the repeats; the ratios are taken between the medians of the same run.
+(``solve()``), medians of the repeats, the frictionless and the rolling runs interleaved (a slow
+phase of a shared machine falls on both); the ratios are taken between the medians of the same
+run.
 """
 
 import json
@@ -115,10 +117,6 @@ def sweep_case(n, points):
     print(json.dumps(row), flush=True)
 
 
-def measure(n, kind, repeats):
-    return harness.json_case(os.path.abspath(__file__), (n, kind), repeats)
-
-
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--case":
         if sys.argv[3] == "sweep":
@@ -139,12 +137,15 @@ def main():
     harness.require_pinned()
     records, rows = [], []
     for n in args.sizes:
-        plain = measure(n, "frictionless", args.repeats)
-        rolling = measure(n, "rolling", args.repeats)
+        kinds = ["frictionless", "rolling"] + (["sweep"] if n in args.sweep_sizes else [])
+        measured = harness.json_cases(
+            os.path.abspath(__file__), [(n, kind) for kind in kinds], args.repeats
+        )
+        plain, rolling = measured[:2]
         records += [plain, rolling]
         curve = None
         if n in args.sweep_sizes:
-            curve = measure(n, "sweep", args.repeats)
+            curve = measured[2]
             curve["ratio_to_one_solve"] = curve["time"] / rolling["time"]
             records.append(curve)
             print(f"{n}: creep curve {curve['time']:.2f} s", flush=True)

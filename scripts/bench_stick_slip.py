@@ -9,8 +9,9 @@ The paper's Hertz case (two steel bodies: K2 = 0; FFT operator, summary only) on
 frictionless, and with friction.regime = "shift", mu = 0.5 and a tangential force of 0.5 mu P
 along x; and a load history of ten states to that force (F_k = k/10 of it, the normal force
 unchanged) against the one shift solve.  Each run is a process of its own (its peak resident
-memory by GNU time); the times are the solve's own (``solve()``), medians of the repeats; the
-ratios are taken between the medians of the same run.
+memory by GNU time); the times are the solve's own (``solve()``), medians of the repeats, the
+cases of a grid run interleaved (a slow phase of a shared machine falls on each); the ratios are
+taken between the medians of the same run.
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python scripts/bench_stick_slip.py --scene rough \
         [--sizes 256 512 1024] [--coupled-up-to 512] [--markdown docs/bench_stick_slip_rough.md]
@@ -101,10 +102,6 @@ def case(n, kind):
     print(json.dumps(row), flush=True)
 
 
-def measure(n, kind, repeats):
-    return harness.json_case(os.path.abspath(__file__), (n, kind), repeats)
-
-
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--case":
         case(int(sys.argv[2]), sys.argv[3])
@@ -125,9 +122,12 @@ def main():
         return
     records, rows = [], []
     for n in args.sizes:
-        plain = measure(n, "frictionless", args.repeats)
-        shift = measure(n, "shift", args.repeats)
-        history = measure(n, "history", args.repeats) if n <= args.history_up_to else None
+        kinds = ["frictionless", "shift"] + (["history"] if n <= args.history_up_to else [])
+        measured = harness.json_cases(
+            os.path.abspath(__file__), [(n, kind) for kind in kinds], args.repeats
+        )
+        plain, shift = measured[:2]
+        history = measured[2] if len(measured) > 2 else None
         records += [plain, shift] + ([history] if history else [])
         rows.append(
             (
@@ -175,9 +175,12 @@ def rough(args):
     """``--scene rough``: the table of the periodic surface's three solves a grid."""
     records, rows = [], []
     for n in args.sizes:
-        plain = measure(n, "frictionless-rough", args.repeats)
-        goodman = measure(n, "decoupled", args.repeats)
-        full = measure(n, "full", args.repeats) if n <= args.coupled_up_to else None
+        kinds = ["frictionless-rough", "decoupled"] + (["full"] if n <= args.coupled_up_to else [])
+        measured = harness.json_cases(
+            os.path.abspath(__file__), [(n, kind) for kind in kinds], args.repeats
+        )
+        plain, goodman = measured[:2]
+        full = measured[2] if len(measured) > 2 else None
         records += [plain, goodman] + ([full] if full else [])
         rows.append(
             (

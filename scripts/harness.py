@@ -142,6 +142,29 @@ def json_case(script, arguments, repeats):
     return row
 
 
+def json_cases(script, argument_sets, repeats):
+    """As :func:`json_case` for each of ``argument_sets``, their runs interleaved (the first
+    case's first run, the second's, ..., then the second runs): a slow phase of a shared machine
+    then falls on every case of a repeat, not on all repeats of one case, and the ratios of
+    their medians stay fair.  Each row also holds its runs' ``times`` and ``peaks_mb``."""
+    runs = [([], [], None) for _ in argument_sets]
+    for _ in range(repeats):
+        for k, arguments in enumerate(argument_sets):
+            _, peak_kb, completed = run([sys.executable, script, "--case", *map(str, arguments)])
+            if completed.returncode:
+                raise RuntimeError(completed.stderr[-2000:])
+            times, peaks, _ = runs[k]
+            row = json.loads(completed.stdout.strip().splitlines()[-1])
+            times.append(row["time"])
+            peaks.append(peak_kb / 1024.0)
+            runs[k] = (times, peaks, row)
+    rows = []
+    for times, peaks, row in runs:
+        row.update(time=median(times), peak_mb=median(peaks), times=times, peaks_mb=peaks)
+        rows.append(row)
+    return rows
+
+
 def markdown_table(headers, rows):
     """A markdown table of ``rows`` (sequences of cells, already formatted)."""
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]

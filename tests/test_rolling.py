@@ -309,6 +309,42 @@ def test_a_rolling_scene_reports_kalkers_coefficient_in_full_stick():
     assert abs(coefficients["c"] - 0.875) < 0.01
 
 
+def test_a_single_precision_krylov_basis_changes_no_answer(monkeypatch):
+    """GMRES's basis in single precision (the default) against one in double (the other route:
+    every projection in double): partial slip with spin at 96^2, solver.rtol 1e-12, the same
+    traction to 1e-9 of its largest value and the same stick patches."""
+    from contactpetsc.solver import rolling, solve
+
+    assert rolling.BASIS == np.float32
+    answers = []
+    for basis in (np.float32, np.float64):
+        monkeypatch.setattr(rolling, "BASIS", basis)
+        answers.append(solve(sphere_scene(creepage=(5e-4, 0.0), spin=1e-4), comm=SELF))
+    single, double = answers
+    scale = np.abs(double.fields["traction_x"]).max()
+    for name in ("traction_x", "traction_y"):
+        assert np.abs(single.fields[name] - double.fields[name]).max() < 1e-9 * scale
+    assert single.summary.rolling.stick_patches == double.summary.rolling.stick_patches
+    # and about as many GMRES iterations (53 and 53 here)
+    counts = [result.summary.rolling.linear_iterations for result in answers]
+    assert counts[0] <= 1.1 * counts[1], counts
+
+
+def test_the_step_after_a_start_from_zero_traction_is_not_forced_to_the_final_tolerance():
+    """|F| / |q| is infinite at zero traction (a solve without a nested start): the second step
+    has no reduction to judge by and gets the largest forcing tolerance, not the final one's
+    floor 0.5 rtol / |F| (8e-13: 30 GMRES iterations on this sphere at 64^2, 74 in all; 46 now,
+    the same 8 Newton steps)."""
+    from contactpetsc.solver import solve
+    from contactpetsc.solver.rolling import FORCING_LARGEST, _forcing
+
+    assert _forcing(0.6, np.inf, FORCING_LARGEST, 1e-12) == FORCING_LARGEST
+    assert _forcing(0.6, None, FORCING_LARGEST, 1e-12) == FORCING_LARGEST
+    assert _forcing(1e-9, 1e-5, 1e-2, 1e-12) == pytest.approx(5e-4)  # the final tolerance's
+    block = solve(sphere_scene(n=64, creepage=(5e-4, 0.0), spin=1e-4), comm=SELF).summary.rolling
+    assert block.coarse_iterations == [] and block.linear_iterations <= 55, block
+
+
 def test_a_rolling_scene_dissipates_where_it_slips_and_says_so_in_its_files(tmp_path):
     """Half saturation with spin: q . s >= 0 on every patch (friction dissipates) and zero where
     the contact sticks; the frictional power is its integral, the areas add up to the contact's,

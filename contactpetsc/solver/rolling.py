@@ -502,7 +502,10 @@ def _forcing(relative, last, forcing, rtol):
     slip): a tolerance set by the residual itself (it was, 1e-4 to 0.1) oversolves those steps,
     and this one spends 115 GMRES iterations where that spent 195 (the sphere at 512^2 at half
     saturation, the same 7 Newton steps)."""
-    if last is None:
+    if last is None or not np.isfinite(last):
+        # the first step, or the one after a start from zero traction (|F| / |q| infinite: no
+        # reduction to judge by; taken as one, it forced the second step to the final tolerance,
+        # 30 GMRES iterations to 8e-13 on a sphere at 64^2 where the zones had not settled)
         return FORCING_LARGEST
     chosen = FORCING_GAMMA * (relative / last) ** 2
     previous = FORCING_GAMMA * forcing**2

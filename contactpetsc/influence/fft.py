@@ -188,7 +188,7 @@ class FFTInfluence(InfluenceOperator):
         """``out = restrict(IFFT(spectrum * FFT(pad(field))))``. Collective."""
         padded = self.transform(field)
         if inverse:
-            padded /= spectrum
+            divide_by(padded, spectrum)
         else:
             padded *= spectrum
             if self._imaginary:
@@ -288,3 +288,16 @@ class FFTInfluence(InfluenceOperator):
             inverse=True,
         )
         return out
+
+
+# the rows of a spectrum whose reciprocal is made at a time (divide_by)
+RECIPROCAL_ROWS = 64
+
+
+def divide_by(values, spectrum):
+    """``values /= spectrum`` in place (complex values, a real spectrum with no zeros), as the
+    product with the spectrum's reciprocal made a block of rows at a time: numpy divides a
+    complex number by a real one as that product, bit for bit, at twice the cost."""
+    for lo in range(0, values.shape[0], RECIPROCAL_ROWS):
+        hi = lo + RECIPROCAL_ROWS
+        values[lo:hi] *= np.reciprocal(spectrum[lo:hi])

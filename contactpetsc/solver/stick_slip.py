@@ -649,8 +649,6 @@ class StickSlipCG:
         # A q + c - reference, the residual at the last shift (one array: measured afresh or
         # moved with the steps)
         displacement, updated, lagged = None, False, 0.0
-        # rechecking: this iteration measures afresh what a lagged displacement called converged;
-        # refuted: the last fresh residual that did not confirm it (FLOOR_PROGRESS)
         rechecking, refuted = False, None
         row_norm = self.operator.row_norm_bound
         for iteration in range(1, self.max_iterations + 1):
@@ -661,10 +659,7 @@ class StickSlipCG:
             state = self._measure(traction, displacement, reference)
             reference = state.shift
             record = self._record(iteration, state)
-            done = record.residual <= tolerance
-            if rechecking and not done:
-                done = refuted is not None and record.residual >= FLOOR_PROGRESS * refuted
-                refuted = record.residual
+            done, refuted = _judged(record.residual, tolerance, rechecking, refuted)
             rechecking = False
             if done and state.released == 0 and updated:
                 # an updated displacement carries the updates' rounding: measure it afresh
@@ -791,6 +786,16 @@ class _State:
     def add_along(self, out, weights):
         """``out += t * weights`` on the slip patches (``weights`` on them, overwritten)."""
         _add_along(out, self.traction, self.inverse_bound, weights, self.slip_index)
+
+
+def _judged(residual, tolerance, rechecking, refuted):
+    """Whether ``residual`` ends the iteration, and the refuted residual to remember: at the
+    tolerance; or, ``rechecking`` (measured afresh after a lagged displacement called the state
+    converged) and above it, at the rounding floor when not ``FLOOR_PROGRESS`` below ``refuted``,
+    the last fresh residual that refuted a lagged convergence (None: none yet)."""
+    if residual <= tolerance or not rechecking:
+        return residual <= tolerance, refuted
+    return refuted is not None and residual >= FLOOR_PROGRESS * refuted, residual
 
 
 def _along(values, traction, inverse_bound, index):

@@ -128,40 +128,27 @@ def repeated(command, repeats, timeout=3600):
 def json_case(script, arguments, repeats):
     """``repeats`` runs of ``script --case *arguments``, a process each that prints its row as the
     last JSON line: the last row, its ``time`` the median of the rows' and ``peak_mb`` the median
-    of the processes' peaks (GNU time)."""
-
-    times, peaks, row = [], [], None
-    for _ in range(repeats):
-        _, peak_kb, completed = run([sys.executable, script, "--case", *map(str, arguments)])
-        if completed.returncode:
-            raise RuntimeError(completed.stderr[-2000:])
-        row = json.loads(completed.stdout.strip().splitlines()[-1])
-        times.append(row["time"])
-        peaks.append(peak_kb)
-    row.update(time=median(times), peak_mb=median(peaks) / 1024.0)
-    return row
+    of the processes' peaks (GNU time), with the runs' ``times`` and ``peaks_mb``."""
+    return json_cases(script, [arguments], repeats)[0]
 
 
 def json_cases(script, argument_sets, repeats):
     """As :func:`json_case` for each of ``argument_sets``, their runs interleaved (the first
     case's first run, the second's, ..., then the second runs): a slow phase of a shared machine
     then falls on every case of a repeat, not on all repeats of one case, and the ratios of
-    their medians stay fair.  Each row also holds its runs' ``times`` and ``peaks_mb``."""
-    runs = [([], [], None) for _ in argument_sets]
+    their medians stay fair."""
+    rows = [{"times": [], "peaks_mb": []} for _ in argument_sets]
     for _ in range(repeats):
-        for k, arguments in enumerate(argument_sets):
+        for arguments, measured in zip(argument_sets, rows, strict=True):
             _, peak_kb, completed = run([sys.executable, script, "--case", *map(str, arguments)])
             if completed.returncode:
                 raise RuntimeError(completed.stderr[-2000:])
-            times, peaks, _ = runs[k]
             row = json.loads(completed.stdout.strip().splitlines()[-1])
-            times.append(row["time"])
-            peaks.append(peak_kb / 1024.0)
-            runs[k] = (times, peaks, row)
-    rows = []
-    for times, peaks, row in runs:
-        row.update(time=median(times), peak_mb=median(peaks), times=times, peaks_mb=peaks)
-        rows.append(row)
+            measured["times"].append(row["time"])
+            measured["peaks_mb"].append(peak_kb / 1024.0)
+            measured.update({key: value for key, value in row.items() if key != "time"})
+    for measured in rows:
+        measured.update(time=median(measured["times"]), peak_mb=median(measured["peaks_mb"]))
     return rows
 
 
